@@ -1,0 +1,68 @@
+"""Writing a run's results: complete or not at all.
+
+Everything goes to a hidden sibling folder first and is renamed into place at
+the end, so an interrupted or failed run never leaves a folder that looks done.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+
+def to_jsonable(value: Any) -> Any:
+    """Numpy arrays/scalars -> lists/floats; NaN -> None (valid JSON)."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def per_trial(value: Any, n_trials: int) -> Any:
+    """A per-rig array as a scalar for one trial, a list for several."""
+    if isinstance(value, np.ndarray):
+        return value.item() if n_trials == 1 and value.size == 1 else value.tolist()
+    return value
+
+
+def write_json(path: Path, payload: Any) -> None:
+    """Write JSON (numpy-aware, NaN as null)."""
+    path.write_text(json.dumps(to_jsonable(payload), indent=2) + "\n")
+
+
+@contextlib.contextmanager
+def staged_directory(outdir: Path) -> Iterator[Path]:
+    """Yield a temporary folder that replaces ``outdir`` only on success."""
+    outdir = outdir.resolve()
+    outdir.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.partial-", dir=outdir.parent))
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    if outdir.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.old-", dir=outdir.parent))
+        os.replace(outdir, old / "x")
+        os.replace(stage, outdir)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(stage, outdir)

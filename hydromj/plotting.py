@@ -1,0 +1,66 @@
+"""Figures in the style of the paper's Figs. 5 and 7 (force, corrections, errors)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+
+def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, float]], path: Path, title: str) -> None:
+    """Write a PNG of one trial: force, positions, corrections, tracking errors vs time.
+
+    Args:
+      trace: arrays of :meth:`hydromj.runner.TraceRecorder.arrays`; trial 0 is drawn.
+      phases: ``(name, t_start_s, t_end_s)`` windows, marked (1), (2), (3) as in the paper.
+      path: PNG file to write.
+      title: figure title.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = trace["t"]
+    learning = len(phases) > 1
+    rows = 4 if learning else 3
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.3 * rows), sharex=True, constrained_layout=True)
+    ax = iter(axes)
+
+    a = next(ax)
+    a.plot(t, trace["force"][:, 0], lw=0.8, color="k")
+    a.axhline(0, color="0.6", lw=0.5)
+    a.set_ylabel("object force F [N]\n(tension > 0)")
+
+    a = next(ax)
+    for r, color in enumerate(("tab:blue", "tab:orange")):
+        a.plot(t, 1e3 * trace["reference"][:, 0, r], lw=0.8, ls="--", color=color, label=f"$x_{r + 1}^d$")
+        a.plot(t, 1e3 * trace["position"][:, 0, r], lw=0.8, color=color, label=f"$x_{r + 1}$")
+    a.set_ylabel("position [mm]")
+    a.legend(loc="upper right", ncol=4, fontsize=7)
+
+    if learning:
+        a = next(ax)
+        for r, color in enumerate(("tab:blue", "tab:orange")):
+            a.plot(t, 1e3 * trace["correction"][:, 0, r], lw=0.6, color=color, label=rf"$\Delta x_{r + 1}$")
+        a.set_ylabel("correction [mm]")
+        a.legend(loc="upper right", ncol=2, fontsize=7)
+
+    a = next(ax)
+    for r, color in enumerate(("tab:blue", "tab:orange")):
+        a.plot(t, 1e3 * trace["tracking_error"][:, 0, r], lw=0.8, color=color, label=f"$x_{r + 1}^d - x_{r + 1}$")
+    a.set_ylabel("tracking error [mm]")
+    a.set_xlabel("time [s]")
+    a.legend(loc="upper right", ncol=2, fontsize=7)
+
+    for a in axes:
+        for i, (name, t0, t1) in enumerate(phases):
+            if i:
+                a.axvline(t0, color="0.4", lw=0.8, ls=":")
+    for i, (name, t0, t1) in enumerate(phases):
+        axes[0].annotate(f"({i + 1}) {name}", xy=((t0 + t1) / 2, 1.02), xycoords=("data", "axes fraction"),
+                         ha="center", va="bottom", fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

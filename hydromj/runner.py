@@ -1,0 +1,194 @@
+"""The run loop: plan -> rig -> (agents) -> corrections -> servo loops -> forces.
+
+One control period at a time, for B rigs together:
+
+1. the task plans each ram's absolute reference over the period;
+2. the agents (when learning is on) choose a correction per ram, held over the
+   period, from their local load-cell readings;
+3. the simulator steps the servo loops and MuJoCo through the period;
+4. observers (metrics, traces, recordings) see the results; they never touch
+   the physics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any, Protocol
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from hydromj import config as config_mod
+from hydromj.metrics import PhaseStatistics
+from hydromj.reference import get_profile
+from hydromj.simulator import RigSimulator
+
+
+@dataclasses.dataclass(frozen=True)
+class Phase:
+    """One protocol window [t_start, t_end) [s]."""
+
+    name: str
+    t_start_s: float
+    t_end_s: float
+    corrections: bool
+    """Agents add their corrections to the references."""
+    updates: bool
+    """Agents update their weights."""
+
+
+def protocol(cfg: DictConfig) -> list[Phase]:
+    """Phases of a run (Sec. 4.2): baseline, then learning and exploit if learning."""
+    b = float(cfg.task.baseline_s)
+    phases = [Phase("baseline", 0.0, b, corrections=False, updates=False)]
+    if cfg.learn.enabled:
+        l_end = b + float(cfg.task.learn_s)
+        phases.append(Phase("learning", b, l_end, corrections=True, updates=True))
+        phases.append(Phase("exploit", l_end, l_end + float(cfg.task.exploit_s), corrections=True, updates=False))
+    return [p for p in phases if p.t_end_s > p.t_start_s]
+
+
+@dataclasses.dataclass
+class PeriodRecord:
+    """What observers see of one control period (all rigs).
+
+    Attributes:
+      t: ``(n,)`` sample times [s].
+      phase: the phase this period belongs to.
+      force: ``(n, B)`` load cell [N].
+      position: ``(n, B, N)`` absolute rod-end positions [m].
+      reference: ``(n, N)`` planned absolute references [m] (without corrections).
+      correction: ``(B, N)`` corrections [m] held over the period.
+      agent: per-ram learner signals ``name -> (B, N)`` (empty without learning).
+    """
+
+    t: np.ndarray
+    phase: Phase
+    force: np.ndarray
+    position: np.ndarray
+    reference: np.ndarray
+    correction: np.ndarray
+    agent: dict[str, np.ndarray]
+
+
+class Observer(Protocol):
+    """Something that watches the run loop (metrics, trace, MCAP, video)."""
+
+    def on_period(self, record: PeriodRecord) -> None: ...
+
+
+class TraceRecorder:
+    """Keeps every physics-step sample of a few chosen rigs (for figures).
+
+    Args:
+      rigs: indices of the rigs to keep.
+    """
+
+    def __init__(self, rigs: tuple[int, ...] = (0,)) -> None:
+        self.rigs = list(rigs)
+        self._chunks: dict[str, list[np.ndarray]] = {}
+
+    def on_period(self, record: PeriodRecord) -> None:
+        """Append this period's samples."""
+        n = record.t.shape[0]
+        rows = {
+            "t": record.t,
+            "force": record.force[:, self.rigs],
+            "position": record.position[:, self.rigs],
+            "reference": np.broadcast_to(record.reference[:, None, :], (n, len(self.rigs), record.reference.shape[1])),
+            "correction": np.broadcast_to(record.correction[self.rigs], (n,) + record.correction[self.rigs].shape),
+        }
+        for key, value in rows.items():
+            self._chunks.setdefault(key, []).append(np.array(value))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Concatenated traces: ``t (T,)``, ``force (T, R)``, others ``(T, R, N)``."""
+        out = {k: np.concatenate(v) for k, v in self._chunks.items()}
+        if "position" in out:
+            out["tracking_error"] = out["reference"] - out["position"]
+        return out
+
+
+@dataclasses.dataclass
+class RunResult:
+    """Metrics and traces of one batched run."""
+
+    phases: dict[str, dict[str, Any]]
+    wall_s: float
+    trace: dict[str, np.ndarray]
+    extra: dict[str, Any]
+
+
+def run(cfg: DictConfig, *, observers: list[Observer] | None = None, progress: bool = True) -> RunResult:
+    """Run ``cfg.trials`` batched trials of the configured task.
+
+    Args:
+      cfg: a composed, validated :class:`hydromj.config.TrainConfig`.
+      observers: extra observers of every control period.
+      progress: show a progress bar on stderr (terminal only).
+
+    Returns:
+      Per-phase metrics (arrays of length B), wall time, trial-0 traces.
+    """
+    start = time.perf_counter()
+    n_rigs = int(cfg.trials)
+    params = config_mod.ram_parameters(cfg)
+    sim = RigSimulator(
+        n_rigs,
+        params,
+        object_stiffness=float(cfg.object.stiffness),
+        object_free_length=float(cfg.object.free_length),
+        timestep=float(cfg.sim.dt),
+    )
+    profile = get_profile(cfg.task.profile)
+    task_args = OmegaConf.to_container(cfg.task)
+    dt = float(cfg.sim.dt)
+    n_sub = config_mod.substeps(cfg)
+    phases = protocol(cfg)
+    stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, n_rigs, sim.n_rams) for p in phases}
+    trace = TraceRecorder((0,))
+    watchers: list[Observer] = [trace] + list(observers or [])
+
+    sim.reset(profile(np.zeros(1), **task_args)[0])
+    correction = np.zeros((n_rigs, sim.n_rams))
+    step_offsets = np.arange(n_sub)
+    n_periods_total = sum(int(round((p.t_end_s - p.t_start_s) / (n_sub * dt))) for p in phases)
+
+    bar = _progress(n_periods_total, progress)
+    k0 = 0  # index of the first physics step of the period
+    for phase in phases:
+        n_periods = int(round((phase.t_end_s - phase.t_start_s) / (n_sub * dt)))
+        for _ in range(n_periods):
+            times = (k0 + step_offsets) * dt
+            reference = profile(times, **task_args)
+            stroke_ref = sim.layout.to_stroke(reference[:, None, :] + correction[None, :, :])
+            force, stroke = sim.step(stroke_ref)
+            record = PeriodRecord(
+                t=times,
+                phase=phase,
+                force=force,
+                position=sim.layout.to_absolute(stroke),
+                reference=reference,
+                correction=correction,
+                agent={},
+            )
+            stats[phase.name].add(force, correction)
+            for w in watchers:
+                w.on_period(record)
+            k0 += n_sub
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+
+    summaries = {name: s.summary(with_corrections=s.name != "baseline") for name, s in stats.items()}
+    return RunResult(phases=summaries, wall_s=time.perf_counter() - start, trace=trace.arrays(), extra={})
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="period", desc="simulating", disable=None, mininterval=0.5, leave=False)

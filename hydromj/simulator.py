@@ -1,0 +1,197 @@
+"""B rigs x N rams stepped together: MuJoCo rigid bodies + hydraulic rams.
+
+One physics step, for every ram of every rig:
+
+1. read the piston position y and velocity v from MuJoCo;
+2. advance the spool and chamber states over the step by RK4 with y, v and the
+   P-control command u = K_p (y_ref - y) held (``hydraulics.servo``);
+3. write the end-of-step cylinder force A_1 P_1 - A_2 P_2 into the ram's motor;
+4. ``mj_step``: MuJoCo integrates the rams and the object spring, and samples the
+   load cell at the start of the step.
+
+The whole loop over a control period runs in one numba function (no Python per
+step, no Python per ram); B = 1 is the same code path.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numba
+import numpy as np
+
+from hydromj import mujoco_c
+from hydromj.hydraulics import servo
+from hydromj.hydraulics.parameters import RamParameters, pack
+from hydromj.rig import RigLayout, build_batched_model, load_rig_spec
+
+_mj_step = mujoco_c.mj_step
+
+
+class SimulationDiverged(RuntimeError):
+    """A state became non-finite."""
+
+
+@numba.njit(nogil=True, cache=False)
+def _run_steps(
+    model_ptr: int,
+    data_ptr: int,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    ctrl: np.ndarray,
+    sensordata: np.ndarray,
+    qpos_adr: np.ndarray,
+    dof_adr: np.ndarray,
+    cylinder_id: np.ndarray,
+    load_cell_adr: np.ndarray,
+    stroke_references: np.ndarray,
+    states: np.ndarray,
+    params: np.ndarray,
+    dt: float,
+    out_force: np.ndarray,
+    out_stroke: np.ndarray,
+) -> None:
+    n_steps, n_rigs, n_rams = stroke_references.shape
+    work = np.empty((5, servo.N_STATE))
+    for k in range(n_steps):
+        for b in range(n_rigs):
+            for r in range(n_rams):
+                prm = params[b, r]
+                y = qpos[qpos_adr[b, r]]
+                out_stroke[k, b, r] = y
+                u = prm[servo.KP] * (stroke_references[k, b, r] - y)
+                servo.rk4_ram_step(states[b, r], y, qvel[dof_adr[b, r]], u, prm, dt, work)
+                ctrl[cylinder_id[b, r]] = servo.piston_force(states[b, r], prm)
+        _mj_step(model_ptr, data_ptr)
+        for b in range(n_rigs):
+            out_force[k, b] = sensordata[load_cell_adr[b]]
+
+
+class RigSimulator:
+    """B independent rigs of N rams in one MjModel, with their hydraulics.
+
+    Args:
+      n_rigs: B.
+      ram_parameters: one :class:`RamParameters` per ram (shared by all rigs).
+      object_stiffness: k [N/m].
+      object_free_length: l [m].
+      timestep: physics step [s].
+    """
+
+    def __init__(
+        self,
+        n_rigs: int,
+        ram_parameters: list[RamParameters],
+        *,
+        object_stiffness: float,
+        object_free_length: float,
+        timestep: float,
+        rig_spec: mujoco.MjSpec | None = None,
+    ) -> None:
+        spec = rig_spec or load_rig_spec(
+            object_stiffness=object_stiffness,
+            object_free_length=object_free_length,
+            ram_parameters=ram_parameters,
+        )
+        spec.option.timestep = timestep
+        self.model = build_batched_model(spec, n_rigs)
+        self.data = mujoco.MjData(self.model)
+        self.layout = RigLayout.resolve(self.model, n_rigs)
+        self.ram_parameters = list(ram_parameters)
+        self.params = pack(ram_parameters, n_rigs)
+        self.states = np.zeros((n_rigs, self.layout.n_rams, servo.N_STATE))
+        self.timestep = timestep
+        self.time = 0.0
+
+    @property
+    def n_rigs(self) -> int:
+        """Number of rigs B."""
+        return self.layout.n_rigs
+
+    @property
+    def n_rams(self) -> int:
+        """Rams per rig N."""
+        return self.layout.n_rams
+
+    def reset(self, positions: np.ndarray) -> None:
+        """Put every rig at rest at absolute rod-end ``positions`` [m], ``(N,)`` or ``(B, N)``.
+
+        The spool is closed and each ram's chambers are at static balance with
+        the object force at that configuration, with P_1 + P_2 = P_s + P_r.
+        """
+        lay = self.layout
+        mujoco.mj_resetData(self.model, self.data)
+        y = lay.to_stroke(np.broadcast_to(positions, (lay.n_rigs, lay.n_rams)))
+        self.data.qpos[lay.qpos_adr] = y
+        mujoco.mj_forward(self.model, self.data)
+        # Generalised force of the object on each ram joint (motors are at 0).
+        load = self.data.qfrc_actuator[lay.dof_adr]
+        a1 = self.params[..., servo.A1]
+        a2 = self.params[..., servo.A2]
+        total = self.params[..., servo.PS] + self.params[..., servo.PR]
+        # A1 P1 - A2 P2 = -load, P1 + P2 = total.
+        p1 = (a2 * total - load) / (a1 + a2)
+        self.states[..., servo.P1] = p1
+        self.states[..., servo.P2] = total - p1
+        self.states[..., servo.XV] = 0.0
+        self.states[..., servo.VV] = 0.0
+        self.data.ctrl[lay.cylinder_id] = a1 * p1 - a2 * (total - p1)
+        self.time = 0.0
+        self._warnings = self.data.warning.number.copy()
+
+    def step(self, stroke_references: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance ``n`` physics steps.
+
+        Args:
+          stroke_references: ``(n, B, N)`` position references in each ram's own
+            stroke coordinate [m], one per physics step.
+
+        Returns:
+          ``(force, stroke)``: load-cell force [N] ``(n, B)`` and ram stroke
+          positions [m] ``(n, B, N)``, both sampled at the start of each step.
+
+        Raises:
+          SimulationDiverged: a state became non-finite (names time and rig).
+        """
+        n = stroke_references.shape[0]
+        force = np.empty((n, self.n_rigs))
+        stroke = np.empty((n, self.n_rigs, self.n_rams))
+        lay = self.layout
+        _run_steps(
+            self.model._address,
+            self.data._address,
+            self.data.qpos,
+            self.data.qvel,
+            self.data.ctrl,
+            self.data.sensordata,
+            lay.qpos_adr,
+            lay.dof_adr,
+            lay.cylinder_id,
+            lay.load_cell_adr,
+            np.ascontiguousarray(stroke_references, dtype=np.float64),
+            self.states,
+            self.params,
+            self.timestep,
+            force,
+            stroke,
+        )
+        t0 = self.time
+        self.time += n * self.timestep
+        self._check_finite(force, t0)
+        return force, stroke
+
+    def _check_finite(self, force: np.ndarray, t0: float) -> None:
+        bad_warn = self.data.warning.number != self._warnings
+        finite = np.isfinite(force)
+        if finite.all() and np.isfinite(self.states).all() and not bad_warn.any():
+            return
+        if not finite.all():
+            k, b = np.argwhere(~finite)[0]
+            t = t0 + k * self.timestep
+        else:
+            rows = ~np.isfinite(self.states).all(axis=(1, 2))
+            b = int(np.argmax(rows)) if rows.any() else 0
+            t = self.time
+        if bad_warn.any():
+            names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(bad_warn)]
+            raise SimulationDiverged(f"MuJoCo warned {', '.join(names)} by t={self.time:.3f} s (rig {b})")
+        raise SimulationDiverged(f"state became non-finite at t={t:.3f} s in rig {b}")
