@@ -86,12 +86,48 @@ class SimConfig:
 
 @dataclass
 class LearnConfig:
-    """Online learning of trajectory corrections."""
+    """Online SRV learning of trajectory corrections (paper Sec. 3-4)."""
 
     enabled: bool = True
     """``learn=false`` runs P control only for ``task.baseline_s``."""
     rate_hz: float = 100.0
     """Learning (and control-period) rate [Hz] (Sec. 4.1: 100 Hz)."""
+    hidden_control: int = 10
+    """m, hidden units of the control network (Sec. 4.1)."""
+    hidden_estimator: int = 10
+    """n, hidden units of the reinforcement estimator (Sec. 4.1)."""
+    exploration_scale: float = 1.0
+    """lambda [mm] of Eq. 4, sigma = lambda (1 - r_hat)."""
+    correction_gain: float = 1e-3
+    """K_n [m/mm]."""
+    output_rate: float = 0.5
+    """Factor of sigma in the output-layer update, Eq. 7."""
+    input_rate: float = 0.5
+    """Backpropagation rate of the control network's input layer."""
+    estimator_rate: float = 0.5
+    """Gradient-descent rate of the reinforcement estimator."""
+    init_range: float = 0.5
+    """Initial weights U[-init_range, init_range]."""
+    exploit_noise: bool = True
+    """Keep sampling N(mu, sigma) while exploiting (Eq. 4 makes sigma small once
+    r_hat is high); false uses dx = mu."""
+    safety: str = "rollback"
+    """none | reinit (paper Sec. 5.2.2, at F_max) | rollback (to the last good weights)."""
+    rollback_window_s: float = 1.0
+    """Rollback: weights are kept as good after a window this long [s] whose
+    max |F| stayed below the trial's P-only baseline peak."""
+    rollback_trigger: float = 0.5
+    """Rollback: restore when |F| >= rollback_trigger * reward.max_force."""
+
+
+@dataclass
+class RewardConfig:
+    """Reinforcement r(|F|) of Fig. 4."""
+
+    shape: str = "sqrt"
+    """sqrt: 1 - sqrt(|F|/F_max) | piecewise: through (0,1), (2 N,0.8), (10 N,0.5), (F_max,0) | linear."""
+    max_force: float = 100.0
+    """F_max [N] (Sec. 4.1: 100 N); also the runaway threshold."""
 
 
 @dataclass
@@ -99,6 +135,26 @@ class CommConfig:
     """Periodic exchange of position errors between rams (Sec. 4.3)."""
 
     enabled: bool = False
+    gamma: float = 0.025
+    """Penalty scale [1/mm] of Eqs. 14-15."""
+    penalty_cap: float = 0.5
+    """Each penalty is capped at this value."""
+    period_s: Optional[float] = None
+    """Time between messages [s]; default: every learning instant."""
+    drop_prob: float = 0.0
+    """Probability that a message is lost (the receiver keeps the last one)."""
+
+
+@dataclass
+class RecordConfig:
+    """What a run records besides its metrics."""
+
+    mcap: bool = True
+    """Write ``recording.mcap`` (JSON messages with JSON schemas, for Foxglove)."""
+    rate_hz: float = 100.0
+    """Sample rate of the recording [Hz]; its period must be a multiple of sim.dt."""
+    trials: int = 1
+    """Record the first this many trials."""
 
 
 @dataclass
@@ -112,13 +168,17 @@ class TrainConfig:
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     learn: LearnConfig = field(default_factory=LearnConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
     comm: CommConfig = field(default_factory=CommConfig)
+    record: RecordConfig = field(default_factory=RecordConfig)
     seed: int = 0
     """Root seed; trial i uses streams derived from (seed, i)."""
     trials: int = 1
     """Independent rigs run batched in one process."""
     outdir: Optional[str] = None
     """Results folder; ``outputs/<task>-<time>`` in the cwd by default."""
+    init_from: Optional[str] = None
+    """Start the learners from this checkpoint (a run folder or its checkpoint.pt)."""
 
 
 # `learn=false` and `comm=true` are shorthands for the `enabled` switch.
@@ -275,6 +335,45 @@ def validate(cfg: DictConfig) -> None:
         if abs(value - round(value)) > 1e-6 * max(1.0, value):
             raise ConfigError(f"task.{phase}={cfg.task[phase]}: must be a multiple of the learning period {period:g} s")
     check_reference_in_stroke(cfg, params, mounting)
+    _validate_learning(cfg, period)
+
+
+def _validate_learning(cfg: DictConfig, period: float) -> None:
+    from hydromj.agents.reward import REWARD_SHAPES
+    from hydromj.agents.safety import SAFETY_RULES
+
+    if cfg.learn.safety not in SAFETY_RULES:
+        raise ConfigError(f"learn.safety={cfg.learn.safety}: allowed: {', '.join(SAFETY_RULES)}")
+    if cfg.reward.shape not in REWARD_SHAPES:
+        raise ConfigError(f"reward.shape={cfg.reward.shape}: allowed: {', '.join(REWARD_SHAPES)}")
+    for key in ("learn.hidden_control", "learn.hidden_estimator"):
+        if OmegaConf.select(cfg, key) < 1:
+            raise ConfigError(f"{key}={OmegaConf.select(cfg, key)}: must be an integer >= 1")
+    for key in ("learn.exploration_scale", "learn.correction_gain", "reward.max_force", "learn.rollback_window_s",
+                "learn.rollback_trigger", "comm.gamma", "comm.penalty_cap", "record.rate_hz"):
+        _positive(cfg, key)
+    for key in ("learn.output_rate", "learn.input_rate", "learn.estimator_rate", "learn.init_range"):
+        value = OmegaConf.select(cfg, key)
+        if not math.isfinite(value) or value < 0:
+            raise ConfigError(f"{key}={value}: must be a number >= 0")
+    if not 0.0 <= cfg.comm.drop_prob < 1.0:
+        raise ConfigError(f"comm.drop_prob={cfg.comm.drop_prob}: must be in [0, 1)")
+    if cfg.comm.period_s is not None:
+        ratio = cfg.comm.period_s / period
+        if cfg.comm.period_s <= 0 or abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
+            raise ConfigError(f"comm.period_s={cfg.comm.period_s}: must be a positive multiple of the learning period {period:g} s")
+    ratio = (1.0 / cfg.record.rate_hz) / cfg.sim.dt
+    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+        raise ConfigError(f"record.rate_hz={cfg.record.rate_hz}: its period must be a multiple of sim.dt={cfg.sim.dt}")
+    if cfg.record.trials < 0:
+        raise ConfigError(f"record.trials={cfg.record.trials}: must be >= 0")
+    if cfg.init_from is not None:
+        from hydromj.checkpoint import resolve_checkpoint
+
+        try:
+            resolve_checkpoint(cfg.init_from)
+        except FileNotFoundError as exc:
+            raise ConfigError(str(exc)) from None
 
 
 def check_reference_in_stroke(cfg: DictConfig, params: list[RamParameters], mounting: Any) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
+from hydromj.learning import LearningLoop
 from hydromj.metrics import PhaseStatistics
 from hydromj.reference import get_profile
 from hydromj.simulator import RigSimulator
@@ -118,6 +119,8 @@ class RunResult:
     wall_s: float
     trace: dict[str, np.ndarray]
     extra: dict[str, Any]
+    weights: dict[str, Any] | None = None
+    """Final learner weights ``(B, N, ...)`` (None without learning)."""
 
 
 def run(cfg: DictConfig, *, observers: list[Observer] | None = None, progress: bool = True) -> RunResult:
@@ -151,31 +154,59 @@ def run(cfg: DictConfig, *, observers: list[Observer] | None = None, progress: b
     watchers: list[Observer] = [trace] + list(observers or [])
 
     sim.reset(profile(np.zeros(1), **task_args)[0])
-    correction = np.zeros((n_rigs, sim.n_rams))
+    n_rams = sim.n_rams
+    learner = LearningLoop(cfg, n_rigs, n_rams) if cfg.learn.enabled else None
+    correction = np.zeros((n_rigs, n_rams))
     step_offsets = np.arange(n_sub)
     n_periods_total = sum(int(round((p.t_end_s - p.t_start_s) / (n_sub * dt))) for p in phases)
+
+    # What each ram reads at a learning instant: the latest load-cell sample
+    # (taken at the start of the last physics step) and its own tracking error.
+    reading = np.zeros((n_rigs, n_rams))
+    previous_reading = np.zeros((n_rigs, n_rams))
+    last_error = np.zeros((n_rigs, n_rams))
+    last_force = np.zeros(n_rigs)
 
     bar = _progress(n_periods_total, progress)
     k0 = 0  # index of the first physics step of the period
     for phase in phases:
         n_periods = int(round((phase.t_end_s - phase.t_start_s) / (n_sub * dt)))
+        if learner is not None and phase.updates and learner.safety is None:
+            learner.start(stats["baseline"].summary(False)["peak_abs_force_N"])
         for _ in range(n_periods):
+            previous_reading = reading
+            reading = np.repeat(last_force[:, None], n_rams, axis=1)
+            signals: dict[str, np.ndarray] = {}
+            if learner is not None and phase.corrections:
+                correction = learner.step(
+                    update=phase.updates,
+                    force=reading,
+                    previous_force=previous_reading,
+                    trajectory_error=last_error,
+                    correction=correction,
+                )
+                signals = learner.signals
             times = (k0 + step_offsets) * dt
             reference = profile(times, **task_args)
             stroke_ref = sim.layout.to_stroke(reference[:, None, :] + correction[None, :, :])
             force, stroke = sim.step(stroke_ref)
+            position = sim.layout.to_absolute(stroke)
             record = PeriodRecord(
                 t=times,
                 phase=phase,
                 force=force,
-                position=sim.layout.to_absolute(stroke),
+                position=position,
                 reference=reference,
                 correction=correction,
-                agent={},
+                agent=signals,
             )
             stats[phase.name].add(force, correction)
+            if learner is not None and phase.corrections:
+                learner.observe(times[0], dt, force)
             for w in watchers:
                 w.on_period(record)
+            last_force = force[-1]
+            last_error = reference[-1] - position[-1]
             k0 += n_sub
             if bar is not None:
                 bar.update(1)
@@ -183,7 +214,18 @@ def run(cfg: DictConfig, *, observers: list[Observer] | None = None, progress: b
         bar.close()
 
     summaries = {name: s.summary(with_corrections=s.name != "baseline") for name, s in stats.items()}
-    return RunResult(phases=summaries, wall_s=time.perf_counter() - start, trace=trace.arrays(), extra={})
+    extra: dict[str, Any] = {}
+    weights = None
+    if learner is not None:
+        extra = {
+            "runaway": learner.runaway.copy(),
+            "runaway_time_s": learner.runaway_time_s.copy(),
+            "reinits": learner.interventions,
+        }
+        weights = learner.team.state_dict()
+    return RunResult(
+        phases=summaries, wall_s=time.perf_counter() - start, trace=trace.arrays(), extra=extra, weights=weights
+    )
 
 
 def _progress(total: int, enabled: bool):

@@ -1,0 +1,377 @@
+"""Wall time of a P-control run against the floor of bare MuJoCo stepping.
+
+What is measured, for each batch size B (``--rigs``, default 1 and 500):
+
+* **run**: the full :func:`hydromj.runner.run` loop of a P-control-only run of
+  ``--seconds`` (default 50 s) simulated time, composed exactly like the CLI
+  does: ``compose(["task=sine", "learn=false", f"task.baseline_s={T}",
+  f"trials={B}"])``, ``progress=False``. ``run()`` builds its own MjModel; that
+  build (``RigSimulator.__init__``: MjSpec attach + compile, MjData, name
+  resolution) is timed on its own and *subtracted*, so "run loop" is everything
+  else ``run()`` does: planning, hydraulics, ``mj_step``, metrics, trace, etc.
+* **floor (py)**: the *same* model (the one that ``run()`` just built, reset
+  to the run's initial state, with the motor forces held at their static
+  balance) stepped the same number of times by a plain Python loop
+  ``for _ in range(n): mujoco.mj_step(model, data)``.
+* **floor (numba)**: the same loop inside a numba function calling MuJoCo's C
+  ``mj_step`` through :data:`hydromj.mujoco_c.mj_step` on
+  ``model._address, data._address``; no hydraulics, no interpreter per step.
+
+The ratios run/floor say how much the hydraulics + the Python driving code
+cost on top of the rigid-body physics alone. Per-step costs are reported in
+microseconds per rig (wall time / steps / B).
+
+Model compilation and numba JIT compilation are kept out of every timing: a
+short warm-up run (B = 1, and B = 2 if any B > 1: the two compile separate
+kernel signatures) compiles the simulator's kernel first (the script checks
+that no new kernel signature gets compiled during a timed run), the numba
+floor function is called once before it is timed, and each model is built
+before its floors are timed.
+
+Unless ``--no-breakdown`` is given, each run is repeated once more with timers
+around ``RigSimulator.step`` and the numba kernel it calls, to show where the
+wall time goes: numba kernel (hydraulics + mj_step), Python glue in
+``RigSimulator.step`` (allocation, finiteness checks), and the rest of
+``runner.run`` (planning, references, records, metrics, trace). The headline
+numbers come from the un-instrumented run.
+
+Run from the repository root, in the project's environment::
+
+    python benchmarks/bench_pcontrol.py                      # B = 1 and 500, 50 s
+    python benchmarks/bench_pcontrol.py --rigs 1 10 100 --seconds 10
+    python benchmarks/bench_pcontrol.py --json bench.json    # also write numbers
+    python benchmarks/bench_pcontrol.py --repeat 3           # best of 3 (noisy machines)
+
+With the defaults it takes one to two minutes (most of it B = 500).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import gc
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterator
+
+import mujoco
+import numba
+import numpy as np
+from omegaconf import OmegaConf
+
+# Run as a script from a source checkout (the package need not be installed).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from hydromj import config as config_mod  # noqa: E402
+from hydromj import mujoco_c, runner  # noqa: E402
+from hydromj import simulator as simulator_mod  # noqa: E402
+from hydromj.reference import get_profile  # noqa: E402
+
+_MJ_STEP = mujoco_c.mj_step
+
+
+@numba.njit(nogil=True, cache=False)
+def _numba_steps(model_ptr: int, data_ptr: int, n: int) -> None:
+    for _ in range(n):
+        _MJ_STEP(model_ptr, data_ptr)
+
+
+def _compose(seconds: float, n_rigs: int):
+    return config_mod.compose(["task=sine", "learn=false", f"task.baseline_s={seconds}", f"trials={n_rigs}"])
+
+
+@dataclasses.dataclass
+class _Probe:
+    """What happened inside one ``runner.run`` call."""
+
+    timed_steps: bool
+    sim: Any = None
+    build_s: float = 0.0
+    step_s: float = 0.0
+    kernel_s: float = 0.0
+    step_calls: int = 0
+
+
+@contextlib.contextmanager
+def _probed(timed_steps: bool) -> Iterator[_Probe]:
+    """Patch ``runner.RigSimulator`` to time its construction and keep it.
+
+    With ``timed_steps`` also time ``RigSimulator.step`` and the numba kernel
+    (``hydromj.simulator._run_steps``) it calls.
+    """
+    probe = _Probe(timed_steps)
+    base = runner.RigSimulator
+
+    class Probed(base):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            t0 = time.perf_counter()
+            super().__init__(*args, **kwargs)
+            probe.build_s += time.perf_counter() - t0
+            probe.sim = self
+
+        if timed_steps:
+
+            def step(self, stroke_references: np.ndarray):  # noqa: ANN202
+                t0 = time.perf_counter()
+                out = super().step(stroke_references)
+                probe.step_s += time.perf_counter() - t0
+                probe.step_calls += 1
+                return out
+
+    kernel = getattr(simulator_mod, "_run_steps", None)
+
+    def timed_kernel(*args: Any) -> None:
+        t0 = time.perf_counter()
+        kernel(*args)
+        probe.kernel_s += time.perf_counter() - t0
+
+    runner.RigSimulator = Probed
+    if timed_steps and kernel is not None:
+        simulator_mod._run_steps = timed_kernel
+    try:
+        yield probe
+    finally:
+        runner.RigSimulator = base
+        if kernel is not None:
+            simulator_mod._run_steps = kernel
+
+
+def _n_signatures() -> int:
+    kernel = getattr(simulator_mod, "_run_steps", None)
+    return len(getattr(kernel, "signatures", ()))
+
+
+def _timed_run(cfg, timed_steps: bool) -> tuple[float, _Probe]:
+    gc.collect()
+    before = _n_signatures()
+    with _probed(timed_steps) as probe:
+        t0 = time.perf_counter()
+        runner.run(cfg, progress=False)
+        wall = time.perf_counter() - t0
+    if _n_signatures() != before:
+        print(f"warning: the simulator kernel was JIT-compiled during a timed run (B={cfg.trials})", file=sys.stderr)
+    return wall, probe
+
+
+def _reset_like_run(sim, cfg) -> None:
+    """Put ``sim`` where ``runner.run`` starts it (same call as in run())."""
+    profile = get_profile(cfg.task.profile)
+    sim.reset(profile(np.zeros(1), **OmegaConf.to_container(cfg.task))[0])
+
+
+def _check_floor_state(sim, label: str) -> None:
+    data = sim.data
+    if not np.isfinite(data.qpos).all() or data.warning.number.any():
+        warned = [mujoco.mjtWarning(i).name for i in np.flatnonzero(data.warning.number)]
+        print(f"warning: {label} floor ended non-finite or with MuJoCo warnings {warned}", file=sys.stderr)
+
+
+def _floor_python(sim, cfg, n: int) -> float:
+    model, data = sim.model, sim.data
+    _reset_like_run(sim, cfg)
+    for _ in range(10):  # warm caches
+        mujoco.mj_step(model, data)
+    _reset_like_run(sim, cfg)
+    step = mujoco.mj_step
+    gc.collect()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step(model, data)
+    wall = time.perf_counter() - t0
+    _check_floor_state(sim, "python")
+    return wall
+
+
+def _floor_numba(sim, cfg, n: int) -> float:
+    model, data = sim.model, sim.data
+    _reset_like_run(sim, cfg)
+    _numba_steps(model._address, data._address, 10)  # JIT compile + warm caches
+    _reset_like_run(sim, cfg)
+    gc.collect()
+    t0 = time.perf_counter()
+    _numba_steps(model._address, data._address, n)
+    wall = time.perf_counter() - t0
+    _check_floor_state(sim, "numba")
+    return wall
+
+
+def _us_per_step_rig(wall: float, n_steps: int, n_rigs: int) -> float:
+    return 1e6 * wall / n_steps / n_rigs
+
+
+def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> dict[str, Any]:
+    """All numbers for one batch size (best of ``repeat`` for run and floors)."""
+    cfg = _compose(seconds, n_rigs)
+    dt = float(cfg.sim.dt)
+    n_steps = int(round(float(cfg.task.baseline_s) / dt))
+    n_periods = n_steps // config_mod.substeps(cfg)
+
+    best = None
+    for _ in range(repeat):
+        run_wall, probe = _timed_run(cfg, timed_steps=False)
+        if best is None or run_wall - probe.build_s < best[0] - best[1].build_s:
+            best = (run_wall, probe)
+        del probe
+    run_wall, probe = best
+    del best
+    sim = probe.sim
+    run_loop = run_wall - probe.build_s
+    row: dict[str, Any] = {
+        "rigs": n_rigs,
+        "sim_seconds": seconds,
+        "dt": dt,
+        "steps": n_steps,
+        "periods": n_periods,
+        "nq": int(sim.model.nq),
+        "nv": int(sim.model.nv),
+        "nu": int(sim.model.nu),
+        "model_build_s": probe.build_s,
+        "repeat": repeat,
+        "run_wall_s": run_wall,
+        "run_loop_s": run_loop,
+    }
+    del probe
+
+    row["floor_python_s"] = min(_floor_python(sim, cfg, n_steps) for _ in range(repeat))
+    row["floor_numba_s"] = min(_floor_numba(sim, cfg, n_steps) for _ in range(repeat))
+    del sim
+    row["ratio_run_over_python"] = run_loop / row["floor_python_s"]
+    row["ratio_run_over_numba"] = run_loop / row["floor_numba_s"]
+    for key in ("run_loop", "floor_python", "floor_numba"):
+        row[f"{key}_us_per_step_rig"] = _us_per_step_rig(row[f"{key}_s"], n_steps, n_rigs)
+    row["realtime_factor"] = seconds / run_loop
+
+    if breakdown:
+        wall, probe = _timed_run(cfg, timed_steps=True)
+        loop = wall - probe.build_s
+        row["breakdown"] = {
+            "run_loop_s": loop,
+            "kernel_s": probe.kernel_s,
+            "step_glue_s": probe.step_s - probe.kernel_s,
+            "runner_glue_s": loop - probe.step_s,
+            "step_calls": probe.step_calls,
+            "kernel_us_per_period": 1e6 * probe.kernel_s / max(probe.step_calls, 1),
+            "step_glue_us_per_period": 1e6 * (probe.step_s - probe.kernel_s) / max(probe.step_calls, 1),
+            "runner_glue_us_per_period": 1e6 * (loop - probe.step_s) / max(probe.step_calls, 1),
+        }
+        del probe
+    gc.collect()
+    return row
+
+
+def _print_tables(rows: list[dict[str, Any]], seconds: float) -> None:
+    n = rows[0]["steps"]
+    print()
+    print(f"P-control run of {seconds:g} s simulated = {n} physics steps of {rows[0]['dt'] * 1e3:g} ms "
+          f"({rows[0]['periods']} control periods)")
+    print("run loop = runner.run wall time minus its model build; floors step the same model n times")
+    print()
+    head = (f"{'B':>5} {'build[s]':>9} {'run loop[s]':>11} {'floor py[s]':>11} {'floor nb[s]':>11} "
+            f"{'run/py':>7} {'run/nb':>7} {'x realtime':>10}")
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['rigs']:>5} {r['model_build_s']:>9.3f} {r['run_loop_s']:>11.3f} {r['floor_python_s']:>11.3f} "
+              f"{r['floor_numba_s']:>11.3f} {r['ratio_run_over_python']:>7.2f} {r['ratio_run_over_numba']:>7.2f} "
+              f"{r['realtime_factor']:>10.2f}")
+    print()
+    head = f"{'B':>5} {'run us/step/rig':>16} {'floor py us/step/rig':>21} {'floor nb us/step/rig':>21}"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['rigs']:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
+              f"{r['floor_numba_us_per_step_rig']:>21.3f}")
+    if any("breakdown" in r for r in rows):
+        print()
+        print("where the run loop goes (separate, instrumented run):")
+        head = (f"{'B':>5} {'loop[s]':>8} {'kernel[s]':>10} {'step glue[s]':>13} {'runner glue[s]':>15} "
+                f"{'kernel %':>9} {'glue us/period':>15}")
+        print(head)
+        print("-" * len(head))
+        for r in rows:
+            b = r.get("breakdown")
+            if b is None:
+                continue
+            glue = b["step_glue_us_per_period"] + b["runner_glue_us_per_period"]
+            print(f"{r['rigs']:>5} {b['run_loop_s']:>8.3f} {b['kernel_s']:>10.3f} {b['step_glue_s']:>13.3f} "
+                  f"{b['runner_glue_s']:>15.3f} {100 * b['kernel_s'] / b['run_loop_s']:>8.1f}% {glue:>15.1f}")
+        print("kernel = numba _run_steps (hydraulics RK4 + mj_step); step glue = rest of RigSimulator.step;")
+        print("runner glue = rest of runner.run (plan, references, records, metrics, trace)")
+    print()
+
+
+def _environment() -> dict[str, Any]:
+    cpu = platform.processor()
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    return {
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rigs", type=int, nargs="+", default=[1, 500], help="batch sizes B (default: 1 500)")
+    parser.add_argument("--seconds", type=float, default=50.0, help="simulated seconds per run (default: 50)")
+    parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the numbers as JSON")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="time run and floors this many times each and keep the best (default: 1)")
+    parser.add_argument("--no-breakdown", dest="breakdown", action="store_false",
+                        help="skip the instrumented run that splits the wall time")
+    args = parser.parse_args(argv)
+    if any(b < 1 for b in args.rigs):
+        parser.error("--rigs: every B must be >= 1")
+    if args.repeat < 1:
+        parser.error("--repeat: must be >= 1")
+    try:
+        _compose(args.seconds, 1)
+    except config_mod.ConfigError as exc:
+        parser.error(f"--seconds {args.seconds:g}: {exc}")
+
+    env = _environment()
+    print(f"mujoco {env['mujoco']}, numba {env['numba']}, numpy {env['numpy']}, python {env['python']}; "
+          f"{env['cpu']} ({env['cpu_count']} cpus)")
+
+    # Warm-up: compile the simulator's numba kernel (and import/compose paths).
+    # B = 1 and B > 1 compile separate kernel signatures (for B = 1 the packed
+    # parameter array is a read-only broadcast view), so warm up both.
+    t0 = time.perf_counter()
+    for n_rigs in sorted({min(b, 2) for b in args.rigs}):
+        runner.run(_compose(0.1, n_rigs), progress=False)
+    print(f"warm-up (JIT compile) runs: {time.perf_counter() - t0:.2f} s")
+
+    rows = []
+    for n_rigs in args.rigs:
+        t0 = time.perf_counter()
+        rows.append(bench_one(n_rigs, args.seconds, args.breakdown, args.repeat))
+        print(f"B={n_rigs}: done in {time.perf_counter() - t0:.1f} s", flush=True)
+    _print_tables(rows, args.seconds)
+
+    if args.json is not None:
+        payload = {
+            "environment": env,
+            "args": {"rigs": args.rigs, "seconds": args.seconds, "repeat": args.repeat, "breakdown": args.breakdown},
+            "results": rows,
+        }
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(payload, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,198 @@
+"""Stochastic real-valued (SRV) reinforcement-learning networks, batched in torch.
+
+One network pair per ram (paper Sec. 3, Fig. 3b), for B trials x N rams at once
+(every weight tensor has leading dimensions ``(B, N)``; one code path for one or
+many):
+
+* control network: inputs (1, F(t), F(t - dt)), m logistic hidden units, linear
+  output mu [mm] (Eq. 5);
+* reinforcement estimator: same inputs, n logistic hidden units, logistic
+  output r_hat (Eq. 6);
+* action dx = K_n * N(mu, sigma) [m], sigma = lambda (1 - r_hat) [mm] (Eq. 4).
+
+Learning from reinforcement r of the action chosen one period earlier, using the
+forward pass from when it was chosen:
+
+* output layer: Eq. 7, w1 += 0.5 sigma S{r - r_hat} (dx - mu) z, with the sign
+  function S of Eq. 8;
+* input layer: error backpropagation of the same SRV error S{r - r_hat}(dx - mu)
+  through the control network, by torch autograd, rate 0.5;
+* estimator: gradient descent on (r - r_hat)^2 / 2 by autograd, rate 0.5 (the
+  delta rule dv = 0.5 (r - r_hat) d r_hat / dv).
+
+Randomness is per trial (a numpy ``SeedSequence((seed, trial))`` stream each),
+so trial i gives the same result whatever batch it runs in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+_NOISE_BLOCK = 1024  # learning instants of noise drawn at once per trial
+
+
+@dataclasses.dataclass(frozen=True)
+class SRVSettings:
+    """Constants of the SRV learner (all are config values; paper defaults)."""
+
+    hidden_control: int = 10
+    """m, hidden units of the control network (Sec. 4.1: 10)."""
+    hidden_estimator: int = 10
+    """n, hidden units of the reinforcement estimator (Sec. 4.1: 10)."""
+    exploration_scale_mm: float = 1.0
+    """lambda [mm] of Eq. 4 (Sec. 4.1: 1 mm)."""
+    correction_gain: float = 1e-3
+    """K_n [m/mm] (Sec. 3)."""
+    output_rate: float = 0.5
+    """Factor of sigma in Eq. 7 (0.5)."""
+    input_rate: float = 0.5
+    """Backpropagation rate of the control network's input layer (Sec. 3: 0.5)."""
+    estimator_rate: float = 0.5
+    """Gradient-descent rate of the estimator (Sec. 3: 0.5)."""
+    init_range: float = 0.5
+    """Weights start U[-init_range, init_range] (Sec. 4.2: [-0.5, 0.5])."""
+
+
+class SRVTeam:
+    """SRV learners of N rams in each of B trials.
+
+    Args:
+      n_trials: B.
+      n_rams: N.
+      settings: network sizes and rates.
+      seed: root seed; trial b draws from ``SeedSequence((seed, b + trial_offset))``.
+      trial_offset: global index of this batch's first trial (for chunked studies).
+    """
+
+    def __init__(self, n_trials: int, n_rams: int, settings: SRVSettings, *, seed: int, trial_offset: int = 0) -> None:
+        self.settings = settings
+        self.n_trials = n_trials
+        self.n_rams = n_rams
+        self._rngs = [np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b))) for b in range(n_trials)]
+        m, n = settings.hidden_control, settings.hidden_estimator
+        self.shapes = {"w0": (m, 3), "w1": (m + 1,), "v0": (n, 3), "v1": (n + 1,)}
+        self.weights = {k: torch.zeros((n_trials, n_rams) + s, dtype=torch.float64) for k, s in self.shapes.items()}
+        self.reinitialize(np.ones((n_trials, n_rams), dtype=bool))
+        self._noise = np.empty((n_trials, 0, n_rams))
+        self._noise_pos = 0
+        self._pending: dict[str, torch.Tensor] | None = None
+        self.signals: dict[str, np.ndarray] = {}
+
+    # ----------------------------------------------------------------- weights
+    def reinitialize(self, mask: np.ndarray) -> None:
+        """Draw fresh U[-a, a] weights for the rams where ``mask`` ``(B, N)`` is true."""
+        a = self.settings.init_range
+        with torch.no_grad():
+            for b in np.flatnonzero(mask.any(axis=1)):
+                rng = self._rngs[b]
+                rows = torch.from_numpy(mask[b])
+                for k, shape in self.shapes.items():
+                    fresh = torch.from_numpy(rng.uniform(-a, a, size=(self.n_rams,) + shape))
+                    self.weights[k][b][rows] = fresh[rows]
+        self._pending = None
+
+    def snapshot(self) -> dict[str, torch.Tensor]:
+        """A copy of all weights."""
+        return {k: v.detach().clone() for k, v in self.weights.items()}
+
+    def restore(self, saved: dict[str, torch.Tensor], mask: np.ndarray) -> None:
+        """Copy ``saved`` weights back for the rams where ``mask`` ``(B, N)`` is true."""
+        rows = torch.from_numpy(mask)
+        with torch.no_grad():
+            for k in self.weights:
+                self.weights[k][rows] = saved[k][rows]
+        self._pending = None
+
+    def keep_snapshot(self, saved: dict[str, torch.Tensor], mask: np.ndarray) -> None:
+        """Overwrite ``saved`` with the current weights where ``mask`` is true."""
+        rows = torch.from_numpy(mask)
+        with torch.no_grad():
+            for k in self.weights:
+                saved[k][rows] = self.weights[k][rows]
+
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """Weights for a checkpoint."""
+        return self.snapshot()
+
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        """Load weights of shape ``(B, N, ...)`` or ``(1, N, ...)`` (broadcast to every trial)."""
+        for k, shape in self.shapes.items():
+            value = state[k].to(torch.float64)
+            if value.shape[1:] != (self.n_rams,) + shape:
+                raise ValueError(f"init_from: weight {k} has shape {tuple(value.shape)}, run needs (B, {self.n_rams}, {shape})")
+            if value.shape[0] not in (1, self.n_trials):
+                raise ValueError(f"init_from: checkpoint holds {value.shape[0]} trials, run has trials={self.n_trials}")
+            with torch.no_grad():
+                self.weights[k][:] = value.expand_as(self.weights[k])
+        self._pending = None
+
+    # ----------------------------------------------------------------- acting
+    def _next_noise(self) -> np.ndarray:
+        if self._noise_pos >= self._noise.shape[1]:
+            self._noise = np.stack([rng.standard_normal((_NOISE_BLOCK, self.n_rams)) for rng in self._rngs])
+            self._noise_pos = 0
+        out = self._noise[:, self._noise_pos]
+        self._noise_pos += 1
+        return out
+
+    def act(self, force: np.ndarray, previous_force: np.ndarray, *, explore: bool = True) -> np.ndarray:
+        """Choose each ram's correction from its local force history.
+
+        Args:
+          force: ``(B, N)`` F(t) each ram measures [N].
+          previous_force: ``(B, N)`` F(t - dt) [N].
+          explore: sample N(mu, sigma); if false, dx = mu.
+
+        Returns:
+          ``(B, N)`` trajectory corrections dx [m].
+        """
+        w = {k: v.requires_grad_(True) for k, v in self.weights.items()}
+        f = torch.from_numpy(np.asarray(force, dtype=np.float64))
+        fp = torch.from_numpy(np.asarray(previous_force, dtype=np.float64))
+        inputs = torch.stack([torch.ones_like(f), f, fp], dim=-1)  # (B, N, 3)
+        m, n = self.settings.hidden_control, self.settings.hidden_estimator
+        z = torch.sigmoid(torch.einsum("bnji,bni->bnj", w["w0"], inputs))
+        mu = (w["w1"][..., :m] * z).sum(-1) + w["w1"][..., m]
+        h = torch.sigmoid(torch.einsum("bnji,bni->bnj", w["v0"], inputs))
+        r_hat = torch.sigmoid((w["v1"][..., :n] * h).sum(-1) + w["v1"][..., n])
+        with torch.no_grad():
+            sigma = self.settings.exploration_scale_mm * (1.0 - r_hat)
+            noise = torch.from_numpy(self._next_noise())
+            action_mm = mu + sigma * noise if explore else mu.clone()
+        self._pending = {"mu": mu, "r_hat": r_hat, "sigma": sigma, "action_mm": action_mm}
+        self.signals = {
+            "mu_mm": mu.detach().numpy().copy(),
+            "r_hat": r_hat.detach().numpy().copy(),
+            "sigma_mm": sigma.numpy().copy(),
+        }
+        return self.settings.correction_gain * action_mm.numpy()
+
+    # ---------------------------------------------------------------- learning
+    def learn(self, reinforcement: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Update all weights from the reinforcement of the last action.
+
+        Args:
+          reinforcement: ``(B, N)`` r received by each ram for its last action.
+          mask: ``(B, N)``; rams where false are not updated.
+        """
+        if self._pending is None:
+            return
+        p = self._pending
+        self._pending = None
+        r = torch.from_numpy(np.asarray(reinforcement, dtype=np.float64))
+        keep = torch.ones_like(r) if mask is None else torch.from_numpy(mask.astype(np.float64))
+        with torch.no_grad():
+            srv_error = torch.sign(r - p["r_hat"]) * (p["action_mm"] - p["mu"]) * keep  # Eq. 8 sign, (dx - mu)
+        # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator.
+        objective = (srv_error * p["mu"]).sum() - 0.5 * (keep * (r - p["r_hat"]) ** 2).sum()
+        names = ("w0", "w1", "v0", "v1")
+        grads = dict(zip(names, torch.autograd.grad(objective, [self.weights[k] for k in names])))
+        s = self.settings
+        with torch.no_grad():
+            self.weights["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])  # Eq. 7
+            self.weights["w0"].add_(s.input_rate * grads["w0"])
+            self.weights["v0"].add_(s.estimator_rate * grads["v0"])
+            self.weights["v1"].add_(s.estimator_rate * grads["v1"])
