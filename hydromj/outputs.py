@@ -54,6 +54,7 @@ def staged_directory(outdir: Path) -> Iterator[Path]:
     outdir = outdir.resolve()
     outdir.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.partial-", dir=outdir.parent))
+    stage.chmod(0o755)  # mkdtemp makes it private; results are for everyone
     try:
         yield stage
     except BaseException:

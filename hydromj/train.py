@@ -5,8 +5,9 @@ Examples::
     python -m hydromj.train task=sine learn=false task.baseline_s=10
     python -m hydromj.train task=sine comm=true trials=100 outdir=runs/comm
 
-Writes ``metrics.json``, ``config.yaml`` (the resolved config) and
-``run.png`` to ``outdir`` and prints where they went. Bad input gives one line
+Writes ``metrics.json``, ``config.yaml`` (the resolved config), ``run.png``
+(trial 0), ``recording.mcap`` and, when learning, ``checkpoint.pt`` to
+``outdir`` and prints where they went. Bad input gives one line
 on stderr and exit status 2; a diverging simulation exit status 1.
 """
 
@@ -16,11 +17,15 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
+from hydromj.metrics import distribution
+from hydromj.checkpoint import CHECKPOINT_NAME, save_checkpoint
 from hydromj.outputs import per_trial, staged_directory, write_json
 from hydromj.plotting import plot_run
+from hydromj.recording import McapRecorder
 from hydromj.runner import RunResult, protocol, run
 from hydromj.simulator import SimulationDiverged
 
@@ -36,20 +41,45 @@ def metrics_payload(cfg: DictConfig, result: RunResult) -> dict:
     phases = {name: {k: per_trial(v, n) for k, v in values.items()} for name, values in result.phases.items()}
     payload = {"phases": phases}
     payload.update({k: per_trial(v, n) for k, v in result.extra.items()})
+    if n > 1:
+        payload["summary"] = summarize(result)
     payload["config"] = OmegaConf.to_container(cfg, resolve=True)
     payload["wall_s"] = result.wall_s
     return payload
 
 
-def write_results(cfg: DictConfig, result: RunResult, outdir: Path) -> Path:
-    """Write metrics, config and figure atomically to ``outdir``."""
-    with staged_directory(outdir) as stage:
-        write_json(stage / "metrics.json", metrics_payload(cfg, result))
-        (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-        windows = [(p.name, p.t_start_s, p.t_end_s) for p in protocol(cfg)]
-        mode = "learning" + (" with communication" if cfg.comm.enabled else "") if cfg.learn.enabled else "P control only"
-        plot_run(result.trace, windows, stage / "run.png", f"hydromj task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}")
-    return outdir.resolve()
+def summarize(result: RunResult) -> dict:
+    """Distribution over trials of every per-trial metric, plus event counts."""
+    out: dict = {
+        phase: {k: distribution(v) for k, v in values.items() if isinstance(v, np.ndarray)}
+        for phase, values in result.phases.items()
+    }
+    if "runaway" in result.extra:
+        runaway = np.asarray(result.extra["runaway"])
+        reinits = np.asarray(result.extra["reinits"])
+        out["runaways"] = int(runaway.sum())
+        out["runaway_rate"] = float(runaway.mean())
+        out["reinits_total"] = int(reinits.sum())
+        out["trials_with_reinits"] = int((reinits > 0).sum())
+    return out
+
+
+def write_results(cfg: DictConfig, result: RunResult, stage: Path) -> None:
+    """Write metrics, config, figure and checkpoint into the staging folder."""
+    write_json(stage / "metrics.json", metrics_payload(cfg, result))
+    (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    windows = [(p.name, p.t_start_s, p.t_end_s) for p in protocol(cfg)]
+    mode = "learning" + (" with communication" if cfg.comm.enabled else "") if cfg.learn.enabled else "P control only"
+    plot_run(result.trace, windows, stage / "run.png", f"hydromj task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}")
+    if result.weights is not None:
+        meta = {
+            "task": str(cfg.task.name),
+            "seed": int(cfg.seed),
+            "trials": int(cfg.trials),
+            "hidden_control": int(cfg.learn.hidden_control),
+            "hidden_estimator": int(cfg.learn.hidden_estimator),
+        }
+        save_checkpoint(stage / CHECKPOINT_NAME, result.weights, meta)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,23 +95,42 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
     try:
-        result = run(cfg)
+        with staged_directory(outdir) as stage:
+            observers = []
+            recorder = None
+            n_record = min(int(cfg.record.trials), int(cfg.trials))
+            if cfg.record.mcap and n_record > 0:
+                decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
+                recorder = McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=2, decimation=decimation)
+                observers.append(recorder)
+            try:
+                result = run(cfg, observers=observers)
+            finally:
+                if recorder is not None:
+                    recorder.close()
+            write_results(cfg, result, stage)
     except SimulationDiverged as exc:
         print(f"error: simulation diverged: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("interrupted; nothing written", file=sys.stderr)
         return 130
-    where = write_results(cfg, result, outdir)
-    baseline = result.phases["baseline"]
-    print(f"baseline rms F = {_fmt(baseline['rms_force_N'])} N, peak |F| = {_fmt(baseline['peak_abs_force_N'])} N")
-    print(f"results written to {where}")
+    _print_summary(cfg, result)
+    print(f"results written to {outdir.resolve()}")
     return 0
 
 
-def _fmt(values) -> str:
-    import numpy as np
+def _print_summary(cfg: DictConfig, result: RunResult) -> None:
+    for name, values in result.phases.items():
+        line = f"{name:>9} {values['t_start_s']:5.1f}-{values['t_end_s']:5.1f} s: rms F = {_fmt(values['rms_force_N'])} N, p-p F = {_fmt(values['p2p_force_N'])} N"
+        if "c1" in values:
+            line += f", c1 = {_fmt(values['c1'])}"
+        print(line)
+    if "runaway" in result.extra:
+        print(f"runaways: {int(np.sum(result.extra['runaway']))} of {cfg.trials}; safety ({cfg.learn.safety}) interventions: {int(np.sum(result.extra['reinits']))}")
 
+
+def _fmt(values) -> str:
     v = np.asarray(values)
     return f"{v.item():.3f}" if v.size == 1 else f"median {np.median(v):.3f}"
 

@@ -1,0 +1,366 @@
+"""Hydraulic kernel checked against closed-form orifice/force balances.
+
+Every expected value here is derived in this file from Table 1 of Karpenko,
+Sepehri and Anderson (2007) and the orifice law, never from an earlier run of
+the code under test.
+
+Notation (paper Eqs. 1-3): cap area A1, annulus area A2, supply Ps, return Pr,
+orifice coefficient c = Cv w sqrt(2 / rho), so a port with opening |xv| and
+pressure drop dp passes Q = c |xv| sqrt(dp).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from hydromj.hydraulics import servo
+from hydromj.hydraulics.parameters import RamParameters
+
+# Paper Table 1, typed in from the paper (not read from the package).
+TABLE1 = dict(
+    supply_pressure=6.9e6,
+    return_pressure=0.0,
+    piston_area=1.14e-3,
+    annulus_area=6.33e-4,
+    stroke=0.61,
+    line_volume=4.15e-5,
+    discharge_coefficient=0.6,
+    orifice_area_gradient=0.02075,
+    spool_gain=4.06e-5,
+    spool_natural_frequency=2 * math.pi * 150.0,
+    spool_damping_ratio=0.5,
+    fluid_density=847.0,
+    bulk_modulus=689e6,
+    proportional_gain=250.0,
+)
+MASS = 10.0  # kg, Table 1
+DAMPING = 350.0  # N s/m, Table 1
+
+P = RamParameters(**TABLE1)
+A1, A2 = P.piston_area, P.annulus_area
+PS, PR = P.supply_pressure, P.return_pressure
+C_ORIFICE = P.discharge_coefficient * P.orifice_area_gradient * math.sqrt(2.0 / P.fluid_density)
+
+
+def ssq(z):
+    """z |z|: inverse of the signed square root."""
+    return z * abs(z)
+
+
+def closed_form_steady_state(xv: float, b: float = DAMPING, load: float = 0.0) -> tuple[float, float, float]:
+    """Steady piston velocity and chamber pressures for a fixed spool opening.
+
+    Unknowns v, P1, P2; equations (steady chambers, steady rigid body):
+      Q1(P1, xv) = A1 v,  Q2(P2, xv) = A2 v,  A1 P1 - A2 P2 = b v - load.
+    The two flow equations give P1(v), P2(v) explicitly (inverting the signed
+    square root); the force residual is then strictly decreasing in v, so a
+    bisection over v finds the unique root.
+    """
+    k = C_ORIFICE * xv
+
+    def pressures(v):
+        if xv >= 0:  # supply -> cap, rod -> return
+            p1 = PS - ssq(A1 * v / k)
+            p2 = PR + ssq(A2 * v / k)
+        else:  # supply -> rod, cap -> return (k < 0)
+            p1 = PR + ssq(A1 * v / k)
+            p2 = PS - ssq(A2 * v / k)
+        return p1, p2
+
+    def residual(v):
+        p1, p2 = pressures(v)
+        return A1 * p1 - A2 * p2 - b * v + load
+
+    lo, hi = -5.0, 5.0  # m/s, far beyond anything the valve can deliver here
+    assert residual(lo) > 0 > residual(hi)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if residual(mid) > 0:
+            lo = mid
+        else:
+            hi = mid
+    v = 0.5 * (lo + hi)
+    return (v,) + pressures(v)
+
+
+def quadratic_velocity(xv: float, b: float = DAMPING) -> float:
+    """Same steady state from the quadratic (A1^3 + A2^3) v^2 / k^2 + b v = F_drive.
+
+    Used only to check the bisection above (the test's own arithmetic).
+    """
+    k2 = (C_ORIFICE * xv) ** 2
+    a = (A1**3 + A2**3) / k2
+    drive = A1 * PS - A2 * PR if xv > 0 else A2 * PS - A1 * PR
+    speed = (-b + math.sqrt(b * b + 4 * a * drive)) / (2 * a)
+    return math.copysign(speed, xv)
+
+
+def test_table1_defaults():
+    """RamParameters() defaults are the paper's Table 1."""
+    default = RamParameters()
+    for name, value in TABLE1.items():
+        assert_allclose(getattr(default, name), value, rtol=1e-12, err_msg=name)
+
+
+def test_closed_form_solver_agrees_with_quadratic():
+    for xv in (2.5e-5, 1e-4, -2.5e-5, -1e-4):
+        assert_allclose(closed_form_steady_state(xv)[0], quadratic_velocity(xv), rtol=1e-9)
+
+
+SPOOL_OPENINGS = [2.5e-5, 5e-5, 1e-4, 2e-4, -2.5e-5, -5e-5, -1e-4, -2e-4]
+
+
+def _integrate_fixed_spool(xv: float, duration: float = 0.3, dt: float = 1e-4):
+    """One ram, spool pinned at xv, hand-written rigid body m dv/dt = F - b v.
+
+    The spool is held by commanding u = xv / kv (the spool's own equilibrium)
+    and re-pinning (xv, vv) each step. Piston position and velocity are held
+    over each RK4 step (as in the package); the rigid body is advanced by
+    semi-implicit Euler with implicit damping, which leaves the steady state
+    (F = b v, Q1 = A1 v, Q2 = A2 v) exactly unchanged.
+    """
+    prm = P.packed()
+    work = np.empty((5, servo.N_STATE))
+    p1, p2 = P.balanced_pressures()
+    state = np.array([p1, p2, xv, 0.0])
+    y = 0.3 if xv > 0 else 0.45  # mid-stroke, room to travel either way
+    v = 0.0
+    u = xv / P.spool_gain
+    history = []
+    for _ in range(int(round(duration / dt))):
+        state[servo.XV] = xv
+        state[servo.VV] = 0.0
+        servo.rk4_ram_step(state, y, v, u, prm, dt, work)
+        force = A1 * state[servo.P1] - A2 * state[servo.P2]
+        v = (v + dt * force / MASS) / (1.0 + dt * DAMPING / MASS)
+        y += dt * v
+        history.append(v)
+    assert 0.0 < y < P.stroke
+    return np.array(history), state
+
+
+@pytest.mark.parametrize("xv", SPOOL_OPENINGS)
+def test_fixed_spool_steady_velocity_matches_closed_form(xv):
+    """Kernel + hand-written rigid body reach the closed-form steady state."""
+    history, state = _integrate_fixed_spool(xv)
+    v_expected, p1_expected, p2_expected = closed_form_steady_state(xv)
+    # Settled: the last 50 ms do not move.
+    assert_allclose(history[-500:], history[-1], rtol=1e-4)
+    assert_allclose(history[-1], v_expected, rtol=0.02)
+    assert np.sign(history[-1]) == np.sign(xv)
+    assert_allclose([state[servo.P1], state[servo.P2]], [p1_expected, p2_expected], atol=0.002 * PS)
+
+
+def test_extension_and_retraction_speeds_differ_as_closed_form_predicts():
+    """Same |xv|: the closed form says extension is FASTER (by ~sqrt(A1/A2)).
+
+    With no load and b -> 0 the steady state gives
+    v_ext^2 = k^2 A1 Ps / (A1^3 + A2^3) and v_ret^2 = k^2 A2 Ps / (A1^3 + A2^3),
+    so v_ext / |v_ret| = sqrt(A1 / A2) = 1.342 > 1 although A1 > A2 (the
+    pressure drops, not the flows, are what the valve fixes). This is also what
+    makes the baseline object force compressive on the mirrored rig.
+    """
+    for mag in (5e-5, 1e-4, 2e-4):
+        v_ext_cf = closed_form_steady_state(+mag)[0]
+        v_ret_cf = closed_form_steady_state(-mag)[0]
+        assert v_ext_cf > -v_ret_cf > 0
+        assert_allclose(v_ext_cf / -v_ret_cf, math.sqrt(A1 / A2), rtol=0.05)
+        v_ext = _integrate_fixed_spool(+mag)[0][-1]
+        v_ret = _integrate_fixed_spool(-mag)[0][-1]
+        assert v_ext > -v_ret > 0
+        assert_allclose(v_ext / -v_ret, v_ext_cf / -v_ret_cf, rtol=0.02)
+
+
+def test_ramp_tracking_in_mujoco_matches_closed_form():
+    """Through MuJoCo: constant-velocity references put the spool at a fixed opening.
+
+    A type-1 P loop following a ramp settles at constant error, so the spool
+    sits at a constant xv = kv Kp e while the piston moves at the ramp speed.
+    The object spring is made negligible (k = 1e-6 N/m) so each ram is
+    unloaded. Ram 1 is driven extending and ram 2 retracting (each in its own
+    stroke coordinate), at several speeds (one rig per speed). The steady
+    velocity MuJoCo reports must be the closed-form v(xv) of the settled xv.
+    """
+    from hydromj.simulator import RigSimulator
+
+    speeds = np.array([0.03, 0.06, 0.10, 0.14])  # m/s
+    n_rigs = len(speeds)
+    dt = 1e-3
+    sim = RigSimulator(
+        n_rigs, [P, P], object_stiffness=1e-6, object_free_length=0.12, timestep=dt
+    )
+    y0 = np.array([0.08, 0.52])  # ram 1 extends from 0.08, ram 2 retracts from 0.52
+    # Absolute rod ends of the shipped rig: x1 = y1, x2 = 0.60 - y2.
+    sim.reset(np.array([y0[0], 0.60 - y0[1]]))
+    n = 1500
+    t = np.arange(n) * dt
+    ref = np.empty((n, n_rigs, 2))
+    ref[:, :, 0] = y0[0] + speeds[None, :] * t[:, None]
+    ref[:, :, 1] = y0[1] - speeds[None, :] * t[:, None]
+    _, stroke = sim.step(ref)
+    assert (stroke > 0).all() and (stroke < P.stroke).all()
+    window = 200
+    v_sim = (stroke[-1] - stroke[-1 - window]) / (window * dt)  # (B, 2)
+    xv = sim.states[..., servo.XV]
+    assert (xv[:, 0] > 0).all() and (xv[:, 1] < 0).all()
+    v_cf = np.array([[closed_form_steady_state(x)[0] for x in row] for row in xv])
+    assert_allclose(v_sim, v_cf, rtol=0.02)
+    assert_allclose(v_sim[:, 0], speeds, rtol=0.01)
+    assert_allclose(v_sim[:, 1], -speeds, rtol=0.01)
+    # Retracting at the same speed needs the wider opening (slower direction).
+    assert (np.abs(xv[:, 1]) > xv[:, 0]).all()
+
+
+def test_static_balance_does_not_drift():
+    """Spool closed, A1 P1 = A2 P2, P1 + P2 = Ps: nothing moves for 2 s."""
+    from hydromj.simulator import RigSimulator
+
+    sim = RigSimulator(1, [P, P], object_stiffness=3000.0, object_free_length=0.12, timestep=1e-3)
+    x0 = np.array([0.24, 0.36])  # sine references at t = 0 (Eqs. 11-12)
+    sim.reset(x0)
+    p1 = PS * A2 / (A1 + A2)  # A1 P1 = A2 (Ps - P1)
+    assert_allclose(sim.states[0, :, servo.P1], p1, rtol=1e-12)
+    assert_allclose(sim.states[0, :, servo.P2], PS - p1, rtol=1e-12)
+    assert_allclose(sim.states[0, :, servo.XV], 0.0, atol=0)
+    y0 = np.array([0.24, 0.60 - 0.36])
+    ref = np.broadcast_to(y0, (2000, 1, 2))
+    force, stroke = sim.step(ref)
+    assert_allclose(stroke[:, 0, :] - y0, 0.0, atol=1e-9)
+    assert_allclose(sim.data.qpos[:2], y0, atol=1e-9)
+    assert_allclose(force, 0.0, atol=1e-6)
+    assert_allclose(sim.states[0, :, servo.P1], p1, rtol=1e-9)
+
+
+def test_static_balance_with_stretched_object_does_not_drift():
+    """Reset with the object stretched: the chambers hold the spring force."""
+    from hydromj.simulator import RigSimulator
+
+    k, l = 3000.0, 0.12
+    sim = RigSimulator(1, [P, P], object_stiffness=k, object_free_length=l, timestep=1e-3)
+    x0 = np.array([0.20, 0.40])
+    tension = k * (x0[1] - x0[0] - l)  # 240 N, pulls both rams towards the object
+    sim.reset(x0)
+    st = sim.states[0]
+    cyl = A1 * st[:, servo.P1] - A2 * st[:, servo.P2]
+    # Tension pulls each rod end along its own extension direction, so each
+    # cylinder must push back with -tension; P1 + P2 = Ps.
+    assert_allclose(cyl, -tension, rtol=1e-9)
+    assert_allclose(st[:, servo.P1] + st[:, servo.P2], PS, rtol=1e-12)
+    y0 = np.array([x0[0], 0.60 - x0[1]])
+    force, stroke = sim.step(np.broadcast_to(y0, (2000, 1, 2)))
+    assert_allclose(stroke[:, 0, :] - y0, 0.0, atol=1e-9)
+    assert_allclose(force, tension, rtol=1e-9)
+
+
+def test_signed_sqrt():
+    assert_allclose(servo.signed_sqrt(9.0), 3.0)
+    assert_allclose(servo.signed_sqrt(-4.0), -2.0)
+    assert servo.signed_sqrt(0.0) == 0.0
+
+
+@pytest.mark.parametrize("spool", [1e-4, -1e-4])
+def test_orifice_flow_reverses_instead_of_nan(spool):
+    """Pressures past Ps or below Pr reverse the port flows (signed sqrt)."""
+    prm = P.packed()
+    dp = 2.0e5
+    expected = C_ORIFICE * abs(spool) * math.sqrt(dp)
+    if spool > 0:
+        # Normal: supply -> cap (Q1 > 0), rod -> return (Q2 > 0).
+        q1n, q2n = servo.orifice_flows(PS - dp, PR + dp, spool, prm)
+        assert_allclose([q1n, q2n], [expected, expected], rtol=1e-12)
+        # Cap above supply and rod below return: both flows reverse.
+        q1, q2 = servo.orifice_flows(PS + dp, PR - dp, spool, prm)
+    else:
+        # Normal: cap -> return (Q1 < 0), supply -> rod (Q2 < 0).
+        q1n, q2n = servo.orifice_flows(PR + dp, PS - dp, spool, prm)
+        assert_allclose([q1n, q2n], [-expected, -expected], rtol=1e-12)
+        # Cap below return and rod above supply: both flows reverse.
+        q1, q2 = servo.orifice_flows(PR - dp, PS + dp, spool, prm)
+    assert np.isfinite([q1, q2]).all()
+    assert_allclose([q1, q2], [-q1n, -q2n], rtol=1e-12)
+    # The chamber derivatives stay finite too.
+    out = np.empty(4)
+    servo.ram_rhs(np.array([PS + dp, PR - dp, spool, 0.0]), 0.3, 0.0, 0.0, prm, out)
+    assert np.isfinite(out).all()
+
+
+def test_orifice_flow_zero_at_null_and_equal_pressure():
+    prm = P.packed()
+    assert servo.orifice_flows(3e6, 3e6, 0.0, prm) == (0.0, 0.0)
+    q1, q2 = servo.orifice_flows(PS, PR, 1e-4, prm)
+    assert_allclose([q1, q2], 0.0, atol=0)
+
+
+def _baseline(dt: float, seconds: float = 10.0):
+    from hydromj import config, runner
+
+    cfg = config.compose(["task=sine", "learn=false", f"task.baseline_s={seconds:g}", f"sim.dt={dt:g}"])
+    return runner.run(cfg, progress=False)
+
+
+@pytest.fixture(scope="module")
+def baseline_1ms():
+    return _baseline(1e-3)
+
+
+def test_step_halving_converges(baseline_1ms):
+    """Baseline rms force at 1 ms vs 0.5 ms differs by < 0.5 % relative."""
+    half = _baseline(5e-4)
+    rms_1 = baseline_1ms.phases["baseline"]["rms_force_N"]
+    rms_h = half.phases["baseline"]["rms_force_N"]
+    assert_allclose(rms_1, rms_h, rtol=0.005)
+    assert_allclose(
+        baseline_1ms.phases["baseline"]["peak_abs_force_N"], half.phases["baseline"]["peak_abs_force_N"], rtol=0.005
+    )
+
+
+def test_baseline_force_matches_paper_and_quasi_static_prediction(baseline_1ms):
+    """The P-only object force: sign, size, shape, from the valve closed form.
+
+    Quasi-static reasoning: a ram following a reference of speed |v| lags by
+    e = xv(|v|) / (kv Kp), where xv(|v|) inverts the steady state above
+    (extension or retraction). Moving right, ram 1 extends and ram 2 retracts;
+    F = k (x2 - x1 - l) = k sign(v) (e1 - e2) is then always <= 0 (retraction
+    lags more) with a rectified-cosine shape. The servo loop's own first-order
+    lag (omega tau ~ 0.12-0.16) trims the difference of lags by a few percent,
+    so the simulation must sit slightly below the quasi-static numbers.
+    Paper / MODELLING.md: peak ~ 25 N ("nearly 25 N"), rms 16.9 N over 0-10 s.
+    """
+    k_obj = 3000.0
+    kvkp = P.spool_gain * P.proportional_gain
+
+    def lag(speed, extending):
+        drive = (A1 * PS - A2 * PR) if extending else (A2 * PS - A1 * PR)
+        k = speed * np.sqrt((A1**3 + A2**3) / (drive - DAMPING * speed))
+        return k / C_ORIFICE / kvkp
+
+    w = 2 * np.pi * 0.25
+    t = np.arange(0, 10.0, 1e-3)
+    v = 0.2 * w * np.cos(w * t)
+    s = np.abs(v)
+    e1 = np.where(v >= 0, lag(s, True), lag(s, False))
+    e2 = np.where(v >= 0, lag(s, False), lag(s, True))
+    f_pred = k_obj * np.sign(v) * (e1 - e2)
+    assert f_pred.max() <= 0
+
+    trace = baseline_1ms.trace
+    f_sim = trace["force"][:, 0]
+    assert_allclose(trace["t"], t, atol=1e-9)
+    settled = t >= 2.0  # skip the start-up transient (starts at rest at full speed)
+    peak_pred, peak_sim = np.abs(f_pred).max(), np.abs(f_sim[settled]).max()
+    rms_pred = np.sqrt(np.mean(f_pred[settled] ** 2))
+    rms_sim = np.sqrt(np.mean(f_sim[settled] ** 2))
+    assert f_sim.max() <= 1e-6  # always compressive
+    assert peak_sim <= peak_pred and rms_sim <= rms_pred
+    assert_allclose(peak_sim, peak_pred, rtol=0.05)
+    assert_allclose(rms_sim, rms_pred, rtol=0.05)
+    # Shape: the force tracks the rectified-cosine prediction sample by sample.
+    assert np.corrcoef(f_sim[settled], f_pred[settled])[0, 1] > 0.95
+    # Paper numbers over the whole 0-10 s baseline.
+    phase = baseline_1ms.phases["baseline"]
+    assert_allclose(phase["rms_force_N"], 16.9, rtol=0.02)
+    assert_allclose(phase["peak_abs_force_N"], 24.5, rtol=0.03)
