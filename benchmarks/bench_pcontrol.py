@@ -247,7 +247,14 @@ def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> 
     row["realtime_factor"] = seconds / run_loop
 
     if breakdown:
-        wall, probe = _timed_run(cfg, timed_steps=True)
+        best = None
+        for _ in range(repeat):
+            wall, probe = _timed_run(cfg, timed_steps=True)
+            if best is None or wall - probe.build_s < best[0] - best[1].build_s:
+                best = (wall, probe)
+            del probe
+        wall, probe = best
+        del best
         loop = wall - probe.build_s
         row["breakdown"] = {
             "run_loop_s": loop,

@@ -64,3 +64,32 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_reward_shapes(path: Path, max_force: float = 100.0) -> None:
+    """Write a PNG of every reinforcement shape r(|F|) of ``reward.REWARD_SHAPES`` (Fig. 4)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hydromj.agents.reward import REWARD_SHAPES, reward
+
+    f = np.linspace(0.0, 1.1 * max_force, 1101)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    for name in REWARD_SHAPES:
+        r = reward(f, shape=name, max_force=max_force)
+        label = name + (" (default)" if name == "sqrt" else "")
+        axes[0].plot(f, r, label=label)
+        axes[1].plot(f, r, label=label)
+    axes[0].set_xlabel("|F| [N]")
+    axes[0].set_ylabel("reinforcement r")
+    axes[0].set_title(f"r(|F|), F_max = {max_force:g} N")
+    axes[1].set_xlim(0, 0.15 * max_force)
+    axes[1].set_xlabel("|F| [N]")
+    axes[1].set_title("near zero")
+    axes[0].legend()
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

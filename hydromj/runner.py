@@ -89,25 +89,30 @@ class TraceRecorder:
     def __init__(self, rigs: tuple[int, ...] = (0,)) -> None:
         self.rigs = list(rigs)
         self._chunks: dict[str, list[np.ndarray]] = {}
+        self._lengths: list[int] = []
 
     def on_period(self, record: PeriodRecord) -> None:
         """Append this period's samples."""
-        n = record.t.shape[0]
         rows = {
             "t": record.t,
             "force": record.force[:, self.rigs],
             "position": record.position[:, self.rigs],
-            "reference": np.broadcast_to(record.reference[:, None, :], (n, len(self.rigs), record.reference.shape[1])),
-            "correction": np.broadcast_to(record.correction[self.rigs], (n,) + record.correction[self.rigs].shape),
+            "reference": record.reference,
+            "correction": record.correction[None, self.rigs],  # one row per period
         }
         for key, value in rows.items():
-            self._chunks.setdefault(key, []).append(np.array(value))
+            self._chunks.setdefault(key, []).append(value)
+        self._lengths.append(record.t.shape[0])
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Concatenated traces: ``t (T,)``, ``force (T, R)``, others ``(T, R, N)``."""
+        if not self._lengths:
+            return {}
         out = {k: np.concatenate(v) for k, v in self._chunks.items()}
-        if "position" in out:
-            out["tracking_error"] = out["reference"] - out["position"]
+        out["correction"] = np.repeat(out["correction"], self._lengths, axis=0)
+        n_traced = len(self.rigs)
+        out["reference"] = np.repeat(out["reference"][:, None, :], n_traced, axis=1)
+        out["tracking_error"] = out["reference"] - out["position"]
         return out
 
 
@@ -171,7 +176,7 @@ def run(cfg: DictConfig, *, observers: list[Observer] | None = None, progress: b
     k0 = 0  # index of the first physics step of the period
     for phase in phases:
         n_periods = int(round((phase.t_end_s - phase.t_start_s) / (n_sub * dt)))
-        if learner is not None and phase.updates and learner.safety is None:
+        if learner is not None and phase.corrections and learner.safety is None:
             learner.start(stats["baseline"].summary(False)["peak_abs_force_N"])
         for _ in range(n_periods):
             previous_reading = reading

@@ -4,7 +4,8 @@ One physics step, for every ram of every rig:
 
 1. read the piston position y and velocity v from MuJoCo;
 2. advance the spool and chamber states over the step by RK4 with y, v and the
-   P-control command u = K_p (y_ref - y) held (``hydraulics.servo``);
+   P-control command u = K_p (y_ref - y) held (``hydraulics.servo``)
+   (saturated at the amplifier's +/- max_command);
 3. write the end-of-step cylinder force A_1 P_1 - A_2 P_2 into the ram's motor;
 4. ``mj_step``: MuJoCo integrates the rams and the object spring, and samples the
    load cell at the start of the step.
@@ -51,15 +52,14 @@ def _run_steps(
     out_stroke: np.ndarray,
 ) -> None:
     n_steps, n_rigs, n_rams = stroke_references.shape
-    work = np.empty((5, servo.N_STATE))
     for k in range(n_steps):
         for b in range(n_rigs):
             for r in range(n_rams):
                 prm = params[b, r]
                 y = qpos[qpos_adr[b, r]]
                 out_stroke[k, b, r] = y
-                u = prm[servo.KP] * (stroke_references[k, b, r] - y)
-                servo.rk4_ram_step(states[b, r], y, qvel[dof_adr[b, r]], u, prm, dt, work)
+                u = servo.servo_command(stroke_references[k, b, r], y, prm)
+                servo.rk4_ram_step(states[b, r], y, qvel[dof_adr[b, r]], u, prm, dt)
                 ctrl[cylinder_id[b, r]] = servo.piston_force(states[b, r], prm)
         _mj_step(model_ptr, data_ptr)
         for b in range(n_rigs):

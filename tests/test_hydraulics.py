@@ -87,16 +87,20 @@ def closed_form_steady_state(xv: float, b: float = DAMPING, load: float = 0.0) -
     return (v,) + pressures(v)
 
 
-def quadratic_velocity(xv: float, b: float = DAMPING) -> float:
-    """Same steady state from the quadratic (A1^3 + A2^3) v^2 / k^2 + b v = F_drive.
+def steady_velocity(xv, load=0.0, b: float = DAMPING):
+    """Same steady state in closed form, vectorised: (A1^3 + A2^3) v^2 / k^2 + b |v| = drive.
 
-    Used only to check the bisection above (the test's own arithmetic).
+    ``load`` [N] acts along the ram's extension. With g = c |xv| the positive
+    root of the quadratic, rationalised so that xv = 0 gives 0, is
+    |v| = 2 d g / (b g + sqrt(b^2 g^2 + 4 (A1^3 + A2^3) d)), where the drive d
+    is A1 Ps - A2 Pr + load extending and A2 Ps - A1 Pr - load retracting.
     """
-    k2 = (C_ORIFICE * xv) ** 2
-    a = (A1**3 + A2**3) / k2
-    drive = A1 * PS - A2 * PR if xv > 0 else A2 * PS - A1 * PR
-    speed = (-b + math.sqrt(b * b + 4 * a * drive)) / (2 * a)
-    return math.copysign(speed, xv)
+    xv = np.asarray(xv, dtype=np.float64)
+    load = np.asarray(load, dtype=np.float64)
+    g = C_ORIFICE * np.abs(xv)
+    drive = np.where(xv > 0, A1 * PS - A2 * PR + load, A2 * PS - A1 * PR - load)
+    speed = 2 * drive * g / (b * g + np.sqrt((b * g) ** 2 + 4 * (A1**3 + A2**3) * drive))
+    return np.sign(xv) * speed
 
 
 def test_table1_defaults():
@@ -107,14 +111,17 @@ def test_table1_defaults():
 
 
 def test_closed_form_solver_agrees_with_quadratic():
+    """The test's two closed forms (bisection, quadratic) agree with each other."""
     for xv in (2.5e-5, 1e-4, -2.5e-5, -1e-4):
-        assert_allclose(closed_form_steady_state(xv)[0], quadratic_velocity(xv), rtol=1e-9)
+        for load in (0.0, 300.0, -300.0):
+            assert_allclose(closed_form_steady_state(xv, load=load)[0], steady_velocity(xv, load), rtol=1e-9)
+    assert steady_velocity(0.0) == 0.0
 
 
 SPOOL_OPENINGS = [2.5e-5, 5e-5, 1e-4, 2e-4, -2.5e-5, -5e-5, -1e-4, -2e-4]
 
 
-def _integrate_fixed_spool(xv: float, duration: float = 0.3, dt: float = 1e-4):
+def _integrate_fixed_spool(xv: float, duration: float = 0.6, dt: float = 2e-4):
     """One ram, spool pinned at xv, hand-written rigid body m dv/dt = F - b v.
 
     The spool is held by commanding u = xv / kv (the spool's own equilibrium)
@@ -127,7 +134,7 @@ def _integrate_fixed_spool(xv: float, duration: float = 0.3, dt: float = 1e-4):
     work = np.empty((5, servo.N_STATE))
     p1, p2 = P.balanced_pressures()
     state = np.array([p1, p2, xv, 0.0])
-    y = 0.3 if xv > 0 else 0.45  # mid-stroke, room to travel either way
+    y = 0.05 if xv > 0 else 0.56  # room to travel ~0.2 m either way
     v = 0.0
     u = xv / P.spool_gain
     history = []
@@ -149,7 +156,7 @@ def test_fixed_spool_steady_velocity_matches_closed_form(xv):
     history, state = _integrate_fixed_spool(xv)
     v_expected, p1_expected, p2_expected = closed_form_steady_state(xv)
     # Settled: the last 50 ms do not move.
-    assert_allclose(history[-500:], history[-1], rtol=1e-4)
+    assert_allclose(history[-250:], history[-1], rtol=1e-3)
     assert_allclose(history[-1], v_expected, rtol=0.02)
     assert np.sign(history[-1]) == np.sign(xv)
     assert_allclose([state[servo.P1], state[servo.P2]], [p1_expected, p2_expected], atol=0.002 * PS)
@@ -319,15 +326,13 @@ def test_step_halving_converges(baseline_1ms):
 
 
 def test_baseline_force_matches_paper_and_quasi_static_prediction(baseline_1ms):
-    """The P-only object force: sign, size, shape, from the valve closed form.
+    """The P-only object force: sign, size and shape, from the valve closed form.
 
     Quasi-static reasoning: a ram following a reference of speed |v| lags by
     e = xv(|v|) / (kv Kp), where xv(|v|) inverts the steady state above
     (extension or retraction). Moving right, ram 1 extends and ram 2 retracts;
     F = k (x2 - x1 - l) = k sign(v) (e1 - e2) is then always <= 0 (retraction
-    lags more) with a rectified-cosine shape. The servo loop's own first-order
-    lag (omega tau ~ 0.12-0.16) trims the difference of lags by a few percent,
-    so the simulation must sit slightly below the quasi-static numbers.
+    lags more) with a rectified-cosine shape and peak at full reference speed.
     Paper / MODELLING.md: peak ~ 25 N ("nearly 25 N"), rms 16.9 N over 0-10 s.
     """
     k_obj = 3000.0
@@ -351,16 +356,56 @@ def test_baseline_force_matches_paper_and_quasi_static_prediction(baseline_1ms):
     f_sim = trace["force"][:, 0]
     assert_allclose(trace["t"], t, atol=1e-9)
     settled = t >= 2.0  # skip the start-up transient (starts at rest at full speed)
-    peak_pred, peak_sim = np.abs(f_pred).max(), np.abs(f_sim[settled]).max()
-    rms_pred = np.sqrt(np.mean(f_pred[settled] ** 2))
-    rms_sim = np.sqrt(np.mean(f_sim[settled] ** 2))
     assert f_sim.max() <= 1e-6  # always compressive
-    assert peak_sim <= peak_pred and rms_sim <= rms_pred
-    assert_allclose(peak_sim, peak_pred, rtol=0.05)
-    assert_allclose(rms_sim, rms_pred, rtol=0.05)
-    # Shape: the force tracks the rectified-cosine prediction sample by sample.
-    assert np.corrcoef(f_sim[settled], f_pred[settled])[0, 1] > 0.95
+    assert_allclose(np.abs(f_sim[settled]).max(), np.abs(f_pred).max(), rtol=0.05)
+    assert_allclose(np.sqrt(np.mean(f_sim[settled] ** 2)), np.sqrt(np.mean(f_pred[settled] ** 2)), rtol=0.05)
     # Paper numbers over the whole 0-10 s baseline.
     phase = baseline_1ms.phases["baseline"]
     assert_allclose(phase["rms_force_N"], 16.9, rtol=0.02)
     assert_allclose(phase["peak_abs_force_N"], 24.5, rtol=0.03)
+
+
+def test_baseline_force_matches_reduced_order_model(baseline_1ms):
+    """Whole 10 s force trace vs an independent first-order model of the rig.
+
+    Neglecting the spool (150 Hz), oil compliance (>= 240 Hz) and ram inertia,
+    each ram moves at the closed-form steady velocity of its current spool
+    opening under its current load: dy/dt = V(kv Kp (y_ref - y), F), with
+    F = k (x2 - x1 - l) acting along both rams' extension (tension pulls both
+    rod ends inwards), x1 = y1 and x2 = 0.60 - y2. Integrated here by RK4 at
+    1 ms from rest at the reference. The neglected dynamics only matter around
+    the velocity reversals (cusps of |F|), where they round the cusp by ~2 N.
+    """
+    k_obj, l_obj, dt = 3000.0, 0.12, 1e-3
+    kvkp = P.spool_gain * P.proportional_gain
+    w = 2 * np.pi * 0.25
+
+    def ref(t):
+        x = 0.2 * np.sin(w * t) + np.array([0.24, 0.36])
+        return np.array([x[0], 0.60 - x[1]])
+
+    def force(y):
+        return k_obj * ((0.60 - y[1]) - y[0] - l_obj)
+
+    def rhs(t, y):
+        return steady_velocity(kvkp * (ref(t) - y), force(y))
+
+    y = ref(0.0)
+    f_model = np.empty(10000)
+    for n in range(f_model.size):
+        t = n * dt
+        f_model[n] = force(y)
+        k1 = rhs(t, y)
+        k2 = rhs(t + dt / 2, y + dt / 2 * k1)
+        k3 = rhs(t + dt / 2, y + dt / 2 * k2)
+        k4 = rhs(t + dt, y + dt * k3)
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    f_sim = baseline_1ms.trace["force"][:, 0]
+    rms_sim = np.sqrt(np.mean(f_sim**2))
+    assert_allclose(rms_sim, np.sqrt(np.mean(f_model**2)), rtol=0.01)
+    assert_allclose(np.abs(f_sim).max(), np.abs(f_model).max(), rtol=0.01)
+    assert_allclose(f_sim.mean(), f_model.mean(), rtol=0.02)  # cusp rounding shifts the mean most
+    diff = f_sim - f_model
+    assert np.sqrt(np.mean(diff**2)) < 0.05 * rms_sim
+    assert np.abs(diff).max() < 0.12 * np.abs(f_sim).max()

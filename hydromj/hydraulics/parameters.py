@@ -29,6 +29,7 @@ PACKED_FIELDS: tuple[str, ...] = (
     "fluid_density",
     "bulk_modulus",
     "proportional_gain",
+    "max_command",
 )
 N_PACKED = len(PACKED_FIELDS)
 
@@ -71,6 +72,12 @@ class RamParameters:
     """beta [Pa]: Table 1, 689 MPa."""
     proportional_gain: float = 250.0
     """K_p [V/m] of the position loop u = K_p (x_ref - x), Eq. 1g: Table 1."""
+    max_command: float = 10.0
+    """|u| limit [V] of the servo amplifier. Not in Table 1: +/-10 V is the rated
+    input of industrial servovalves (e.g. the Moog D765 of Sec. 5.1). The P-only
+    sine baseline peaks at 8 V, so the limit only acts when a reference runs far
+    from the ram (a runaway learner), where it keeps the valve opening, and so
+    the explicit integration, bounded."""
 
     def validate(self, prefix: str = "hydraulics") -> None:
         """Raise ``ValueError`` naming the first non-physical value."""
@@ -145,4 +152,4 @@ def pack(parameters: Sequence[RamParameters], n_rigs: int) -> np.ndarray:
       Array ``(B, N, N_PACKED)`` for the compiled kernel.
     """
     row = np.stack([p.packed() for p in parameters])
-    return np.ascontiguousarray(np.broadcast_to(row, (n_rigs,) + row.shape))
+    return np.array(np.broadcast_to(row, (n_rigs,) + row.shape))  # a writable copy

@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 # Indices into a packed parameter row (see parameters.PACKED_FIELDS).
-PS, PR, A1, A2, STROKE, VLINE, CV, W, KV, WV, ZV, RHO, BETA, KP = range(14)
+PS, PR, A1, A2, STROKE, VLINE, CV, W, KV, WV, ZV, RHO, BETA, KP, UMAX = range(15)
 # Indices into a ram state row.
 P1, P2, XV, VV = range(4)
 N_STATE = 4
@@ -42,14 +42,27 @@ def orifice_flows(p1: float, p2: float, spool: float, prm: np.ndarray) -> tuple:
     (supply to cap, rod to return); for spool < 0 the ports swap and both
     flows change sign.
     """
-    k = prm[CV] * prm[W] * spool * math.sqrt(2.0 / prm[RHO])
+    return _flows(p1, p2, spool, prm[CV] * prm[W] * math.sqrt(2.0 / prm[RHO]), prm[PS], prm[PR])
+
+
+@_jit
+def _flows(p1: float, p2: float, spool: float, flow_gain: float, ps: float, pr: float) -> tuple:
+    k = flow_gain * spool
     if spool >= 0.0:
-        q1 = k * signed_sqrt(prm[PS] - p1)
-        q2 = k * signed_sqrt(p2 - prm[PR])
-    else:
-        q1 = k * signed_sqrt(p1 - prm[PR])
-        q2 = k * signed_sqrt(prm[PS] - p2)
-    return q1, q2
+        return k * signed_sqrt(ps - p1), k * signed_sqrt(p2 - pr)
+    return k * signed_sqrt(p1 - pr), k * signed_sqrt(ps - p2)
+
+
+@_jit
+def _derivatives(p1, p2, xv, vv, flow_gain, ps, pr, cap_flow, rod_flow, cap_stiffness, rod_stiffness, wv2, damping, drive):
+    # Eqs. 1c-1f with everything that is constant over a step precomputed.
+    q1, q2 = _flows(p1, p2, xv, flow_gain, ps, pr)
+    return (
+        cap_stiffness * (q1 - cap_flow),
+        rod_stiffness * (rod_flow - q2),
+        vv,
+        drive - wv2 * xv - damping * vv,
+    )
 
 
 @_jit
@@ -66,44 +79,57 @@ def ram_rhs(
       prm: packed parameter row.
       out: ``(4,)`` written with the derivative.
     """
-    q1, q2 = orifice_flows(state[P1], state[P2], state[XV], prm)
-    v1 = prm[A1] * y + prm[VLINE]
-    v2 = prm[A2] * (prm[STROKE] - y) + prm[VLINE]
-    out[P1] = prm[BETA] / v1 * (q1 - prm[A1] * v)
-    out[P2] = prm[BETA] / v2 * (-q2 + prm[A2] * v)
-    wv = prm[WV]
-    out[XV] = state[VV]
-    out[VV] = -wv * wv * state[XV] - 2.0 * prm[ZV] * wv * state[VV] + prm[KV] * wv * wv * u
+    c = _step_constants(y, v, u, prm)
+    d = _derivatives(state[P1], state[P2], state[XV], state[VV], *c)
+    for i in range(N_STATE):
+        out[i] = d[i]
 
 
 @_jit
-def rk4_ram_step(
-    state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, dt: float, work: np.ndarray
-) -> None:
-    """Advance one ram's state in place by ``dt`` [s] with y, v, u held.
+def _step_constants(y: float, v: float, u: float, prm: np.ndarray) -> tuple:
+    wv = prm[WV]
+    return (
+        prm[CV] * prm[W] * math.sqrt(2.0 / prm[RHO]),  # orifice flow per (spool * sqrt(Pa))
+        prm[PS],
+        prm[PR],
+        prm[A1] * v,  # flow swept by the piston, cap side
+        prm[A2] * v,  # rod side
+        prm[BETA] / (prm[A1] * y + prm[VLINE]),  # oil stiffness of the cap chamber
+        prm[BETA] / (prm[A2] * (prm[STROKE] - y) + prm[VLINE]),  # rod chamber
+        wv * wv,
+        2.0 * prm[ZV] * wv,
+        prm[KV] * wv * wv * u,
+    )
 
-    Args:
-      work: scratch ``(5, 4)`` array.
-    """
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    ram_rhs(state, y, v, u, prm, k1)
-    for i in range(N_STATE):
-        tmp[i] = state[i] + 0.5 * dt * k1[i]
-    ram_rhs(tmp, y, v, u, prm, k2)
-    for i in range(N_STATE):
-        tmp[i] = state[i] + 0.5 * dt * k2[i]
-    ram_rhs(tmp, y, v, u, prm, k3)
-    for i in range(N_STATE):
-        tmp[i] = state[i] + dt * k3[i]
-    ram_rhs(tmp, y, v, u, prm, k4)
-    for i in range(N_STATE):
-        state[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+@_jit
+def rk4_ram_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, dt: float) -> None:
+    """Advance one ram's state in place by ``dt`` [s] with y, v, u held (RK4)."""
+    c = _step_constants(y, v, u, prm)
+    p1, p2, xv, vv = state[P1], state[P2], state[XV], state[VV]
+    h = 0.5 * dt
+    a = _derivatives(p1, p2, xv, vv, *c)
+    b = _derivatives(p1 + h * a[0], p2 + h * a[1], xv + h * a[2], vv + h * a[3], *c)
+    e = _derivatives(p1 + h * b[0], p2 + h * b[1], xv + h * b[2], vv + h * b[3], *c)
+    f = _derivatives(p1 + dt * e[0], p2 + dt * e[1], xv + dt * e[2], vv + dt * e[3], *c)
+    w = dt / 6.0
+    state[P1] = p1 + w * (a[0] + 2.0 * b[0] + 2.0 * e[0] + f[0])
+    state[P2] = p2 + w * (a[1] + 2.0 * b[1] + 2.0 * e[1] + f[1])
+    state[XV] = xv + w * (a[2] + 2.0 * b[2] + 2.0 * e[2] + f[2])
+    state[VV] = vv + w * (a[3] + 2.0 * b[3] + 2.0 * e[3] + f[3])
 
 
 @_jit
 def piston_force(state: np.ndarray, prm: np.ndarray) -> float:
     """Hydraulic force A_1 P_1 - A_2 P_2 [N] along the ram's extension."""
     return prm[A1] * state[P1] - prm[A2] * state[P2]
+
+
+@_jit
+def servo_command(reference: float, y: float, prm: np.ndarray) -> float:
+    """P control u = K_p (y_ref - y) [V] (Eq. 1g), saturated at +/- max_command."""
+    u = prm[KP] * (reference - y)
+    return min(max(u, -prm[UMAX]), prm[UMAX])
 
 
 @_jit
@@ -123,16 +149,15 @@ def advance_rams(
       positions: ``(B, N)`` own-stroke piston positions y [m].
       velocities: ``(B, N)`` dy/dt [m/s].
       references: ``(B, N)`` own-stroke position references [m].
-      params: ``(B, N, 14)`` packed parameters.
+      params: ``(B, N, N_PACKED)`` packed parameters.
       dt: step [s].
       forces: ``(B, N)`` written with A_1 P_1 - A_2 P_2 [N] at the end of the step.
     """
-    work = np.empty((5, N_STATE))
     n_rigs, n_rams = positions.shape
     for b in range(n_rigs):
         for r in range(n_rams):
             prm = params[b, r]
             y = positions[b, r]
-            u = prm[KP] * (references[b, r] - y)
-            rk4_ram_step(states[b, r], y, velocities[b, r], u, prm, dt, work)
+            u = servo_command(references[b, r], y, prm)
+            rk4_ram_step(states[b, r], y, velocities[b, r], u, prm, dt)
             forces[b, r] = piston_force(states[b, r], prm)

@@ -1,0 +1,199 @@
+"""``python -m hydromj.train`` as a user runs it: subprocesses, outputs, errors.
+
+Each command runs with a temporary directory as cwd, so nothing depends on
+being started from the repository root; the source tree is put on PYTHONPATH
+(except for the installed-package test, which must not see it).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PHASE_KEYS = {"t_start_s", "t_end_s", "rms_force_N", "peak_abs_force_N", "p2p_force_N", "mean_force_N"}
+
+
+def _env(pythonpath: str) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = pythonpath
+    env["MPLBACKEND"] = "Agg"
+    env.pop("PYTHONSTARTUP", None)
+    return env
+
+
+def _train(args, cwd, pythonpath=str(REPO), timeout=120, wait=True):
+    cmd = [sys.executable, "-m", "hydromj.train", *args]
+    proc = subprocess.Popen(
+        cmd, cwd=cwd, env=_env(pythonpath), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    if not wait:
+        return proc
+    out, err = proc.communicate(timeout=timeout)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def _check_outputs(outdir: Path, stdout: str, n_trials: int, seconds: float) -> dict:
+    assert outdir.is_dir()
+    assert str(outdir.resolve()) in stdout
+    for name in ("metrics.json", "run.png", "config.yaml"):
+        assert (outdir / name).is_file() and (outdir / name).stat().st_size > 0, name
+    assert (outdir / "run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    metrics = json.loads((outdir / "metrics.json").read_text())
+    assert {"phases", "config", "wall_s"} <= set(metrics)
+    assert metrics["wall_s"] > 0
+    assert set(metrics["phases"]) == {"baseline"}  # learn=false
+    base = metrics["phases"]["baseline"]
+    assert PHASE_KEYS <= set(base)
+    assert base["t_start_s"] == 0.0 and base["t_end_s"] == seconds
+    assert metrics["config"]["task"]["baseline_s"] == seconds
+    assert metrics["config"]["trials"] == n_trials
+    values = {}
+    for key in set(base) - {"t_start_s", "t_end_s"}:  # every per-trial value
+        v = base[key]
+        if n_trials == 1:
+            assert isinstance(v, float), key
+            v = [v]
+        else:
+            assert isinstance(v, list) and len(v) == n_trials, key
+        values[key] = v
+    for i in range(n_trials):
+        rms, peak = values["rms_force_N"][i], values["peak_abs_force_N"][i]
+        mean, p2p = values["mean_force_N"][i], values["p2p_force_N"][i]
+        # Invariants of any force signal, and the baseline is compressive.
+        assert abs(mean) <= rms <= peak
+        assert 0 < p2p <= 2 * peak
+        assert mean < 0
+        assert 5.0 < peak < 40.0
+    return values
+
+
+def test_cli_smoke_single_trial(tmp_path):
+    outdir = tmp_path / "out"
+    res = _train(["task=sine", "learn=false", "task.baseline_s=2", f"outdir={outdir}"], cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "Traceback" not in res.stderr
+    _check_outputs(outdir, res.stdout, 1, 2.0)
+    # Nothing else was written in the cwd (no stray outputs/ or logs).
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_cli_smoke_three_trials(tmp_path):
+    outdir = tmp_path / "out3"
+    res = _train(["task=sine", "learn=false", "task.baseline_s=2", "trials=3", f"outdir={outdir}"], cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    values = _check_outputs(outdir, res.stdout, 3, 2.0)
+    # P control only and identical rigs: the three trials are the same run.
+    for key, v in values.items():
+        assert v[1] == pytest.approx(v[0], rel=1e-12) and v[2] == pytest.approx(v[0], rel=1e-12), key
+
+
+BAD_INPUTS = {
+    "task=nope": "task",
+    "comm=maybe": "comm",
+    "object.stiffness=-1": "object.stiffness",
+    "object.stiffness=0": "object.stiffness",
+    "sim.dt=0.003": "sim.dt",
+    "sim.dt=0.005": "sim.dt",
+    "task.amplitude=0.5": "task.amplitude",
+    "control.kp=0": "control.kp",
+    "control.kp=-3": "control.kp",
+}
+
+
+@pytest.fixture(scope="module")
+def bad_runs(tmp_path_factory):
+    """All bad-input commands, a few at a time (they only fail fast)."""
+    root = tmp_path_factory.mktemp("bad")
+    width = max(2, os.cpu_count() or 2)
+    pending = list(enumerate(BAD_INPUTS))
+    running, results = {}, {}
+    while pending or running:
+        while pending and len(running) < width:
+            i, arg = pending.pop(0)
+            cwd = root / f"case{i}"
+            cwd.mkdir()
+            outdir = cwd / "out"
+            args = ["learn=false", "task.baseline_s=1", arg, f"outdir={outdir}"]
+            running[arg] = (cwd, outdir, _train(args, cwd, wait=False))
+        arg = next(iter(running))
+        cwd, outdir, proc = running.pop(arg)
+        out, err = proc.communicate(timeout=120)
+        results[arg] = (cwd, outdir, proc.returncode, out, err)
+    return results
+
+
+@pytest.mark.parametrize("arg", list(BAD_INPUTS))
+def test_cli_bad_input_one_line_error(bad_runs, arg):
+    cwd, outdir, rc, out, err = bad_runs[arg]
+    key = BAD_INPUTS[arg]
+    assert rc != 0
+    assert "Traceback" not in err and "Traceback" not in out
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].strip(), err
+    assert key in lines[0]
+    assert not outdir.exists()
+    assert list(cwd.iterdir()) == []  # no partial/staged folder either
+
+
+# ------------------------------------------------------------ installed package
+
+
+def _copy_source(dest: Path) -> Path:
+    ignore = shutil.ignore_patterns(
+        ".venv", "build", "dist", "*.egg-info", "__pycache__", ".git", "tests", "outputs", "runs",
+        ".pytest_cache", "MUJOCO_LOG.TXT", "*.pyc",
+    )
+    shutil.copytree(REPO, dest, ignore=ignore)
+    return dest
+
+
+@pytest.fixture(scope="session")
+def installed_site(tmp_path_factory):
+    """``pip install --no-deps --no-build-isolation <copy of repo> --target site``.
+
+    The repo is copied first so the build writes no build/ or egg-info into
+    the working tree.
+    """
+    if importlib.util.find_spec("pip") is None:
+        pytest.skip("pip is not available in this interpreter")
+    if importlib.util.find_spec("setuptools") is None:
+        pytest.skip("setuptools (the build backend) is not installed; --no-build-isolation needs it")
+    root = tmp_path_factory.mktemp("install")
+    src = _copy_source(root / "src")
+    site = root / "site"
+    res = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--no-index",
+         "--disable-pip-version-check", "--quiet", "--target", str(site), str(src)],
+        cwd=root, capture_output=True, text=True, timeout=300, env=_env(""),
+    )
+    assert res.returncode == 0, res.stdout + res.stderr
+    return site
+
+
+def test_installed_package_runs_from_another_cwd(installed_site, tmp_path):
+    site = installed_site.resolve()
+    cwd = tmp_path / "elsewhere"
+    cwd.mkdir()
+    probe = subprocess.run(
+        [sys.executable, "-c",
+         "import hydromj, hydromj.paths as p; print(hydromj.__file__); print(p.rig_xml()); print(p.tasks_dir())"],
+        cwd=cwd, env=_env(str(site)), capture_output=True, text=True, timeout=60,
+    )
+    assert probe.returncode == 0, probe.stderr
+    for line in probe.stdout.split():
+        path = Path(line).resolve()
+        assert path.exists() and site in path.parents, line
+        assert REPO not in path.parents, line
+    outdir = tmp_path / "out"
+    res = _train(["task=sine", "learn=false", "task.baseline_s=1", f"outdir={outdir}"], cwd=cwd, pythonpath=str(site))
+    assert res.returncode == 0, res.stderr
+    _check_outputs(outdir, res.stdout, 1, 1.0)
+    assert not (cwd / "outputs").exists()

@@ -1,0 +1,314 @@
+"""The MuJoCo side: rig.xml, batched models, load cell, mounting, mj_step binding.
+
+Expected values come from the rig's geometry as documented (ram 1 base at
+x = 0 extending +x, ram 2 base at x = 0.60 m extending -x, so x1 = y1 and
+x2 = 0.60 - y2), from Table 1 of the paper, and from symmetry arguments; none
+from earlier runs of the code under test.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numba
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from hydromj import mujoco_c, paths
+from hydromj.hydraulics import servo
+from hydromj.hydraulics.parameters import RamParameters
+from hydromj.rig import RigLayout, build_batched_model, load_rig_spec
+from hydromj.simulator import RigSimulator
+
+PRM = RamParameters()
+K_OBJ, L_OBJ = 3000.0, 0.12  # Sec. 4.1
+X0_RAM2 = 0.60  # ram 2 base [m] in the shipped rig
+DT = 1e-3
+OMEGA = 2 * np.pi * 0.25
+
+
+def sine_abs(t, amplitude=0.2, offsets=(0.24, 0.36)):
+    """Paper Eqs. 11-12, absolute references (T, 2) [m]."""
+    return amplitude * np.sin(OMEGA * np.asarray(t))[:, None] + np.asarray(offsets)[None, :]
+
+
+def shipped_stroke(x_abs):
+    """Absolute rod ends -> own strokes for the shipped (mirrored) mounting."""
+    x_abs = np.asarray(x_abs, dtype=np.float64)
+    return np.stack([x_abs[..., 0], X0_RAM2 - x_abs[..., 1]], axis=-1)
+
+
+def make_spec(k=K_OBJ, l=L_OBJ):
+    return load_rig_spec(object_stiffness=k, object_free_length=l, ram_parameters=[PRM, PRM])
+
+
+def make_sim(n_rigs=1, rig_spec=None, k=K_OBJ):
+    return RigSimulator(
+        n_rigs, [PRM, PRM], object_stiffness=k, object_free_length=L_OBJ, timestep=DT, rig_spec=rig_spec
+    )
+
+
+# --------------------------------------------------------------------------- 5
+
+
+def test_rig_xml_compiles_alone_and_is_fully_named():
+    model = mujoco.MjModel.from_xml_path(str(paths.rig_xml()))
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home") >= 0
+    assert model.ncam >= 2
+    counts = {
+        mujoco.mjtObj.mjOBJ_BODY: model.nbody,
+        mujoco.mjtObj.mjOBJ_JOINT: model.njnt,
+        mujoco.mjtObj.mjOBJ_GEOM: model.ngeom,
+        mujoco.mjtObj.mjOBJ_SITE: model.nsite,
+        mujoco.mjtObj.mjOBJ_ACTUATOR: model.nu,
+        mujoco.mjtObj.mjOBJ_SENSOR: model.nsensor,
+        mujoco.mjtObj.mjOBJ_CAMERA: model.ncam,
+        mujoco.mjtObj.mjOBJ_TENDON: model.ntendon,
+        mujoco.mjtObj.mjOBJ_LIGHT: model.nlight,
+        mujoco.mjtObj.mjOBJ_KEY: model.nkey,
+    }
+    for kind, n in counts.items():
+        for i in range(n):
+            assert mujoco.mj_id2name(model, kind, i), f"unnamed {kind.name} {i}"
+    assert model.njnt == 2 and model.ntendon == 1
+
+
+def test_rig_xml_rigid_body_values_match_table1():
+    model = mujoco.MjModel.from_xml_path(str(paths.rig_xml()))
+    for k in (1, 2):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"ram{k}_stroke")
+        body = model.jnt_bodyid[jid]
+        assert model.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE
+        assert_allclose(model.body_subtreemass[body], 10.0, rtol=1e-12)  # m, Table 1
+        assert_allclose(model.dof_damping[model.jnt_dofadr[jid]], 350.0, rtol=1e-12)  # b, Table 1
+        assert_allclose(model.jnt_range[jid], [0.0, 0.61], rtol=1e-12)  # L, Table 1
+        assert model.jnt_limited[jid]
+
+
+def test_home_keyframe_is_sine_start_at_free_length():
+    """home = rest at x1 = 0.24, x2 = 0.36 (Eqs. 11-12 at t = 0): y = (0.24, 0.24), F = 0."""
+    model = mujoco.MjModel.from_xml_path(str(paths.rig_xml()))
+    data = mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    mujoco.mj_resetDataKeyframe(model, data, key)
+    mujoco.mj_forward(model, data)
+    assert_allclose(data.qpos, shipped_stroke([0.24, 0.36]), atol=1e-12)
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "load_cell")
+    assert_allclose(data.sensordata[model.sensor_adr[sid]], 0.0, atol=1e-9)
+    ends = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"ram{k}_end") for k in (1, 2)]
+    assert_allclose(data.site_xpos[ends, 0], [0.24, 0.36], atol=1e-12)
+
+
+def test_layout_mounting_read_off_the_model():
+    layout = RigLayout.resolve(build_batched_model(make_spec(), 1), 1)
+    assert_allclose(layout.base_x, [0.0, X0_RAM2], atol=1e-12)
+    assert_allclose(layout.direction, [1.0, -1.0])
+    assert_allclose(layout.ram_mass, [10.0, 10.0])
+    assert_allclose(layout.ram_damping, [350.0, 350.0])
+    x = np.array([[0.1, 0.5], [0.3, 0.2]])
+    assert_allclose(layout.to_stroke(x), shipped_stroke(x), atol=1e-15)
+    assert_allclose(layout.to_absolute(shipped_stroke(x)), x, atol=1e-15)
+
+
+# --------------------------------------------------------------------------- 6
+
+
+def test_batch_of_100_steps_one_second_without_warnings():
+    n_rigs = 100
+    sim = make_sim(n_rigs)
+    assert sim.model.nq == 2 * n_rigs and sim.model.nu == 3 * n_rigs
+    sim.reset(np.array([0.24, 0.36]))
+    ref = shipped_stroke(sine_abs(np.arange(1000) * DT))
+    force, stroke = sim.step(np.broadcast_to(ref[:, None, :], (1000, n_rigs, 2)))
+    assert_allclose(sim.data.warning.number, 0, atol=0)
+    assert np.isfinite(force).all() and np.isfinite(sim.states).all()
+    assert sim.data.ncon == 0
+    # Independent rigs with identical inputs behave identically.
+    assert_allclose(force, np.broadcast_to(force[:, :1], force.shape), rtol=0, atol=1e-12)
+    # And they did something: the baseline force builds up (compressive).
+    assert force.min() < -10.0
+    # Every rig tracked its reference within a few centimetres.
+    assert np.abs(stroke - ref[:, None, :]).max() < 0.05
+
+
+# --------------------------------------------------------------------------- 7
+
+
+@pytest.mark.parametrize("k,l", [(K_OBJ, L_OBJ), (5300.0, 0.10)])
+def test_load_cell_is_k_times_stretch(k, l):
+    """sensordata[load_cell] = k (x2 - x1 - l) with x1 = y1, x2 = 0.60 - y2."""
+    model = build_batched_model(make_spec(k, l), 2)
+    data = mujoco.MjData(model)
+
+    def jadr(b, r):
+        return model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"rig{b}/ram{r}_stroke")]
+
+    configs = [(0.24, 0.24), (0.10, 0.30), (0.05, 0.52), (0.30, 0.20), (0.40, 0.02), (0.0, 0.0)]
+    for y1, y2 in configs:
+        for b in range(2):
+            # Rig 1 gets a different configuration so the sensors cannot be mixed up.
+            data.qpos[jadr(b, 1)] = y1 + 0.01 * b
+            data.qpos[jadr(b, 2)] = y2
+        mujoco.mj_forward(model, data)
+        for b in range(2):
+            x1 = y1 + 0.01 * b
+            x2 = X0_RAM2 - y2
+            expected = k * (x2 - x1 - l)
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"rig{b}/load_cell")
+            reading = data.sensordata[model.sensor_adr[sid]]
+            assert_allclose(reading, expected, rtol=0.01, atol=1e-9)
+            ends = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"rig{b}/ram{r}_end") for r in (1, 2)]
+            assert_allclose(data.site_xpos[ends, 0], [x1, x2], atol=1e-12)
+            # Tension (F > 0) pulls each rod end along its own extension.
+            dofs = [
+                model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"rig{b}/ram{r}_stroke")]
+                for r in (1, 2)
+            ]
+            assert_allclose(data.qfrc_actuator[dofs], [expected, expected], rtol=0.01, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- 8
+
+
+def _run_sine(sim, to_stroke, seconds=4.0):
+    n = int(round(seconds / DT))
+    x_ref = sine_abs(np.arange(n) * DT)
+    sim.reset(x_ref[0])
+    force, stroke = sim.step(to_stroke(x_ref)[:, None, :])
+    return force[:, 0], stroke[:, 0]
+
+
+def test_same_direction_mounting_cancels_the_force():
+    """Rams mounted alike see identical servo loops, so the object force vanishes.
+
+    Modified rig: ram 2's base at x = l = 0.12 m, extending +x like ram 1, so
+    x2 = 0.12 + y2 and the sine references need y2 = x2_ref - 0.12 = y1_ref
+    (inside the stroke: [0.04, 0.44] m). Both rams then run the same loop on
+    the same stroke reference and F = k (y2 - y1) stays ~0. The shipped,
+    mirrored mounting (ram 2 retracting while ram 1 extends) gives the paper's
+    ~25 N compressive peak.
+    """
+    spec = make_spec()
+    spec.body("ram2_mount").pos = [L_OBJ, 0.0, 0.0]
+    spec.joint("ram2_stroke").axis = [1.0, 0.0, 0.0]
+    same = make_sim(rig_spec=spec)
+    assert_allclose(same.layout.direction, [1.0, 1.0])
+    assert_allclose(same.layout.base_x, [0.0, L_OBJ], atol=1e-12)
+
+    def same_stroke(x):
+        return np.stack([x[:, 0], x[:, 1] - L_OBJ], axis=-1)
+
+    f_same, s_same = _run_sine(same, same_stroke)
+    assert (s_same > 0).all() and (s_same < PRM.stroke).all()
+    assert np.abs(f_same).max() < 0.05
+    # The rams really moved the full sine.
+    assert s_same[:, 0].max() - s_same[:, 0].min() > 0.3
+
+    f_mirror, _ = _run_sine(make_sim(), shipped_stroke)
+    assert np.abs(f_mirror).max() > 20.0
+    assert f_mirror.max() <= 1e-6  # compressive
+
+
+# --------------------------------------------------------------------------- 9
+
+
+def test_batched_rigs_equal_separate_runs():
+    """3 rigs in one model = 3 one-rig models, to round-off."""
+    n = 1500
+    t = np.arange(n) * DT
+    amplitudes = [0.2, 0.15, 0.1]
+    starts = np.array([[0.24, 0.36], [0.23, 0.37], [0.25, 0.355]])  # perturbed, at rest
+    refs = np.stack([shipped_stroke(sine_abs(t, a)) for a in amplitudes], axis=1)  # (n, 3, 2)
+
+    batched = make_sim(3)
+    batched.reset(starts)
+    f_b, s_b = batched.step(refs)
+
+    for b in range(3):
+        single = make_sim(1)
+        single.reset(starts[b])
+        f_s, s_s = single.step(refs[:, b : b + 1])
+        assert_allclose(f_b[:, b], f_s[:, 0], rtol=0, atol=1e-12)
+        assert_allclose(s_b[:, b], s_s[:, 0], rtol=0, atol=1e-12)
+        assert_allclose(batched.states[b], single.states[0], rtol=1e-12, atol=0)
+    # The three rigs really differ (otherwise the comparison proves nothing).
+    assert np.abs(f_b[:, 0] - f_b[:, 2]).max() > 1.0
+
+
+def test_simulator_loop_equals_python_reference_loop():
+    """The compiled loop does what its docstring says, index for index.
+
+    Python re-implementation of one step, by names: y, v from each ram joint;
+    RK4 of the fluid/spool with u = Kp (y_ref - y); end-of-step force into the
+    ram's motor; mujoco.mj_step; load cell read after the step.
+    """
+    sim = make_sim(2)
+    starts = np.array([[0.24, 0.36], [0.22, 0.38]])
+    sim.reset(starts)
+    model = sim.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = sim.data.qpos
+    data.ctrl[:] = sim.data.ctrl
+    mujoco.mj_forward(model, data)
+    states = sim.states.copy()
+    params = PRM.packed()
+    work = np.empty((5, servo.N_STATE))
+    n = 300
+    refs = np.stack([shipped_stroke(sine_abs(np.arange(n) * DT, a)) for a in (0.2, 0.1)], axis=1)
+    f_sim, s_sim = sim.step(refs)
+
+    def name2id(kind, name):
+        return mujoco.mj_name2id(model, kind, name)
+
+    f_ref = np.empty((n, 2))
+    for k in range(n):
+        for b in range(2):
+            for r in range(2):
+                jid = name2id(mujoco.mjtObj.mjOBJ_JOINT, f"rig{b}/ram{r + 1}_stroke")
+                y = data.qpos[model.jnt_qposadr[jid]]
+                v = data.qvel[model.jnt_dofadr[jid]]
+                assert y == s_sim[k, b, r]
+                u = PRM.proportional_gain * (refs[k, b, r] - y)
+                servo.rk4_ram_step(states[b, r], y, v, u, params, DT, work)
+                aid = name2id(mujoco.mjtObj.mjOBJ_ACTUATOR, f"rig{b}/ram{r + 1}_cylinder")
+                data.ctrl[aid] = PRM.piston_area * states[b, r, 0] - PRM.annulus_area * states[b, r, 1]
+        mujoco.mj_step(model, data)
+        for b in range(2):
+            sid = name2id(mujoco.mjtObj.mjOBJ_SENSOR, f"rig{b}/load_cell")
+            f_ref[k, b] = data.sensordata[model.sensor_adr[sid]]
+    assert_allclose(f_sim, f_ref, rtol=0, atol=0)
+    assert_allclose(sim.data.qpos, data.qpos, rtol=0, atol=0)
+    assert_allclose(sim.states, states, rtol=0, atol=0)
+
+
+# -------------------------------------------------------------------------- 10
+
+_c_step = mujoco_c.mj_step
+
+
+@numba.njit(cache=False)
+def _numba_steps(model_ptr, data_ptr, n):
+    for _ in range(n):
+        _c_step(model_ptr, data_ptr)
+
+
+def test_numba_mj_step_is_bit_identical_to_mujoco():
+    model = build_batched_model(make_spec(), 2)
+    d_py = mujoco.MjData(model)
+    d_nb = mujoco.MjData(model)
+    for d in (d_py, d_nb):
+        d.qpos[:] = [0.20, 0.30, 0.26, 0.22]
+        d.qvel[:] = [0.1, -0.05, 0.0, 0.2]
+        d.ctrl[:] = 0.0
+        cyl = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"rig{b}/ram{r}_cylinder") for b in (0, 1) for r in (1, 2)]
+        d.ctrl[cyl] = [150.0, -80.0, 40.0, 120.0]
+    n = 400
+    for _ in range(n):
+        mujoco.mj_step(model, d_py)
+    _numba_steps(model._address, d_nb._address, n)
+    assert d_nb.time == d_py.time
+    assert_allclose(d_py.time, n * model.opt.timestep, rtol=1e-12)
+    for field in ("qpos", "qvel", "qacc", "sensordata", "actuator_force", "ten_length"):
+        assert_allclose(getattr(d_nb, field), getattr(d_py, field), rtol=0, atol=0, err_msg=field)
+    assert np.abs(d_py.qpos - [0.20, 0.30, 0.26, 0.22]).max() > 1e-3  # it moved
+    assert_allclose(d_nb.warning.number, 0, atol=0)

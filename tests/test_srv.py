@@ -1,0 +1,153 @@
+"""SRV learner, reward, penalties, communication: hand-checked examples."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from numpy.testing import assert_allclose
+
+from hydromj.agents.comm import CommChannel
+from hydromj.agents.reward import (
+    REWARD_SHAPES,
+    penalty_from_actuator_errors,
+    penalty_from_trajectory_errors,
+    reward,
+)
+from hydromj.agents.srv import SRVSettings, SRVTeam
+
+
+def _sigmoid(x):
+    return 1.0 / (1.0 + np.exp(-x))
+
+
+def _small_team(**overrides) -> SRVTeam:
+    settings = SRVSettings(hidden_control=2, hidden_estimator=2, **overrides)
+    team = SRVTeam(1, 1, settings, seed=0)
+    fixed = {
+        "w0": [[0.1, 0.02, -0.03], [-0.2, 0.01, 0.04]],
+        "w1": [0.3, -0.4, 0.05],
+        "v0": [[0.05, -0.01, 0.02], [0.1, 0.03, -0.02]],
+        "v1": [0.2, -0.1, 0.3],
+    }
+    with torch.no_grad():
+        for k, v in fixed.items():
+            team.weights[k][0, 0] = torch.tensor(v, dtype=torch.float64)
+    return team
+
+
+def _hand_update(w, force, prev, noise, r, settings: SRVSettings):
+    """Eqs. 4-8 and plain backpropagation, written out by hand in numpy."""
+    y = np.array([1.0, force, prev])
+    a = np.array(w["w0"]) @ y
+    z = _sigmoid(a)
+    w1 = np.array(w["w1"])
+    mu = w1[:2] @ z + w1[2]
+    b = np.array(w["v0"]) @ y
+    h = _sigmoid(b)
+    v1 = np.array(w["v1"])
+    r_hat = _sigmoid(v1[:2] @ h + v1[2])
+    sigma = settings.exploration_scale_mm * (1.0 - r_hat)
+    action = mu + sigma * noise
+    s = np.sign(r - r_hat)
+    err = s * (action - mu)
+    new = {}
+    new["w1"] = w1 + 0.5 * sigma * err * np.append(z, 1.0)  # Eq. 7
+    # d mu / d w0_ji = w1_j z_j (1 - z_j) y_i, with the weights of the forward pass.
+    new["w0"] = np.array(w["w0"]) + settings.input_rate * err * np.outer(w1[:2] * z * (1 - z), y)
+    # Delta rule on (r - r_hat)^2 / 2 through the logistic output.
+    delta = (r - r_hat) * r_hat * (1 - r_hat)
+    new["v1"] = v1 + settings.estimator_rate * delta * np.append(h, 1.0)
+    new["v0"] = np.array(w["v0"]) + settings.estimator_rate * delta * np.outer(v1[:2] * h * (1 - h), y)
+    return new, action, mu, sigma, r_hat
+
+
+@pytest.mark.parametrize("r", [0.9, 0.1])  # one above and one below r_hat
+def test_update_equals_hand_computation(r):
+    team = _small_team()
+    w = {k: v[0, 0].detach().numpy().copy() for k, v in team.weights.items()}
+    noise = 0.7
+    team._noise = np.full((1, 4, 1), noise)
+    team._noise_pos = 0
+    force, prev = -12.0, -10.5
+    dx = team.act(np.array([[force]]), np.array([[prev]]))
+    team.learn(np.array([[r]]))
+    expect, action, mu, sigma, r_hat = _hand_update(w, force, prev, noise, r, team.settings)
+    assert_allclose(dx[0, 0], 1e-3 * action, rtol=1e-12)
+    assert_allclose(team.signals["sigma_mm"][0, 0], sigma, rtol=1e-12)
+    for k in ("w0", "w1", "v0", "v1"):
+        assert_allclose(team.weights[k][0, 0].detach().numpy(), expect[k], rtol=1e-10, atol=1e-14, err_msg=k)
+        assert not np.allclose(team.weights[k][0, 0].detach().numpy(), w[k]), f"{k} did not move"
+
+
+def test_sign_function_zero_means_no_control_update():
+    team = _small_team()
+    team._noise = np.full((1, 4, 1), 0.5)
+    team._noise_pos = 0
+    team.act(np.array([[3.0]]), np.array([[2.0]]))
+    r_hat = float(team.signals["r_hat"][0, 0])
+    before = {k: v.clone() for k, v in team.weights.items()}
+    team.learn(np.array([[r_hat]]))  # S{0} = 0 and r - r_hat = 0: nothing moves
+    for k in before:
+        assert torch.equal(before[k], team.weights[k]), k
+
+
+def test_sigma_vanishes_as_estimate_reaches_one():
+    team = _small_team()
+    sigmas = []
+    for bias in (0.0, 2.0, 5.0, 10.0, 30.0):
+        with torch.no_grad():
+            team.weights["v1"][0, 0, -1] = bias
+        team.act(np.array([[1.0]]), np.array([[1.0]]))
+        sigmas.append(float(team.signals["sigma_mm"][0, 0]))
+    assert all(a > b for a, b in zip(sigmas, sigmas[1:]))
+    assert sigmas[-1] < 1e-9
+
+
+def test_penalty_eqs_14_15_equal_16_17():
+    rng = np.random.default_rng(3)
+    e1, e2, dx1, dx2 = rng.normal(0, 20, size=(4, 1000))
+    p1, p2 = penalty_from_trajectory_errors(e1, e2, dx1, dx2, gamma=0.025, cap=0.5)
+    ehat1, ehat2 = e1 + dx1, e2 + dx2
+    q1 = penalty_from_actuator_errors(ehat1, ehat2, dx1, 0, gamma=0.025, cap=0.5)
+    q2 = penalty_from_actuator_errors(ehat2, ehat1, dx2, 1, gamma=0.025, cap=0.5)
+    assert_allclose(q1, p1, atol=1e-12)
+    assert_allclose(q2, p2, atol=1e-12)
+    assert (p1 == 0.5).any() and (p1 < 0.5).any(), "example should hit the cap and stay below it"
+
+
+@pytest.mark.parametrize("shape", sorted(REWARD_SHAPES))
+def test_reward_shape_monotone_bounded_zero_at_fmax(shape):
+    f = np.linspace(0.0, 150.0, 3001)
+    r = reward(f, shape=shape, max_force=100.0)
+    assert np.all(np.diff(r) <= 1e-15)
+    assert r.min() >= 0.0 and r.max() <= 1.0
+    assert_allclose(r[0], 1.0)
+    assert_allclose(reward(np.array([100.0, -100.0, 120.0]), shape=shape, max_force=100.0), 0.0, atol=1e-12)
+    assert_allclose(reward(-f, shape=shape, max_force=100.0), r)  # depends on |F| only
+
+
+@pytest.mark.parametrize("shape", ["sqrt", "piecewise"])
+def test_named_shapes_steepen_near_zero(shape):
+    slope = lambda a, b: (reward(np.array(a), shape=shape, max_force=100.0) - reward(np.array(b), shape=shape, max_force=100.0)) / (b - a)
+    assert slope(0.5, 1.5) > 3 * slope(50.0, 60.0)
+
+
+def test_comm_period_and_drops():
+    ch = CommChannel(2, period_instants=3, drop_prob=0.0, seed=0, gamma=0.025, cap=0.5)
+    for k in range(7):
+        ch.exchange(k, np.array([[k, -k], [10 + k, 20 + k]], dtype=float))
+        sent_at = 3 * (k // 3)
+        assert_allclose(ch.received, [[-sent_at, sent_at], [20 + sent_at, 10 + sent_at]])
+    lossy = CommChannel(200, period_instants=1, drop_prob=0.3, seed=1, gamma=0.025, cap=0.5)
+    for k in range(50):
+        lossy.exchange(k, np.zeros((200, 2)))
+    assert_allclose(lossy.delivered / lossy.sent, 0.7, atol=0.02)
+
+
+def test_no_penalty_before_first_message():
+    ch = CommChannel(1, period_instants=5, drop_prob=0.0, seed=0, gamma=0.025, cap=0.5)
+    assert_allclose(ch.penalties(np.array([[4.0, -2.0]]), np.array([[1.0, 1.0]])), 0.0)
+    ch.exchange(0, np.array([[4.0, -2.0]]))
+    p = ch.penalties(np.array([[4.0, -2.0]]), np.array([[1.0, 1.0]]))
+    assert_allclose(p, [[0.025 * abs(-(-2.0 - 4.0) - 2.0), 0.025 * abs((-2.0 - 4.0) - 2.0)]])
