@@ -67,6 +67,8 @@ class LearningLoop:
                 gamma=float(cfg.comm.gamma),
                 cap=float(cfg.comm.penalty_cap),
             )
+        self.reward_shape = str(cfg.reward.shape)
+        self.exploit_noise = bool(cfg.learn.exploit_noise)
         self.safety: SafetyRule | None = None
         self.instant = 0
         self.runaway = np.zeros(n_trials, dtype=bool)
@@ -107,7 +109,7 @@ class LearningLoop:
         """
         assert self.safety is not None, "start() first"
         to_mm = 1e3
-        r = reward(force, shape=str(self.cfg.reward.shape), max_force=self.max_force)
+        r = reward(force, shape=self.reward_shape, max_force=self.max_force)
         penalty = np.zeros_like(r)
         if self.comm is not None:
             actuator_error_mm = to_mm * (trajectory_error + correction)
@@ -119,7 +121,7 @@ class LearningLoop:
             self.team.learn(reinforcement, mask=~trigger)
             self.safety.after_update(np.where(trigger, 0.0, force))
         self.safety.intervene(trigger)
-        explore = update or bool(self.cfg.learn.exploit_noise)
+        explore = update or self.exploit_noise
         dx = self.team.act(force, previous_force, explore=explore)
         self.instant += 1
         self.signals = {"reward": reinforcement, "penalty": penalty, **self.team.signals}

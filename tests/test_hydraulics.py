@@ -131,7 +131,6 @@ def _integrate_fixed_spool(xv: float, duration: float = 0.6, dt: float = 2e-4):
     (F = b v, Q1 = A1 v, Q2 = A2 v) exactly unchanged.
     """
     prm = P.packed()
-    work = np.empty((5, servo.N_STATE))
     p1, p2 = P.balanced_pressures()
     state = np.array([p1, p2, xv, 0.0])
     y = 0.05 if xv > 0 else 0.56  # room to travel ~0.2 m either way
@@ -141,7 +140,7 @@ def _integrate_fixed_spool(xv: float, duration: float = 0.6, dt: float = 2e-4):
     for _ in range(int(round(duration / dt))):
         state[servo.XV] = xv
         state[servo.VV] = 0.0
-        servo.rk4_ram_step(state, y, v, u, prm, dt, work)
+        servo.rk4_ram_step(state, y, v, u, prm, dt)
         force = A1 * state[servo.P1] - A2 * state[servo.P2]
         v = (v + dt * force / MASS) / (1.0 + dt * DAMPING / MASS)
         y += dt * v
@@ -220,6 +219,32 @@ def test_ramp_tracking_in_mujoco_matches_closed_form():
     assert_allclose(v_sim[:, 1], -speeds, rtol=0.01)
     # Retracting at the same speed needs the wider opening (slower direction).
     assert (np.abs(xv[:, 1]) > xv[:, 0]).all()
+
+
+def test_saturated_command_gives_closed_form_full_speed():
+    """A reference far away saturates u at max_command: a fixed spool opening.
+
+    xv then settles at kv * u_max (the spool's static gain), and the rams move
+    at the closed-form steady velocity of that opening: ram 1 extending from
+    near its cap end towards a far target, ram 2 retracting from near its rod
+    end. Object spring negligible (k = 1e-6 N/m).
+    """
+    from hydromj.simulator import RigSimulator
+
+    dt = 1e-3
+    sim = RigSimulator(1, [P, P], object_stiffness=1e-6, object_free_length=0.12, timestep=dt)
+    y0 = np.array([0.02, 0.59])
+    sim.reset(np.array([y0[0], 0.60 - y0[1]]))
+    target = np.array([0.60, 0.01])
+    _, s1 = sim.step(np.broadcast_to(target, (500, 1, 2)))
+    xv_expected = P.spool_gain * P.max_command
+    assert_allclose(sim.states[0, :, servo.XV], [xv_expected, -xv_expected], rtol=1e-6)
+    _, s2 = sim.step(np.broadcast_to(target, (200, 1, 2)))
+    s2 = s2[:, 0, :]
+    assert s2[-1, 0] < 0.55 and s2[-1, 1] > 0.05  # still far: saturated all along
+    v_sim = (s2[-1] - s2[0]) / (199 * dt)
+    v_cf = closed_form_steady_state(xv_expected)[0], closed_form_steady_state(-xv_expected)[0]
+    assert_allclose(v_sim, v_cf, rtol=0.02)
 
 
 def test_static_balance_does_not_drift():

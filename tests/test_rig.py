@@ -239,7 +239,8 @@ def test_simulator_loop_equals_python_reference_loop():
     """The compiled loop does what its docstring says, index for index.
 
     Python re-implementation of one step, by names: y, v from each ram joint;
-    RK4 of the fluid/spool with u = Kp (y_ref - y); end-of-step force into the
+    RK4 of the fluid/spool with u = Kp (y_ref - y) clipped to +/- max_command;
+    end-of-step force into the
     ram's motor; mujoco.mj_step; load cell read after the step.
     """
     sim = make_sim(2)
@@ -252,7 +253,6 @@ def test_simulator_loop_equals_python_reference_loop():
     mujoco.mj_forward(model, data)
     states = sim.states.copy()
     params = PRM.packed()
-    work = np.empty((5, servo.N_STATE))
     n = 300
     refs = np.stack([shipped_stroke(sine_abs(np.arange(n) * DT, a)) for a in (0.2, 0.1)], axis=1)
     f_sim, s_sim = sim.step(refs)
@@ -268,8 +268,8 @@ def test_simulator_loop_equals_python_reference_loop():
                 y = data.qpos[model.jnt_qposadr[jid]]
                 v = data.qvel[model.jnt_dofadr[jid]]
                 assert y == s_sim[k, b, r]
-                u = PRM.proportional_gain * (refs[k, b, r] - y)
-                servo.rk4_ram_step(states[b, r], y, v, u, params, DT, work)
+                u = np.clip(PRM.proportional_gain * (refs[k, b, r] - y), -PRM.max_command, PRM.max_command)
+                servo.rk4_ram_step(states[b, r], y, v, u, params, DT)
                 aid = name2id(mujoco.mjtObj.mjOBJ_ACTUATOR, f"rig{b}/ram{r + 1}_cylinder")
                 data.ctrl[aid] = PRM.piston_area * states[b, r, 0] - PRM.annulus_area * states[b, r, 1]
         mujoco.mj_step(model, data)

@@ -150,13 +150,15 @@ class SRVTeam:
           ``(B, N)`` trajectory corrections dx [m].
         """
         w = {k: v.requires_grad_(True) for k, v in self.weights.items()}
-        f = torch.from_numpy(np.asarray(force, dtype=np.float64))
-        fp = torch.from_numpy(np.asarray(previous_force, dtype=np.float64))
-        inputs = torch.stack([torch.ones_like(f), f, fp], dim=-1)  # (B, N, 3)
+        inputs = np.empty(np.shape(force) + (3, 1))
+        inputs[..., 0, 0] = 1.0
+        inputs[..., 1, 0] = force
+        inputs[..., 2, 0] = previous_force
+        x = torch.from_numpy(inputs)  # (B, N, 3, 1)
         m, n = self.settings.hidden_control, self.settings.hidden_estimator
-        z = torch.sigmoid(torch.einsum("bnji,bni->bnj", w["w0"], inputs))
+        z = torch.sigmoid(torch.matmul(w["w0"], x).squeeze(-1))  # (B, N, m), Eq. 5 hidden layer
         mu = (w["w1"][..., :m] * z).sum(-1) + w["w1"][..., m]
-        h = torch.sigmoid(torch.einsum("bnji,bni->bnj", w["v0"], inputs))
+        h = torch.sigmoid(torch.matmul(w["v0"], x).squeeze(-1))  # Eq. 6 hidden layer
         r_hat = torch.sigmoid((w["v1"][..., :n] * h).sum(-1) + w["v1"][..., n])
         with torch.no_grad():
             sigma = self.settings.exploration_scale_mm * (1.0 - r_hat)
