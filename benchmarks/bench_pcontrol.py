@@ -48,160 +48,26 @@ With the defaults it takes one to two minutes (most of it B = 500).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import dataclasses
 import gc
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
-import mujoco
-import numba
-import numpy as np
-from omegaconf import OmegaConf
-
-# Run as a script from a source checkout (the package need not be installed).
+# Run as a script from a source checkout (the package need not be installed);
+# the shared benchmark machinery lives next to this file.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from common import best_run, environment, floors, model_size, us_per_step_rig  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
-from hydromj import mujoco_c, runner  # noqa: E402
-from hydromj import simulator as simulator_mod  # noqa: E402
-from hydromj.reference import get_profile  # noqa: E402
-
-_MJ_STEP = mujoco_c.mj_step
-
-
-@numba.njit(nogil=True, cache=False)
-def _numba_steps(model_ptr: int, data_ptr: int, n: int) -> None:
-    for _ in range(n):
-        _MJ_STEP(model_ptr, data_ptr)
+from hydromj import runner  # noqa: E402
 
 
 def _compose(seconds: float, n_rigs: int):
     return config_mod.compose(["task=sine", "learn=false", f"task.baseline_s={seconds}", f"trials={n_rigs}"])
-
-
-@dataclasses.dataclass
-class _Probe:
-    """What happened inside one ``runner.run`` call."""
-
-    timed_steps: bool
-    sim: Any = None
-    build_s: float = 0.0
-    step_s: float = 0.0
-    kernel_s: float = 0.0
-    step_calls: int = 0
-
-
-@contextlib.contextmanager
-def _probed(timed_steps: bool) -> Iterator[_Probe]:
-    """Patch ``runner.RigSimulator`` to time its construction and keep it.
-
-    With ``timed_steps`` also time ``RigSimulator.step`` and the numba kernel
-    (``hydromj.simulator._run_steps``) it calls.
-    """
-    probe = _Probe(timed_steps)
-    base = runner.RigSimulator
-
-    class Probed(base):  # type: ignore[misc, valid-type]
-        def __init__(self, *args: Any, **kwargs: Any) -> None:
-            t0 = time.perf_counter()
-            super().__init__(*args, **kwargs)
-            probe.build_s += time.perf_counter() - t0
-            probe.sim = self
-
-        if timed_steps:
-
-            def step(self, stroke_references: np.ndarray):  # noqa: ANN202
-                t0 = time.perf_counter()
-                out = super().step(stroke_references)
-                probe.step_s += time.perf_counter() - t0
-                probe.step_calls += 1
-                return out
-
-    kernel = getattr(simulator_mod, "_run_steps", None)
-
-    def timed_kernel(*args: Any) -> None:
-        t0 = time.perf_counter()
-        kernel(*args)
-        probe.kernel_s += time.perf_counter() - t0
-
-    runner.RigSimulator = Probed
-    if timed_steps and kernel is not None:
-        simulator_mod._run_steps = timed_kernel
-    try:
-        yield probe
-    finally:
-        runner.RigSimulator = base
-        if kernel is not None:
-            simulator_mod._run_steps = kernel
-
-
-def _n_signatures() -> int:
-    kernel = getattr(simulator_mod, "_run_steps", None)
-    return len(getattr(kernel, "signatures", ()))
-
-
-def _timed_run(cfg, timed_steps: bool) -> tuple[float, _Probe]:
-    gc.collect()
-    before = _n_signatures()
-    with _probed(timed_steps) as probe:
-        t0 = time.perf_counter()
-        runner.run(cfg, progress=False)
-        wall = time.perf_counter() - t0
-    if _n_signatures() != before:
-        print(f"warning: the simulator kernel was JIT-compiled during a timed run (B={cfg.trials})", file=sys.stderr)
-    return wall, probe
-
-
-def _reset_like_run(sim, cfg) -> None:
-    """Put ``sim`` where ``runner.run`` starts it (same call as in run())."""
-    profile = get_profile(cfg.task.profile)
-    sim.reset(profile(np.zeros(1), **OmegaConf.to_container(cfg.task))[0])
-
-
-def _check_floor_state(sim, label: str) -> None:
-    data = sim.data
-    if not np.isfinite(data.qpos).all() or data.warning.number.any():
-        warned = [mujoco.mjtWarning(i).name for i in np.flatnonzero(data.warning.number)]
-        print(f"warning: {label} floor ended non-finite or with MuJoCo warnings {warned}", file=sys.stderr)
-
-
-def _floor_python(sim, cfg, n: int) -> float:
-    model, data = sim.model, sim.data
-    _reset_like_run(sim, cfg)
-    for _ in range(10):  # warm caches
-        mujoco.mj_step(model, data)
-    _reset_like_run(sim, cfg)
-    step = mujoco.mj_step
-    gc.collect()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        step(model, data)
-    wall = time.perf_counter() - t0
-    _check_floor_state(sim, "python")
-    return wall
-
-
-def _floor_numba(sim, cfg, n: int) -> float:
-    model, data = sim.model, sim.data
-    _reset_like_run(sim, cfg)
-    _numba_steps(model._address, data._address, 10)  # JIT compile + warm caches
-    _reset_like_run(sim, cfg)
-    gc.collect()
-    t0 = time.perf_counter()
-    _numba_steps(model._address, data._address, n)
-    wall = time.perf_counter() - t0
-    _check_floor_state(sim, "numba")
-    return wall
-
-
-def _us_per_step_rig(wall: float, n_steps: int, n_rigs: int) -> float:
-    return 1e6 * wall / n_steps / n_rigs
 
 
 def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> dict[str, Any]:
@@ -211,14 +77,7 @@ def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> 
     n_steps = int(round(float(cfg.task.baseline_s) / dt))
     n_periods = n_steps // config_mod.substeps(cfg)
 
-    best = None
-    for _ in range(repeat):
-        run_wall, probe = _timed_run(cfg, timed_steps=False)
-        if best is None or run_wall - probe.build_s < best[0] - best[1].build_s:
-            best = (run_wall, probe)
-        del probe
-    run_wall, probe = best
-    del best
+    run_wall, probe = best_run(cfg, repeat)
     sim = probe.sim
     run_loop = run_wall - probe.build_s
     row: dict[str, Any] = {
@@ -227,9 +86,7 @@ def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> 
         "dt": dt,
         "steps": n_steps,
         "periods": n_periods,
-        "nq": int(sim.model.nq),
-        "nv": int(sim.model.nv),
-        "nu": int(sim.model.nu),
+        **model_size(sim),
         "model_build_s": probe.build_s,
         "repeat": repeat,
         "run_wall_s": run_wall,
@@ -237,34 +94,27 @@ def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> 
     }
     del probe
 
-    row["floor_python_s"] = min(_floor_python(sim, cfg, n_steps) for _ in range(repeat))
-    row["floor_numba_s"] = min(_floor_numba(sim, cfg, n_steps) for _ in range(repeat))
+    row.update(floors(sim, cfg, n_steps, repeat))
     del sim
     row["ratio_run_over_python"] = run_loop / row["floor_python_s"]
     row["ratio_run_over_numba"] = run_loop / row["floor_numba_s"]
     for key in ("run_loop", "floor_python", "floor_numba"):
-        row[f"{key}_us_per_step_rig"] = _us_per_step_rig(row[f"{key}_s"], n_steps, n_rigs)
+        row[f"{key}_us_per_step_rig"] = us_per_step_rig(row[f"{key}_s"], n_steps, n_rigs)
     row["realtime_factor"] = seconds / run_loop
 
     if breakdown:
-        best = None
-        for _ in range(repeat):
-            wall, probe = _timed_run(cfg, timed_steps=True)
-            if best is None or wall - probe.build_s < best[0] - best[1].build_s:
-                best = (wall, probe)
-            del probe
-        wall, probe = best
-        del best
+        wall, probe = best_run(cfg, repeat, timed=("sim_step", "kernel"))
         loop = wall - probe.build_s
+        step_s, kernel_s, calls = probe.seconds("sim_step"), probe.seconds("kernel"), probe.calls("sim_step")
         row["breakdown"] = {
             "run_loop_s": loop,
-            "kernel_s": probe.kernel_s,
-            "step_glue_s": probe.step_s - probe.kernel_s,
-            "runner_glue_s": loop - probe.step_s,
-            "step_calls": probe.step_calls,
-            "kernel_us_per_period": 1e6 * probe.kernel_s / max(probe.step_calls, 1),
-            "step_glue_us_per_period": 1e6 * (probe.step_s - probe.kernel_s) / max(probe.step_calls, 1),
-            "runner_glue_us_per_period": 1e6 * (loop - probe.step_s) / max(probe.step_calls, 1),
+            "kernel_s": kernel_s,
+            "step_glue_s": step_s - kernel_s,
+            "runner_glue_s": loop - step_s,
+            "step_calls": calls,
+            "kernel_us_per_period": 1e6 * kernel_s / max(calls, 1),
+            "step_glue_us_per_period": 1e6 * (step_s - kernel_s) / max(calls, 1),
+            "runner_glue_us_per_period": 1e6 * (loop - step_s) / max(calls, 1),
         }
         del probe
     gc.collect()
@@ -312,24 +162,6 @@ def _print_tables(rows: list[dict[str, Any]], seconds: float) -> None:
     print()
 
 
-def _environment() -> dict[str, Any]:
-    cpu = platform.processor()
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    return {
-        "python": platform.python_version(),
-        "mujoco": mujoco.__version__,
-        "numba": numba.__version__,
-        "numpy": np.__version__,
-        "cpu": cpu,
-        "cpu_count": os.cpu_count(),
-        "platform": platform.platform(),
-    }
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rigs", type=int, nargs="+", default=[1, 500], help="batch sizes B (default: 1 500)")
@@ -349,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         parser.error(f"--seconds {args.seconds:g}: {exc}")
 
-    env = _environment()
+    env = environment()
     print(f"mujoco {env['mujoco']}, numba {env['numba']}, numpy {env['numpy']}, python {env['python']}; "
           f"{env['cpu']} ({env['cpu_count']} cpus)")
 

@@ -160,20 +160,25 @@ def installed_site(tmp_path_factory):
     """``pip install --no-deps --no-build-isolation <copy of repo> --target site``.
 
     The repo is copied first so the build writes no build/ or egg-info into
-    the working tree.
+    the working tree. Without setuptools in this interpreter (a Python >= 3.12
+    venv has none) pip builds in an isolated environment instead, which needs
+    the package index; only if that fails too is the test skipped.
     """
     if importlib.util.find_spec("pip") is None:
         pytest.skip("pip is not available in this interpreter")
-    if importlib.util.find_spec("setuptools") is None:
-        pytest.skip("setuptools (the build backend) is not installed; --no-build-isolation needs it")
     root = tmp_path_factory.mktemp("install")
     src = _copy_source(root / "src")
     site = root / "site"
+    isolated = importlib.util.find_spec("setuptools") is None
+    cmd = [sys.executable, "-m", "pip", "install", "--no-deps", "--disable-pip-version-check", "--quiet"]
+    cmd += [] if isolated else ["--no-build-isolation", "--no-index"]
     res = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--no-index",
-         "--disable-pip-version-check", "--quiet", "--target", str(site), str(src)],
+        cmd + ["--target", str(site), str(src)],
         cwd=root, capture_output=True, text=True, timeout=300, env=_env(""),
     )
+    if res.returncode != 0 and isolated:
+        last = (res.stderr.strip().splitlines() or ["?"])[-1]
+        pytest.skip(f"no setuptools here and the isolated build failed (offline?): {last}")
     assert res.returncode == 0, res.stdout + res.stderr
     return site
 

@@ -128,7 +128,8 @@ def _integrate_fixed_spool(xv: float, duration: float = 0.6, dt: float = 2e-4):
     and re-pinning (xv, vv) each step. Piston position and velocity are held
     over each RK4 step (as in the package); the rigid body is advanced by
     semi-implicit Euler with implicit damping, which leaves the steady state
-    (F = b v, Q1 = A1 v, Q2 = A2 v) exactly unchanged.
+    (F = b v, Q1 = A1 v, Q2 = A2 v) exactly unchanged. The approach is first
+    order with tau ~ 0.08 s, so 0.6 s settles it to ~1e-4.
     """
     prm = P.packed()
     p1, p2 = P.balanced_pressures()
