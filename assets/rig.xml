@@ -82,8 +82,15 @@
   </worldbody>
 
   <tendon>
-    <!-- The object (paper Eq. 10): a pure spring between the rod ends; its
-         length is x2 - x1. -->
+    <!-- The object's deformation coordinate: a fixed tendon whose length is
+         x2 - x1 - (base2 - base1), linear in the joints and so of the right
+         sign even if the rod ends were ever to cross. The builder recomputes
+         the coefficients from the mounting (hydromj/rig.py). -->
+    <fixed name="object_length">
+      <joint joint="ram1_stroke" coef="-1"/>
+      <joint joint="ram2_stroke" coef="-1"/>
+    </fixed>
+    <!-- What the object looks like: a band between the rod ends (no physics). -->
     <spatial name="object" width="0.02" rgba="0.2 0.6 0.9 1">
       <site site="ram1_end"/>
       <site site="ram2_end"/>
@@ -97,12 +104,12 @@
     <motor name="ram2_cylinder" joint="ram2_stroke" gear="1" ctrllimited="false"/>
     <!-- The object's spring, F = k (x2 - x1 - l), tension positive (paper Eq. 10,
          k = 3 kN/m, l = 120 mm). MuJoCo has no sensor of a tendon's passive
-         force, so the spring is a bias-only actuator on the tendon: with gear -1
-         its length is -(x2 - x1), its force is
-         biasprm[0] + biasprm[1] * length = -k l + k (x2 - x1) = F, and a positive
-         force shortens the object (tension pulls the rams together). -->
-    <general name="object_spring" tendon="object" gear="-1" gaintype="fixed" gainprm="0"
-             biastype="affine" biasprm="-360 -3000 0" ctrllimited="false"/>
+         force, so the spring is a bias-only actuator: with gear -1 its length
+         is -(x2 - x1 - D), D = base2 - base1 = 0.60 m, and its force
+         biasprm[0] + biasprm[1] * length = k (D - l) - k (D - (x2 - x1)) = F;
+         a positive force pulls the rod ends together (tension). -->
+    <general name="object_spring" tendon="object_length" gear="-1" gaintype="fixed" gainprm="0"
+             biastype="affine" biasprm="1440 -3000 0" ctrllimited="false"/>
   </actuator>
 
   <sensor>

@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import torch
-
 CHECKPOINT_NAME = "checkpoint.pt"
 
 
@@ -20,11 +18,15 @@ def resolve_checkpoint(path: str | Path) -> Path:
     return p
 
 
-def save_checkpoint(path: Path, weights: dict[str, torch.Tensor], meta: dict[str, Any]) -> None:
-    """Write weights ``(B, N, ...)`` and metadata (sizes, task, seed)."""
+def save_checkpoint(path: Path, weights: dict[str, Any], meta: dict[str, Any]) -> None:
+    """Write weights ``(B, N, ...)`` (torch tensors) and metadata (sizes, task, seed)."""
+    import torch
+
     torch.save({"weights": {k: v.detach().clone() for k, v in weights.items()}, "meta": meta}, path)
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """Read a checkpoint written by :func:`save_checkpoint`."""
+    import torch
+
     return torch.load(resolve_checkpoint(path), map_location="cpu", weights_only=True)

@@ -317,17 +317,18 @@ def validate(cfg: DictConfig) -> None:
     if len(cfg.task.offsets) != 2:
         raise ConfigError(f"task.offsets={list(cfg.task.offsets)}: the rig has 2 rams; give 2 offsets")
 
-    period = learning_period(cfg)
-    ratio = period / cfg.sim.dt
-    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
-        raise ConfigError(
-            f"sim.dt={cfg.sim.dt}: must divide the learning period 1/learn.rate_hz = {period:g} s "
-            f"(e.g. {period / max(1, math.ceil(ratio)):g})"
-        )
     from hydromj.rig import rig_mounting
 
     mounting = rig_mounting()
     limit = min(p.max_stable_timestep(m) for p, m in zip(params, mounting.ram_mass))
+    period = learning_period(cfg)
+    ratio = period / cfg.sim.dt
+    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+        suggestion = period / math.ceil(period / limit - 1e-9)
+        raise ConfigError(
+            f"sim.dt={cfg.sim.dt}: must divide the learning period 1/learn.rate_hz = {period:g} s "
+            f"(e.g. {suggestion:g})"
+        )
     if cfg.sim.dt > limit:
         raise ConfigError(f"sim.dt={cfg.sim.dt}: past the stability limit {limit:.3g} s of the stiffest hydraulic mode")
     for phase in ("baseline_s", "learn_s", "exploit_s"):

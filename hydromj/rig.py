@@ -47,6 +47,7 @@ def load_rig_spec(
     object_free_length: float,
     ram_parameters: Sequence[RamParameters],
     xml_path: Path | None = None,
+    spec: mujoco.MjSpec | None = None,
 ) -> mujoco.MjSpec:
     """Load one rig and set the values that come from the run's configuration.
 
@@ -55,20 +56,47 @@ def load_rig_spec(
       object_free_length: l [m].
       ram_parameters: per ram; their strokes set the joint ranges.
       xml_path: MJCF file; ``rig.xml`` of the package by default.
+      spec: start from a copy of this spec instead of a file (e.g. a rig with
+        another mounting); it is not modified.
 
     Returns:
-      An uncompiled spec of a single rig, without keyframes.
+      An uncompiled spec of a single rig, without keyframes, whose object
+      spring and deformation tendon match its mounting.
     """
-    spec = mujoco.MjSpec.from_file(str(xml_path or paths.rig_xml()))
+    spec = spec.copy() if spec is not None else mujoco.MjSpec.from_file(str(xml_path or paths.rig_xml()))
     n_rams = count_rams(spec)
     if len(ram_parameters) != n_rams:
         raise ValueError(f"rig has {n_rams} rams, got {len(ram_parameters)} parameter sets")
+    if n_rams != 2:
+        raise ValueError(f"the object spring couples 2 rams; the rig has {n_rams}")
     for k, prm in enumerate(ram_parameters, start=1):
         spec.joint(f"ram{k}_stroke").range = [0.0, prm.stroke]
+    _strip_keys(spec)
+    base, direction = _read_mounting(spec)
+    # Object length x2 - x1 = (base2 - base1) + dir2 y2 - dir1 y1.
+    # (MjsWrap.coef is read-only: replace the tendon, same name.)
+    spec.delete(spec.tendon("object_length"))
+    tendon = spec.add_tendon(name="object_length")
+    tendon.wrap_joint("ram1_stroke", -float(direction[0]))
+    tendon.wrap_joint("ram2_stroke", float(direction[1]))
     spring = spec.actuator("object_spring")
-    # force = b0 + b1 * length with length = -(x2 - x1) (gear -1): k (x2 - x1 - l).
-    spring.biasprm[:3] = [-object_stiffness * object_free_length, -object_stiffness, 0.0]
-    return _strip_keys(spec)
+    gap = base[1] - base[0]
+    # force = b0 + b1 * length, length = -(x2 - x1 - gap) (gear -1): k (x2 - x1 - l).
+    spring.biasprm[:3] = [object_stiffness * (gap - object_free_length), -object_stiffness, 0.0]
+    return spec
+
+
+def _read_mounting(spec: mujoco.MjSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Rod-end x at stroke 0 and extension direction of each ram of a one-rig spec."""
+    model = spec.copy().compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    n = count_rams(spec)
+    base = np.array([data.site(f"ram{k}_end").xpos[0] for k in range(1, n + 1)])
+    axis = np.array([data.joint(f"ram{k}_stroke").xaxis for k in range(1, n + 1)])
+    if np.any(np.abs(np.abs(axis[:, 0]) - 1.0) > 1e-9):
+        raise ValueError("ram joints must slide along world x")
+    return base, np.sign(axis[:, 0])
 
 
 def build_batched_model(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjModel:

@@ -28,8 +28,13 @@ from hydromj.rig import RigLayout, build_batched_model, load_rig_spec
 _mj_step = mujoco_c.mj_step
 
 
+# A cylinder force beyond this [N] means the integration has blown up (MuJoCo
+# itself rejects controls beyond 1e10).
+DIVERGED_FORCE_N = 1e9
+
+
 class SimulationDiverged(RuntimeError):
-    """A state became non-finite."""
+    """A state became non-finite (or blew up past any physical value)."""
 
 
 @numba.njit(nogil=True, cache=False)
@@ -50,7 +55,9 @@ def _run_steps(
     dt: float,
     out_force: np.ndarray,
     out_stroke: np.ndarray,
-) -> None:
+) -> tuple:
+    # Returns (-1, -1), or (step, rig) of the first non-finite or absurd
+    # cylinder force, before it reaches MuJoCo (which would reset and go on).
     n_steps, n_rigs, n_rams = stroke_references.shape
     for k in range(n_steps):
         for b in range(n_rigs):
@@ -60,10 +67,14 @@ def _run_steps(
                 out_stroke[k, b, r] = y
                 u = servo.servo_command(stroke_references[k, b, r], y, prm)
                 servo.rk4_ram_step(states[b, r], y, qvel[dof_adr[b, r]], u, prm, dt)
-                ctrl[cylinder_id[b, r]] = servo.piston_force(states[b, r], prm)
+                f = servo.piston_force(states[b, r], prm)
+                if not abs(f) < DIVERGED_FORCE_N:  # also true for NaN
+                    return k, b
+                ctrl[cylinder_id[b, r]] = f
         _mj_step(model_ptr, data_ptr)
         for b in range(n_rigs):
             out_force[k, b] = sensordata[load_cell_adr[b]]
+    return -1, -1
 
 
 class RigSimulator:
@@ -75,6 +86,8 @@ class RigSimulator:
       object_stiffness: k [N/m].
       object_free_length: l [m].
       timestep: physics step [s].
+      rig_spec: one-rig spec to build from instead of ``rig.xml`` (e.g. another
+        mounting); the object and stroke settings above are applied to a copy.
     """
 
     def __init__(
@@ -87,10 +100,11 @@ class RigSimulator:
         timestep: float,
         rig_spec: mujoco.MjSpec | None = None,
     ) -> None:
-        spec = rig_spec or load_rig_spec(
+        spec = load_rig_spec(
             object_stiffness=object_stiffness,
             object_free_length=object_free_length,
             ram_parameters=ram_parameters,
+            spec=rig_spec,
         )
         spec.option.timestep = timestep
         self.model = build_batched_model(spec, n_rigs)
@@ -101,6 +115,7 @@ class RigSimulator:
         self.states = np.zeros((n_rigs, self.layout.n_rams, servo.N_STATE))
         self.timestep = timestep
         self.time = 0.0
+        self._warnings: np.ndarray | None = None  # set by reset()
 
     @property
     def n_rigs(self) -> int:
@@ -152,11 +167,13 @@ class RigSimulator:
         Raises:
           SimulationDiverged: a state became non-finite (names time and rig).
         """
+        if self._warnings is None:
+            raise RuntimeError("RigSimulator.step() before reset()")
         n = stroke_references.shape[0]
         force = np.empty((n, self.n_rigs))
         stroke = np.empty((n, self.n_rigs, self.n_rams))
         lay = self.layout
-        _run_steps(
+        bad_step, bad_rig = _run_steps(
             self.model._address,
             self.data._address,
             self.data.qpos,
@@ -175,23 +192,22 @@ class RigSimulator:
             stroke,
         )
         t0 = self.time
+        if bad_step >= 0:
+            self.time += bad_step * self.timestep
+            raise SimulationDiverged(
+                f"state became non-finite (or |cylinder force| > {DIVERGED_FORCE_N:g} N) at t={self.time:.3f} s in rig {bad_rig}"
+            )
         self.time += n * self.timestep
         self._check_finite(force, t0)
         return force, stroke
 
     def _check_finite(self, force: np.ndarray, t0: float) -> None:
-        bad_warn = self.data.warning.number != self._warnings
         finite = np.isfinite(force)
-        if finite.all() and np.isfinite(self.states).all() and not bad_warn.any():
+        warned = self.data.warning.number != self._warnings
+        if finite.all() and not warned.any():
             return
         if not finite.all():
             k, b = np.argwhere(~finite)[0]
-            t = t0 + k * self.timestep
-        else:
-            rows = ~np.isfinite(self.states).all(axis=(1, 2))
-            b = int(np.argmax(rows)) if rows.any() else 0
-            t = self.time
-        if bad_warn.any():
-            names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(bad_warn)]
-            raise SimulationDiverged(f"MuJoCo warned {', '.join(names)} by t={self.time:.3f} s (rig {b})")
-        raise SimulationDiverged(f"state became non-finite at t={t:.3f} s in rig {b}")
+            raise SimulationDiverged(f"state became non-finite at t={t0 + k * self.timestep:.3f} s in rig {b}")
+        names = ", ".join(mujoco.mjtWarning(i).name for i in np.flatnonzero(warned))
+        raise SimulationDiverged(f"MuJoCo warned {names} between t={t0:.3f} and {self.time:.3f} s")

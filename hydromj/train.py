@@ -16,18 +16,21 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
-from hydromj.metrics import distribution
 from hydromj.checkpoint import CHECKPOINT_NAME, save_checkpoint
+from hydromj.metrics import distribution
 from hydromj.outputs import per_trial, staged_directory, write_json
-from hydromj.plotting import plot_run
-from hydromj.recording import McapRecorder
-from hydromj.runner import RunResult, protocol, run
-from hydromj.simulator import SimulationDiverged
+
+if TYPE_CHECKING:
+    from hydromj.runner import RunResult
+
+# The simulator, torch and matplotlib are imported only once the config is
+# valid, so a typo costs a fraction of a second.
 
 
 def default_outdir(cfg: DictConfig) -> Path:
@@ -35,7 +38,7 @@ def default_outdir(cfg: DictConfig) -> Path:
     return Path("outputs") / f"{cfg.task.name}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def metrics_payload(cfg: DictConfig, result: RunResult) -> dict:
+def metrics_payload(cfg: DictConfig, result: "RunResult") -> dict:
     """The ``metrics.json`` document."""
     n = int(cfg.trials)
     phases = {name: {k: per_trial(v, n) for k, v in values.items()} for name, values in result.phases.items()}
@@ -48,7 +51,7 @@ def metrics_payload(cfg: DictConfig, result: RunResult) -> dict:
     return payload
 
 
-def summarize(result: RunResult) -> dict:
+def summarize(result: "RunResult") -> dict:
     """Distribution over trials of every per-trial metric, plus event counts."""
     out: dict = {
         phase: {k: distribution(v) for k, v in values.items() if isinstance(v, np.ndarray)}
@@ -64,8 +67,11 @@ def summarize(result: RunResult) -> dict:
     return out
 
 
-def write_results(cfg: DictConfig, result: RunResult, stage: Path) -> None:
+def write_results(cfg: DictConfig, result: "RunResult", stage: Path) -> None:
     """Write metrics, config, figure and checkpoint into the staging folder."""
+    from hydromj.plotting import plot_run
+    from hydromj.runner import protocol
+
     write_json(stage / "metrics.json", metrics_payload(cfg, result))
     (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     windows = [(p.name, p.t_start_s, p.t_end_s) for p in protocol(cfg)]
@@ -93,6 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    from hydromj.recording import McapRecorder
+    from hydromj.runner import run
+    from hydromj.simulator import SimulationDiverged
+
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
     try:
         with staged_directory(outdir) as stage:
@@ -120,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _print_summary(cfg: DictConfig, result: RunResult) -> None:
+def _print_summary(cfg: DictConfig, result: "RunResult") -> None:
     for name, values in result.phases.items():
         line = f"{name:>9} {values['t_start_s']:5.1f}-{values['t_end_s']:5.1f} s: rms F = {_fmt(values['rms_force_N'])} N, p-p F = {_fmt(values['p2p_force_N'])} N"
         if "c1" in values:

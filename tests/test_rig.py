@@ -70,7 +70,7 @@ def test_rig_xml_compiles_alone_and_is_fully_named():
     for kind, n in counts.items():
         for i in range(n):
             assert mujoco.mj_id2name(model, kind, i), f"unnamed {kind.name} {i}"
-    assert model.njnt == 2 and model.ntendon == 1
+    assert model.njnt == 2 and model.ntendon == 2  # object_length (physics) + object (visual)
 
 
 def test_rig_xml_rigid_body_values_match_table1():
@@ -312,3 +312,18 @@ def test_numba_mj_step_is_bit_identical_to_mujoco():
         assert_allclose(getattr(d_nb, field), getattr(d_py, field), rtol=0, atol=0, err_msg=field)
     assert np.abs(d_py.qpos - [0.20, 0.30, 0.26, 0.22]).max() > 1e-3  # it moved
     assert_allclose(d_nb.warning.number, 0, atol=0)
+
+
+def test_non_finite_state_names_time_and_rig():
+    """Only rig 2 is made unstable (a 7.5 kHz spool at 1 ms steps): the error must say so."""
+    from hydromj.simulator import SimulationDiverged
+
+    sim = make_sim(n_rigs=3)
+    sim.params[2, :, servo.WV] *= 50.0
+    x_ref = sine_abs(np.arange(2000) * DT)
+    sim.reset(x_ref[0])
+    stroke_ref = np.broadcast_to(shipped_stroke(x_ref)[:, None, :], (2000, 3, 2))
+    with pytest.raises(SimulationDiverged, match=r"t=\d+\.\d+ s.*rig 2|rig 2.*t=") as err:
+        for k in range(0, 2000, 10):
+            sim.step(stroke_ref[k : k + 10])
+    assert "rig 0" not in str(err.value) and "rig 1" not in str(err.value)
