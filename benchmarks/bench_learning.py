@@ -50,6 +50,12 @@ The headline numbers come from the un-instrumented run; the instrumented loop
 time is printed too, so the timers' own cost is visible. ``--cprofile`` adds a
 cProfile run per B and prints its top functions by own time.
 
+The 1-minute load average before and after each B is printed (and kept in the
+JSON): on a busy machine every number is slower, and torch's OpenMP threads
+(which spin-wait for each other) far more than the rest, so a breakdown taken
+under load can put seconds into "learning other" that a quiet machine does not
+show.
+
 Run from the repository root, in the project's environment::
 
     python benchmarks/bench_learning.py                        # B = 1 and 500, 50 s
@@ -80,7 +86,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch  # noqa: E402
-from common import best_run, environment, floors, model_size, us_per_step_rig  # noqa: E402
+from common import best_run, environment, floors, load_average, model_size, us_per_step_rig  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -305,6 +311,19 @@ def _print_tables(rows: list[dict[str, Any]]) -> None:
     print()
 
 
+def _print_load(rows: list[dict[str, Any]], cpu_count: int | None) -> None:
+    loads = [(r["trials"], r["load_average"]) for r in rows if r.get("load_average", {}).get("before") is not None]
+    if not loads:
+        return
+    text = ", ".join(f"B={b}: {la['before']:.2f} -> {la['after']:.2f}" for b, la in loads)
+    print(f"1-min load average over each B (this benchmark itself adds ~1): {text}")
+    worst = max(max(la["before"], la["after"]) for _, la in loads)
+    if cpu_count and worst > cpu_count:
+        print(f"note: the machine was busy (load {worst:.1f} > {cpu_count} cpus): other processes slow every "
+              "timing, torch's OpenMP threads most; rerun on a quiet machine for clean numbers")
+    print()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, nargs="+", default=[1, 500], help="trial counts B (default: 1 500)")
@@ -347,9 +366,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for n_trials in args.trials:
         t0 = time.perf_counter()
+        load_before = load_average()
         rows.append(bench_one(n_trials, args.seconds, args.breakdown, args.repeat, args.cprofile))
+        rows[-1]["load_average"] = {"before": load_before, "after": load_average()}
         print(f"B={n_trials}: done in {time.perf_counter() - t0:.1f} s", flush=True)
     _print_tables(rows)
+    _print_load(rows, env["cpu_count"])
 
     if args.json is not None:
         payload = {

@@ -285,6 +285,18 @@ def us_per_step_rig(wall: float, n_steps: int, n_rigs: int) -> float:
 
 
 # ------------------------------------------------------------------- environment
+def load_average() -> float | None:
+    """1-minute load average of this machine (None where the OS does not tell).
+
+    Other processes on a small machine slow every timing down, and torch's
+    OpenMP threads much more than the rest (they spin-wait for each other), so
+    a benchmark should say how loaded the machine was.
+    """
+    with contextlib.suppress(OSError, AttributeError):
+        return os.getloadavg()[0]
+    return None
+
+
 def environment() -> dict[str, Any]:
     """Versions and CPU of this machine."""
     cpu = platform.processor()

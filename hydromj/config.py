@@ -181,6 +181,39 @@ class TrainConfig:
     """Start the learners from this checkpoint (a run folder or its checkpoint.pt)."""
 
 
+@dataclass
+class StudySpec:
+    """A Monte Carlo study (``python -m hydromj.study study=NAME``): a YAML in ``studies/``."""
+
+    name: str = "fig6"
+    metric_phase: str = "exploit"
+    """Phase whose per-trial metrics the figure shows (exploit | learning | baseline)."""
+    figure: str = "scatter"
+    """scatter: per-trial rms F and c1 (Figs. 6, 8) | sweep: rms reduction vs the swept value."""
+    sweep_keys: list[str] = field(default_factory=list)
+    """Config keys set together to each of ``sweep_values`` (one condition each)."""
+    sweep_values: list[Any] = field(default_factory=list)
+    sweep_label: str = ""
+    """Axis label of the swept value."""
+    block_trials: int = 50
+    """Trials run together as one batch: the unit of work, of resume and of chunks."""
+    workers: int = 2
+    """Processes sharing the blocks on this machine."""
+    chunk: Optional[int] = None
+    """Compute only the blocks whose index % n_chunks == chunk (one job of a multirun)."""
+    n_chunks: int = 1
+    traces: list[int] = field(default_factory=list)
+    """Global trial indices (of the first condition) whose full time series are kept and plotted."""
+
+
+@dataclass
+class StudyConfig(TrainConfig):
+    """``python -m hydromj.study`` configuration: a run config plus the study."""
+
+    defaults: list[Any] = field(default_factory=lambda: ["_self_", {"task": "sine"}, {"study": "fig6"}])
+    study: StudySpec = field(default_factory=StudySpec)
+
+
 # `learn=false` and `comm=true` are shorthands for the `enabled` switch.
 _SWITCHES = ("learn", "comm")
 
@@ -190,14 +223,22 @@ def _register() -> None:
 
     store = ConfigStore.instance()
     store.store(name="train", node=TrainConfig)
+    store.store(name="study_app", node=StudyConfig)
     for path in sorted(paths.tasks_dir().glob("*.yaml")):
         node = OmegaConf.merge(OmegaConf.structured(TaskConfig), OmegaConf.load(path))
         store.store(group="task", name=path.stem, node=node)
+    for path in sorted(paths.studies_dir().glob("*.yaml")):
+        store.store(group="study", name=path.stem, node=OmegaConf.load(path), package="_global_")
 
 
 def available_tasks() -> list[str]:
     """Names of the shipped task configs."""
     return sorted(p.stem for p in paths.tasks_dir().glob("*.yaml"))
+
+
+def available_studies() -> list[str]:
+    """Names of the shipped study configs."""
+    return sorted(p.stem for p in paths.studies_dir().glob("*.yaml"))
 
 
 def _expand_switches(overrides: list[str]) -> list[str]:
@@ -225,6 +266,8 @@ def _describe(exc: BaseException) -> str:
             match = re.search(r"Could not find '(\w+)/([^']*)'", text)
             if match and match.group(1) == "task":
                 return f"task={match.group(2)}: unknown task; allowed: {', '.join(available_tasks())}"
+            if match and match.group(1) == "study":
+                return f"study={match.group(2)}: unknown study; allowed: {', '.join(available_studies())}"
             return text.splitlines()[0]
     for err in chain:
         if isinstance(err, ValidationError):
@@ -238,19 +281,30 @@ def _describe(exc: BaseException) -> str:
             node_type = match.group(1) if match else "the declared type"
             return f"{short}={value}: not a valid {node_type.lower()}"
         if isinstance(err, (ConfigKeyError, ConfigAttributeError)):
-            match = re.search(r"Key '([^']+)' (?:is )?not in '(\w+)'", str(err))
-            key = match.group(1) if match else str(err).splitlines()[0]
-            return f"{key}: unknown key; allowed top-level keys: " + ", ".join(
-                f.name for f in dataclasses.fields(TrainConfig) if f.name != "defaults"
+            key = str(getattr(err, "full_key", "") or "")
+            if not key:
+                match = re.search(r"Key '([^']+)'", str(err))
+                key = match.group(1) if match else str(err).splitlines()[0]
+            parent = getattr(err, "object_type", None)
+            allowed = (
+                [f.name for f in dataclasses.fields(parent) if f.name != "defaults"]
+                if parent is not None and dataclasses.is_dataclass(parent)
+                else []
             )
+            where = f"keys of {key.rsplit('.', 1)[0]}" if "." in key else "top-level keys"
+            return f"{key}: unknown key; allowed {where}: {', '.join(allowed)}"
     for err in chain:
         if isinstance(err, OmegaConfBaseException):
             return str(err).splitlines()[0]
     return str(chain[0]).splitlines()[0]
 
 
-def compose(overrides: list[str]) -> DictConfig:
+def compose(overrides: list[str], config_name: str = "train") -> DictConfig:
     """Build the run config from command-line style ``key=value`` overrides.
+
+    Args:
+      overrides: ``key=value`` strings as on the command line.
+      config_name: ``train`` (a run) or ``study_app`` (a study).
 
     Raises:
       ConfigError: with a one-line message naming the key and allowed values.
@@ -263,7 +317,7 @@ def compose(overrides: list[str]) -> DictConfig:
     GlobalHydra.instance().clear()
     try:
         with initialize(version_base=None, config_path=None):
-            cfg = hydra_compose(config_name="train", overrides=_expand_switches(list(overrides)))
+            cfg = hydra_compose(config_name=config_name, overrides=_expand_switches(list(overrides)))
     except Exception as exc:  # Hydra's errors come in many classes
         raise ConfigError(_describe(exc)) from None
     OmegaConf.set_readonly(cfg, True)

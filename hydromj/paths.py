@@ -25,6 +25,11 @@ def tasks_dir() -> Path:
     return _shipped("tasks")
 
 
+def studies_dir() -> Path:
+    """Folder holding the Monte Carlo study configs ``<name>.yaml``."""
+    return _shipped("studies")
+
+
 def rig_xml() -> Path:
     """Path of the dual-ram MJCF model."""
     return assets_dir() / "rig.xml"

@@ -93,3 +93,78 @@ def plot_reward_shapes(path: Path, max_force: float = 100.0) -> None:
         a.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
+    """Write a study's figure(s) in the paper's form; returns the PNG paths.
+
+    ``scatter`` (Figs. 6 and 8): per-trial rms F and c1 of the metric phase,
+    trials in sequence. ``sweep`` (Sec. 4.1): rms-force reduction vs the swept
+    value, median with quartiles and extremes.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    phase = summary["metric_phase"]
+    written = []
+    if cfg.study.figure == "scatter":
+        for cond in summary["conditions"]:
+            pt = cond["per_trial"]
+            rms = np.asarray(pt[f"{phase}.rms_force_N"], dtype=float)
+            c1 = np.asarray([np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None] * len(rms))], dtype=float)
+            trial = np.arange(len(rms))
+            fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+            axes[0].scatter(trial, rms, s=6, color="k")
+            axes[0].axhline(np.median(rms), color="tab:red", lw=1, label=f"median {np.median(rms):.2f} N")
+            axes[0].set_ylabel(f"rms F, {phase} [N]")
+            axes[0].set_yscale("log")
+            axes[0].legend(loc="upper right", fontsize=8)
+            axes[1].scatter(trial, c1, s=6, color="k")
+            for y in (0.3, 0.7):
+                axes[1].axhline(y, color="0.5", lw=0.8, ls="--")
+            inside = np.mean((c1 >= 0.3) & (c1 <= 0.7))
+            axes[1].set_ylim(0, 1)
+            axes[1].set_ylabel("c1 (Eq. 13)")
+            axes[1].set_xlabel("trial")
+            axes[1].set_title(f"{100 * inside:.0f} % of trials with c1 in [0.3, 0.7]", fontsize=9)
+            runaways = cond.get("runaways", 0)
+            fig.suptitle(
+                f"study {summary['study']}: {len(rms)} trials, {phase} window; runaways {runaways}, "
+                f"safety interventions {cond.get('reinits_total', 0)}",
+                fontsize=10,
+            )
+            path = outdir / (f"{summary['study']}.png" if len(summary["conditions"]) == 1 else f"{summary['study']}_{cond['label']}.png")
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            written.append(path)
+    else:
+        xs, med, q1, q3, lo, hi, mean = [], [], [], [], [], [], []
+        for cond in summary["conditions"]:
+            values = np.asarray(cond["per_trial"]["rms_reduction_pct"], dtype=float)
+            xs.append(next(iter(cond["values"].values())))
+            med.append(np.median(values))
+            q1.append(np.percentile(values, 25))
+            q3.append(np.percentile(values, 75))
+            lo.append(values.min())
+            hi.append(values.max())
+            mean.append(values.mean())
+        xs = np.asarray(xs, dtype=float)
+        fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+        ax.fill_between(xs, q1, q3, color="tab:blue", alpha=0.25, label="quartiles")
+        ax.plot(xs, med, "o-", color="tab:blue", label="median")
+        ax.plot(xs, mean, "s--", color="tab:green", ms=4, label="mean")
+        ax.plot(xs, lo, ":", color="0.4", lw=0.8, label="min / max")
+        ax.plot(xs, hi, ":", color="0.4", lw=0.8)
+        ax.axhline(65, color="tab:red", lw=0.8, ls="--", label="paper: >= 65 % at 10")
+        ax.set_xlabel(cfg.study.sweep_label or ", ".join(cfg.study.sweep_keys))
+        ax.set_ylabel(f"rms F reduction over {phase} [%]\n(vs P-only baseline)")
+        ax.set_ylim(min(0.0, float(np.min(lo))), 100)
+        ax.legend(fontsize=8, loc="lower right")
+        ax.set_title(f"study {summary['study']}: {summary['conditions'][0]['trials']} trials per point", fontsize=10)
+        path = outdir / f"{summary['study']}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written

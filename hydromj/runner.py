@@ -128,13 +128,23 @@ class RunResult:
     """Final learner weights ``(B, N, ...)`` (None without learning)."""
 
 
-def run(cfg: DictConfig, *, observers: list[Observer] | None = None, progress: bool = True) -> RunResult:
+def run(
+    cfg: DictConfig,
+    *,
+    observers: list[Observer] | None = None,
+    progress: bool = True,
+    trial_offset: int = 0,
+    trace_rigs: tuple[int, ...] = (0,),
+) -> RunResult:
     """Run ``cfg.trials`` batched trials of the configured task.
 
     Args:
       cfg: a composed, validated :class:`hydromj.config.TrainConfig`.
       observers: extra observers of every control period.
       progress: show a progress bar on stderr (terminal only).
+      trial_offset: global index of this batch's first trial; trial ``i`` draws
+        its random streams from ``(cfg.seed, i)`` whatever batch it is in.
+      trace_rigs: rigs (batch indices) whose every sample is kept in ``trace``.
 
     Returns:
       Per-phase metrics (arrays of length B), wall time, trial-0 traces.
@@ -155,12 +165,12 @@ def run(cfg: DictConfig, *, observers: list[Observer] | None = None, progress: b
     n_sub = config_mod.substeps(cfg)
     phases = protocol(cfg)
     stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, n_rigs, sim.n_rams) for p in phases}
-    trace = TraceRecorder((0,))
-    watchers: list[Observer] = [trace] + list(observers or [])
+    trace = TraceRecorder(tuple(trace_rigs))
+    watchers: list[Observer] = ([trace] if trace_rigs else []) + list(observers or [])
 
     sim.reset(profile(np.zeros(1), **task_args)[0])
     n_rams = sim.n_rams
-    learner = LearningLoop(cfg, n_rigs, n_rams) if cfg.learn.enabled else None
+    learner = LearningLoop(cfg, n_rigs, n_rams, trial_offset=trial_offset) if cfg.learn.enabled else None
     correction = np.zeros((n_rigs, n_rams))
     step_offsets = np.arange(n_sub)
     n_periods_total = sum(int(round((p.t_end_s - p.t_start_s) / (n_sub * dt))) for p in phases)

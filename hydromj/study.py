@@ -1,0 +1,147 @@
+"""``python -m hydromj.study study=NAME [key=value ...]``: Monte Carlo studies.
+
+Studies (``studies/*.yaml``): ``fig6`` (500 trials, no communication),
+``fig8`` (500 trials, communication), ``hidden_sweep`` (hidden sizes 2..24,
+100 trials of 90 s learning each). Any run override applies (``trials=``,
+``seed=``, ``task.*``, ``learn.*``, ``comm=`` ...), plus ``study.*``.
+
+Writes to ``outdir`` (default ``outputs/study-<name>``): ``summary.json``
+(per-trial values and statistics per condition), ``trials.csv``, the figure(s)
+as PNG, ``blocks/`` (finished work; rerunning the same command resumes from it).
+
+Scale-out with Hydra launchers, one job per chunk of blocks, e.g.::
+
+    python -m hydromj.study -m study=fig6 study.n_chunks=4 study.chunk=0,1,2,3 \\
+        hydra/launcher=joblib outdir=runs/fig6
+
+The job that completes the last block writes the summary; running the plain
+command on the same ``outdir`` afterwards (re)writes it from the blocks.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hydromj import config as config_mod
+
+config_mod._register()
+
+
+def default_outdir(name: str) -> Path:
+    """``outputs/study-<name>``: stable, so that rerunning resumes."""
+    return Path("outputs") / f"study-{name}"
+
+
+def _single(args: list[str]) -> int:
+    from hydromj import montecarlo
+
+    try:
+        cfg = config_mod.compose(args, "study_app")
+        montecarlo.validate_study(cfg)
+    except config_mod.ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg.study.name)
+    try:
+        summary = montecarlo.run_study(cfg, outdir)
+    except config_mod.ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"interrupted: finished blocks are kept in {outdir.resolve() / 'blocks'}; "
+              f"run the same command again to resume", file=sys.stderr)
+        return 130
+    if summary is not None:
+        report(summary)
+    print(f"results written to {outdir.resolve()}")
+    return 0
+
+
+def report(summary: dict) -> None:
+    """Print the headline numbers of each condition."""
+    phase = summary["metric_phase"]
+    for cond in summary["conditions"]:
+        st = cond["statistics"]
+        rms = st[f"{phase}.rms_force_N"]
+        line = (f"{cond['label']:>20}: {cond['trials']} trials, {phase} rms F median {rms['median']:.3f} N "
+                f"(q1 {rms['q1']:.3f}, q3 {rms['q3']:.3f}, max {rms['max']:.2f})")
+        c1 = cond["per_trial"].get(f"{phase}.c1")
+        if c1 is not None:
+            c = np.asarray([np.nan if v is None else v for v in c1], dtype=float)
+            line += f", c1 in [{np.nanmin(c):.3f}, {np.nanmax(c):.3f}], {100 * np.nanmean((c >= 0.3) & (c <= 0.7)):.0f} % in [0.3, 0.7]"
+        if "rms_reduction_pct" in st:
+            line += f", reduction mean {st['rms_reduction_pct']['mean']:.1f} %"
+        if "runaways" in cond:
+            line += f"; runaways {cond['runaways']}, interventions {cond['reinits_total']}"
+        print(line)
+
+
+def _first_of_sweeps(args: list[str]) -> list[str]:
+    # For up-front checking of a multirun: take the first value of each sweep.
+    out = []
+    for a in args:
+        if a in ("-m", "--multirun") or a.startswith("hydra/") or a.startswith("hydra."):
+            continue
+        key, sep, value = a.partition("=")
+        if sep:
+            m = re.fullmatch(r"range\((\d+)\s*(?:,.*)?\)", value)
+            value = (m.group(1) if "," in value else "0") if m else value.split(",")[0]
+        out.append(f"{key}{sep}{value}")
+    return out
+
+
+def _multirun(args: list[str]) -> int:
+    from hydromj import montecarlo
+
+    try:
+        cfg = config_mod.compose(_first_of_sweeps(args), "study_app")
+        montecarlo.validate_study(cfg)
+    except config_mod.ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if not cfg.outdir:
+        print("error: outdir: a multirun needs an explicit outdir shared by its jobs", file=sys.stderr)
+        return 2
+    hydra_dir = Path(cfg.outdir).resolve() / ".hydra_multirun"
+    sys.argv = [sys.argv[0]] + config_mod._expand_switches(args) + [f"hydra.sweep.dir={hydra_dir}"]
+    _hydra_job()
+    return 0
+
+
+def _job(cfg) -> None:
+    """One Hydra job: compute this chunk's blocks (and the summary if all are done)."""
+    from hydromj import montecarlo
+
+    montecarlo.validate_study(cfg)
+    # The launcher runs the jobs in parallel; each job computes its blocks in-process.
+    summary = montecarlo.run_study(cfg, Path(cfg.outdir), progress=False, workers=1)
+    if summary is not None:
+        report(summary)
+
+
+def _make_hydra_job():
+    import hydra
+
+    return hydra.main(version_base=None, config_path=None, config_name="study_app")(_job)
+
+
+_hydra_job = _make_hydra_job()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit status."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("-h", "--help") for a in args):
+        print(__doc__)
+        return 0
+    if "-m" in args or "--multirun" in args:
+        return _multirun(args)
+    return _single(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
