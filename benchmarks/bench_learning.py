@@ -325,6 +325,9 @@ def _print_load(rows: list[dict[str, Any]], cpu_count: int | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import torch
+
+    torch.set_num_threads(1)  # as the entry points (hydromj.train, hydromj.study) do
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, nargs="+", default=[1, 500], help="trial counts B (default: 1 500)")
     parser.add_argument("--seconds", type=float, default=DEFAULT_SECONDS,

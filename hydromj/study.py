@@ -37,7 +37,11 @@ def default_outdir(name: str) -> Path:
 
 
 def _single(args: list[str]) -> int:
+    import torch
+
     from hydromj import montecarlo
+
+    torch.set_num_threads(1)  # tiny networks; see hydromj.train
 
     try:
         cfg = config_mod.compose(args, "study_app")
@@ -114,8 +118,11 @@ def _multirun(args: list[str]) -> int:
 
 def _job(cfg) -> None:
     """One Hydra job: compute this chunk's blocks (and the summary if all are done)."""
+    import torch
+
     from hydromj import montecarlo
 
+    torch.set_num_threads(1)
     montecarlo.validate_study(cfg)
     # The launcher runs the jobs in parallel; each job computes its blocks in-process.
     summary = montecarlo.run_study(cfg, Path(cfg.outdir), progress=False, workers=1)

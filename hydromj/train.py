@@ -99,9 +99,15 @@ def main(argv: list[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    import torch
+
     from hydromj.recording import McapRecorder
     from hydromj.runner import run
     from hydromj.simulator import SimulationDiverged
+
+    # The networks are tiny: intra-op threads only add overhead (and suffer
+    # most when the cores are shared), so an entry point runs torch on one.
+    torch.set_num_threads(1)
 
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
     try:
