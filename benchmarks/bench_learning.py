@@ -86,7 +86,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch  # noqa: E402
-from common import best_run, environment, floors, load_average, model_size, us_per_step_rig  # noqa: E402
+from common import best_run, environment, load_average, run_against_floors  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -194,27 +194,11 @@ def bench_one(n_trials: int, seconds: float, breakdown: bool, repeat: int = 1, c
     proto = _protocol_numbers(cfg)
     n_steps = proto["steps"]
 
-    run_wall, probe = best_run(cfg, repeat)
-    sim = probe.sim
-    run_loop = run_wall - probe.build_s
     row: dict[str, Any] = {
         "trials": n_trials,
         **proto,
-        **model_size(sim),
-        "model_build_s": probe.build_s,
-        "repeat": repeat,
-        "run_wall_s": run_wall,
-        "run_loop_s": run_loop,
+        **run_against_floors(cfg, n_steps=n_steps, n_rigs=n_trials, sim_seconds=proto["sim_seconds"], repeat=repeat),
     }
-    del probe
-
-    row.update(floors(sim, cfg, n_steps, repeat))
-    del sim
-    row["ratio_run_over_python"] = run_loop / row["floor_python_s"]
-    row["ratio_run_over_numba"] = run_loop / row["floor_numba_s"]
-    for key in ("run_loop", "floor_python", "floor_numba"):
-        row[f"{key}_us_per_step_rig"] = us_per_step_rig(row[f"{key}_s"], n_steps, n_trials)
-    row["realtime_factor"] = proto["sim_seconds"] / run_loop
     target = TARGETS.get(n_trials)
     row["target_ratio"] = target
     if target is not None:
@@ -325,8 +309,6 @@ def _print_load(rows: list[dict[str, Any]], cpu_count: int | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import torch
-
     torch.set_num_threads(1)  # as the entry points (hydromj.train, hydromj.study) do
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, nargs="+", default=[1, 500], help="trial counts B (default: 1 500)")

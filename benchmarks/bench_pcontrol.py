@@ -60,7 +60,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import best_run, environment, floors, model_size, us_per_step_rig  # noqa: E402
+from common import best_run, environment, run_against_floors  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -77,30 +77,14 @@ def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> 
     n_steps = int(round(float(cfg.task.baseline_s) / dt))
     n_periods = n_steps // config_mod.substeps(cfg)
 
-    run_wall, probe = best_run(cfg, repeat)
-    sim = probe.sim
-    run_loop = run_wall - probe.build_s
     row: dict[str, Any] = {
         "rigs": n_rigs,
         "sim_seconds": seconds,
         "dt": dt,
         "steps": n_steps,
         "periods": n_periods,
-        **model_size(sim),
-        "model_build_s": probe.build_s,
-        "repeat": repeat,
-        "run_wall_s": run_wall,
-        "run_loop_s": run_loop,
+        **run_against_floors(cfg, n_steps=n_steps, n_rigs=n_rigs, sim_seconds=seconds, repeat=repeat),
     }
-    del probe
-
-    row.update(floors(sim, cfg, n_steps, repeat))
-    del sim
-    row["ratio_run_over_python"] = run_loop / row["floor_python_s"]
-    row["ratio_run_over_numba"] = run_loop / row["floor_numba_s"]
-    for key in ("run_loop", "floor_python", "floor_numba"):
-        row[f"{key}_us_per_step_rig"] = us_per_step_rig(row[f"{key}_s"], n_steps, n_rigs)
-    row["realtime_factor"] = seconds / run_loop
 
     if breakdown:
         wall, probe = best_run(cfg, repeat, timed=("sim_step", "kernel"))

@@ -314,3 +314,31 @@ def environment() -> dict[str, Any]:
         "cpu_count": os.cpu_count(),
         "platform": platform.platform(),
     }
+
+
+def run_against_floors(cfg: DictConfig, *, n_steps: int, n_rigs: int, sim_seconds: float, repeat: int) -> dict[str, Any]:
+    """Time ``runner.run(cfg)`` (best of ``repeat``, build excluded) and both floors of its model.
+
+    Returns the row fields shared by the benchmarks: model size, build, run
+    wall and loop times, floors, ratios run/floor, microseconds per step and
+    rig, and the real-time factor.
+    """
+    run_wall, probe = best_run(cfg, repeat)
+    sim = probe.sim
+    run_loop = run_wall - probe.build_s
+    row: dict[str, Any] = {
+        **model_size(sim),
+        "model_build_s": probe.build_s,
+        "repeat": repeat,
+        "run_wall_s": run_wall,
+        "run_loop_s": run_loop,
+    }
+    del probe
+    row.update(floors(sim, cfg, n_steps, repeat))
+    del sim
+    row["ratio_run_over_python"] = run_loop / row["floor_python_s"]
+    row["ratio_run_over_numba"] = run_loop / row["floor_numba_s"]
+    for key in ("run_loop", "floor_python", "floor_numba"):
+        row[f"{key}_us_per_step_rig"] = us_per_step_rig(row[f"{key}_s"], n_steps, n_rigs)
+    row["realtime_factor"] = sim_seconds / run_loop
+    return row

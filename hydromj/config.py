@@ -195,8 +195,10 @@ class StudySpec:
     sweep_values: list[Any] = field(default_factory=list)
     sweep_label: str = ""
     """Axis label of the swept value."""
-    block_trials: int = 50
-    """Trials run together as one batch: the unit of work, of resume and of chunks."""
+    block_trials: int = 125
+    """Trials run together as one batch: the unit of work, of resume and of chunks.
+    Larger blocks spread the learners' per-instant overhead over more trials;
+    125 gives a 500-trial study 4 blocks, 2 per core."""
     workers: int = 2
     """Processes sharing the blocks on this machine."""
     chunk: Optional[int] = None
