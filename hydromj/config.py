@@ -17,6 +17,7 @@ from typing import Any, Optional
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import paths
+from hydromj.agents.settings import SRVSettings
 from hydromj.hydraulics.parameters import RamParameters
 
 
@@ -54,17 +55,17 @@ class ObjectConfig:
     """l [m] (Sec. 4.1: 120 mm)."""
 
 
-def _hydraulics_fields() -> list[tuple[str, type, Any]]:
-    # One source of truth: the config node mirrors RamParameters (minus the
-    # loop gain, which is control.kp).
+def _mirror(source: type, exclude: tuple[str, ...] = ()) -> list[tuple[str, type, Any]]:
+    """Config fields copying a frozen parameter dataclass (one source of truth)."""
     return [
-        (f.name, float, field(default=f.default))
-        for f in dataclasses.fields(RamParameters)
-        if f.name != "proportional_gain"
+        (f.name, type(f.default), field(default=f.default))
+        for f in dataclasses.fields(source)
+        if f.name not in exclude
     ]
 
 
-HydraulicsConfig = dataclasses.make_dataclass("HydraulicsConfig", _hydraulics_fields())
+# The loop gain of RamParameters is control.kp.
+HydraulicsConfig = dataclasses.make_dataclass("HydraulicsConfig", _mirror(RamParameters, exclude=("proportional_gain",)))
 HydraulicsConfig.__doc__ = "Valve and cylinder parameters [SI]; defaults: paper Table 1 (see RamParameters)."
 
 
@@ -84,40 +85,31 @@ class SimConfig:
     """Physics step [s] (Sec. 4.1: RK4 at 1 ms). Must divide the learning period."""
 
 
-@dataclass
-class LearnConfig:
-    """Online SRV learning of trajectory corrections (paper Sec. 3-4)."""
+LearnConfig = dataclasses.make_dataclass(
+    "LearnConfig",
+    [
+        ("enabled", bool, field(default=True)),
+        ("rate_hz", float, field(default=100.0)),
+        *_mirror(SRVSettings),
+        ("exploit_noise", bool, field(default=True)),
+        ("safety", str, field(default="rollback")),
+        ("rollback_window_s", float, field(default=1.0)),
+        ("rollback_trigger", float, field(default=0.5)),
+    ],
+)
+LearnConfig.__doc__ = """Online SRV learning of trajectory corrections (paper Sec. 3-4).
 
-    enabled: bool = True
-    """``learn=false`` runs P control only for ``task.baseline_s``."""
-    rate_hz: float = 100.0
-    """Learning (and control-period) rate [Hz] (Sec. 4.1: 100 Hz)."""
-    hidden_control: int = 10
-    """m, hidden units of the control network (Sec. 4.1)."""
-    hidden_estimator: int = 10
-    """n, hidden units of the reinforcement estimator (Sec. 4.1)."""
-    exploration_scale: float = 1.0
-    """lambda [mm] of Eq. 4, sigma = lambda (1 - r_hat)."""
-    correction_gain: float = 1e-3
-    """K_n [m/mm]."""
-    output_rate: float = 0.5
-    """Factor of sigma in the output-layer update, Eq. 7."""
-    input_rate: float = 0.5
-    """Backpropagation rate of the control network's input layer."""
-    estimator_rate: float = 0.5
-    """Gradient-descent rate of the reinforcement estimator."""
-    init_range: float = 0.5
-    """Initial weights U[-init_range, init_range]."""
-    exploit_noise: bool = True
-    """Keep sampling N(mu, sigma) while exploiting (Eq. 4 makes sigma small once
-    r_hat is high); false uses dx = mu."""
-    safety: str = "rollback"
-    """none | reinit (paper Sec. 5.2.2, at F_max) | rollback (to the last good weights)."""
-    rollback_window_s: float = 1.0
-    """Rollback: weights are kept as good after a window this long [s] whose
-    max |F| stayed below the trial's P-only baseline peak."""
-    rollback_trigger: float = 0.5
-    """Rollback: restore when |F| >= rollback_trigger * reward.max_force."""
+    enabled: ``learn=false`` runs P control only for ``task.baseline_s``.
+    rate_hz: learning (and control-period) rate [Hz] (Sec. 4.1: 100 Hz).
+    hidden_control ... init_range: the SRV constants, see ``hydromj.agents.srv.SRVSettings``.
+    exploit_noise: keep sampling N(mu, sigma) while exploiting (Eq. 4 makes sigma
+      small once r_hat is high); false uses dx = mu.
+    safety: none | reinit (the paper's rule, Sec. 5.2.2, at F_max) | rollback (to
+      the last good weights); see ``hydromj.agents.safety``.
+    rollback_window_s: weights are kept as good after a window this long [s]
+      whose max |F| stayed below the trial's P-only baseline peak.
+    rollback_trigger: restore when |F| >= rollback_trigger * reward.max_force.
+"""
 
 
 @dataclass

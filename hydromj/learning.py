@@ -13,6 +13,8 @@ At every learning instant of the learning and exploit phases, for B trials:
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from omegaconf import DictConfig
 
@@ -24,18 +26,8 @@ from hydromj.checkpoint import load_checkpoint
 
 
 def srv_settings(cfg: DictConfig) -> SRVSettings:
-    """SRV constants of a run config."""
-    lc = cfg.learn
-    return SRVSettings(
-        hidden_control=int(lc.hidden_control),
-        hidden_estimator=int(lc.hidden_estimator),
-        exploration_scale_mm=float(lc.exploration_scale),
-        correction_gain=float(lc.correction_gain),
-        output_rate=float(lc.output_rate),
-        input_rate=float(lc.input_rate),
-        estimator_rate=float(lc.estimator_rate),
-        init_range=float(lc.init_range),
-    )
+    """SRV constants of a run config (``learn.*`` mirrors :class:`SRVSettings`)."""
+    return SRVSettings(**{f.name: type(f.default)(cfg.learn[f.name]) for f in dataclasses.fields(SRVSettings)})
 
 
 class LearningLoop:

@@ -47,7 +47,7 @@ def _hand_update(w, force, prev, noise, r, settings: SRVSettings):
     h = _sigmoid(b)
     v1 = np.array(w["v1"])
     r_hat = _sigmoid(v1[:2] @ h + v1[2])
-    sigma = settings.exploration_scale_mm * (1.0 - r_hat)
+    sigma = settings.exploration_scale * (1.0 - r_hat)
     action = mu + sigma * noise
     s = np.sign(r - r_hat)
     err = s * (action - mu)

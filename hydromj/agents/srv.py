@@ -26,34 +26,14 @@ so trial i gives the same result whatever batch it runs in.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import torch
 
+from hydromj.agents.settings import SRVSettings
+
+__all__ = ["SRVSettings", "SRVTeam"]
+
 _NOISE_BLOCK = 1024  # learning instants of noise drawn at once per trial
-
-
-@dataclasses.dataclass(frozen=True)
-class SRVSettings:
-    """Constants of the SRV learner (all are config values; paper defaults)."""
-
-    hidden_control: int = 10
-    """m, hidden units of the control network (Sec. 4.1: 10)."""
-    hidden_estimator: int = 10
-    """n, hidden units of the reinforcement estimator (Sec. 4.1: 10)."""
-    exploration_scale_mm: float = 1.0
-    """lambda [mm] of Eq. 4 (Sec. 4.1: 1 mm)."""
-    correction_gain: float = 1e-3
-    """K_n [m/mm] (Sec. 3)."""
-    output_rate: float = 0.5
-    """Factor of sigma in Eq. 7 (0.5)."""
-    input_rate: float = 0.5
-    """Backpropagation rate of the control network's input layer (Sec. 3: 0.5)."""
-    estimator_rate: float = 0.5
-    """Gradient-descent rate of the estimator (Sec. 3: 0.5)."""
-    init_range: float = 0.5
-    """Weights start U[-init_range, init_range] (Sec. 4.2: [-0.5, 0.5])."""
 
 
 class SRVTeam:
@@ -161,7 +141,7 @@ class SRVTeam:
         h = torch.sigmoid(torch.matmul(w["v0"], x).squeeze(-1))  # Eq. 6 hidden layer
         r_hat = torch.sigmoid((w["v1"][..., :n] * h).sum(-1) + w["v1"][..., n])
         with torch.no_grad():
-            sigma = self.settings.exploration_scale_mm * (1.0 - r_hat)
+            sigma = self.settings.exploration_scale * (1.0 - r_hat)
             noise = torch.from_numpy(self._next_noise())
             action_mm = mu + sigma * noise if explore else mu.clone()
         self._pending = {"mu": mu, "r_hat": r_hat, "sigma": sigma, "action_mm": action_mm}
