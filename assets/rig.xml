@@ -44,6 +44,10 @@
         <geom type="box" size="0.004 0.04 0.04" rgba="0.9 0.55 0.1 1" mass="0"/>
       </default>
     </default>
+    <default class="object_bank">
+      <general gear="1" gaintype="fixed" gainprm="0" biastype="affine"
+               biasprm="1440 -3000 0" ctrllimited="false" forcelimited="true"/>
+    </default>
   </default>
 
   <worldbody>
@@ -82,13 +86,13 @@
   </worldbody>
 
   <tendon>
-    <!-- The object's deformation coordinate: a fixed tendon whose length is
-         x2 - x1 - (base2 - base1), linear in the joints and so of the right
-         sign even if the rod ends were ever to cross. The builder recomputes
-         the coefficients from the mounting (hydromj/rig.py). -->
+    <!-- The object's deformation coordinate: a fixed tendon of length
+         D - (x2 - x1), D = base2 - base1 = 0.60 m; linear in the joints, so of
+         the right sign even if the rod ends were ever to cross. The builder
+         recomputes the coefficients and D from the mounting (hydromj/rig.py). -->
     <fixed name="object_length">
-      <joint joint="ram1_stroke" coef="-1"/>
-      <joint joint="ram2_stroke" coef="-1"/>
+      <joint joint="ram1_stroke" coef="1"/>
+      <joint joint="ram2_stroke" coef="1"/>
     </fixed>
     <!-- What the object looks like: a band between the rod ends (no physics). -->
     <spatial name="object" width="0.02" rgba="0.2 0.6 0.9 1">
@@ -102,19 +106,20 @@
          hydraulic model, along each ram's own extension direction. -->
     <motor name="ram1_cylinder" joint="ram1_stroke" gear="1" ctrllimited="false"/>
     <motor name="ram2_cylinder" joint="ram2_stroke" gear="1" ctrllimited="false"/>
-    <!-- The object's spring, F = k (x2 - x1 - l), tension positive (paper Eq. 10,
+    <!-- The object, F = k (x2 - x1 - l), tension positive (paper Eq. 10,
          k = 3 kN/m, l = 120 mm). MuJoCo has no sensor of a tendon's passive
-         force, so the spring is a bias-only actuator: with gear -1 its length
-         is -(x2 - x1 - D), D = base2 - base1 = 0.60 m, and its force
-         biasprm[0] + biasprm[1] * length = k (D - l) - k (D - (x2 - x1)) = F;
-         a positive force pulls the rod ends together (tension). -->
-    <general name="object_spring" tendon="object_length" gear="-1" gaintype="fixed" gainprm="0"
-             biastype="affine" biasprm="1440 -3000 0" ctrllimited="false"/>
+         force, so the spring is made of bias-only actuators on the tendon:
+         force = biasprm[0] + biasprm[1] * length = k (D - l) - k (D - (x2 - x1)) = F,
+         and a positive force pulls the rod ends together (tension). Two banks,
+         one per sign of F (paper Sec. 5.1: the experimental fixture has one bank
+         of springs for each direction); here both have k. -->
+    <general name="object_compression_bank" class="object_bank" tendon="object_length" forcerange="-1e6 0"/>
+    <general name="object_tension_bank" class="object_bank" tendon="object_length" forcerange="0 1e6"/>
   </actuator>
 
   <sensor>
     <!-- Load cell: the object force F [N], tension positive; what the learners see. -->
-    <actuatorfrc name="load_cell" actuator="object_spring"/>
+    <tendonactuatorfrc name="load_cell" tendon="object_length"/>
     <!-- Ram position encoders, each in its own stroke coordinate [m]. -->
     <jointpos name="ram1_encoder" joint="ram1_stroke"/>
     <jointpos name="ram2_encoder" joint="ram2_stroke"/>
@@ -124,6 +129,6 @@
     <!-- At rest at the sine references at t = 0 (paper Eqs. 11-12):
          x1 = 240 mm, x2 = 360 mm, so y1 = 0.24 m and y2 = 0.60 - 0.36 = 0.24 m;
          the object is at its free length, F = 0. -->
-    <key name="home" qpos="0.24 0.24" ctrl="0 0 0"/>
+    <key name="home" qpos="0.24 0.24" ctrl="0 0 0 0"/>
   </keyframe>
 </mujoco>

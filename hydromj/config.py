@@ -43,6 +43,14 @@ class TaskConfig:
     """Learning [s]."""
     exploit_s: float = 10.0
     """Learned behaviour without weight updates [s]."""
+    phase_order: list[str] = field(default_factory=lambda: ["baseline", "learning", "exploit"])
+    """Order of the phases after the baseline (stop-start: exploit before more learning)."""
+    waypoints: list[float] = field(default_factory=list)
+    """stopstart profile: positions relative to ``offsets`` [m], visited cyclically."""
+    move_s: list[float] = field(default_factory=list)
+    """stopstart: duration of the minimum-jerk move from waypoint i to i + 1 [s]."""
+    dwell_s: list[float] = field(default_factory=list)
+    """stopstart: dwell at waypoint i before moving on [s]."""
 
 
 @dataclass
@@ -50,9 +58,45 @@ class ObjectConfig:
     """The held object: a spring, F = k (x2 - x1 - l), tension positive (Eq. 10)."""
 
     stiffness: float = 3000.0
-    """k [N/m] (Sec. 4.1: 3.0 kN/m)."""
+    """k [N/m] (Sec. 4.1: 3.0 kN/m); with ``tension_stiffness`` set, the bank resisting compression."""
     free_length: float = 0.12
     """l [m] (Sec. 4.1: 120 mm)."""
+    tension_stiffness: Optional[float] = None
+    """[N/m] of the bank resisting tension (two spring banks, Sec. 5.1); default: ``stiffness``."""
+
+
+@dataclass
+class RigConfig:
+    """Which rig (a YAML in ``rigs/``): its MJCF and per-ram hydraulic differences."""
+
+    name: str = "simulation"
+    xml: str = "rig.xml"
+    """MJCF file in ``assets/``."""
+    rams: list[Any] = field(default_factory=list)
+    """Per-ram overrides of ``hydraulics.*`` (one mapping per ram; empty: all rams alike)."""
+
+
+@dataclass
+class SensorConfig:
+    """What each ram's computer measures."""
+
+    load_cell_filter_rad_s: Optional[float] = None
+    """Critically damped low-pass with two real poles at -this [rad/s] on the load
+    cell (Sec. 5.1: 25); None: the raw load cell."""
+    encoder_resolution: float = 0.0
+    """Position quantisation of the encoders [m]; 0: exact."""
+
+
+@dataclass
+class ImperfectionConfig:
+    """Real-rig imperfections (Sec. 5.2.1: the mean force drifts; the PCs start apart)."""
+
+    start_skew_s: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    """Per ram: its reference starts this much later [s]."""
+    encoder_bias: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    """Per ram: constant error of the position reading [m]."""
+    encoder_drift: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    """Per ram: drift of the position reading [m/s]."""
 
 
 def _mirror(source: type, exclude: tuple[str, ...] = ()) -> list[tuple[str, type, Any]]:
@@ -153,9 +197,12 @@ class RecordConfig:
 class TrainConfig:
     """``python -m hydromj.train`` configuration."""
 
-    defaults: list[Any] = field(default_factory=lambda: ["_self_", {"task": "sine"}])
+    defaults: list[Any] = field(default_factory=lambda: ["_self_", {"rig": "simulation"}, {"task": "sine"}])
+    rig: RigConfig = field(default_factory=RigConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     object: ObjectConfig = field(default_factory=ObjectConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    imperfections: ImperfectionConfig = field(default_factory=ImperfectionConfig)
     hydraulics: Any = field(default_factory=HydraulicsConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
@@ -204,7 +251,7 @@ class StudySpec:
 class StudyConfig(TrainConfig):
     """``python -m hydromj.study`` configuration: a run config plus the study."""
 
-    defaults: list[Any] = field(default_factory=lambda: ["_self_", {"task": "sine"}, {"study": "fig6"}])
+    defaults: list[Any] = field(default_factory=lambda: ["_self_", {"rig": "simulation"}, {"task": "sine"}, {"study": "fig6"}])
     study: StudySpec = field(default_factory=StudySpec)
 
 
@@ -218,16 +265,21 @@ def _register() -> None:
     store = ConfigStore.instance()
     store.store(name="train", node=TrainConfig)
     store.store(name="study_app", node=StudyConfig)
-    for path in sorted(paths.tasks_dir().glob("*.yaml")):
-        node = OmegaConf.merge(OmegaConf.structured(TaskConfig), OmegaConf.load(path))
-        store.store(group="task", name=path.stem, node=node)
-    for path in sorted(paths.studies_dir().glob("*.yaml")):
-        store.store(group="study", name=path.stem, node=OmegaConf.load(path), package="_global_")
+    # Rigs, tasks and studies may set any key (a task can change the object), so
+    # they are global packages; each sets at least its own node.
+    for group, folder in (("rig", paths.rigs_dir()), ("task", paths.tasks_dir()), ("study", paths.studies_dir())):
+        for path in sorted(folder.glob("*.yaml")):
+            store.store(group=group, name=path.stem, node=OmegaConf.load(path), package="_global_")
 
 
 def available_tasks() -> list[str]:
     """Names of the shipped task configs."""
     return sorted(p.stem for p in paths.tasks_dir().glob("*.yaml"))
+
+
+def available_rigs() -> list[str]:
+    """Names of the shipped rig configs."""
+    return sorted(p.stem for p in paths.rigs_dir().glob("*.yaml"))
 
 
 def available_studies() -> list[str]:
@@ -260,6 +312,8 @@ def _describe(exc: BaseException) -> str:
             match = re.search(r"Could not find '(\w+)/([^']*)'", text)
             if match and match.group(1) == "task":
                 return f"task={match.group(2)}: unknown task; allowed: {', '.join(available_tasks())}"
+            if match and match.group(1) == "rig":
+                return f"rig={match.group(2)}: unknown rig; allowed: {', '.join(available_rigs())}"
             if match and match.group(1) == "study":
                 return f"study={match.group(2)}: unknown study; allowed: {', '.join(available_studies())}"
             return text.splitlines()[0]
@@ -320,10 +374,30 @@ def compose(overrides: list[str], config_name: str = "train") -> DictConfig:
 
 
 def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
-    """Per-ram hydraulic parameters of a run (both rams share them)."""
+    """Per-ram hydraulic parameters: ``hydraulics.*`` and ``control.kp``, then ``rig.rams[i]``."""
     values = OmegaConf.to_container(cfg.hydraulics)
-    prm = RamParameters(**values, proportional_gain=float(cfg.control.kp))
-    return [prm for _ in cfg.task.offsets]
+    shared = RamParameters(**values, proportional_gain=float(cfg.control.kp))
+    n_rams = len(cfg.task.offsets)
+    overrides = list(cfg.rig.rams) or [{}] * n_rams
+    if len(overrides) != n_rams:
+        raise ConfigError(f"rig.rams: {len(overrides)} entries for {n_rams} rams")
+    known = {f.name for f in dataclasses.fields(RamParameters)}
+    out = []
+    for i, extra in enumerate(overrides):
+        extra = dict(extra or {})
+        unknown = set(extra) - known
+        if unknown:
+            raise ConfigError(f"rig.rams[{i}].{sorted(unknown)[0]}: unknown; allowed: {', '.join(sorted(known))}")
+        out.append(dataclasses.replace(shared, **{k: float(v) for k, v in extra.items()}))
+    return out
+
+
+def rig_xml(cfg: DictConfig):
+    """Path of the run's MJCF (``rig.xml`` in ``assets/``)."""
+    path = paths.assets_dir() / str(cfg.rig.xml)
+    if not path.is_file():
+        raise ConfigError(f"rig.xml={cfg.rig.xml}: no such model in {paths.assets_dir()}")
+    return path
 
 
 def learning_period(cfg: DictConfig) -> float:
@@ -348,6 +422,23 @@ def validate(cfg: DictConfig) -> None:
 
     for key in ("object.stiffness", "object.free_length", "control.kp", "sim.dt", "learn.rate_hz", "task.baseline_s"):
         _positive(cfg, key)
+    if cfg.object.tension_stiffness is not None:
+        _positive(cfg, "object.tension_stiffness")
+    if cfg.sensors.load_cell_filter_rad_s is not None:
+        _positive(cfg, "sensors.load_cell_filter_rad_s")
+    if not cfg.sensors.encoder_resolution >= 0:
+        raise ConfigError(f"sensors.encoder_resolution={cfg.sensors.encoder_resolution}: must be >= 0 (0: exact)")
+    n_rams = len(cfg.task.offsets)
+    for key in ("start_skew_s", "encoder_bias", "encoder_drift"):
+        values = list(cfg.imperfections[key])
+        if len(values) != n_rams or not all(math.isfinite(v) for v in values):
+            raise ConfigError(f"imperfections.{key}={values}: give {n_rams} finite numbers, one per ram")
+    if any(v < 0 for v in cfg.imperfections.start_skew_s):
+        raise ConfigError(f"imperfections.start_skew_s={list(cfg.imperfections.start_skew_s)}: must be >= 0")
+    order = list(cfg.task.phase_order)
+    if not order or order[0] != "baseline" or sorted(order) != sorted(set(order)) or not set(order) <= {"baseline", "learning", "exploit"}:
+        raise ConfigError(f"task.phase_order={order}: baseline first, then learning and/or exploit, each once")
+    rig_xml(cfg)
     for key in ("task.learn_s", "task.exploit_s"):
         value = OmegaConf.select(cfg, key)
         if not math.isfinite(value) or value < 0:
@@ -367,7 +458,7 @@ def validate(cfg: DictConfig) -> None:
 
     from hydromj.rig import rig_mounting
 
-    mounting = rig_mounting()
+    mounting = rig_mounting(rig_xml(cfg))
     limit = min(p.max_stable_timestep(m) for p, m in zip(params, mounting.ram_mass))
     period = learning_period(cfg)
     ratio = period / cfg.sim.dt

@@ -25,6 +25,11 @@ def tasks_dir() -> Path:
     return _shipped("tasks")
 
 
+def rigs_dir() -> Path:
+    """Folder holding the rig configs ``<name>.yaml``."""
+    return _shipped("rigs")
+
+
 def studies_dir() -> Path:
     """Folder holding the Monte Carlo study configs ``<name>.yaml``."""
     return _shipped("studies")

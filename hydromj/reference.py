@@ -29,7 +29,60 @@ def sine(times: np.ndarray, *, amplitude: float, frequency_hz: float, offsets: l
     return wave[:, None] + np.asarray(offsets, dtype=np.float64)[None, :]
 
 
-PROFILES: dict[str, Profile] = {"sine": sine}
+def minimum_jerk(fraction: np.ndarray) -> np.ndarray:
+    """Normalised minimum-jerk move s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1].
+
+    Position, velocity and acceleration are continuous at both ends (zero speed
+    and acceleration there), so a chain of such moves and dwells is smooth.
+    """
+    tau = np.clip(fraction, 0.0, 1.0)
+    return tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
+
+
+def stopstart(
+    times: np.ndarray,
+    *,
+    offsets: list[float],
+    waypoints: list[float],
+    move_s: list[float],
+    dwell_s: list[float],
+    **_: object,
+) -> np.ndarray:
+    """Starts, stops and dwells (the generalisation test of Sec. 5.2.3, Fig. 14).
+
+    The object dwells ``dwell_s[i]`` at ``waypoints[i]`` (relative to each ram's
+    ``offsets``), then moves to the next waypoint in ``move_s[i]`` by a
+    minimum-jerk profile; the sequence repeats. Both rams get the same motion
+    (formation constrained).
+
+    Args:
+      times: ``(T,)`` [s].
+      offsets: per-ram centre [m], length N.
+      waypoints: K positions [m] relative to the centres.
+      move_s, dwell_s: K durations [s] each.
+
+    Returns:
+      ``(T, N)`` absolute references [m].
+    """
+    p = np.asarray(waypoints, dtype=np.float64)
+    moves = np.asarray(move_s, dtype=np.float64)
+    dwells = np.asarray(dwell_s, dtype=np.float64)
+    if not (len(p) == len(moves) == len(dwells) >= 2):
+        raise ValueError("task.waypoints, task.move_s and task.dwell_s need the same length >= 2")
+    # Segment i: dwell at p[i] over [start_i, start_i + dwell_i), then move to p[i+1].
+    durations = dwells + moves
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    cycle = durations.sum()
+    t = np.mod(np.asarray(times, dtype=np.float64), cycle)
+    seg = np.searchsorted(starts, t, side="right") - 1
+    into = t - starts[seg]
+    frac = (into - dwells[seg]) / moves[seg]
+    target = p[(seg + 1) % len(p)]
+    rel = p[seg] + (target - p[seg]) * minimum_jerk(frac)
+    return rel[:, None] + np.asarray(offsets, dtype=np.float64)[None, :]
+
+
+PROFILES: dict[str, Profile] = {"sine": sine, "stopstart": stopstart}
 
 
 def get_profile(name: str) -> Profile:

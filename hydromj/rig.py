@@ -6,8 +6,10 @@ rest of the package indexes MuJoCo arrays only through :class:`RigLayout`.
 
 Naming convention inside one rig: ram ``k`` (1-based) has joint
 ``ram<k>_stroke`` (its own stroke coordinate, 0 = cap end), motor
-``ram<k>_cylinder`` and rod-end site ``ram<k>_end``; the object spring is the
-actuator ``object_spring`` and the load cell the sensor ``load_cell``. Rig ``b``
+``ram<k>_cylinder`` and rod-end site ``ram<k>_end``; the object is the fixed
+tendon ``object_length`` with the spring-bank actuators
+``object_compression_bank`` and ``object_tension_bank``, and the load cell is
+the sensor ``load_cell`` (their summed force). Rig ``b``
 of a batched model carries the prefix ``rig<b>/``.
 """
 
@@ -46,15 +48,20 @@ def load_rig_spec(
     object_stiffness: float,
     object_free_length: float,
     ram_parameters: Sequence[RamParameters],
+    object_tension_stiffness: float | None = None,
     xml_path: Path | None = None,
     spec: mujoco.MjSpec | None = None,
 ) -> mujoco.MjSpec:
     """Load one rig and set the values that come from the run's configuration.
 
     Args:
-      object_stiffness: k [N/m] of the object spring (paper Eq. 10).
+      object_stiffness: k [N/m] of the object spring (paper Eq. 10); with
+        ``object_tension_stiffness`` given, the stiffness of the bank that
+        resists compression (F < 0).
       object_free_length: l [m].
       ram_parameters: per ram; their strokes set the joint ranges.
+      object_tension_stiffness: [N/m] of the bank that resists tension (F > 0);
+        ``object_stiffness`` by default.
       xml_path: MJCF file; ``rig.xml`` of the package by default.
       spec: start from a copy of this spec instead of a file (e.g. a rig with
         another mounting); it is not modified.
@@ -73,16 +80,17 @@ def load_rig_spec(
         spec.joint(f"ram{k}_stroke").range = [0.0, prm.stroke]
     _strip_keys(spec)
     base, direction = _read_mounting(spec)
-    # Object length x2 - x1 = (base2 - base1) + dir2 y2 - dir1 y1.
+    # Tendon length D - (x2 - x1) = dir1 y1 - dir2 y2 with D = base2 - base1.
     # (MjsWrap.coef is read-only: replace the tendon, same name.)
     spec.delete(spec.tendon("object_length"))
     tendon = spec.add_tendon(name="object_length")
-    tendon.wrap_joint("ram1_stroke", -float(direction[0]))
-    tendon.wrap_joint("ram2_stroke", float(direction[1]))
-    spring = spec.actuator("object_spring")
+    tendon.wrap_joint("ram1_stroke", float(direction[0]))
+    tendon.wrap_joint("ram2_stroke", -float(direction[1]))
     gap = base[1] - base[0]
-    # force = b0 + b1 * length, length = -(x2 - x1 - gap) (gear -1): k (x2 - x1 - l).
-    spring.biasprm[:3] = [object_stiffness * (gap - object_free_length), -object_stiffness, 0.0]
+    banks = {"object_compression_bank": object_stiffness, "object_tension_bank": object_tension_stiffness or object_stiffness}
+    for name, k in banks.items():
+        # force = b0 + b1 * length = k (x2 - x1 - l).
+        spec.actuator(name).biasprm[:3] = [k * (gap - object_free_length), -k, 0.0]
     return spec
 
 

@@ -23,6 +23,7 @@ from hydromj import config as config_mod
 from hydromj.learning import LearningLoop
 from hydromj.metrics import PhaseStatistics
 from hydromj.reference import get_profile
+from hydromj.sensors import LoadCellFilter, encoder_reading
 from hydromj.simulator import RigSimulator
 
 
@@ -40,14 +41,38 @@ class Phase:
 
 
 def protocol(cfg: DictConfig) -> list[Phase]:
-    """Phases of a run (Sec. 4.2): baseline, then learning and exploit if learning."""
-    b = float(cfg.task.baseline_s)
-    phases = [Phase("baseline", 0.0, b, corrections=False, updates=False)]
-    if cfg.learn.enabled:
-        l_end = b + float(cfg.task.learn_s)
-        phases.append(Phase("learning", b, l_end, corrections=True, updates=True))
-        phases.append(Phase("exploit", l_end, l_end + float(cfg.task.exploit_s), corrections=True, updates=False))
-    return [p for p in phases if p.t_end_s > p.t_start_s]
+    """Phases of a run in ``task.phase_order`` (Sec. 4.2: baseline, learning, exploit).
+
+    Without learning only the baseline runs; phases of zero length are skipped.
+    """
+    durations = {"baseline": float(cfg.task.baseline_s), "learning": float(cfg.task.learn_s), "exploit": float(cfg.task.exploit_s)}
+    order = list(cfg.task.phase_order) if cfg.learn.enabled else ["baseline"]
+    phases, t = [], 0.0
+    for name in order:
+        if durations[name] > 0:
+            phases.append(Phase(name, t, t + durations[name], corrections=name != "baseline", updates=name == "learning"))
+            t += durations[name]
+    return phases
+
+
+class Plan:
+    """Each ram's planned absolute reference [m] at given times (``(n,)`` -> ``(n, N)``).
+
+    A ram whose start is skewed (``imperfections.start_skew_s``) follows the
+    same plan that much later, holding its initial reference until it starts.
+    """
+
+    def __init__(self, cfg: DictConfig) -> None:
+        self._profile = get_profile(cfg.task.profile)
+        self._args = OmegaConf.to_container(cfg.task)
+        self._skew = np.asarray(cfg.imperfections.start_skew_s, dtype=np.float64)
+
+    def __call__(self, times: np.ndarray) -> np.ndarray:
+        if not self._skew.any():
+            return self._profile(times, **self._args)
+        return np.stack(
+            [self._profile(np.maximum(times - s, 0.0), **self._args)[:, r] for r, s in enumerate(self._skew)], axis=1
+        )
 
 
 @dataclasses.dataclass
@@ -57,7 +82,7 @@ class PeriodRecord:
     Attributes:
       t: ``(n,)`` sample times [s].
       phase: the phase this period belongs to.
-      force: ``(n, B)`` load cell [N].
+      force: ``(n, B)`` load cell as measured (after the sensor filter) [N].
       position: ``(n, B, N)`` absolute rod-end positions [m].
       reference: ``(n, N)`` planned absolute references [m] (without corrections).
       correction: ``(B, N)`` corrections [m] held over the period.
@@ -157,10 +182,17 @@ def run(
         params,
         object_stiffness=float(cfg.object.stiffness),
         object_free_length=float(cfg.object.free_length),
+        object_tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
         timestep=float(cfg.sim.dt),
+        xml_path=config_mod.rig_xml(cfg),
     )
-    profile = get_profile(cfg.task.profile)
-    task_args = OmegaConf.to_container(cfg.task)
+    plan = Plan(cfg)
+    bias = np.asarray(cfg.imperfections.encoder_bias, dtype=np.float64)
+    drift = np.asarray(cfg.imperfections.encoder_drift, dtype=np.float64)
+    resolution = float(cfg.sensors.encoder_resolution)
+    load_cell = None
+    if cfg.sensors.load_cell_filter_rad_s is not None:
+        load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), float(cfg.sim.dt), n_rigs)
     dt = float(cfg.sim.dt)
     n_sub = config_mod.substeps(cfg)
     phases = protocol(cfg)
@@ -168,7 +200,9 @@ def run(
     trace = TraceRecorder(tuple(trace_rigs))
     watchers: list[Observer] = ([trace] if trace_rigs else []) + list(observers or [])
 
-    sim.reset(profile(np.zeros(1), **task_args)[0])
+    sim.reset(plan(np.zeros(1))[0])
+    if load_cell is not None:
+        load_cell.reset(np.zeros(n_rigs))
     n_rams = sim.n_rams
     learner = LearningLoop(cfg, n_rigs, n_rams, trial_offset=trial_offset) if cfg.learn.enabled else None
     correction = np.zeros((n_rigs, n_rams))
@@ -202,10 +236,14 @@ def run(
                 )
                 signals = learner.signals
             times = (k0 + step_offsets) * dt
-            reference = profile(times, **task_args)
+            reference = plan(times)
             stroke_ref = sim.layout.to_stroke(reference[:, None, :] + correction[None, :, :])
-            force, stroke = sim.step(stroke_ref)
+            offset = bias + drift * times[0]  # the encoders' error, held over the period
+            raw_force, stroke = sim.step(stroke_ref, encoder_offset=offset[None, :], encoder_resolution=resolution)
+            force = raw_force if load_cell is None else load_cell(raw_force)
             position = sim.layout.to_absolute(stroke)
+            # What each ram's PC believes its position is (for its errors and messages).
+            measured = sim.layout.to_absolute(encoder_reading(stroke[-1], offset[None, :], resolution))
             record = PeriodRecord(
                 t=times,
                 phase=phase,
@@ -221,7 +259,7 @@ def run(
             for w in watchers:
                 w.on_period(record)
             last_force = force[-1]
-            last_error = reference[-1] - position[-1]
+            last_error = reference[-1] - measured
             k0 += n_sub
             if bar is not None:
                 bar.update(1)

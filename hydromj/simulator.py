@@ -16,6 +16,8 @@ step, no Python per ram); B = 1 is the same code path.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 import numba
 import numpy as np
@@ -24,6 +26,7 @@ from hydromj import mujoco_c
 from hydromj.hydraulics import servo
 from hydromj.hydraulics.parameters import RamParameters, pack
 from hydromj.rig import RigLayout, build_batched_model, load_rig_spec
+from hydromj.sensors import encoder_reading
 
 _mj_step = mujoco_c.mj_step
 
@@ -50,6 +53,8 @@ def _run_steps(
     cylinder_id: np.ndarray,
     load_cell_adr: np.ndarray,
     stroke_references: np.ndarray,
+    encoder_offset: np.ndarray,
+    encoder_resolution: float,
     states: np.ndarray,
     params: np.ndarray,
     dt: float,
@@ -65,7 +70,8 @@ def _run_steps(
                 prm = params[b, r]
                 y = qpos[qpos_adr[b, r]]
                 out_stroke[k, b, r] = y
-                u = servo.servo_command(stroke_references[k, b, r], y, prm)
+                measured = encoder_reading(y, encoder_offset[b, r], encoder_resolution)
+                u = servo.servo_command(stroke_references[k, b, r], measured, prm)
                 servo.rk4_ram_step(states[b, r], y, qvel[dof_adr[b, r]], u, prm, dt)
                 f = servo.piston_force(states[b, r], prm)
                 if not abs(f) < DIVERGED_FORCE_N:  # also true for NaN
@@ -83,9 +89,11 @@ class RigSimulator:
     Args:
       n_rigs: B.
       ram_parameters: one :class:`RamParameters` per ram (shared by all rigs).
-      object_stiffness: k [N/m].
+      object_stiffness: k [N/m] (the compression bank if the banks differ).
       object_free_length: l [m].
       timestep: physics step [s].
+      object_tension_stiffness: [N/m] of the tension bank (default: the same).
+      xml_path: MJCF of one rig (default ``rig.xml``).
       rig_spec: one-rig spec to build from instead of ``rig.xml`` (e.g. another
         mounting); the object and stroke settings above are applied to a copy.
     """
@@ -98,12 +106,16 @@ class RigSimulator:
         object_stiffness: float,
         object_free_length: float,
         timestep: float,
+        object_tension_stiffness: float | None = None,
+        xml_path: Path | None = None,
         rig_spec: mujoco.MjSpec | None = None,
     ) -> None:
         spec = load_rig_spec(
             object_stiffness=object_stiffness,
             object_free_length=object_free_length,
+            object_tension_stiffness=object_tension_stiffness,
             ram_parameters=ram_parameters,
+            xml_path=xml_path,
             spec=rig_spec,
         )
         spec.option.timestep = timestep
@@ -116,6 +128,7 @@ class RigSimulator:
         self.timestep = timestep
         self.time = 0.0
         self._warnings: np.ndarray | None = None  # set by reset()
+        self._no_offset = np.zeros((n_rigs, self.layout.n_rams))
 
     @property
     def n_rigs(self) -> int:
@@ -153,12 +166,21 @@ class RigSimulator:
         self.time = 0.0
         self._warnings = self.data.warning.number.copy()
 
-    def step(self, stroke_references: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self,
+        stroke_references: np.ndarray,
+        *,
+        encoder_offset: np.ndarray | None = None,
+        encoder_resolution: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Advance ``n`` physics steps.
 
         Args:
           stroke_references: ``(n, B, N)`` position references in each ram's own
             stroke coordinate [m], one per physics step.
+          encoder_offset: ``(B, N)`` error of each position reading [m] that the
+            P loops act on (default none); see ``hydromj.sensors``.
+          encoder_resolution: quantisation of the readings [m] (0: exact).
 
         Returns:
           ``(force, stroke)``: load-cell force [N] ``(n, B)`` and ram stroke
@@ -185,6 +207,8 @@ class RigSimulator:
             lay.cylinder_id,
             lay.load_cell_adr,
             np.ascontiguousarray(stroke_references, dtype=np.float64),
+            self._no_offset if encoder_offset is None else np.ascontiguousarray(np.broadcast_to(encoder_offset, self._no_offset.shape)),
+            float(encoder_resolution),
             self.states,
             self.params,
             self.timestep,

@@ -116,7 +116,7 @@ def test_layout_mounting_read_off_the_model():
 def test_batch_of_100_steps_one_second_without_warnings():
     n_rigs = 100
     sim = make_sim(n_rigs)
-    assert sim.model.nq == 2 * n_rigs and sim.model.nu == 3 * n_rigs
+    assert sim.model.nq == 2 * n_rigs and sim.model.nu == 4 * n_rigs  # 2 cylinders + 2 spring banks
     sim.reset(np.array([0.24, 0.36]))
     ref = shipped_stroke(sine_abs(np.arange(1000) * DT))
     force, stroke = sim.step(np.broadcast_to(ref[:, None, :], (1000, n_rigs, 2)))

@@ -1,0 +1,130 @@
+<!--
+  hydromj experimental-rig twin (paper Sec. 5.1, Fig. 9): two servovalve-controlled
+  double-rod rams facing each other, holding a fixture of two spring banks with a
+  load cell on one side.
+
+  From the paper: ram 1 double rod, 610 mm stroke, 38.1 mm bore, 25.4 mm rods
+  (Moog D765 valve); ram 2 similar with a 200 mm stroke (Moog 31 series valve);
+  references of Eqs. 22-23, x1d = 50 sin(0.5 pi t) + 485 mm and
+  x2d = 50 sin(0.5 pi t) + 705 mm, so the object's free length is 220 mm.
+  Not in the paper, chosen: ram 2's base at x = 0.805 m, which centres its
+  200 mm stroke on the references (y2 in [0.05, 0.15] m); moving mass and
+  viscous damping kept at Table 1's 10 kg and 350 N s/m. Fluid, valve and
+  object values are in rigs/experimental.yaml.
+
+  Coordinates: positions absolute along world x, positive right (paper Sec. 2).
+  Ram 1's base is at x = 0 and it extends right; ram 2's base is at x = 0.805 m
+  and it extends left, so x2 = 0.805 - y2.
+-->
+<mujoco model="dual_ram_rig_experimental">
+  <compiler angle="radian" autolimits="true"/>
+
+  <!-- Paper Sec. 4.1: RK4 at 1 ms. The rigid bodies only need Euler (implicit in
+       the joint damping); the hydraulic states are integrated by RK4 outside. -->
+  <option timestep="0.001" integrator="Euler" gravity="0 0 -9.81">
+    <!-- Rams move horizontally on their own guides: nothing touches. -->
+    <flag contact="disable"/>
+  </option>
+
+  <visual>
+    <quality shadowsize="1024" offsamples="4"/>
+    <global offwidth="640" offheight="480"/>
+  </visual>
+
+  <default>
+    <default class="ram">
+      <!-- Paper Table 1: viscous damping b = 350 N s/m, stroke L = 0.61 m. -->
+      <joint type="slide" damping="350" range="0 0.61" limited="true"/>
+      <geom contype="0" conaffinity="0" group="1"/>
+      <default class="barrel">
+        <geom type="cylinder" size="0.03 0.35" rgba="0.35 0.38 0.42 1" mass="0"/>
+      </default>
+      <default class="rod">
+        <geom type="capsule" size="0.0125" rgba="0.8 0.8 0.82 1"/>
+      </default>
+      <default class="end_plate">
+        <geom type="box" size="0.004 0.04 0.04" rgba="0.9 0.55 0.1 1" mass="0"/>
+      </default>
+    </default>
+    <default class="object_bank">
+      <general gear="1" gaintype="fixed" gainprm="0" biastype="affine"
+               biasprm="3100.5 -5300 0" ctrllimited="false" forcelimited="true"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <light name="key_light" pos="0.3 -1.0 1.5" dir="0 0.6 -1" directional="true"/>
+    <camera name="front" pos="0.3 -1.6 0.35" xyaxes="1 0 0 0 0.2 1" fovy="45"/>
+    <camera name="top" pos="0.3 0 1.8" xyaxes="1 0 0 0 1 0" fovy="50"/>
+    <geom name="floor" type="plane" size="1.2 0.6 0.05" pos="0.3 0 -0.08" rgba="0.85 0.87 0.9 1"
+          contype="0" conaffinity="0"/>
+
+    <!-- Ram 1: base at x = 0, extends right. Double rod: equal areas both sides. -->
+    <body name="ram1_mount" pos="0 0 0">
+      <geom name="ram1_barrel" class="barrel" pos="-0.35 0 0" euler="0 1.5708 0"/>
+      <body name="ram1_rod" childclass="ram">
+        <joint name="ram1_stroke" axis="1 0 0"/>
+        <!-- Paper Table 1: piston + rod mass m = 10 kg. -->
+        <inertial pos="-0.3 0 0" mass="10" diaginertia="0.01 0.3 0.3"/>
+        <geom name="ram1_rod" class="rod" fromto="-1.3 0 0 0 0 0" mass="0"/>
+        <geom name="ram1_plate" class="end_plate"/>
+        <site name="ram1_end" pos="0 0 0" size="0.006"/>
+      </body>
+    </body>
+
+    <!-- Ram 2: base at x = 0.805 m, extends left (mirrored mounting). With equal
+         areas the mirror alone makes no force: the two servo loops differ. -->
+    <body name="ram2_mount" pos="0.805 0 0">
+      <geom name="ram2_barrel" class="barrel" pos="0.12 0 0" euler="0 1.5708 0" size="0.03 0.12"/>
+      <body name="ram2_rod" childclass="ram">
+        <joint name="ram2_stroke" axis="-1 0 0"/>
+        <inertial pos="0.3 0 0" mass="10" diaginertia="0.01 0.3 0.3"/>
+        <geom name="ram2_rod" class="rod" fromto="0 0 0 0.45 0 0" mass="0"/>
+        <geom name="ram2_plate" class="end_plate"/>
+        <site name="ram2_end" pos="0 0 0" size="0.006"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <tendon>
+    <!-- The fixture's deformation coordinate: a fixed tendon of length
+         D - (x2 - x1), D = base2 - base1 = 0.805 m (recomputed by the builder). -->
+    <fixed name="object_length">
+      <joint joint="ram1_stroke" coef="1"/>
+      <joint joint="ram2_stroke" coef="1"/>
+    </fixed>
+    <!-- What the object looks like: a band between the rod ends (no physics). -->
+    <spatial name="object" width="0.02" rgba="0.2 0.6 0.9 1">
+      <site site="ram1_end"/>
+      <site site="ram2_end"/>
+    </spatial>
+  </tendon>
+
+  <actuator>
+    <!-- Cylinder forces A1 P1 - A2 P2 [N], written every physics step by the
+         hydraulic model, along each ram's own extension direction. -->
+    <motor name="ram1_cylinder" joint="ram1_stroke" gear="1" ctrllimited="false"/>
+    <motor name="ram2_cylinder" joint="ram2_stroke" gear="1" ctrllimited="false"/>
+    <!-- The fixture (Sec. 5.1): two banks of compression springs, the one in use
+         chosen by the sign of the net force, F = k_bank (x2 - x1 - l), tension
+         positive; nominal 5.3 kN/m each, l = 220 mm. Bias-only actuators on the
+         tendon (see rig.xml); the builder sets each bank's stiffness. -->
+    <general name="object_compression_bank" class="object_bank" tendon="object_length" forcerange="-1e6 0"/>
+    <general name="object_tension_bank" class="object_bank" tendon="object_length" forcerange="0 1e6"/>
+  </actuator>
+
+  <sensor>
+    <!-- Load cell bolted to one side of the fixture: the net force F [N], tension
+         positive, before the software filter of each PC (hydromj/sensors.py). -->
+    <tendonactuatorfrc name="load_cell" tendon="object_length"/>
+    <!-- Ram position encoders, each in its own stroke coordinate [m]. -->
+    <jointpos name="ram1_encoder" joint="ram1_stroke"/>
+    <jointpos name="ram2_encoder" joint="ram2_stroke"/>
+  </sensor>
+
+  <keyframe>
+    <!-- At rest at the references of Eqs. 22-23 at t = 0: x1 = 485 mm,
+         x2 = 705 mm, so y1 = 0.485 m and y2 = 0.805 - 0.705 = 0.100 m; F = 0. -->
+    <key name="home" qpos="0.485 0.1" ctrl="0 0 0 0"/>
+  </keyframe>
+</mujoco>
