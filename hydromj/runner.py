@@ -153,6 +153,143 @@ class RunResult:
     """Final learner weights ``(B, N, ...)`` (None without learning)."""
 
 
+@dataclasses.dataclass
+class Instant:
+    """What each ram reads at a learning instant (arrays ``(B, N)``).
+
+    Attributes:
+      force: F(t), the latest load-cell sample as measured [N].
+      previous_force: F(t - dt), the reading one control period earlier [N].
+      trajectory_error: x^d - x [m] from the ram's own (encoder) position.
+    """
+
+    force: np.ndarray
+    previous_force: np.ndarray
+    trajectory_error: np.ndarray
+
+
+class Episode:
+    """B rigs through the protocol, one control period at a time.
+
+    The single place where the plan, the sensors, the physics and the metrics
+    meet; the native trainer (:func:`run`) and the RL environments
+    (``hydromj.envs``) both drive it with :meth:`advance`.
+
+    Args:
+      cfg: a composed, validated run config (``cfg.trials`` rigs).
+      observers: watchers of every control period.
+      trace_rigs: rigs whose every sample is kept (:meth:`trace`).
+      n_rigs: override ``cfg.trials``.
+    """
+
+    def __init__(
+        self,
+        cfg: DictConfig,
+        *,
+        observers: list[Observer] | None = None,
+        trace_rigs: tuple[int, ...] = (0,),
+        n_rigs: int | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.n_rigs = int(cfg.trials if n_rigs is None else n_rigs)
+        self.sim = RigSimulator(
+            self.n_rigs,
+            config_mod.ram_parameters(cfg),
+            object_stiffness=float(cfg.object.stiffness),
+            object_free_length=float(cfg.object.free_length),
+            object_tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
+            timestep=float(cfg.sim.dt),
+            xml_path=config_mod.rig_xml(cfg),
+        )
+        self.n_rams = self.sim.n_rams
+        self.plan = Plan(cfg)
+        self.dt = float(cfg.sim.dt)
+        self.n_sub = config_mod.substeps(cfg)
+        self.phases = protocol(cfg)
+        self.max_force = float(cfg.reward.max_force)
+        self._bias = np.asarray(cfg.imperfections.encoder_bias, dtype=np.float64)
+        self._drift = np.asarray(cfg.imperfections.encoder_drift, dtype=np.float64)
+        self._resolution = float(cfg.sensors.encoder_resolution)
+        self._load_cell = None
+        if cfg.sensors.load_cell_filter_rad_s is not None:
+            self._load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), self.dt, self.n_rigs)
+        self._schedule = [p for p in self.phases for _ in range(int(round((p.t_end_s - p.t_start_s) / (self.n_sub * self.dt))))]
+        self._trace = TraceRecorder(tuple(trace_rigs))
+        self.watchers: list[Observer] = ([self._trace] if trace_rigs else []) + list(observers or [])
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to t = 0: at rest at the plan, spools closed, metrics cleared."""
+        self.sim.reset(self.plan(np.zeros(1))[0])
+        if self._load_cell is not None:
+            self._load_cell.reset(np.zeros(self.n_rigs))
+        self.stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, self.n_rigs, self.n_rams) for p in self.phases}
+        self.period = 0
+        zeros = np.zeros((self.n_rigs, self.n_rams))
+        self.instant = Instant(zeros, zeros.copy(), zeros.copy())
+        self.runaway = np.zeros(self.n_rigs, dtype=bool)
+        self.runaway_time_s = np.full(self.n_rigs, np.nan)
+
+    @property
+    def n_periods(self) -> int:
+        """Control periods in the whole protocol."""
+        return len(self._schedule)
+
+    @property
+    def done(self) -> bool:
+        """Whether the protocol is over."""
+        return self.period >= len(self._schedule)
+
+    @property
+    def phase(self) -> Phase:
+        """Phase of the next period."""
+        return self._schedule[min(self.period, len(self._schedule) - 1)]
+
+    def baseline_peak_force(self) -> np.ndarray:
+        """``(B,)`` max |F| [N] measured so far in the baseline (the P-only peak)."""
+        return self.stats["baseline"].summary(False)["peak_abs_force_N"]
+
+    def advance(self, correction: np.ndarray, agent_signals: dict[str, np.ndarray] | None = None) -> PeriodRecord:
+        """Run one control period with ``correction`` ``(B, N)`` [m] held on the references."""
+        phase = self.phase
+        times = (self.period * self.n_sub + np.arange(self.n_sub)) * self.dt
+        reference = self.plan(times)
+        stroke_ref = self.sim.layout.to_stroke(reference[:, None, :] + correction[None, :, :])
+        offset = self._bias + self._drift * times[0]  # the encoders' error, held over the period
+        raw_force, stroke = self.sim.step(stroke_ref, encoder_offset=offset[None, :], encoder_resolution=self._resolution)
+        force = raw_force if self._load_cell is None else self._load_cell(raw_force)
+        position = self.sim.layout.to_absolute(stroke)
+        # What each ram's PC believes its position is (for its errors and messages).
+        measured = self.sim.layout.to_absolute(encoder_reading(stroke[-1], offset[None, :], self._resolution))
+        record = PeriodRecord(t=times, phase=phase, force=force, position=position, reference=reference,
+                              correction=correction, agent=agent_signals or {})
+        self.stats[phase.name].add(force, correction)
+        if phase.corrections:
+            hit = np.abs(force) >= self.max_force
+            new = hit.any(axis=0) & ~self.runaway
+            if new.any():
+                self.runaway_time_s[new] = times[hit.argmax(axis=0)[new]]
+                self.runaway |= new
+        for w in self.watchers:
+            w.on_period(record)
+        # Readings at the next learning instant: the last sample of this period.
+        self.instant = Instant(
+            force=np.repeat(force[-1][:, None], self.n_rams, axis=1),
+            previous_force=self.instant.force,
+            trajectory_error=reference[-1] - measured,
+        )
+        self.period += 1
+        return record
+
+    def summaries(self) -> dict[str, dict[str, Any]]:
+        """Per-phase metrics, arrays of length B."""
+        return {name: s.summary(with_corrections=s.name != "baseline") for name, s in self.stats.items()}
+
+    def trace(self) -> dict[str, np.ndarray]:
+        """Every sample of the traced rigs."""
+        return self._trace.arrays()
+
+
 def run(
     cfg: DictConfig,
     *,
@@ -161,7 +298,7 @@ def run(
     trial_offset: int = 0,
     trace_rigs: tuple[int, ...] = (0,),
 ) -> RunResult:
-    """Run ``cfg.trials`` batched trials of the configured task.
+    """Run ``cfg.trials`` batched trials of the configured task (the native trainer).
 
     Args:
       cfg: a composed, validated :class:`hydromj.config.TrainConfig`.
@@ -175,110 +312,39 @@ def run(
       Per-phase metrics (arrays of length B), wall time, trial-0 traces.
     """
     start = time.perf_counter()
-    n_rigs = int(cfg.trials)
-    params = config_mod.ram_parameters(cfg)
-    sim = RigSimulator(
-        n_rigs,
-        params,
-        object_stiffness=float(cfg.object.stiffness),
-        object_free_length=float(cfg.object.free_length),
-        object_tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
-        timestep=float(cfg.sim.dt),
-        xml_path=config_mod.rig_xml(cfg),
-    )
-    plan = Plan(cfg)
-    bias = np.asarray(cfg.imperfections.encoder_bias, dtype=np.float64)
-    drift = np.asarray(cfg.imperfections.encoder_drift, dtype=np.float64)
-    resolution = float(cfg.sensors.encoder_resolution)
-    load_cell = None
-    if cfg.sensors.load_cell_filter_rad_s is not None:
-        load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), float(cfg.sim.dt), n_rigs)
-    dt = float(cfg.sim.dt)
-    n_sub = config_mod.substeps(cfg)
-    phases = protocol(cfg)
-    stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, n_rigs, sim.n_rams) for p in phases}
-    trace = TraceRecorder(tuple(trace_rigs))
-    watchers: list[Observer] = ([trace] if trace_rigs else []) + list(observers or [])
-
-    sim.reset(plan(np.zeros(1))[0])
-    if load_cell is not None:
-        load_cell.reset(np.zeros(n_rigs))
-    n_rams = sim.n_rams
-    learner = LearningLoop(cfg, n_rigs, n_rams, trial_offset=trial_offset) if cfg.learn.enabled else None
-    correction = np.zeros((n_rigs, n_rams))
-    step_offsets = np.arange(n_sub)
-    n_periods_total = sum(int(round((p.t_end_s - p.t_start_s) / (n_sub * dt))) for p in phases)
-
-    # What each ram reads at a learning instant: the latest load-cell sample
-    # (taken at the start of the last physics step) and its own tracking error.
-    reading = np.zeros((n_rigs, n_rams))
-    previous_reading = np.zeros((n_rigs, n_rams))
-    last_error = np.zeros((n_rigs, n_rams))
-    last_force = np.zeros(n_rigs)
-
-    bar = _progress(n_periods_total, progress)
-    k0 = 0  # index of the first physics step of the period
-    for phase in phases:
-        n_periods = int(round((phase.t_end_s - phase.t_start_s) / (n_sub * dt)))
-        if learner is not None and phase.corrections and learner.safety is None:
-            learner.start(stats["baseline"].summary(False)["peak_abs_force_N"])
-        for _ in range(n_periods):
-            previous_reading = reading
-            reading = np.repeat(last_force[:, None], n_rams, axis=1)
-            signals: dict[str, np.ndarray] = {}
-            if learner is not None and phase.corrections:
-                correction = learner.step(
-                    update=phase.updates,
-                    force=reading,
-                    previous_force=previous_reading,
-                    trajectory_error=last_error,
-                    correction=correction,
-                )
-                signals = learner.signals
-            times = (k0 + step_offsets) * dt
-            reference = plan(times)
-            stroke_ref = sim.layout.to_stroke(reference[:, None, :] + correction[None, :, :])
-            offset = bias + drift * times[0]  # the encoders' error, held over the period
-            raw_force, stroke = sim.step(stroke_ref, encoder_offset=offset[None, :], encoder_resolution=resolution)
-            force = raw_force if load_cell is None else load_cell(raw_force)
-            position = sim.layout.to_absolute(stroke)
-            # What each ram's PC believes its position is (for its errors and messages).
-            measured = sim.layout.to_absolute(encoder_reading(stroke[-1], offset[None, :], resolution))
-            record = PeriodRecord(
-                t=times,
-                phase=phase,
-                force=force,
-                position=position,
-                reference=reference,
+    episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs)
+    learner = LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset) if cfg.learn.enabled else None
+    correction = np.zeros((episode.n_rigs, episode.n_rams))
+    bar = _progress(episode.n_periods, progress)
+    while not episode.done:
+        phase = episode.phase
+        signals: dict[str, np.ndarray] = {}
+        if learner is not None and phase.corrections:
+            if not learner.started:
+                learner.start(episode.baseline_peak_force())
+            now = episode.instant
+            correction = learner.step(
+                update=phase.updates,
+                force=now.force,
+                previous_force=now.previous_force,
+                trajectory_error=now.trajectory_error,
                 correction=correction,
-                agent=signals,
             )
-            stats[phase.name].add(force, correction)
-            if learner is not None and phase.corrections:
-                learner.observe(times[0], dt, force)
-            for w in watchers:
-                w.on_period(record)
-            last_force = force[-1]
-            last_error = reference[-1] - measured
-            k0 += n_sub
-            if bar is not None:
-                bar.update(1)
+            signals = learner.signals
+        episode.advance(correction, signals)
+        if bar is not None:
+            bar.update(1)
     if bar is not None:
         bar.close()
 
-    summaries = {name: s.summary(with_corrections=s.name != "baseline") for name, s in stats.items()}
     extra: dict[str, Any] = {}
     weights = None
     if learner is not None:
-        extra = {
-            "runaway": learner.runaway.copy(),
-            "runaway_time_s": learner.runaway_time_s.copy(),
-            "reinits": learner.interventions,
-        }
-        weights = learner.team.state_dict()
-    return RunResult(
-        phases=summaries, wall_s=time.perf_counter() - start, trace=trace.arrays(), extra=extra, weights=weights
-    )
+        extra = {"runaway": episode.runaway.copy(), "runaway_time_s": episode.runaway_time_s.copy(),
+                 "reinits": learner.interventions}
+        weights = learner.agent.team.state_dict()
+    return RunResult(phases=episode.summaries(), wall_s=time.perf_counter() - start, trace=episode.trace(),
+                     extra=extra, weights=weights)
 
 
 def _progress(total: int, enabled: bool):

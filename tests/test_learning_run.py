@@ -113,7 +113,7 @@ def test_checkpoint_round_trip(tmp_path):
     loop = LearningLoop(cfg, 3, 2)
     for k, v in saved.items():
         for b in range(3):
-            assert torch.equal(loop.team.weights[k][b].detach(), v[0]), k
+            assert torch.equal(loop.agent.team.weights[k][b].detach(), v[0]), k
     # Exploiting the loaded weights straight away beats P control.
     result = run(config.compose(["task=sine", "task.baseline_s=1", "task.learn_s=0", "task.exploit_s=4", f"init_from={out}"]), progress=False)
     assert _exploit(result) < 0.5 * np.asarray(result.phases["baseline"]["rms_force_N"])
