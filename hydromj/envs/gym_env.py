@@ -1,0 +1,88 @@
+"""Gymnasium environment: one centralised agent chooses both rams' corrections."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
+
+
+class DualRamEnv(gym.Env):
+    """Two hydraulic rams holding a spring-like object, controlled centrally.
+
+    Registered as ``hydromj/DualRam-v0``. One step = one control period
+    (1 / ``learn.rate_hz``). ``reset`` first runs the P-only baseline; the
+    episode then lasts the learning and exploit phases and ends by truncation.
+
+    ## Action space
+    | index | action | min | max | unit |
+    |---|---|---|---|---|
+    | 0 | correction dx_1 of ram 1's reference | -0.05 | 0.05 | m |
+    | 1 | correction dx_2 of ram 2's reference | -0.05 | 0.05 | m |
+
+    ## Observation space
+    | index | observation | unit |
+    |---|---|---|
+    | 0, 1 | ram 1's load-cell reading F(t), F(t - dt) (tension > 0) | N |
+    | 2, 3 | ram 2's readings F(t), F(t - dt) | N |
+    | 4, 5 | (``comm=true`` only) each ram's last received message (the other's actuator error) | mm |
+
+    ## Reward
+    The mean over the rams of r(|F|) (Fig. 4) minus each ram's communication
+    penalty (Eqs. 16-17); ``info`` carries the terms: ``force_reward`` and
+    ``penalty`` per ram, ``force_N``, ``phase``, ``time_s``.
+
+    ## Episode end
+    Truncation when the protocol's last phase ends; no termination.
+
+    ## Arguments
+    ``overrides``: config overrides as for ``python -m hydromj.train``;
+    ``render_mode``: ``None`` or ``"rgb_array"``.
+
+    ## Version history
+    v0: first release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None) -> None:
+        self.cfg = compose_env_config(overrides)
+        self.core = RigCore(self.cfg)
+        n = self.core.n_rams
+        per_ram = self.core.observation_size
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n * per_ram,), dtype=np.float64)
+        self.action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64)
+        self.render_mode = render_mode
+        self._renderer = None
+
+    @staticmethod
+    def _flatten(obs: np.ndarray) -> np.ndarray:
+        # (N, obs) -> [F1, F1', F2, F2', msg1, msg2]: force history of each ram, then messages.
+        history = obs[:, :2].reshape(-1)
+        return np.concatenate([history, obs[:, 2]]) if obs.shape[1] > 2 else history
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        obs, info = self.core.reset(seed)
+        return self._flatten(obs), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        obs, reward, truncated, info = self.core.step(np.asarray(action, dtype=np.float64))
+        return self._flatten(obs), float(np.mean(reward)), False, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from hydromj.envs.rendering import render_frame
+
+        self._renderer, frame = render_frame(self._renderer, self.core)
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

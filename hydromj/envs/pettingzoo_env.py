@@ -1,0 +1,104 @@
+"""PettingZoo ``ParallelEnv``: one agent per ram, each with only its local view."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
+
+
+class DualRamParallelEnv(ParallelEnv):
+    """Two hydraulic rams holding a spring-like object; each ram is an agent.
+
+    Agents ``ram1``, ``ram2``. One step = one control period (1 / ``learn.rate_hz``).
+    ``reset`` first runs the P-only baseline (``task.baseline_s``); the episode
+    then lasts the protocol's learning and exploit phases (``info["phase"]``
+    says which; it is the agent's business whether to learn), and ends by
+    truncation. No termination.
+
+    ## Action space (per agent)
+    | index | action | min | max | unit |
+    |---|---|---|---|---|
+    | 0 | trajectory correction dx added to the ram's reference | -0.05 | 0.05 | m |
+
+    The bound is nominal: actions outside it are applied as given.
+
+    ## Observation space (per agent)
+    | index | observation | unit |
+    |---|---|---|
+    | 0 | F(t): the ram's load-cell reading now (tension > 0) | N |
+    | 1 | F(t - dt): its reading one control period earlier | N |
+    | 2 | (``comm=true`` only) last message received: the other ram's actuator position error | mm |
+
+    ## Rewards
+    Each agent gets r(|F|) (Fig. 4, ``reward.shape``) minus its communication
+    penalty (Eqs. 16-17, with ``comm=true``) for its previous action; ``infos``
+    carry ``force_reward``, ``penalty``, ``force_N``, ``phase``, ``time_s`` and
+    ``baseline_peak_force_N``.
+
+    ## Arguments
+    ``overrides``: config overrides as for ``python -m hydromj.train``, e.g.
+    ``["task=sine", "comm=true"]``; ``render_mode``: ``None`` or ``"rgb_array"``.
+
+    ## Version history
+    v0: first release.
+    """
+
+    metadata = {"name": "hydromj_dual_ram_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+
+    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None) -> None:
+        self.cfg = compose_env_config(overrides)
+        self.core = RigCore(self.cfg)
+        self.possible_agents = [f"ram{i + 1}" for i in range(self.core.n_rams)]
+        self.agents: list[str] = []
+        n_obs = self.core.observation_size
+        self._observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
+        self._action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(1,), dtype=np.float64)
+        self.render_mode = render_mode
+        self._renderer = None
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._observation_space
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._action_space
+
+    def _split(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[dict, dict]:
+        observations = {a: obs[i].copy() for i, a in enumerate(self.possible_agents)}
+        infos = {}
+        for i, a in enumerate(self.possible_agents):
+            infos[a] = {k: (v[i] if isinstance(v, np.ndarray) else v) for k, v in info.items()}
+        return observations, infos
+
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        obs, info = self.core.reset(seed)
+        self.agents = list(self.possible_agents)
+        return self._split(obs, info)
+
+    def step(self, actions: dict[str, np.ndarray]) -> tuple[dict, dict, dict, dict, dict]:
+        correction = np.array([float(np.asarray(actions[a]).reshape(-1)[0]) for a in self.possible_agents])
+        obs, reward, truncated, info = self.core.step(correction)
+        observations, infos = self._split(obs, info)
+        rewards = {a: float(reward[i]) for i, a in enumerate(self.possible_agents)}
+        terminations = {a: False for a in self.possible_agents}
+        truncations = {a: truncated for a in self.possible_agents}
+        if truncated:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from hydromj.envs.rendering import render_frame
+
+        self._renderer, frame = render_frame(self._renderer, self.core)
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,39 @@
+"""The SRV learners driven through the PettingZoo interface (same learner, same physics).
+
+``run_srv(env)`` plays one episode of :class:`DualRamParallelEnv` with
+:class:`hydromj.learning.SRVAgent` acting on the agents' observations and
+learning from their rewards; its metrics equal the native trainer's
+(``python -m hydromj.train ... trials=1``) for the same config and seed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hydromj.envs.pettingzoo_env import DualRamParallelEnv
+from hydromj.learning import SRVAgent
+
+
+def run_srv(env: DualRamParallelEnv, seed: int | None = None) -> dict[str, Any]:
+    """One episode with SRV agents; returns the environment's metrics.
+
+    The agents see only what the env gives each of them: its force readings
+    (observation), its reward, the phase and the P-only baseline peak (info).
+    """
+    agents = env.possible_agents
+    learner = SRVAgent(env.cfg, 1, len(agents))
+    observations, infos = env.reset(seed=seed)
+    learner.start(np.array([infos[agents[0]]["baseline_peak_force_N"]]))
+    rewards = {a: 0.0 for a in agents}  # nothing to learn from at the first instant
+    while env.agents:
+        force = np.array([[observations[a][0] for a in agents]])
+        previous = np.array([[observations[a][1] for a in agents]])
+        reinforcement = np.array([[rewards[a] for a in agents]])
+        dx = learner.step(update=infos[agents[0]]["phase"] == "learning", force=force, previous_force=previous,
+                          reinforcement=reinforcement)
+        observations, rewards, _, _, infos = env.step({a: dx[0, i : i + 1] for i, a in enumerate(agents)})
+    metrics = env.core.metrics()
+    metrics["reinits"] = learner.interventions
+    return metrics

@@ -1,0 +1,82 @@
+"""Gymnasium, PettingZoo and dm_env front ends: API conformance and one learner."""
+
+from __future__ import annotations
+
+import unittest
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from hydromj import config
+from hydromj.envs.dm_control_env import load as load_dm
+from hydromj.envs.gym_env import DualRamEnv
+from hydromj.envs.pettingzoo_env import DualRamParallelEnv
+from hydromj.envs.srv_pettingzoo import run_srv
+from hydromj.runner import run
+
+SHORT = ["task.baseline_s=1", "task.learn_s=1", "task.exploit_s=0.5"]
+
+
+@pytest.mark.parametrize("comm", ["comm=false", "comm=true"])
+def test_gymnasium_check_env(comm):
+    import gymnasium
+    from gymnasium.utils.env_checker import check_env
+
+    import hydromj.envs  # registers the id
+
+    env = gymnasium.make(hydromj.envs.ENV_ID, overrides=[*SHORT, comm])
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=1)
+    assert obs.shape == ((6,) if comm == "comm=true" else (4,))
+    obs, reward, terminated, truncated, info = env.step(np.zeros(2))
+    assert 0.0 <= info["force_reward"].min() and info["force_reward"].max() <= 1.0
+    assert not terminated and {"penalty", "phase", "force_N"} <= set(info)
+
+
+@pytest.mark.parametrize("comm", ["comm=false", "comm=true"])
+def test_pettingzoo_parallel_api(comm):
+    from pettingzoo.test import parallel_api_test
+
+    env = DualRamParallelEnv([*SHORT, comm])
+    parallel_api_test(env, num_cycles=400)
+    obs, infos = env.reset(seed=0)
+    assert set(obs) == {"ram1", "ram2"}
+    assert obs["ram1"].shape == ((3,) if comm == "comm=true" else (2,))
+
+
+def test_episode_lengths_follow_the_protocol():
+    env = DualRamParallelEnv(["task.baseline_s=1", "task.learn_s=0.5", "task.exploit_s=0.25"])
+    env.reset()
+    steps = 0
+    while env.agents:
+        env.step({a: np.zeros(1) for a in env.agents})
+        steps += 1
+    assert steps == 75  # 0.75 s of correction phases at 100 Hz
+
+
+def _dm_conformance_suite():
+    """dm_env's own conformance checks (dm_env.test_utils.EnvironmentTestMixin)."""
+    from dm_env import test_utils
+
+    return type("DmEnvConformanceTest", (test_utils.EnvironmentTestMixin, unittest.TestCase), {
+        "make_object_under_test": lambda self: load_dm([*SHORT, "comm=true"]),
+        "make_action_sequence": lambda self: (self.make_action() for _ in range(200)),
+    })
+
+
+DmEnvConformanceTest = _dm_conformance_suite()
+
+
+@pytest.mark.parametrize("extra", [[], ["comm=true"]])
+def test_srv_through_pettingzoo_equals_native(extra):
+    overrides = ["task=sine", "seed=3", "task.baseline_s=2", "task.learn_s=8", "task.exploit_s=2", *extra]
+    via_env = run_srv(DualRamParallelEnv(overrides))
+    native = run(config.compose([*overrides, "trials=1", "record.mcap=false"]), progress=False)
+    for phase, values in native.phases.items():
+        for key, value in values.items():
+            assert_array_equal(np.asarray(via_env["phases"][phase][key]), np.asarray(value), err_msg=f"{phase}.{key}")
+    assert_array_equal(via_env["reinits"], native.extra["reinits"])
+    assert_array_equal(via_env["runaway"], native.extra["runaway"])
+    # ... and it really learned something.
+    assert native.phases["exploit"]["rms_force_N"][0] < 0.5 * native.phases["baseline"]["rms_force_N"][0]
