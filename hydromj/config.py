@@ -194,6 +194,19 @@ class RecordConfig:
 
 
 @dataclass
+class VideoConfig:
+    """The MP4 of ``render=true`` (trial 0; hydromj.render.VideoRecorder)."""
+
+    fps: float = 25.0
+    """Target frame rate [1/s]."""
+    width: int = 640
+    height: int = 480
+    playback_speed: float = 1.0
+    """Video time per simulated time."""
+    camera: str = "front"
+
+
+@dataclass
 class TrainConfig:
     """``python -m hydromj.train`` configuration."""
 
@@ -218,6 +231,9 @@ class TrainConfig:
     """Results folder; ``outputs/<task>-<time>`` in the cwd by default."""
     init_from: Optional[str] = None
     """Start the learners from this checkpoint (a run folder or its checkpoint.pt)."""
+    render: bool = False
+    """Write ``video.mp4`` of trial 0 (off-screen: MUJOCO_GL=egl, else osmesa)."""
+    video: VideoConfig = field(default_factory=VideoConfig)
 
 
 @dataclass
@@ -505,6 +521,11 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
     ratio = (1.0 / cfg.record.rate_hz) / cfg.sim.dt
     if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
         raise ConfigError(f"record.rate_hz={cfg.record.rate_hz}: its period must be a multiple of sim.dt={cfg.sim.dt}")
+    if cfg.render:
+        if cfg.video.width % 2 or cfg.video.height % 2 or cfg.video.width < 16 or cfg.video.height < 16:
+            raise ConfigError(f"video.width={cfg.video.width}, video.height={cfg.video.height}: even numbers >= 16")
+        for key in ("video.fps", "video.playback_speed"):
+            _positive(cfg, key)
     if cfg.record.trials < 0:
         raise ConfigError(f"record.trials={cfg.record.trials}: must be >= 0")
     if cfg.init_from is not None:

@@ -6,8 +6,9 @@ Examples::
     python -m hydromj.train task=sine comm=true trials=100 outdir=runs/comm
 
 Writes ``metrics.json``, ``config.yaml`` (the resolved config), ``run.png``
-(trial 0), ``recording.mcap`` and, when learning, ``checkpoint.pt`` to
-``outdir`` and prints where they went. Bad input gives one line
+(trial 0), ``recording.mcap``, when learning ``checkpoint.pt``, and with
+``render=true`` ``video.mp4`` (trial 0, off-screen) to ``outdir`` and prints
+where they went. Bad input gives one line
 on stderr and exit status 2; a diverging simulation exit status 1.
 """
 
@@ -94,6 +95,15 @@ def main(argv: list[str] | None = None) -> int:
     if any(a in ("-h", "--help") for a in args):
         print(__doc__)
         return 0
+    if _wants_video(args):
+        # MuJoCo picks its GL backend at import, and validating the config imports it.
+        from hydromj.glbackend import select_gl_backend
+
+        try:
+            select_gl_backend()
+        except RuntimeError as exc:
+            print(f"error: render=true: {exc}", file=sys.stderr)
+            return 2
     try:
         cfg = config_mod.compose(args)
     except config_mod.ConfigError as exc:
@@ -119,11 +129,16 @@ def main(argv: list[str] | None = None) -> int:
                 decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
                 recorder = McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=2, decimation=decimation)
                 observers.append(recorder)
+            video = _video_recorder(cfg, stage) if cfg.render else None
+            if video is not None:
+                observers.append(video)
             try:
                 result = run(cfg, observers=observers)
             finally:
                 if recorder is not None:
                     recorder.close()
+                if video is not None:
+                    video.close()
             write_results(cfg, result, stage)
     except SimulationDiverged as exc:
         print(f"error: simulation diverged: {exc}", file=sys.stderr)
@@ -134,6 +149,30 @@ def main(argv: list[str] | None = None) -> int:
     _print_summary(cfg, result)
     print(f"results written to {outdir.resolve()}")
     return 0
+
+
+def _wants_video(args: list[str]) -> bool:
+    return any(a.replace(" ", "").lower() in ("render=true", "render=1", "render=yes", "render=on") for a in args)
+
+
+def _video_recorder(cfg: DictConfig, stage: Path):
+    """A VideoRecorder of trial 0 posing its own one-rig model from the run's records."""
+    from hydromj.render import VideoRecorder
+    from hydromj.simulator import RigSimulator
+
+    one_rig = RigSimulator(
+        1,
+        config_mod.ram_parameters(cfg),
+        object_stiffness=float(cfg.object.stiffness),
+        object_free_length=float(cfg.object.free_length),
+        object_tension_stiffness=cfg.object.tension_stiffness,
+        timestep=float(cfg.sim.dt),
+        xml_path=config_mod.rig_xml(cfg),
+    )
+    v = cfg.video
+    return VideoRecorder(one_rig.model, None, stage / "video.mp4", fps=float(v.fps), playback_speed=float(v.playback_speed),
+                         width=int(v.width), height=int(v.height), camera=str(v.camera), rig=0,
+                         force_scale_N=float(cfg.reward.max_force) / 4)
 
 
 def _print_summary(cfg: DictConfig, result: "RunResult") -> None:
