@@ -24,6 +24,10 @@
     <flag contact="disable"/>
   </option>
 
+  <!-- Off-screen rendering (hydromj/render.py) is often Mesa's software GL: the
+       key light casts no shadows (they halve the frame rate there), 4x
+       multisampling; the 640x480 buffer is only the default size (the renderer
+       enlarges its own copy for bigger frames). -->
   <visual>
     <quality shadowsize="1024" offsamples="4"/>
     <global offwidth="640" offheight="480"/>
@@ -51,8 +55,10 @@
   </default>
 
   <worldbody>
-    <light name="key_light" pos="0.3 -1.0 1.5" dir="0 0.6 -1" directional="true"/>
-    <camera name="front" pos="0.3 -1.6 0.35" xyaxes="1 0 0 0 0.2 1" fovy="45"/>
+    <light name="key_light" pos="0.3 -1.0 1.5" dir="0 0.6 -1" directional="true" castshadow="false"/>
+    <!-- front: the rod ends, the object and the barrel mouths (x in about [-0.3, 0.9] m around the
+         camera), looking down 37 degrees so the floor fills the background. -->
+    <camera name="front" pos="0.3 -0.75 0.55" xyaxes="1 0 0 0 0.6 0.8" fovy="45"/>
     <camera name="top" pos="0.3 0 1.8" xyaxes="1 0 0 0 1 0" fovy="50"/>
     <geom name="floor" type="plane" size="1.2 0.6 0.05" pos="0.3 0 -0.08" rgba="0.85 0.87 0.9 1"
           contype="0" conaffinity="0"/>

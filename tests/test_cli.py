@@ -202,3 +202,25 @@ def test_installed_package_runs_from_another_cwd(installed_site, tmp_path):
     assert res.returncode == 0, res.stderr
     _check_outputs(outdir, res.stdout, 1, 1.0)
     assert not (cwd / "outputs").exists()
+
+
+def test_render_true_writes_a_video(tmp_path):
+    """``render=true`` writes video.mp4 of trial 0 (needs an off-screen GL backend)."""
+    from hydromj.glbackend import BACKENDS, probe_gl_backend
+
+    if not any(probe_gl_backend(b) is None for b in BACKENDS):
+        if os.environ.get("CI") == "true":
+            pytest.fail("no off-screen GL backend in CI (see .ci/run's apt packages)")
+        pytest.skip("no off-screen GL backend (EGL or OSMesa) on this machine")
+    out = tmp_path / "video-run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hydromj.train", "task=sine", "learn=false", "task.baseline_s=1", "render=true",
+         "video.width=160", "video.height=120", "video.fps=20", f"outdir={out}"],
+        capture_output=True, text=True, cwd=tmp_path, env={k: v for k, v in os.environ.items() if k != "MUJOCO_GL"},
+    )
+    assert proc.returncode == 0, proc.stderr
+    import imageio.v2 as iio
+
+    reader = iio.get_reader(out / "video.mp4")
+    frames = [f for f in reader]
+    assert len(frames) == 20 and frames[0].shape == (120, 160, 3)

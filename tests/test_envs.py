@@ -10,7 +10,6 @@ from numpy.testing import assert_array_equal
 
 from hydromj import config
 from hydromj.envs.dm_control_env import load as load_dm
-from hydromj.envs.gym_env import DualRamEnv
 from hydromj.envs.pettingzoo_env import DualRamParallelEnv
 from hydromj.envs.srv_pettingzoo import run_srv
 from hydromj.runner import run
