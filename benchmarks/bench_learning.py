@@ -86,7 +86,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch  # noqa: E402
-from common import best_run, environment, load_average, run_against_floors  # noqa: E402
+from common import best_run, environment, load_average, print_us_per_step_rig, run_against_floors  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -238,12 +238,7 @@ def _print_tables(rows: list[dict[str, Any]]) -> None:
               f"{target:>7} {_verdict(r, 'target_met_numba'):>7} {_verdict(r, 'target_met_python'):>7} "
               f"{r['realtime_factor']:>10.2f}")
     print()
-    head = f"{'B':>5} {'run us/step/rig':>16} {'floor py us/step/rig':>21} {'floor nb us/step/rig':>21}"
-    print(head)
-    print("-" * len(head))
-    for r in rows:
-        print(f"{r['trials']:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
-              f"{r['floor_numba_us_per_step_rig']:>21.3f}")
+    print_us_per_step_rig(rows, "trials")
     if any("breakdown" in r for r in rows):
         print()
         print("where the run loop goes (separate, instrumented run; seconds and % of its loop):")

@@ -60,7 +60,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import best_run, environment, run_against_floors  # noqa: E402
+from common import best_run, environment, print_us_per_step_rig, run_against_floors  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -121,12 +121,7 @@ def _print_tables(rows: list[dict[str, Any]], seconds: float) -> None:
               f"{r['floor_numba_s']:>11.3f} {r['ratio_run_over_python']:>7.2f} {r['ratio_run_over_numba']:>7.2f} "
               f"{r['realtime_factor']:>10.2f}")
     print()
-    head = f"{'B':>5} {'run us/step/rig':>16} {'floor py us/step/rig':>21} {'floor nb us/step/rig':>21}"
-    print(head)
-    print("-" * len(head))
-    for r in rows:
-        print(f"{r['rigs']:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
-              f"{r['floor_numba_us_per_step_rig']:>21.3f}")
+    print_us_per_step_rig(rows, "rigs")
     if any("breakdown" in r for r in rows):
         print()
         print("where the run loop goes (separate, instrumented run):")

@@ -342,3 +342,13 @@ def run_against_floors(cfg: DictConfig, *, n_steps: int, n_rigs: int, sim_second
         row[f"{key}_us_per_step_rig"] = us_per_step_rig(row[f"{key}_s"], n_steps, n_rigs)
     row["realtime_factor"] = sim_seconds / run_loop
     return row
+
+
+def print_us_per_step_rig(rows: list[dict[str, Any]], size_key: str) -> None:
+    """Print the run and both floors in microseconds per physics step and rig."""
+    head = f"{'B':>5} {'run us/step/rig':>16} {'floor py us/step/rig':>21} {'floor nb us/step/rig':>21}"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r[size_key]:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
+              f"{r['floor_numba_us_per_step_rig']:>21.3f}")

@@ -8,10 +8,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hydromj.envs.rendering import RenderMixin
 from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
 
 
-class DualRamEnv(gym.Env):
+class DualRamEnv(RenderMixin, gym.Env):
     """Two hydraulic rams holding a spring-like object, controlled centrally.
 
     Registered as ``hydromj/DualRam-v0``. One step = one control period
@@ -57,7 +58,6 @@ class DualRamEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n * per_ram,), dtype=np.float64)
         self.action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64)
         self.render_mode = render_mode
-        self._renderer = None
 
     @staticmethod
     def _flatten(obs: np.ndarray) -> np.ndarray:
@@ -73,16 +73,3 @@ class DualRamEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, truncated, info = self.core.step(np.asarray(action, dtype=np.float64))
         return self._flatten(obs), float(np.mean(reward)), False, truncated, info
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        from hydromj.envs.rendering import render_frame
-
-        self._renderer, frame = render_frame(self._renderer, self.core)
-        return frame
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

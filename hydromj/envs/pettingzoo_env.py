@@ -8,10 +8,11 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from hydromj.envs.rendering import RenderMixin
 from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
 
 
-class DualRamParallelEnv(ParallelEnv):
+class DualRamParallelEnv(RenderMixin, ParallelEnv):
     """Two hydraulic rams holding a spring-like object; each ram is an agent.
 
     Agents ``ram1``, ``ram2``. One step = one control period (1 / ``learn.rate_hz``).
@@ -59,7 +60,6 @@ class DualRamParallelEnv(ParallelEnv):
         self._observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         self._action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(1,), dtype=np.float64)
         self.render_mode = render_mode
-        self._renderer = None
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self._observation_space
@@ -89,16 +89,3 @@ class DualRamParallelEnv(ParallelEnv):
         if truncated:
             self.agents = []
         return observations, rewards, terminations, truncations, infos
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        from hydromj.envs.rendering import render_frame
-
-        self._renderer, frame = render_frame(self._renderer, self.core)
-        return frame
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

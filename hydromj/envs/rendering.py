@@ -17,3 +17,23 @@ def render_frame(renderer: Any, core: Any, width: int = 640, height: int = 480) 
     force = float(core.episode.instant.force[0, 0])
     time_s = core.episode.period * core.episode.n_sub * core.episode.dt
     return renderer, renderer.frame(force_N=force, time_s=time_s)
+
+
+class RenderMixin:
+    """``render()``/``close()`` of an environment holding ``self.core`` and ``self.render_mode``."""
+
+    render_mode: str | None = None
+    _renderer: Any = None
+
+    def render(self) -> np.ndarray | None:
+        """An ``(H, W, 3)`` frame of the rig with ``render_mode="rgb_array"``, else None."""
+        if self.render_mode != "rgb_array":
+            return None
+        self._renderer, frame = render_frame(self._renderer, self.core)
+        return frame
+
+    def close(self) -> None:
+        """Release the renderer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
