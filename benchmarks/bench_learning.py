@@ -72,7 +72,6 @@ import argparse
 import cProfile
 import gc
 import io
-import json
 import math
 import pstats
 import sys
@@ -86,7 +85,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch  # noqa: E402
-from common import best_run, environment, load_average, print_us_per_step_rig, run_against_floors  # noqa: E402
+from common import best_run, environment, load_average, print_us_per_step_rig, run_against_floors, write_results_json  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -353,17 +352,13 @@ def main(argv: list[str] | None = None) -> int:
     _print_tables(rows)
     _print_load(rows, env["cpu_count"])
 
-    if args.json is not None:
-        payload = {
-            "environment": env,
-            "args": {"trials": args.trials, "seconds": args.seconds, "repeat": args.repeat,
-                     "breakdown": args.breakdown, "cprofile": args.cprofile},
-            "targets": {str(k): v for k, v in TARGETS.items()},
-            "results": rows,
-        }
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(payload, indent=2) + "\n")
-        print(f"wrote {args.json}")
+    write_results_json(args.json, {
+        "environment": env,
+        "args": {"trials": args.trials, "seconds": args.seconds, "repeat": args.repeat,
+                 "breakdown": args.breakdown, "cprofile": args.cprofile},
+        "targets": {str(k): v for k, v in TARGETS.items()},
+        "results": rows,
+    })
     return 0
 
 

@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import sys
 import time
 from pathlib import Path
@@ -60,7 +59,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import best_run, environment, print_us_per_step_rig, run_against_floors  # noqa: E402
+from common import best_run, environment, print_us_per_step_rig, run_against_floors, write_results_json  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -179,15 +178,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"B={n_rigs}: done in {time.perf_counter() - t0:.1f} s", flush=True)
     _print_tables(rows, args.seconds)
 
-    if args.json is not None:
-        payload = {
-            "environment": env,
-            "args": {"rigs": args.rigs, "seconds": args.seconds, "repeat": args.repeat, "breakdown": args.breakdown},
-            "results": rows,
-        }
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(payload, indent=2) + "\n")
-        print(f"wrote {args.json}")
+    write_results_json(args.json, {
+        "environment": env,
+        "args": {"rigs": args.rigs, "seconds": args.seconds, "repeat": args.repeat, "breakdown": args.breakdown},
+        "results": rows,
+    })
     return 0
 
 

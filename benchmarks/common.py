@@ -352,3 +352,14 @@ def print_us_per_step_rig(rows: list[dict[str, Any]], size_key: str) -> None:
     for r in rows:
         print(f"{r[size_key]:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
               f"{r['floor_numba_us_per_step_rig']:>21.3f}")
+
+
+def write_results_json(path: Path | None, payload: dict[str, Any]) -> None:
+    """Write a benchmark's numbers as JSON (nothing if ``path`` is None)."""
+    if path is None:
+        return
+    import json
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(payload, indent=2) + "\n")
+    print(f"wrote {path}")
