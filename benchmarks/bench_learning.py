@@ -85,7 +85,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch  # noqa: E402
-from common import best_run, environment, load_average, print_us_per_step_rig, run_against_floors, write_results_json  # noqa: E402
+from common import best_run, environment, load_average, print_table, print_us_per_step_rig, run_against_floors, write_results_json  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -244,38 +244,28 @@ def _print_tables(rows: list[dict[str, Any]]) -> None:
         cols = [("act", "act_s"), ("backward", "learn_backward_s"), ("learn oth", "learn_other_s"),
                 ("loop oth", "learning_other_s"), ("kernel", "kernel_s"), ("step glue", "step_glue_s"),
                 ("runner glue", "runner_glue_s")]
-        head = f"{'B':>5} {'loop[s]':>8} " + " ".join(f"{name:>15}" for name, _ in cols)
-        print(head)
-        print("-" * len(head))
-        for r in rows:
-            b = r.get("breakdown")
-            if b is None:
-                continue
-            cells = [f"{b[key]:7.3f} {100 * b[key] / b['run_loop_s']:5.1f}%" for _, key in cols]
-            print(f"{r['trials']:>5} {b['run_loop_s']:>8.3f} " + " ".join(f"{c:>15}" for c in cells))
+        broken = [(r, r["breakdown"]) for r in rows if r.get("breakdown") is not None]
+        print_table(
+            f"{'B':>5} {'loop[s]':>8} " + " ".join(f"{name:>15}" for name, _ in cols),
+            (f"{r['trials']:>5} {b['run_loop_s']:>8.3f} "
+             + " ".join(f"{b[key]:7.3f} {100 * b[key] / b['run_loop_s']:5.1f}%".rjust(15) for _, key in cols)
+             for r, b in broken),
+        )
         print()
-        head = (f"{'B':>5} {'LearningLoop.step[s]':>21} {'= act':>8} {'+ learn':>8} {'(bwd)':>8} {'+ other':>8} "
-                f"{'us/instant':>11} {'act us':>8} {'learn us':>9} {'bwd us':>8}")
-        print(head)
-        print("-" * len(head))
-        for r in rows:
-            b = r.get("breakdown")
-            if b is None:
-                continue
-            u = b["us_per_learning_instant"]
-            print(f"{r['trials']:>5} {b['learning_step_s']:>21.3f} {b['act_s']:>8.3f} {b['learn_s']:>8.3f} "
-                  f"{b['learn_backward_s']:>8.3f} {b['learning_other_s']:>8.3f} {u['learning_step']:>11.1f} "
-                  f"{u['act']:>8.1f} {u['learn']:>9.1f} {u['backward']:>8.1f}")
+        print_table(
+            f"{'B':>5} {'LearningLoop.step[s]':>21} {'= act':>8} {'+ learn':>8} {'(bwd)':>8} {'+ other':>8} "
+            f"{'us/instant':>11} {'act us':>8} {'learn us':>9} {'bwd us':>8}",
+            (f"{r['trials']:>5} {b['learning_step_s']:>21.3f} {b['act_s']:>8.3f} {b['learn_s']:>8.3f} "
+             f"{b['learn_backward_s']:>8.3f} {b['learning_other_s']:>8.3f} {u['learning_step']:>11.1f} "
+             f"{u['act']:>8.1f} {u['learn']:>9.1f} {u['backward']:>8.1f}"
+             for r, b in broken for u in [b["us_per_learning_instant"]]),
+        )
         print()
-        head = f"{'B':>5} {'kernel us/period':>17} {'step glue us/period':>20} {'runner glue us/period':>22}"
-        print(head)
-        print("-" * len(head))
-        for r in rows:
-            b = r.get("breakdown")
-            if b is None:
-                continue
-            u = b["us_per_period"]
-            print(f"{r['trials']:>5} {u['kernel']:>17.1f} {u['step_glue']:>20.1f} {u['runner_glue']:>22.1f}")
+        print_table(
+            f"{'B':>5} {'kernel us/period':>17} {'step glue us/period':>20} {'runner glue us/period':>22}",
+            (f"{r['trials']:>5} {u['kernel']:>17.1f} {u['step_glue']:>20.1f} {u['runner_glue']:>22.1f}"
+             for r, b in broken for u in [b["us_per_period"]]),
+        )
         print()
         print("act = SRVTeam.act; backward = torch.autograd.grad in SRVTeam.learn; learn oth = rest of SRVTeam.learn;")
         print("loop oth = rest of LearningLoop.step (reward, comm, safety); kernel = numba _run_steps (hydraulics RK4")

@@ -59,7 +59,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import best_run, environment, print_us_per_step_rig, run_against_floors, write_results_json  # noqa: E402
+from common import best_run, environment, print_table, print_us_per_step_rig, run_against_floors, write_results_json  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -124,17 +124,14 @@ def _print_tables(rows: list[dict[str, Any]], seconds: float) -> None:
     if any("breakdown" in r for r in rows):
         print()
         print("where the run loop goes (separate, instrumented run):")
-        head = (f"{'B':>5} {'loop[s]':>8} {'kernel[s]':>10} {'step glue[s]':>13} {'runner glue[s]':>15} "
-                f"{'kernel %':>9} {'glue us/period':>15}")
-        print(head)
-        print("-" * len(head))
-        for r in rows:
-            b = r.get("breakdown")
-            if b is None:
-                continue
-            glue = b["step_glue_us_per_period"] + b["runner_glue_us_per_period"]
-            print(f"{r['rigs']:>5} {b['run_loop_s']:>8.3f} {b['kernel_s']:>10.3f} {b['step_glue_s']:>13.3f} "
-                  f"{b['runner_glue_s']:>15.3f} {100 * b['kernel_s'] / b['run_loop_s']:>8.1f}% {glue:>15.1f}")
+        print_table(
+            f"{'B':>5} {'loop[s]':>8} {'kernel[s]':>10} {'step glue[s]':>13} {'runner glue[s]':>15} "
+            f"{'kernel %':>9} {'glue us/period':>15}",
+            (f"{r['rigs']:>5} {b['run_loop_s']:>8.3f} {b['kernel_s']:>10.3f} {b['step_glue_s']:>13.3f} "
+             f"{b['runner_glue_s']:>15.3f} {100 * b['kernel_s'] / b['run_loop_s']:>8.1f}% "
+             f"{b['step_glue_us_per_period'] + b['runner_glue_us_per_period']:>15.1f}"
+             for r in rows if (b := r.get("breakdown")) is not None),
+        )
         print("kernel = numba _run_steps (hydraulics RK4 + mj_step); step glue = rest of RigSimulator.step;")
         print("runner glue = rest of runner.run (plan, references, records, metrics, trace)")
     print()

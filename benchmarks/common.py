@@ -344,14 +344,21 @@ def run_against_floors(cfg: DictConfig, *, n_steps: int, n_rigs: int, sim_second
     return row
 
 
-def print_us_per_step_rig(rows: list[dict[str, Any]], size_key: str) -> None:
-    """Print the run and both floors in microseconds per physics step and rig."""
-    head = f"{'B':>5} {'run us/step/rig':>16} {'floor py us/step/rig':>21} {'floor nb us/step/rig':>21}"
+def print_table(head: str, lines: Iterable[str]) -> None:
+    """Print a header, a rule under it, and the lines."""
     print(head)
     print("-" * len(head))
-    for r in rows:
-        print(f"{r[size_key]:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
-              f"{r['floor_numba_us_per_step_rig']:>21.3f}")
+    for line in lines:
+        print(line)
+
+
+def print_us_per_step_rig(rows: list[dict[str, Any]], size_key: str) -> None:
+    """Print the run and both floors in microseconds per physics step and rig."""
+    print_table(
+        f"{'B':>5} {'run us/step/rig':>16} {'floor py us/step/rig':>21} {'floor nb us/step/rig':>21}",
+        (f"{r[size_key]:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
+         f"{r['floor_numba_us_per_step_rig']:>21.3f}" for r in rows),
+    )
 
 
 def write_results_json(path: Path | None, payload: dict[str, Any]) -> None:

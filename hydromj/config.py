@@ -338,7 +338,6 @@ def _describe(exc: BaseException) -> str:
             key = str(getattr(err, "full_key", "") or "?")
             short = key[: -len(".enabled")] if key.endswith(".enabled") and key[:-8] in _SWITCHES else key
             value = getattr(err, "value", None)
-            node_type = None
             if "Boolean" in str(err) or "bool" in str(err):
                 return f"{short}={value}: allowed: true, false"
             match = re.search(r"to (\w+)", str(err))
