@@ -528,11 +528,13 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
     if cfg.record.trials < 0:
         raise ConfigError(f"record.trials={cfg.record.trials}: must be >= 0")
     if cfg.init_from is not None:
-        from hydromj.checkpoint import resolve_checkpoint
+        from hydromj.checkpoint import check_compatible
 
         try:
-            resolve_checkpoint(cfg.init_from)
-        except FileNotFoundError as exc:
+            check_compatible(cfg.init_from, n_trials=int(cfg.trials), n_rams=len(cfg.task.offsets),
+                             hidden_control=int(cfg.learn.hidden_control),
+                             hidden_estimator=int(cfg.learn.hidden_estimator))
+        except (FileNotFoundError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
 
 

@@ -183,7 +183,17 @@ def _worker_init() -> None:
     torch.set_num_threads(1)
 
 
-def _sigterm_to_interrupt(signum, frame):  # noqa: ARG001
+class _Interruption:
+    """Whether SIGINT/SIGTERM arrived during :func:`run_study`."""
+
+    requested = False
+
+
+def _interrupt(signum, frame):  # noqa: ARG001
+    # The signal lands wherever the main thread happens to be, possibly inside
+    # a library that turns the KeyboardInterrupt into an error of its own
+    # (OmegaConf raises a ConfigKeyError); the flag lets run_study tell.
+    _Interruption.requested = True
     raise KeyboardInterrupt
 
 
@@ -229,7 +239,8 @@ def run_study(cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: 
     workers = int(cfg.study.workers if workers is None else workers)
     _say(f"study {cfg.study.name}: {len(all_blocks)} blocks of <= {cfg.study.block_trials} trials; "
          f"{done_before} of this invocation's {len(mine)} already done, {len(todo)} to run on {min(workers, max(1, len(todo)))} process(es)")
-    previous = signal.signal(signal.SIGTERM, _sigterm_to_interrupt)
+    _Interruption.requested = False
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     start = time.perf_counter()
     try:
         for result in _execute(jobs, workers, progress):
@@ -239,8 +250,13 @@ def run_study(cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: 
             for trial, trace in traces_of_block.items():
                 _write_atomic(outdir / "traces" / f"trial{trial:05d}.json", json.dumps(trace))
             _write_atomic(_block_path(outdir, conds[b.condition], b), json.dumps(record))
+    except Exception:
+        if _Interruption.requested:  # an interruption that a library re-raised as its own error
+            raise KeyboardInterrupt from None
+        raise
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     _write_atomic(outdir / "timing.json", json.dumps({"wall_s": time.perf_counter() - start, "blocks_run": len(jobs)}))
     missing = [b for b in all_blocks if not _block_path(outdir, conds[b.condition], b).exists()]
     if missing:

@@ -134,7 +134,7 @@ def bad_runs(tmp_path_factory):
 def test_cli_bad_input_one_line_error(bad_runs, arg):
     cwd, outdir, rc, out, err = bad_runs[arg]
     key = BAD_INPUTS[arg]
-    assert rc != 0
+    assert rc == 2, "the README promises exit status 2 for bad input"
     assert "Traceback" not in err and "Traceback" not in out
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].strip(), err

@@ -79,3 +79,43 @@ def test_srv_through_pettingzoo_equals_native(extra):
     assert_array_equal(via_env["runaway"], native.extra["runaway"])
     # ... and it really learned something.
     assert native.phases["exploit"]["rms_force_N"][0] < 0.5 * native.phases["baseline"]["rms_force_N"][0]
+
+
+def test_observations_are_the_force_history_and_rewards_the_mean_reinforcement():
+    """obs = [F1(t), F1(t - dt), F2(t), F2(t - dt), msg1, msg2]; reward = mean_i (r(|F|) - p_i)."""
+    import gymnasium
+
+    import hydromj.envs
+
+    env = gymnasium.make(hydromj.envs.ENV_ID, overrides=[*SHORT, "comm=true"]).unwrapped
+    obs, info = env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    previous = obs
+    for _ in range(30):
+        obs, reward, _, _, info = env.step(rng.uniform(-3e-3, 3e-3, size=2))
+        force = info["force_N"]
+        assert obs[0] == force and obs[2] == force  # both rams read the one load cell
+        assert obs[1] == previous[0] and obs[3] == previous[2]  # F(t - dt) is the previous F(t)
+        r = 1.0 - np.sqrt(min(abs(force) / 100.0, 1.0))
+        assert np.allclose(info["force_reward"], r, rtol=1e-12)
+        assert np.isclose(reward, np.mean(r - info["penalty"]), rtol=1e-12)
+        previous = obs
+    assert info["penalty"][0] != info["penalty"][1], "the two penalties differ, so the mean is a real check"
+
+
+def test_reset_seed_sets_the_message_losses():
+    """With lossy messages the seed passed to reset decides which are lost (and nothing else changes)."""
+    def messages(seed, cfg_seed=0):
+        env = DualRamParallelEnv([*SHORT, "comm=true", "comm.drop_prob=0.5", f"seed={cfg_seed}"])
+        obs, _ = env.reset(seed=seed)
+        seen = []
+        for k in range(40):
+            obs, *_ = env.step({a: np.array([1e-3 * (k % 3)]) for a in env.agents})
+            seen.append([obs["ram1"][2], obs["ram2"][2], obs["ram1"][0]])
+        return np.array(seen)
+
+    a, b = messages(1), messages(2)
+    assert not np.array_equal(a[:, :2], b[:, :2])
+    assert_array_equal(a[:, 2], b[:, 2])  # the physics saw the same actions
+    assert_array_equal(a, messages(1))
+    assert_array_equal(b, messages(None, cfg_seed=2))

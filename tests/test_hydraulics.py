@@ -121,7 +121,7 @@ def test_closed_form_solver_agrees_with_quadratic():
 SPOOL_OPENINGS = [2.5e-5, 5e-5, 1e-4, 2e-4, -2.5e-5, -5e-5, -1e-4, -2e-4]
 
 
-def _integrate_fixed_spool(xv: float, duration: float = 0.6, dt: float = 2e-4):
+def _integrate_fixed_spool(xv: float, duration: float = 1.2, dt: float = 2e-4):
     """One ram, spool pinned at xv, hand-written rigid body m dv/dt = F - b v.
 
     The spool is held by commanding u = xv / kv (the spool's own equilibrium)
@@ -129,7 +129,7 @@ def _integrate_fixed_spool(xv: float, duration: float = 0.6, dt: float = 2e-4):
     over each RK4 step (as in the package); the rigid body is advanced by
     semi-implicit Euler with implicit damping, which leaves the steady state
     (F = b v, Q1 = A1 v, Q2 = A2 v) exactly unchanged. The approach is first
-    order with tau ~ 0.08 s, so 0.6 s settles it to ~1e-4.
+    order with tau up to ~0.1 s (small openings), so 1.2 s settles it to ~1e-6.
     """
     prm = P.packed()
     p1, p2 = P.balanced_pressures()
@@ -157,9 +157,9 @@ def test_fixed_spool_steady_velocity_matches_closed_form(xv):
     v_expected, p1_expected, p2_expected = closed_form_steady_state(xv)
     # Settled: the last 50 ms do not move.
     assert_allclose(history[-250:], history[-1], rtol=1e-3)
-    assert_allclose(history[-1], v_expected, rtol=0.02)
+    assert_allclose(history[-1], v_expected, rtol=1e-5)
     assert np.sign(history[-1]) == np.sign(xv)
-    assert_allclose([state[servo.P1], state[servo.P2]], [p1_expected, p2_expected], atol=0.002 * PS)
+    assert_allclose([state[servo.P1], state[servo.P2]], [p1_expected, p2_expected], atol=1e-5 * PS)
 
 
 def test_extension_and_retraction_speeds_differ_as_closed_form_predicts():
@@ -179,7 +179,7 @@ def test_extension_and_retraction_speeds_differ_as_closed_form_predicts():
         v_ext = _integrate_fixed_spool(+mag)[0][-1]
         v_ret = _integrate_fixed_spool(-mag)[0][-1]
         assert v_ext > -v_ret > 0
-        assert_allclose(v_ext / -v_ret, v_ext_cf / -v_ret_cf, rtol=0.02)
+        assert_allclose(v_ext / -v_ret, v_ext_cf / -v_ret_cf, rtol=1e-5)
 
 
 def test_ramp_tracking_in_mujoco_matches_closed_form():
@@ -215,9 +215,9 @@ def test_ramp_tracking_in_mujoco_matches_closed_form():
     xv = sim.states[..., servo.XV]
     assert (xv[:, 0] > 0).all() and (xv[:, 1] < 0).all()
     v_cf = np.array([[closed_form_steady_state(x)[0] for x in row] for row in xv])
-    assert_allclose(v_sim, v_cf, rtol=0.02)
-    assert_allclose(v_sim[:, 0], speeds, rtol=0.01)
-    assert_allclose(v_sim[:, 1], -speeds, rtol=0.01)
+    assert_allclose(v_sim, v_cf, rtol=1e-5)
+    assert_allclose(v_sim[:, 0], speeds, rtol=1e-5)
+    assert_allclose(v_sim[:, 1], -speeds, rtol=1e-5)
     # Retracting at the same speed needs the wider opening (slower direction).
     assert (np.abs(xv[:, 1]) > xv[:, 0]).all()
 
@@ -245,7 +245,7 @@ def test_saturated_command_gives_closed_form_full_speed():
     assert s2[-1, 0] < 0.55 and s2[-1, 1] > 0.05  # still far: saturated all along
     v_sim = (s2[-1] - s2[0]) / (199 * dt)
     v_cf = closed_form_steady_state(xv_expected)[0], closed_form_steady_state(-xv_expected)[0]
-    assert_allclose(v_sim, v_cf, rtol=0.02)
+    assert_allclose(v_sim, v_cf, rtol=1e-6)
 
 
 def test_static_balance_does_not_drift():
@@ -341,13 +341,13 @@ def baseline_1ms():
 
 
 def test_step_halving_converges(baseline_1ms):
-    """Baseline rms force at 1 ms vs 0.5 ms differs by < 0.5 % relative."""
+    """Baseline rms force and peak at 1 ms vs 0.5 ms differ by < 0.1 % relative (measured: 1.6e-4)."""
     half = _baseline(5e-4)
     rms_1 = baseline_1ms.phases["baseline"]["rms_force_N"]
     rms_h = half.phases["baseline"]["rms_force_N"]
-    assert_allclose(rms_1, rms_h, rtol=0.005)
+    assert_allclose(rms_1, rms_h, rtol=1e-3)
     assert_allclose(
-        baseline_1ms.phases["baseline"]["peak_abs_force_N"], half.phases["baseline"]["peak_abs_force_N"], rtol=0.005
+        baseline_1ms.phases["baseline"]["peak_abs_force_N"], half.phases["baseline"]["peak_abs_force_N"], rtol=1e-3
     )
 
 
@@ -435,3 +435,174 @@ def test_baseline_force_matches_reduced_order_model(baseline_1ms):
     diff = f_sim - f_model
     assert np.sqrt(np.mean(diff**2)) < 0.05 * rms_sim
     assert np.abs(diff).max() < 0.12 * np.abs(f_sim).max()
+
+
+# ------------------------------------------------------- every term of Eqs. 1-3
+# The right-hand side written out again here, from the paper's equations, with
+# names instead of the kernel's precomputed constants:
+#   dP1/dt = beta / (A1 y + V) (Q1 - A1 v)          (cap chamber, Eq. 1c)
+#   dP2/dt = beta / (A2 (L - y) + V) (A2 v - Q2)    (rod chamber, Eq. 1d)
+#   d2xv/dt2 = kv wv^2 u - wv^2 xv - 2 zeta wv dxv/dt (spool, Eqs. 1e-1f)
+#   Q1 = c xv ssqrt(Ps - P1), Q2 = c xv ssqrt(P2 - Pr)  for xv >= 0   (Eq. 2)
+#   Q1 = c xv ssqrt(P1 - Pr), Q2 = c xv ssqrt(Ps - P2)  for xv < 0    (Eq. 3)
+
+
+def _ssqrt(z):
+    return math.copysign(math.sqrt(abs(z)), z)
+
+
+def _paper_rhs(state, y, v, u, prm: RamParameters):
+    p1, p2, xv, vv = state
+    c = prm.discharge_coefficient * prm.orifice_area_gradient * math.sqrt(2.0 / prm.fluid_density)
+    ps, pr = prm.supply_pressure, prm.return_pressure
+    if xv >= 0:
+        q1, q2 = c * xv * _ssqrt(ps - p1), c * xv * _ssqrt(p2 - pr)
+    else:
+        q1, q2 = c * xv * _ssqrt(p1 - pr), c * xv * _ssqrt(ps - p2)
+    v1 = prm.piston_area * y + prm.line_volume
+    v2 = prm.annulus_area * (prm.stroke - y) + prm.line_volume
+    wv, zeta = prm.spool_natural_frequency, prm.spool_damping_ratio
+    return np.array([
+        prm.bulk_modulus / v1 * (q1 - prm.piston_area * v),
+        prm.bulk_modulus / v2 * (prm.annulus_area * v - q2),
+        vv,
+        prm.spool_gain * wv**2 * u - wv**2 * xv - 2.0 * zeta * wv * vv,
+    ])
+
+
+# Parameters that differ from each other and from Table 1 in every field, with
+# a non-zero return pressure, so that no term can be swapped for another unseen.
+ODD = RamParameters(
+    supply_pressure=7.3e6, return_pressure=0.4e6, piston_area=1.31e-3, annulus_area=5.2e-4, stroke=0.47,
+    line_volume=3.3e-5, discharge_coefficient=0.64, orifice_area_gradient=0.018, spool_gain=3.7e-5,
+    spool_natural_frequency=2 * math.pi * 120.0, spool_damping_ratio=0.62, fluid_density=870.0,
+    bulk_modulus=1.1e9, proportional_gain=310.0, max_command=9.0,
+)
+
+
+def _random_states(prm, n, seed):
+    rng = np.random.default_rng(seed)
+    # Pressures also outside [Pr, Ps] (reversed flows), both spool signs.
+    p = rng.uniform(prm.return_pressure - 1e6, prm.supply_pressure + 1e6, size=(n, 2))
+    xv = rng.uniform(-3e-4, 3e-4, size=n)
+    vv = rng.uniform(-0.5, 0.5, size=n)
+    y = rng.uniform(0.0, prm.stroke, size=n)
+    v = rng.uniform(-0.4, 0.4, size=n)
+    u = rng.uniform(-12.0, 12.0, size=n)
+    return np.column_stack([p, xv, vv]), y, v, u
+
+
+@pytest.mark.parametrize("prm", [P, ODD], ids=["table1", "odd"])
+def test_rhs_equals_the_papers_equations_term_by_term(prm):
+    states, ys, vs, us = _random_states(prm, 400, seed=11)
+    packed = prm.packed()
+    out = np.empty(4)
+    for state, y, v, u in zip(states, ys, vs, us):
+        servo.ram_rhs(state, y, v, u, packed, out)
+        assert_allclose(out, _paper_rhs(state, y, v, u, prm), rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("prm", [P, ODD], ids=["table1", "odd"])
+def test_rk4_step_is_classical_rk4_of_the_paper_rhs(prm):
+    """One kernel step equals the textbook RK4 stage sum of the hand-written rhs."""
+    states, ys, vs, us = _random_states(prm, 100, seed=12)
+    packed = prm.packed()
+    dt = 2e-4
+    for state, y, v, u in zip(states, ys, vs, us):
+        k1 = _paper_rhs(state, y, v, u, prm)
+        k2 = _paper_rhs(state + dt / 2 * k1, y, v, u, prm)
+        k3 = _paper_rhs(state + dt / 2 * k2, y, v, u, prm)
+        k4 = _paper_rhs(state + dt * k3, y, v, u, prm)
+        expected = state + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        got = state.copy()
+        servo.rk4_ram_step(got, y, v, u, packed, dt)
+        assert_allclose(got, expected, rtol=1e-11, atol=1e-6)
+
+
+def test_piston_force_and_servo_command():
+    """F = A1 P1 - A2 P2 (Eq. 1b); u = Kp (y_ref - y) clipped to +/- max_command on both sides."""
+    packed = ODD.packed()
+    state = np.array([3.1e6, 4.7e6, 0.0, 0.0])
+    assert_allclose(servo.piston_force(state, packed), ODD.piston_area * 3.1e6 - ODD.annulus_area * 4.7e6, rtol=1e-14)
+    assert_allclose(servo.servo_command(0.30, 0.29, packed), ODD.proportional_gain * 0.01, rtol=1e-12)
+    assert_allclose(servo.servo_command(0.29, 0.30, packed), -ODD.proportional_gain * 0.01, rtol=1e-12)
+    assert servo.servo_command(0.40, 0.0, packed) == ODD.max_command
+    assert servo.servo_command(0.0, 0.40, packed) == -ODD.max_command
+
+
+def test_spool_step_response_is_the_second_order_closed_form():
+    """Spool of Eqs. 1e-1f, unit step in u: x_v(t) = kv u (1 - e^(-z w t) (cos wd t + z / sqrt(1 - z^2) sin wd t)).
+
+    For zeta = 0.5 the first overshoot is exp(-pi z / sqrt(1 - z^2)) = 16.3 % at
+    t = pi / wd. The pressures do not feed back on the spool, so any y, v do.
+    """
+    for prm in (P, ODD):
+        packed = prm.packed()
+        u, dt = 2.5, 2e-6
+        w, z = prm.spool_natural_frequency, prm.spool_damping_ratio
+        wd = w * math.sqrt(1 - z * z)
+        total = prm.supply_pressure + prm.return_pressure
+        state = np.array([0.5 * total, 0.5 * total, 0.0, 0.0])
+        n = int(round(4 * math.pi / wd / dt))
+        xv = np.empty(n)
+        for k in range(n):
+            servo.rk4_ram_step(state, 0.2, 0.0, u, packed, dt)
+            xv[k] = state[servo.XV]
+        t = dt * np.arange(1, n + 1)
+        closed = prm.spool_gain * u * (1 - np.exp(-z * w * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t)))
+        assert_allclose(xv, closed, rtol=0, atol=1e-9 * prm.spool_gain * u)
+        overshoot = xv.max() / (prm.spool_gain * u) - 1
+        assert_allclose(overshoot, math.exp(-math.pi * z / math.sqrt(1 - z * z)), rtol=1e-4)
+        assert_allclose(t[np.argmax(xv)], math.pi / wd, atol=2 * dt)
+    assert_allclose(math.exp(-math.pi * 0.5 / math.sqrt(0.75)), 0.163, atol=5e-4)
+
+
+@pytest.mark.parametrize("y, v", [(0.05, 0.2), (0.4, -0.15), (0.0, 0.1), (0.61, -0.1)])
+def test_closed_spool_chamber_pressures_follow_the_oil_stiffness(y, v):
+    """Spool closed, piston moving at v: dP1/dt = -beta A1 v / (A1 y + V), dP2/dt = beta A2 v / (A2 (L - y) + V).
+
+    Integrated over a step with y, v held the rates are constant, so the
+    pressures change linearly (exactly, for RK4 of a constant rate).
+    """
+    packed = P.packed()
+    p1, p2 = P.balanced_pressures()
+    state = np.array([p1, p2, 0.0, 0.0])
+    dt = 1e-3
+    servo.rk4_ram_step(state, y, v, 0.0, packed, dt)
+    rate1 = -P.bulk_modulus * A1 * v / (A1 * y + P.line_volume)
+    rate2 = P.bulk_modulus * A2 * v / (A2 * (P.stroke - y) + P.line_volume)
+    assert_allclose(state[servo.P1], p1 + rate1 * dt, rtol=1e-12)
+    assert_allclose(state[servo.P2], p2 + rate2 * dt, rtol=1e-12)
+    assert state[servo.XV] == 0.0 and state[servo.VV] == 0.0
+
+
+def test_balanced_pressures_and_fastest_mode_closed_forms():
+    """A1 P1 = A2 P2 with P1 + P2 = Ps + Pr; the oil column at the cap end:
+    w^2 = beta (A1^2 / V + A2^2 / (A2 L + V)) / m (about 240 Hz for Table 1 and 10 kg)."""
+    for prm in (P, ODD):
+        p1, p2 = prm.balanced_pressures()
+        assert_allclose(prm.piston_area * p1, prm.annulus_area * p2, rtol=1e-12)
+        assert_allclose(p1 + p2, prm.supply_pressure + prm.return_pressure, rtol=1e-12)
+    w_oil = math.sqrt(P.bulk_modulus * (A1**2 / P.line_volume + A2**2 / (A2 * P.stroke + P.line_volume)) / MASS)
+    assert_allclose(P.fastest_mode(MASS), w_oil, rtol=1e-12)
+    assert 230 < w_oil / (2 * math.pi) < 250
+    assert_allclose(P.max_stable_timestep(MASS), 2.0 / w_oil, rtol=1e-12)
+    # A stiffer spool than the oil sets the limit instead.
+    fast_spool = RamParameters(spool_natural_frequency=2 * math.pi * 2000.0)
+    assert_allclose(fast_spool.fastest_mode(MASS), 2 * math.pi * 2000.0, rtol=1e-12)
+
+
+def test_rk4_converges_at_fourth_order():
+    """Independent of any reference solution: halving the step cuts the error ~16x."""
+    packed = ODD.packed()
+    start = np.array([2.0e6, 5.5e6, 1.2e-4, 0.0])
+
+    def run(dt, t_end=4e-3):
+        s = start.copy()
+        for _ in range(int(round(t_end / dt))):
+            servo.rk4_ram_step(s, 0.1, 0.05, 3.0, packed, dt)
+        return s
+
+    a, b, c = run(2e-5), run(1e-5), run(5e-6)
+    ratio = np.abs(a - b)[:3] / np.abs(b - c)[:3]
+    assert ((ratio > 12) & (ratio < 20)).all(), ratio

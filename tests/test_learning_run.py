@@ -101,10 +101,21 @@ def test_mcap_reads_back_with_expected_channels_and_counts(tmp_path):
     assert metrics["summary"]["runaways"] == 0
 
 
-def test_checkpoint_round_trip(tmp_path):
+def _sigmoid(x):
+    return 1.0 / (1.0 + np.exp(-x))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 4])
+def test_checkpoint_round_trip(tmp_path, seed):
+    """Weights written by a run are the weights a later run starts from, in every trial.
+
+    Checked exactly, whatever the seed: the later run exploits with dx = mu
+    (``learn.exploit_noise=false``, no learning), so its first correction is
+    K_n mu(F(t), F(t - dt)) of the saved control network, computed here with numpy.
+    """
     out = tmp_path / "trained"
     proc = subprocess.run(
-        [sys.executable, "-m", "hydromj.train", *SHORT, "record.mcap=false", f"outdir={out}"],
+        [sys.executable, "-m", "hydromj.train", *SHORT, f"seed={seed}", "record.mcap=false", f"outdir={out}"],
         capture_output=True, text=True, cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr
@@ -114,9 +125,33 @@ def test_checkpoint_round_trip(tmp_path):
     for k, v in saved.items():
         for b in range(3):
             assert torch.equal(loop.agent.team.weights[k][b].detach(), v[0]), k
-    # Exploiting the loaded weights straight away beats P control.
-    result = run(config.compose(["task=sine", "task.baseline_s=1", "task.learn_s=0", "task.exploit_s=4", f"init_from={out}"]), progress=False)
-    assert _exploit(result) < 0.5 * np.asarray(result.phases["baseline"]["rms_force_N"])
+    later = config.compose(["task=sine", "task.baseline_s=1", "task.learn_s=0", "task.exploit_s=0.5", f"init_from={out}",
+                            "learn.exploit_noise=false"])
+    result = run(later, progress=False)
+    w = {k: v[0].numpy() for k, v in saved.items()}
+    force = result.trace["force"][:, 0]
+    x = np.array([1.0, force[999], force[989]])  # the last samples of the baseline's last two periods
+    m = int(later.learn.hidden_control)
+    for r in range(2):
+        mu = w["w1"][r, :m] @ _sigmoid(w["w0"][r] @ x) + w["w1"][r, m]
+        assert_allclose(result.trace["correction"][1000, 0, r], 1e-3 * mu, rtol=1e-10)
+
+
+def test_checkpoint_of_another_shape_is_one_line(tmp_path):
+    """A checkpoint with other hidden sizes or trial counts, or a file that is not one: exit 2, one line."""
+    out = tmp_path / "trained"
+    assert subprocess.run([sys.executable, "-m", "hydromj.train", *SHORT, "trials=2", "record.mcap=false",
+                           f"outdir={out}"], capture_output=True, text=True, cwd=tmp_path).returncode == 0
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint at all")
+    for overrides, key in ((["learn.hidden_control=6"], "hidden_control"), (["trials=3"], "trials"),
+                           ([f"init_from={junk}"], "not a hydromj checkpoint")):
+        args = [*SHORT, f"init_from={out}", *overrides, f"outdir={tmp_path / 'o'}"]
+        proc = subprocess.run([sys.executable, "-m", "hydromj.train", *args], capture_output=True, text=True, cwd=tmp_path)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and "init_from" in lines[0] and key in lines[0], proc.stderr
+        assert not (tmp_path / "o").exists()
 
 
 def test_bad_init_from_is_one_line(tmp_path):

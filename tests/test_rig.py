@@ -156,7 +156,7 @@ def test_load_cell_is_k_times_stretch(k, l):
             expected = k * (x2 - x1 - l)
             sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"rig{b}/load_cell")
             reading = data.sensordata[model.sensor_adr[sid]]
-            assert_allclose(reading, expected, rtol=0.01, atol=1e-9)
+            assert_allclose(reading, expected, rtol=1e-12, atol=1e-9)
             ends = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"rig{b}/ram{r}_end") for r in (1, 2)]
             assert_allclose(data.site_xpos[ends, 0], [x1, x2], atol=1e-12)
             # Tension (F > 0) pulls each rod end along its own extension.
@@ -164,7 +164,7 @@ def test_load_cell_is_k_times_stretch(k, l):
                 model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"rig{b}/ram{r}_stroke")]
                 for r in (1, 2)
             ]
-            assert_allclose(data.qfrc_actuator[dofs], [expected, expected], rtol=0.01, atol=1e-9)
+            assert_allclose(data.qfrc_actuator[dofs], [expected, expected], rtol=1e-12, atol=1e-9)
 
 
 # --------------------------------------------------------------------------- 8

@@ -52,7 +52,7 @@ def _hand_update(w, force, prev, noise, r, settings: SRVSettings):
     s = np.sign(r - r_hat)
     err = s * (action - mu)
     new = {}
-    new["w1"] = w1 + 0.5 * sigma * err * np.append(z, 1.0)  # Eq. 7
+    new["w1"] = w1 + settings.output_rate * sigma * err * np.append(z, 1.0)  # Eq. 7
     # d mu / d w0_ji = w1_j z_j (1 - z_j) y_i, with the weights of the forward pass.
     new["w0"] = np.array(w["w0"]) + settings.input_rate * err * np.outer(w1[:2] * z * (1 - z), y)
     # Delta rule on (r - r_hat)^2 / 2 through the logistic output.
@@ -62,9 +62,14 @@ def _hand_update(w, force, prev, noise, r, settings: SRVSettings):
     return new, action, mu, sigma, r_hat
 
 
+# The paper's rates are all 0.5; distinct values make sure each reaches its own layer.
+DISTINCT = dict(output_rate=0.45, input_rate=0.3, estimator_rate=0.7, exploration_scale=1.7, correction_gain=2e-3)
+
+
+@pytest.mark.parametrize("settings", [{}, DISTINCT], ids=["paper", "distinct"])
 @pytest.mark.parametrize("r", [0.9, 0.1])  # one above and one below r_hat
-def test_update_equals_hand_computation(r):
-    team = _small_team()
+def test_update_equals_hand_computation(r, settings):
+    team = _small_team(**settings)
     w = {k: v[0, 0].detach().numpy().copy() for k, v in team.weights.items()}
     noise = 0.7
     team._noise = np.full((1, 4, 1), noise)
@@ -73,7 +78,7 @@ def test_update_equals_hand_computation(r):
     dx = team.act(np.array([[force]]), np.array([[prev]]))
     team.learn(np.array([[r]]))
     expect, action, mu, sigma, r_hat = _hand_update(w, force, prev, noise, r, team.settings)
-    assert_allclose(dx[0, 0], 1e-3 * action, rtol=1e-12)
+    assert_allclose(dx[0, 0], team.settings.correction_gain * action, rtol=1e-12)
     assert_allclose(team.signals["sigma_mm"][0, 0], sigma, rtol=1e-12)
     for k in ("w0", "w1", "v0", "v1"):
         assert_allclose(team.weights[k][0, 0].detach().numpy(), expect[k], rtol=1e-10, atol=1e-14, err_msg=k)
@@ -151,3 +156,31 @@ def test_no_penalty_before_first_message():
     ch.exchange(0, np.array([[4.0, -2.0]]))
     p = ch.penalties(np.array([[4.0, -2.0]]), np.array([[1.0, 1.0]]))
     assert_allclose(p, [[0.025 * abs(-(-2.0 - 4.0) - 2.0), 0.025 * abs((-2.0 - 4.0) - 2.0)]])
+
+
+def test_trial_streams_are_seeded_by_the_global_trial_index():
+    """Trial i starts from U[-a, a] weights drawn from SeedSequence((seed, i)), whatever its batch."""
+    settings = SRVSettings(hidden_control=4, hidden_estimator=3, init_range=0.3)
+    whole = SRVTeam(5, 2, settings, seed=11)
+    part = SRVTeam(2, 2, settings, seed=11, trial_offset=3)
+    for k in whole.weights:
+        assert torch.equal(part.weights[k], whole.weights[k][3:5]), k
+    # The documented draw order: each weight array in turn (w0, w1, v0, v1), all rams at once.
+    rng = np.random.default_rng(np.random.SeedSequence((11, 3)))
+    for k, shape in (("w0", (4, 3)), ("w1", (5,)), ("v0", (3, 3)), ("v1", (4,))):
+        assert_allclose(part.weights[k][0].numpy(), rng.uniform(-0.3, 0.3, size=(2,) + shape), rtol=0, atol=0)
+    w = torch.cat([v.reshape(-1) for v in whole.weights.values()])
+    assert w.abs().max() <= 0.3 and w.min() < -0.2 and w.max() > 0.2
+    assert not torch.equal(whole.weights["w0"][0], whole.weights["w0"][1])
+
+
+@pytest.mark.parametrize("shape, force, expected", [
+    ("sqrt", 25.0, 0.5), ("sqrt", 1.0, 0.9), ("sqrt", 64.0, 0.2),
+    ("piecewise", 2.0, 0.8), ("piecewise", 10.0, 0.5), ("piecewise", 6.0, 0.65), ("piecewise", 55.0, 0.25),
+    ("linear", 30.0, 0.7),
+])
+def test_reward_values_of_the_documented_formulas(shape, force, expected):
+    """sqrt: 1 - sqrt(|F| / F_max); piecewise: linear through (0, 1), (2, 0.8), (10, 0.5), (100 N, 0)."""
+    assert_allclose(reward(np.array([force, -force]), shape=shape, max_force=100.0), expected, rtol=1e-12)
+    # The knots scale with F_max.
+    assert_allclose(reward(np.array([2.0 * force]), shape=shape, max_force=200.0), expected, rtol=1e-12)

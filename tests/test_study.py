@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 SMALL = ["study=fig6", "trials=8", "study.block_trials=2", "task.baseline_s=1", "task.learn_s=2", "task.exploit_s=1"]
@@ -29,6 +30,39 @@ def reference(tmp_path_factory) -> Path:
     return out
 
 
+def test_trial_i_of_a_study_is_trial_i_of_a_batched_run(reference):
+    """Blocks of 2 trials, each its own batch: trial i is the same trial as in ``train trials=8``.
+
+    Up to the last bits (a batch of 2 rounds like a batch of 8 only to ~1e-11,
+    see test_regression), so compared at 1e-9.
+    """
+    from hydromj import config
+    from hydromj.runner import run
+
+    summary = json.loads((reference / "summary.json").read_text())
+    per_trial = summary["conditions"][0]["per_trial"]
+    cfg = config.compose(["task=sine", "comm=false", "trials=8", "task.baseline_s=1", "task.learn_s=2",
+                          "task.exploit_s=1", "record.mcap=false"])
+    direct = run(cfg, progress=False)
+    for phase in ("learning", "exploit"):
+        for key in ("rms_force_N", "c1", "p2p_force_N"):
+            assert np.allclose(per_trial[f"{phase}.{key}"], direct.phases[phase][key], rtol=1e-9, atol=0), f"{phase}.{key}"
+    rms = per_trial["exploit.rms_force_N"]
+    assert len(set(rms)) == 8, "every trial is a different trial"
+    reduction = 100.0 * (1.0 - np.asarray(rms) / np.asarray(per_trial["baseline.rms_force_N"]))
+    assert np.allclose(per_trial["rms_reduction_pct"], reduction, rtol=1e-12)
+
+
+def test_blocks_cover_the_trials_once():
+    from hydromj import config
+    from hydromj.montecarlo import blocks
+
+    cfg = config.compose(["study=hidden_sweep", "trials=7", "study.block_trials=3",
+                          "study.sweep_values=[2,4]"], "study_app")
+    got = [(b.index, b.condition, b.first, b.count) for b in blocks(cfg)]
+    assert got == [(0, 0, 0, 3), (1, 0, 3, 3), (2, 0, 6, 1), (3, 1, 0, 3), (4, 1, 3, 3), (5, 1, 6, 1)]
+
+
 def test_outputs(reference):
     summary = json.loads((reference / "summary.json").read_text())
     (cond,) = summary["conditions"]
@@ -47,8 +81,12 @@ def test_two_workers_equal_one(reference, tmp_path):
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
 
 
-@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+LAUNCHER_PLUGINS = {"joblib": "hydra_plugins.hydra_joblib_launcher", "submitit_local": "hydra_plugins.hydra_submitit_launcher"}
+
+
+@pytest.mark.parametrize("launcher", sorted(LAUNCHER_PLUGINS))
 def test_chunked_multirun_merges_to_single_run(reference, tmp_path, launcher):
+    pytest.importorskip(LAUNCHER_PLUGINS[launcher], reason=f"the {launcher} launcher needs the cluster extra")
     out = tmp_path / "chunked"
     _study("-m", *SMALL, "study.n_chunks=3", "study.chunk=0,1,2", f"hydra/launcher={launcher}", f"outdir={out}", cwd=tmp_path)
     assert len(list((out / "blocks").glob("*.json"))) == 4
@@ -71,7 +109,7 @@ def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
         time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode != 0, "the interrupted run must not claim success"
+    assert proc.returncode == 130, "an interrupted study exits 130 (128 + SIGINT), claiming no success"
     assert "resume" in err
     done = list((out / "blocks").glob("*.json"))
     assert 1 <= len(done) < 4, "interrupt after the first block and before the last"
@@ -105,3 +143,40 @@ def test_bad_input_is_one_line(tmp_path, args, key):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and key in lines[0] and "Traceback" not in proc.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_interrupt_that_a_library_turns_into_its_own_error_still_means_resume(tmp_path, monkeypatch, capsys):
+    """SIGTERM inside OmegaConf (or any library) can surface as that library's error, not KeyboardInterrupt.
+
+    The block here sends itself SIGTERM and, as OmegaConf may, re-raises the
+    interrupt as a ConfigKeyError: the study must still answer with the resume
+    message and exit status 130, keeping the blocks already done.
+    """
+    import os
+
+    from omegaconf.errors import ConfigKeyError
+
+    from hydromj import montecarlo, study
+
+    real = montecarlo.run_block
+    calls = []
+
+    def block_then_sigterm(job):
+        calls.append(job["index"])
+        if len(calls) == 1:
+            return real(job)
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            raise ConfigKeyError("Key 'trials' is not in struct") from None
+        raise AssertionError("SIGTERM did not interrupt the block")
+
+    monkeypatch.setattr(montecarlo, "run_block", block_then_sigterm)
+    out = tmp_path / "study"
+    rc = study.main([*SMALL, "study.workers=1", f"outdir={out}"])
+    err = capsys.readouterr().err
+    assert rc == 130
+    assert "resume" in err and "Traceback" not in err and "ConfigKeyError" not in err
+    assert len(list((out / "blocks").glob("*.json"))) == 1
+    assert signal.getsignal(signal.SIGTERM) is not montecarlo._interrupt, "the handler is put back"

@@ -1,0 +1,347 @@
+"""Mutation check: do the tests catch plausible one-line bugs?
+
+Not part of the test suite (it takes a while). For every entry of
+:data:`MUTANTS` it copies the repository (without ``.git``, virtual
+environments and outputs) into a temporary folder, applies that one-line bug,
+runs the tests named for it against the copy, and reports whether they failed
+(the bug is *killed*) or passed (it *survived*: a hole in the suite). The
+unmutated copy is checked first: its selected tests must pass.
+
+Usage::
+
+    python tests/mutation_check.py              # all mutants, 2 at a time
+    python tests/mutation_check.py --jobs 1 --only srv,comm
+    python tests/mutation_check.py --list
+
+Keep :data:`MUTANTS` growing with the code: each new formula, sign, index,
+seed offset, window or config key deserves the one-line bug a tired developer
+would write, and a test that kills it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import dataclasses
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+IGNORE = shutil.ignore_patterns(".git", ".venv", "venv", "outputs", "runs", "build", "dist", "*.egg-info",
+                                "__pycache__", ".pytest_cache", "MUJOCO_LOG.TXT", "*.pyc", ".hypothesis")
+
+
+@dataclasses.dataclass(frozen=True)
+class Mutant:
+    """One plausible bug: replace ``old`` (which must occur exactly once) by ``new`` in ``path``."""
+
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+    """pytest arguments selecting the tests that should catch it (files, node ids, ``-k`` expressions)."""
+
+
+H = "tests/test_hydraulics.py"
+RIG = "tests/test_rig.py"
+SRV = "tests/test_srv.py"
+SAFE = "tests/test_safety.py"
+MET = "tests/test_metrics.py"
+PROT = "tests/test_protocol.py"
+SENS = "tests/test_sensors.py"
+REC = "tests/test_recording.py"
+STUDY = "tests/test_study.py"
+ENVS = "tests/test_envs.py"
+CFG = "tests/test_config.py"
+EXP = "tests/test_experimental.py"
+LRUN = "tests/test_learning_run.py"
+REG = "tests/test_regression.py"
+
+MUTANTS: list[Mutant] = [
+    # ------------------------------------------------------------ hydraulics
+    Mutant("spool damping zeta*w instead of 2 zeta*w", "hydromj/hydraulics/servo.py",
+           "2.0 * prm[ZV] * wv,", "prm[ZV] * wv,", (H,)),
+    Mutant("spool drive missing one wv", "hydromj/hydraulics/servo.py",
+           "prm[KV] * wv * wv * u,", "prm[KV] * wv * u,", (H,)),
+    Mutant("cap volume without line volume doubled", "hydromj/hydraulics/servo.py",
+           "prm[BETA] / (prm[A1] * y + prm[VLINE])", "prm[BETA] / (prm[A1] * y + 2.0 * prm[VLINE])", (H,)),
+    Mutant("rod volume uses L + y", "hydromj/hydraulics/servo.py",
+           "(prm[STROKE] - y)", "(prm[STROKE] + y)", (H,)),
+    Mutant("rod swept flow uses A1", "hydromj/hydraulics/servo.py",
+           "prm[A2] * v,  # rod side", "prm[A1] * v,  # rod side", (H,)),
+    Mutant("rod port drains to Ps+Pr (return pressure sign)", "hydromj/hydraulics/servo.py",
+           "k * signed_sqrt(p2 - pr)", "k * signed_sqrt(p2 + pr)", (H,)),
+    Mutant("negative spool: ports swapped", "hydromj/hydraulics/servo.py",
+           "return k * signed_sqrt(p1 - pr), k * signed_sqrt(ps - p2)",
+           "return k * signed_sqrt(ps - p2), k * signed_sqrt(p1 - pr)", (H,)),
+    Mutant("orifice coefficient sqrt(1/rho)", "hydromj/hydraulics/servo.py",
+           "prm[CV] * prm[W] * math.sqrt(2.0 / prm[RHO]),  # orifice",
+           "prm[CV] * prm[W] * math.sqrt(1.0 / prm[RHO]),  # orifice", (H,)),
+    Mutant("RK4 weight of stage 2 is 1", "hydromj/hydraulics/servo.py",
+           "state[P1] = p1 + w * (a[0] + 2.0 * b[0]", "state[P1] = p1 + w * (a[0] + b[0]", (H,)),
+    Mutant("piston force A1 P1 + A2 P2", "hydromj/hydraulics/servo.py",
+           "return prm[A1] * state[P1] - prm[A2] * state[P2]", "return prm[A1] * state[P1] + prm[A2] * state[P2]", (H,)),
+    Mutant("servo command not clipped below", "hydromj/hydraulics/servo.py",
+           "return min(max(u, -prm[UMAX]), prm[UMAX])", "return min(u, prm[UMAX])", (H,)),
+    Mutant("rod chamber flow sign", "hydromj/hydraulics/servo.py",
+           "rod_stiffness * (rod_flow - q2)", "rod_stiffness * (q2 - rod_flow)", (H,)),
+    Mutant("balanced pressures use A1", "hydromj/hydraulics/parameters.py",
+           "p1 = total * self.annulus_area / (", "p1 = total * self.piston_area / (", (H,)),
+    Mutant("fastest mode A1 not squared", "hydromj/hydraulics/parameters.py",
+           "* (self.piston_area**2 / v1", "* (self.piston_area / v1", (H,)),
+    Mutant("stability limit 10x", "hydromj/hydraulics/parameters.py",
+           "STABILITY_LIMIT = 2.0", "STABILITY_LIMIT = 20.0", (H, "tests/test_cli.py")),
+    # ------------------------------------------------------------- simulator
+    Mutant("reset balance sign of the load", "hydromj/simulator.py",
+           "p1 = (a2 * total - load) / (a1 + a2)", "p1 = (a2 * total + load) / (a1 + a2)", (H,)),
+    Mutant("P loop ignores the encoder", "hydromj/simulator.py",
+           "u = servo.servo_command(stroke_references[k, b, r], measured, prm)",
+           "u = servo.servo_command(stroke_references[k, b, r], y, prm)", (SENS,)),
+    # --------------------------------------------------------------- sensors
+    Mutant("filter second pole term", "hydromj/sensors.py",
+           "state[b, 1] = ade * y1 + e * y2 + g2 * u", "state[b, 1] = e * y1 + e * y2 + g2 * u", (EXP, SENS)),
+    Mutant("encoder truncates instead of rounding", "hydromj/sensors.py",
+           "math.floor(value / resolution + 0.5)", "math.floor(value / resolution)", (EXP, SENS)),
+    # ---------------------------------------------------------------- runner
+    Mutant("runner never filters the load cell", "hydromj/runner.py",
+           "force = raw_force if self._load_cell is None else self._load_cell(raw_force)", "force = raw_force",
+           (SENS,)),
+    Mutant("encoder drift not multiplied by time", "hydromj/runner.py",
+           "offset = self._bias + self._drift * times[0]", "offset = self._bias + self._drift", (SENS,)),
+    Mutant("previous force is the current one", "hydromj/runner.py",
+           "previous_force=self.instant.force,", "previous_force=np.repeat(force[-1][:, None], self.n_rams, axis=1),",
+           (PROT, ENVS)),
+    Mutant("trajectory error from the true position", "hydromj/runner.py",
+           "trajectory_error=reference[-1] - measured,", "trajectory_error=reference[-1] - position[-1],", (SENS,)),
+    Mutant("weights also update while exploiting", "hydromj/runner.py",
+           'updates=name == "learning"', 'updates=name != "baseline"', (PROT,)),
+    Mutant("runaway threshold doubled", "hydromj/runner.py",
+           "hit = np.abs(force) >= self.max_force", "hit = np.abs(force) >= 2 * self.max_force", (PROT, LRUN)),
+    Mutant("skewed ram follows the plan at negative time", "hydromj/runner.py",
+           "self._profile(np.maximum(times - s, 0.0), **self._args)", "self._profile(times - s, **self._args)",
+           (EXP,)),
+    Mutant("correction subtracted from the reference", "hydromj/runner.py",
+           "reference[:, None, :] + correction[None, :, :]", "reference[:, None, :] - correction[None, :, :]",
+           (PROT,)),
+    # -------------------------------------------------------------- learning
+    Mutant("comm period ignores the learning rate", "hydromj/learning.py",
+           "int(round(cfg.comm.period_s * rate_hz))", "int(round(cfg.comm.period_s * 100.0))", (PROT, "tests/test_comm.py")),
+    Mutant("actuator error without the correction", "hydromj/learning.py",
+           "actuator_error_mm = to_mm * (trajectory_error + correction)", "actuator_error_mm = to_mm * trajectory_error",
+           ("tests/test_comm.py",)),
+    Mutant("penalty correction in metres", "hydromj/learning.py",
+           "self.comm.penalties(actuator_error_mm, to_mm * correction)", "self.comm.penalties(actuator_error_mm, correction)",
+           ("tests/test_comm.py",)),
+    Mutant("penalty added instead of subtracted", "hydromj/learning.py",
+           "return r - penalty, {", "return r + penalty, {", ("tests/test_comm.py", ENVS)),
+    Mutant("exploit_noise ignored", "hydromj/learning.py",
+           "explore=update or self.exploit_noise", "explore=update", (PROT,)),
+    # (Not listed: dropping the learn mask of triggered rams is an equivalent mutant: the intervention
+    # that follows overwrites those rams' weights anyway.)
+    Mutant("rollback window ignores the learning rate", "hydromj/learning.py",
+           "float(self.cfg.learn.rollback_window_s) * rate_hz", "float(self.cfg.learn.rollback_window_s) * 100.0",
+           (SAFE,)),
+    # ------------------------------------------------------------------- srv
+    Mutant("Eq. 7 without sigma", "hydromj/agents/srv.py",
+           'self.weights["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])',
+           'self.weights["w1"].add_(s.output_rate * grads["w1"])', (SRV,)),
+    Mutant("r - r_hat instead of its sign", "hydromj/agents/srv.py",
+           'torch.sign(r - p["r_hat"])', '(r - p["r_hat"])', (SRV,)),
+    Mutant("input layer learns at the output rate", "hydromj/agents/srv.py",
+           'self.weights["w0"].add_(s.input_rate * grads["w0"])', 'self.weights["w0"].add_(s.output_rate * grads["w0"])',
+           (SRV,)),
+    Mutant("estimator hidden layer at the input rate", "hydromj/agents/srv.py",
+           'self.weights["v0"].add_(s.estimator_rate * grads["v0"])', 'self.weights["v0"].add_(s.input_rate * grads["v0"])',
+           (SRV,)),
+    Mutant("trial offset ignored by the learner streams", "hydromj/agents/srv.py",
+           "np.random.SeedSequence((seed, trial_offset + b))", "np.random.SeedSequence((seed, b))", (SRV, STUDY)),
+    Mutant("weights start in [0, a]", "hydromj/agents/srv.py",
+           "rng.uniform(-a, a, size=", "rng.uniform(0.0, a, size=", (SRV,)),
+    Mutant("sigma scale ignored", "hydromj/agents/srv.py",
+           "sigma = self.settings.exploration_scale * (1.0 - r_hat)", "sigma = 1.0 - r_hat", (SRV,)),
+    Mutant("correction gain ignored", "hydromj/agents/srv.py",
+           "return self.settings.correction_gain * action_mm.numpy()", "return 1e-3 * action_mm.numpy()", (SRV,)),
+    # ------------------------------------------------------------------ comm
+    Mutant("ram receives its own error", "hydromj/agents/comm.py",
+           "incoming = actuator_errors_mm[:, ::-1]", "incoming = actuator_errors_mm", ("tests/test_comm.py", SRV)),
+    Mutant("a lost message leaves zero", "hydromj/agents/comm.py",
+           "self.received = np.where(ok, incoming, self.received)", "self.received = np.where(ok, incoming, 0.0)",
+           ("tests/test_comm.py",)),
+    Mutant("comm period off by one", "hydromj/agents/comm.py",
+           "if instant % self.period_instants:", "if instant % (self.period_instants + 1):", ("tests/test_comm.py", SRV)),
+    Mutant("penalty before the first message", "hydromj/agents/comm.py",
+           "return np.where(self.has_message, out, 0.0)", "return out", ("tests/test_comm.py", SRV)),
+    Mutant("drop streams ignore the trial offset", "hydromj/agents/comm.py",
+           "np.random.SeedSequence((seed, trial_offset + b, 1))", "np.random.SeedSequence((seed, b, 1))",
+           ("tests/test_comm.py",)),
+    # ---------------------------------------------------------------- reward
+    Mutant("sqrt reward is a fourth root", "hydromj/agents/reward.py",
+           "return 1.0 - np.sqrt(x)", "return 1.0 - x**0.25", (SRV,)),
+    Mutant("piecewise knot 0.5 -> 0.4", "hydromj/agents/reward.py",
+           "_PIECEWISE_R = np.array([1.0, 0.8, 0.5, 0.0])", "_PIECEWISE_R = np.array([1.0, 0.8, 0.4, 0.0])", (SRV,)),
+    Mutant("penalty cap doubled", "hydromj/agents/reward.py",
+           "return np.minimum(gamma * np.abs(sign * (e_hat_2 - e_hat_1) - 2.0 * own_correction), cap)",
+           "return np.minimum(gamma * np.abs(sign * (e_hat_2 - e_hat_1) - 2.0 * own_correction), 2 * cap)",
+           (SRV, "tests/test_comm.py")),
+    # ---------------------------------------------------------------- safety
+    Mutant("rollback never saves a new snapshot", "hydromj/agents/safety.py",
+           "self.team.keep_snapshot(self._good, good)", "pass", (SAFE,)),
+    Mutant("reinit at 2 F_max", "hydromj/agents/safety.py",
+           "return f > self.max_force", "return f > 2 * self.max_force", (SAFE,)),
+    Mutant("rollback trigger at F_max", "hydromj/agents/safety.py",
+           "return f >= self.trigger_force", "return f >= self.max_force", (SAFE,)),
+    Mutant("save threshold doubled", "hydromj/agents/safety.py",
+           "good = self._window_max < self.save_threshold", "good = self._window_max < 2 * self.save_threshold",
+           (SAFE,)),
+    Mutant("window kept after a restore", "hydromj/agents/safety.py",
+           "self._window_max[mask] = 0.0", "pass", (SAFE,)),
+    # --------------------------------------------------------------- metrics
+    Mutant("c1 from ram 2", "hydromj/metrics.py",
+           "rms_dx[:, 0] / total", "rms_dx[:, 1] / total", (MET,)),
+    Mutant("correction sum of squares not weighted by samples", "hydromj/metrics.py",
+           "self.correction_sumsq += n * correction * correction", "self.correction_sumsq += correction * correction",
+           (MET,)),
+    Mutant("peak from the minimum only", "hydromj/metrics.py",
+           '"peak_abs_force_N": np.maximum(np.abs(self.force_min), np.abs(self.force_max)),',
+           '"peak_abs_force_N": np.abs(self.force_min),', (MET,)),
+    Mutant("mean over n + 1 samples", "hydromj/metrics.py",
+           '"mean_force_N": self.force_sum / n,', '"mean_force_N": self.force_sum / (n + 1),', (MET,)),
+    Mutant("p2p from |min|", "hydromj/metrics.py",
+           '"p2p_force_N": self.force_max - self.force_min,', '"p2p_force_N": self.force_max + np.abs(self.force_min),',
+           (MET,)),
+    # ------------------------------------------------------------ montecarlo
+    Mutant("every block starts at trial 0", "hydromj/montecarlo.py",
+           'trial_offset=job["first"]', "trial_offset=0", (STUDY,)),
+    Mutant("last block padded to the block size", "hydromj/montecarlo.py",
+           "min(size, int(cfg.trials) - first)", "size", (STUDY,)),
+    Mutant("reduction is after / before", "hydromj/montecarlo.py",
+           'per_trial["rms_reduction_pct"] = list(100.0 * (1.0 - after / base))',
+           'per_trial["rms_reduction_pct"] = list(100.0 * (after / base))', (STUDY,)),
+    Mutant("an interrupt re-raised by a library is a traceback", "hydromj/montecarlo.py",
+           "if _Interruption.requested:", "if False:", (STUDY,)),
+    # ------------------------------------------------------------ checkpoint
+    Mutant("checkpoint hidden size not checked", "hydromj/checkpoint.py",
+           "if shapes[key][1:] != shape:", "if False:", (LRUN,)),
+    # ------------------------------------------------------------- recording
+    Mutant("recorded actuator error without correction", "hydromj/recording.py",
+           '"actuator_error_m": ref + dx - pos,', '"actuator_error_m": ref - pos,', (REC,)),
+    Mutant("recorded tracking error sign", "hydromj/recording.py",
+           '"tracking_error_m": ref - pos,', '"tracking_error_m": pos - ref,', (REC,)),
+    Mutant("recorded estimate is sigma", "hydromj/recording.py",
+           '"r_hat": "reward_estimate"', '"sigma_mm": "reward_estimate"', (REC,)),
+    Mutant("recording grid restarts every period", "hydromj/recording.py",
+           "if (self._step + i) % self.decimation == 0", "if i % self.decimation == 0", (REC,)),
+    # ------------------------------------------------------------- reference
+    Mutant("sine frequency in rad/s", "hydromj/reference.py",
+           "2.0 * np.pi * frequency_hz", "np.pi * frequency_hz", (PROT, EXP)),
+    # ------------------------------------------------------------------ envs
+    Mutant("env observation: previous force is the current", "hydromj/envs/core.py",
+           "columns = [now.force[0], now.previous_force[0]]", "columns = [now.force[0], now.force[0]]", (ENVS,)),
+    Mutant("gym reward from ram 1 only", "hydromj/envs/gym_env.py",
+           "float(np.mean(reward))", "float(reward[0])", (ENVS,)),
+    Mutant("env reset seed ignored by the channel", "hydromj/envs/core.py",
+           "self.coordination = Coordination(cfg, 1)", "self.coordination = Coordination(self.cfg, 1)", (ENVS,)),
+    # ---------------------------------------------------------------- config
+    Mutant("control.kp read but ignored", "hydromj/config.py",
+           "proportional_gain=float(cfg.control.kp))", "proportional_gain=250.0)", (CFG,)),
+    Mutant("rig.rams overrides ignored", "hydromj/config.py",
+           "out.append(dataclasses.replace(shared, **{k: float(v) for k, v in extra.items()}))", "out.append(shared)",
+           (CFG, EXP)),
+    # ---------------------------------------------------------------- whole
+    # (Not listed: another noise block size is an equivalent mutant; the stream is the same.)
+    Mutant("paper-rig learning results drift (noise drawn transposed)", "hydromj/agents/srv.py",
+           "rng.standard_normal((_NOISE_BLOCK, self.n_rams))", "rng.standard_normal((self.n_rams, _NOISE_BLOCK)).T",
+           (REG,)),
+]
+
+
+def _copy_repo(dest: Path) -> Path:
+    shutil.copytree(REPO, dest, ignore=IGNORE)
+    return dest
+
+
+def _apply(root: Path, mutant: Mutant) -> None:
+    path = root / mutant.path
+    text = path.read_text()
+    count = text.count(mutant.old)
+    if count != 1:
+        raise ValueError(f"{mutant.name}: {mutant.old!r} occurs {count} times in {mutant.path} (need exactly 1)")
+    path.write_text(text.replace(mutant.old, mutant.new))
+
+
+def _pytest(root: Path, tests: tuple[str, ...], timeout: float) -> tuple[int, float, str]:
+    env = dict(os.environ, PYTHONPATH=str(root), MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+    start = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return -9, time.perf_counter() - start, "timeout"
+    tail = (proc.stdout + proc.stderr).strip().splitlines()
+    return proc.returncode, time.perf_counter() - start, tail[-1] if tail else ""
+
+
+def check(mutant: Mutant | None, tests: tuple[str, ...], timeout: float) -> tuple[str, int, float, str]:
+    """Run ``tests`` on a copy with ``mutant`` applied (None: unmutated)."""
+    with tempfile.TemporaryDirectory(prefix="hydromj-mutant-") as tmp:
+        root = _copy_repo(Path(tmp) / "repo")
+        if mutant is not None:
+            _apply(root, mutant)
+        rc, wall, tail = _pytest(root, tests, timeout)
+    return (mutant.name if mutant else "(unmutated)"), rc, wall, tail
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--jobs", type=int, default=2, help="mutants run at once")
+    parser.add_argument("--only", default="", help="comma-separated substrings of mutant names or paths")
+    parser.add_argument("--timeout", type=float, default=900.0, help="seconds per mutant")
+    parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    args = parser.parse_args(argv)
+    chosen = MUTANTS
+    if args.only:
+        keys = [k.strip() for k in args.only.split(",") if k.strip()]
+        chosen = [m for m in MUTANTS if any(k in m.name or k in m.path for k in keys)]
+    if args.list:
+        for m in chosen:
+            print(f"{m.path:32} {m.name}  -> {' '.join(m.tests)}")
+        return 0
+    # Every mutant must apply cleanly to the current code before anything runs.
+    with tempfile.TemporaryDirectory() as tmp:
+        root = _copy_repo(Path(tmp) / "repo")
+        for m in chosen:
+            _apply(root, m)
+            (root / m.path).write_text((REPO / m.path).read_text())
+    all_tests = tuple(sorted({t for m in chosen for t in m.tests}))
+    name, rc, wall, tail = check(None, all_tests, args.timeout)
+    if rc != 0:
+        print(f"the unmutated code fails its selected tests ({tail}); fix that first", file=sys.stderr)
+        return 2
+    print(f"unmutated: selected tests pass ({wall:.0f} s)", flush=True)
+    survivors, killed = [], 0
+    with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futures = {pool.submit(check, m, m.tests, args.timeout): m for m in chosen}
+        for future in concurrent.futures.as_completed(futures):
+            m = futures[future]
+            name, rc, wall, tail = future.result()
+            verdict = "survived" if rc == 0 else "killed"
+            if rc == 0:
+                survivors.append(m)
+            else:
+                killed += 1
+            print(f"{verdict:8} {wall:5.0f} s  {m.path}: {m.name}  [{tail}]", flush=True)
+    total = len(chosen)
+    print(f"\nkilled {killed} of {total} mutants ({100.0 * killed / max(total, 1):.0f} %)")
+    for m in survivors:
+        print(f"  SURVIVED: {m.path}: {m.name}")
+    return 0 if not survivors else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

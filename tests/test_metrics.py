@@ -1,0 +1,67 @@
+"""Every key of a phase's metrics against numpy on the samples, and c1 (Eq. 13) on real runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from hydromj import config
+from hydromj.metrics import PhaseStatistics, distribution
+from hydromj.runner import Episode
+
+
+def test_phase_statistics_equal_numpy_on_the_samples():
+    rng = np.random.default_rng(4)
+    n_rigs, n_rams, n_sub = 4, 2, 10
+    stats = PhaseStatistics("exploit", 40.0, 50.0, n_rigs, n_rams)
+    forces, corrections = [], []
+    for _ in range(25):
+        # Mostly tension, mostly compression, both, and always tension (min > 0).
+        f = rng.normal(0.0, 5.0, size=(n_sub, n_rigs)) * [1, 1, 1, 0.1] + np.array([2.0, -3.0, 0.0, 30.0])
+        dx = rng.normal(0.0, 1e-3, size=(n_rigs, n_rams))
+        stats.add(f, dx)
+        forces.append(f)
+        corrections.append(np.repeat(dx[None], n_sub, axis=0))
+    f = np.concatenate(forces)  # (T, B)
+    dx = np.concatenate(corrections)  # (T, B, N)
+    out = stats.summary(with_corrections=True)
+    assert out["t_start_s"] == 40.0 and out["t_end_s"] == 50.0
+    assert_allclose(out["rms_force_N"], np.sqrt(np.mean(f**2, axis=0)), rtol=1e-12)
+    assert_allclose(out["peak_abs_force_N"], np.abs(f).max(axis=0), rtol=1e-12)
+    assert_allclose(out["p2p_force_N"], f.max(axis=0) - f.min(axis=0), rtol=1e-12)
+    assert_allclose(out["mean_force_N"], f.mean(axis=0), rtol=1e-12)
+    rms_dx = np.sqrt(np.mean(dx**2, axis=0))
+    assert_allclose(out["rms_correction_1_m"], rms_dx[:, 0], rtol=1e-12)
+    assert_allclose(out["rms_correction_2_m"], rms_dx[:, 1], rtol=1e-12)
+    assert_allclose(out["c1"], rms_dx[:, 0] / (rms_dx[:, 0] + rms_dx[:, 1]), rtol=1e-12)
+    # The peak comes from the tension side in some rig (so min-only would miss it), and one rig never compresses.
+    assert np.any(f.max(axis=0) > np.abs(f.min(axis=0)))
+    assert f[:, 3].min() > 0
+
+
+def test_baseline_has_no_correction_keys():
+    stats = PhaseStatistics("baseline", 0.0, 1.0, 1, 2)
+    stats.add(np.ones((10, 1)), np.zeros((1, 2)))
+    assert "c1" not in stats.summary(with_corrections=False)
+
+
+@pytest.mark.parametrize("dx, c1", [((1e-3, 0.0), 1.0), ((0.0, 1e-3), 0.0), ((3e-3, -1e-3), 0.75)])
+def test_c1_on_a_run_where_the_rams_correct_by_known_amounts(dx, c1):
+    """Eq. 13 on a run: c1 = rms(dx1) / (rms(dx1) + rms(dx2)); only ram 1 correcting gives 1."""
+    cfg = config.compose(["task=sine", "task.baseline_s=0.5", "task.learn_s=0.5", "task.exploit_s=0.5"])
+    episode = Episode(cfg)
+    while not episode.done:
+        correction = np.array([dx]) if episode.phase.corrections else np.zeros((1, 2))
+        episode.advance(correction)
+    phases = episode.summaries()
+    for name in ("learning", "exploit"):
+        assert_allclose(phases[name]["c1"], c1, atol=1e-15)
+        assert_allclose(phases[name]["rms_correction_1_m"], abs(dx[0]), rtol=1e-12)
+        assert_allclose(phases[name]["rms_correction_2_m"], abs(dx[1]), rtol=1e-12)
+
+
+def test_distribution_of_per_trial_values():
+    v = np.array([4.0, 1.0, np.nan, 3.0, 2.0])
+    d = distribution(v)
+    assert d == {"median": 2.5, "mean": 2.5, "q1": 1.75, "q3": 3.25, "min": 1.0, "max": 4.0}

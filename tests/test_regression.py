@@ -1,0 +1,72 @@
+"""The paper rig's results are the regression guard.
+
+``fixtures/paper_rig_100_trials.json`` holds the per-trial metrics of
+``python -m hydromj.train task=sine comm=false|true trials=100`` (seeds
+(0, 0..99)) as computed by the code this project's reproduction was measured
+with (the README's numbers). Every later change must reproduce them: the P-only
+baseline (16.850 N rms, 24.480 N peak) and each trial's learning metrics.
+The learning dynamics are chaotic (the sign of r - r_hat decides each
+update), so reproducing them means computing the same floating-point numbers.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from hydromj import config
+from hydromj.runner import run
+
+FIXTURE = json.loads((Path(__file__).parent / "fixtures" / "paper_rig_100_trials.json").read_text())
+CASES = sorted(FIXTURE["cases"])
+
+
+def _check(case: str, n_trials: int, rtol: float) -> None:
+    expected = FIXTURE["cases"][case]
+    overrides = [o for o in expected["overrides"] if not o.startswith("trials=")]
+    result = run(config.compose([*overrides, f"trials={n_trials}", "record.mcap=false"]), progress=False)
+    for phase, values in expected["phases"].items():
+        for key, value in values.items():
+            got = result.phases[phase][key]
+            if isinstance(value, list):
+                assert_allclose(np.asarray(got), np.asarray(value[:n_trials], dtype=float), rtol=rtol, atol=1e-15,
+                                err_msg=f"{case} {phase}.{key}")
+            else:
+                assert got == value, f"{case} {phase}.{key}"
+    assert_array_equal(result.extra["runaway"], expected["runaway"][:n_trials])
+    assert_array_equal(result.extra["reinits"], expected["reinits"][:n_trials])
+
+
+def test_fixture_holds_the_readme_numbers():
+    """The fixture is what the README reports (so the guard guards the published results)."""
+    for case, median in (("comm=false", 0.767), ("comm=true", 0.603)):
+        phases = FIXTURE["cases"][case]["phases"]
+        assert_allclose(np.median(phases["exploit"]["rms_force_N"]), median, atol=5e-4)
+        assert_allclose(phases["baseline"]["rms_force_N"][0], 16.850, atol=5e-4)
+        assert_allclose(phases["baseline"]["peak_abs_force_N"][0], 24.480, atol=5e-4)
+    c1 = np.asarray(FIXTURE["cases"]["comm=true"]["phases"]["exploit"]["c1"])
+    assert_allclose([c1.min(), c1.max()], [0.395, 0.653], atol=5e-4)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_first_trials_reproduce_the_fixture(case):
+    """Trials 0..9 in a batch of 10.
+
+    A trial's result does not depend on its batch, except in the last bits:
+    torch's vectorised kernels round differently for tensors of other sizes
+    (one SRV step of a batch of 10 differs from the same trials in a batch of
+    100 by ~1e-17), so after 50 s a batch of 10 reproduces the fixture's
+    batch of 100 to about 1e-11 (measured), not bit for bit.
+    """
+    _check(case, 10, rtol=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_all_100_trials_reproduce_the_fixture(case):
+    """The fixture's own batch of 100: the same numbers to the last bit."""
+    _check(case, 100, rtol=1e-14)
