@@ -12,7 +12,7 @@ import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, Dict, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -25,6 +25,10 @@ class ConfigError(ValueError):
     """A configuration value that is not allowed; ``str()`` is one line."""
 
 
+MAX_RAMS = 16
+"""Most rams a rig may have (a chain of 15 springs)."""
+
+
 @dataclass
 class TaskConfig:
     """Reference profile and protocol phases (a YAML file in ``tasks/``)."""
@@ -35,8 +39,8 @@ class TaskConfig:
     """Sine amplitude [m] (Eqs. 11-12: 200 mm)."""
     frequency_hz: float = 0.25
     """Sine frequency [Hz] (0.5 pi rad/s)."""
-    offsets: list[float] = field(default_factory=lambda: [0.24, 0.36])
-    """Absolute centre of each ram's reference [m]."""
+    offsets: Optional[list[float]] = None
+    """Absolute centre of each ram's reference [m], one per ram; None: the rig's rest positions."""
     baseline_s: float = 10.0
     """P control only [s]; with ``learn=false`` the whole run."""
     learn_s: float = 30.0
@@ -55,25 +59,36 @@ class TaskConfig:
 
 @dataclass
 class ObjectConfig:
-    """The held object: a spring, F = k (x2 - x1 - l), tension positive (Eq. 10)."""
+    """The held object: N - 1 springs in series, each F = k (x_{j+1} - x_j - l), tension positive (Eq. 10)."""
 
     stiffness: float = 3000.0
-    """k [N/m] (Sec. 4.1: 3.0 kN/m); with ``tension_stiffness`` set, the bank resisting compression."""
+    """k [N/m] of each spring (Sec. 4.1: 3.0 kN/m); with ``tension_stiffness`` set, the bank resisting compression."""
     free_length: float = 0.12
-    """l [m] (Sec. 4.1: 120 mm)."""
+    """l [m] of each spring (Sec. 4.1: 120 mm)."""
     tension_stiffness: Optional[float] = None
     """[N/m] of the bank resisting tension (two spring banks, Sec. 5.1); default: ``stiffness``."""
 
 
 @dataclass
 class RigConfig:
-    """Which rig (a YAML in ``rigs/``): its MJCF and per-ram hydraulic differences."""
+    """Which rig (a YAML in ``rigs/``): N rams on a chain of springs, built from an MJCF base model.
+
+    Ram i grips node i, which rests at ``first_node_x + (i - 1) object.free_length``;
+    mountings alternate (+x, -x, +x, ...); each ram's base sits where its own
+    stroke reads ``node_stroke`` at rest (see ``hydromj.rig``).
+    """
 
     name: str = "simulation"
     xml: str = "rig.xml"
-    """MJCF file in ``assets/``."""
-    rams: list[Any] = field(default_factory=list)
-    """Per-ram overrides of ``hydraulics.*`` (one mapping per ram; empty: all rams alike)."""
+    """Base MJCF in ``assets/``."""
+    n_rams: int = 2
+    """N: rams holding the object (N - 1 springs)."""
+    first_node_x: float = 0.24
+    """x of node 1 at rest [m] (Eq. 11: the sine's centre, 240 mm)."""
+    node_stroke: list[float] = field(default_factory=lambda: [0.24])
+    """Each ram's own stroke at rest [m]: one value for all rams, or one per ram."""
+    cylinders: Dict[str, Any] = field(default_factory=dict)
+    """Per-cylinder overrides of ``hydraulics.*``, keyed by actuator name (``ram2_cylinder: {spool_gain: ...}``)."""
 
 
 @dataclass
@@ -91,12 +106,12 @@ class SensorConfig:
 class ImperfectionConfig:
     """Real-rig imperfections (Sec. 5.2.1: the mean force drifts; the PCs start apart)."""
 
-    start_skew_s: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    """Per ram: its reference starts this much later [s]."""
-    encoder_bias: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    """Per ram: constant error of the position reading [m]."""
-    encoder_drift: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    """Per ram: drift of the position reading [m/s]."""
+    start_skew_s: list[float] = field(default_factory=list)
+    """Per ram: its reference starts this much later [s] (empty: none)."""
+    encoder_bias: list[float] = field(default_factory=list)
+    """Per ram: constant error of the position reading in its own stroke frame [m] (empty: none)."""
+    encoder_drift: list[float] = field(default_factory=list)
+    """Per ram: drift of the position reading in its own stroke frame [m/s] (empty: none)."""
 
 
 def _mirror(source: type, exclude: tuple[str, ...] = ()) -> list[tuple[str, type, Any]]:
@@ -179,6 +194,8 @@ class CommConfig:
     """Time between messages [s]; default: every learning instant."""
     drop_prob: float = 0.0
     """Probability that a message is lost (the receiver keeps the last one)."""
+    topology: str = "all"
+    """Who hears whom: all (every ram hears every other) | neighbours (the rams on either side of its node)."""
 
 
 @dataclass
@@ -273,6 +290,8 @@ class StudyConfig(TrainConfig):
 
 # `learn=false` and `comm=true` are shorthands for the `enabled` switch.
 _SWITCHES = ("learn", "comm")
+# Keys under these mappings are the user's (actuator names): an override may add one.
+_OPEN_MAPPINGS = ("rig.cylinders.",)
 
 
 def _register() -> None:
@@ -309,6 +328,8 @@ def _expand_switches(overrides: list[str]) -> list[str]:
         match = re.fullmatch(r"(\w+)=(.*)", item)
         if match and match.group(1) in _SWITCHES:
             item = f"{match.group(1)}.enabled={match.group(2)}"
+        if item.startswith(_OPEN_MAPPINGS):
+            item = "++" + item
         out.append(item)
     return out
 
@@ -388,31 +409,72 @@ def compose(overrides: list[str], config_name: str = "train") -> DictConfig:
     return cfg
 
 
+def n_rams(cfg: DictConfig) -> int:
+    """Rams of the configured rig."""
+    return int(cfg.rig.n_rams)
+
+
+def cylinder_names(cfg: DictConfig) -> list[str]:
+    """Actuator names of the rig's cylinders, ram 1 first."""
+    return [f"ram{i + 1}_cylinder" for i in range(n_rams(cfg))]
+
+
 def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
-    """Per-ram hydraulic parameters: ``hydraulics.*`` and ``control.kp``, then ``rig.rams[i]``."""
+    """Per-cylinder hydraulic parameters: ``hydraulics.*`` and ``control.kp``, then ``rig.cylinders.<actuator>``."""
     values = OmegaConf.to_container(cfg.hydraulics)
     shared = RamParameters(**values, proportional_gain=float(cfg.control.kp))
-    n_rams = len(cfg.task.offsets)
-    overrides = list(cfg.rig.rams) or [{}] * n_rams
-    if len(overrides) != n_rams:
-        raise ConfigError(f"rig.rams: {len(overrides)} entries for {n_rams} rams")
+    names = cylinder_names(cfg)
+    overrides = dict(OmegaConf.to_container(cfg.rig.cylinders) or {})
+    unknown = set(overrides) - set(names)
+    if unknown:
+        raise ConfigError(f"rig.cylinders.{sorted(unknown)[0]}: no such cylinder; allowed: {', '.join(names)}")
     known = {f.name for f in dataclasses.fields(RamParameters)}
     out = []
-    for i, extra in enumerate(overrides):
-        extra = dict(extra or {})
-        unknown = set(extra) - known
-        if unknown:
-            raise ConfigError(f"rig.rams[{i}].{sorted(unknown)[0]}: unknown; allowed: {', '.join(sorted(known))}")
+    for name in names:
+        extra = dict(overrides.get(name) or {})
+        bad = set(extra) - known
+        if bad:
+            raise ConfigError(f"rig.cylinders.{name}.{sorted(bad)[0]}: unknown; allowed: {', '.join(sorted(known))}")
         out.append(dataclasses.replace(shared, **{k: float(v) for k, v in extra.items()}))
     return out
 
 
 def rig_xml(cfg: DictConfig):
-    """Path of the run's MJCF (``rig.xml`` in ``assets/``)."""
+    """Path of the rig's base MJCF (``rig.xml`` in ``assets/``)."""
     path = paths.assets_dir() / str(cfg.rig.xml)
     if not path.is_file():
         raise ConfigError(f"rig.xml={cfg.rig.xml}: no such model in {paths.assets_dir()}")
     return path
+
+
+def rig_description(cfg: DictConfig):
+    """The typed rig of a run config (:class:`hydromj.rig.RigDescription`), built once at the edge."""
+    from hydromj.rig import SpringObject, build_ram_rig
+
+    spring = SpringObject(
+        stiffness=float(cfg.object.stiffness),
+        free_length=float(cfg.object.free_length),
+        tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
+    )
+    try:
+        return build_ram_rig(parameters=ram_parameters(cfg), spring=spring, first_node_x=float(cfg.rig.first_node_x),
+                             node_stroke=[float(v) for v in cfg.rig.node_stroke], name=str(cfg.rig.name),
+                             xml_path=rig_xml(cfg))
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(str(exc)) from None
+
+
+def per_ram(cfg: DictConfig, key: str) -> list[float]:
+    """``imperfections.<key>`` as one value per ram (an empty list: zeros)."""
+    values = [float(v) for v in cfg.imperfections[key]]
+    return values or [0.0] * n_rams(cfg)
+
+
+def reference_offsets(cfg: DictConfig, home) -> list[float]:
+    """Each ram's reference centre [m]: ``task.offsets``, or the rig's rest positions."""
+    return [float(v) for v in (cfg.task.offsets if cfg.task.offsets is not None else home)]
 
 
 def learning_period(cfg: DictConfig) -> float:
@@ -443,16 +505,17 @@ def validate(cfg: DictConfig) -> None:
         _positive(cfg, "sensors.load_cell_filter_rad_s")
     if not cfg.sensors.encoder_resolution >= 0:
         raise ConfigError(f"sensors.encoder_resolution={cfg.sensors.encoder_resolution}: must be >= 0 (0: exact)")
-    n_rams = len(cfg.task.offsets)
+    n = n_rams(cfg)
+    if not 2 <= n <= MAX_RAMS:
+        raise ConfigError(f"rig.n_rams={n}: must be an integer in [2, {MAX_RAMS}]")
     for key in ("start_skew_s", "encoder_bias", "encoder_drift"):
         values = list(cfg.imperfections[key])
-        if len(values) != n_rams or not all(math.isfinite(v) for v in values):
-            raise ConfigError(f"imperfections.{key}={values}: give {n_rams} finite numbers, one per ram")
+        if values and (len(values) != n or not all(math.isfinite(v) for v in values)):
+            raise ConfigError(f"imperfections.{key}={values}: give {n} finite numbers, one per ram (or none)")
     if any(v < 0 for v in cfg.imperfections.start_skew_s):
         raise ConfigError(f"imperfections.start_skew_s={list(cfg.imperfections.start_skew_s)}: must be >= 0")
-    order = list(cfg.task.phase_order)
-    if not order or order[0] != "baseline" or sorted(order) != sorted(set(order)) or not set(order) <= {"baseline", "learning", "exploit"}:
-        raise ConfigError(f"task.phase_order={order}: baseline first, then learning and/or exploit, each once")
+    if cfg.task.offsets is not None and len(cfg.task.offsets) != n:
+        raise ConfigError(f"task.offsets={list(cfg.task.offsets)}: the rig has {n} rams; give {n} offsets (or null)")
     rig_xml(cfg)
     for key in ("task.learn_s", "task.exploit_s"):
         value = OmegaConf.select(cfg, key)
@@ -463,18 +526,17 @@ def validate(cfg: DictConfig) -> None:
     if cfg.task.profile not in PROFILES:
         raise ConfigError(f"task.profile={cfg.task.profile}: allowed: {', '.join(sorted(PROFILES))}")
     try:
-        params = ram_parameters(cfg)
-        for prm in params:
-            prm.validate()
+        RamParameters(**OmegaConf.to_container(cfg.hydraulics), proportional_gain=float(cfg.control.kp)).validate()
+        for name, prm in zip(cylinder_names(cfg), ram_parameters(cfg)):
+            prm.validate(prefix=f"rig.cylinders.{name}")
+    except ConfigError:
+        raise
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    if len(cfg.task.offsets) != 2:
-        raise ConfigError(f"task.offsets={list(cfg.task.offsets)}: the rig has 2 rams; give 2 offsets")
-
-    from hydromj.rig import rig_mounting
-
-    mounting = rig_mounting(rig_xml(cfg))
-    limit = min(p.max_stable_timestep(m) for p, m in zip(params, mounting.ram_mass))
+    if not math.isfinite(cfg.rig.first_node_x):
+        raise ConfigError(f"rig.first_node_x={cfg.rig.first_node_x}: must be a finite number")
+    rig = rig_description(cfg)
+    limit = _stable_timestep(rig)
     period = learning_period(cfg)
     ratio = period / cfg.sim.dt
     if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
@@ -489,7 +551,7 @@ def validate(cfg: DictConfig) -> None:
         value = cfg.task[phase] / period
         if abs(value - round(value)) > 1e-6 * max(1.0, value):
             raise ConfigError(f"task.{phase}={cfg.task[phase]}: must be a multiple of the learning period {period:g} s")
-    check_reference_in_stroke(cfg, params, mounting)
+    check_reference_in_stroke(cfg, rig)
     _validate_learning(cfg, period)
 
 
@@ -513,6 +575,10 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
             raise ConfigError(f"{key}={value}: must be a number >= 0")
     if not 0.0 <= cfg.comm.drop_prob < 1.0:
         raise ConfigError(f"comm.drop_prob={cfg.comm.drop_prob}: must be in [0, 1)")
+    from hydromj.agents.comm import TOPOLOGIES
+
+    if cfg.comm.topology not in TOPOLOGIES:
+        raise ConfigError(f"comm.topology={cfg.comm.topology}: allowed: {', '.join(TOPOLOGIES)}")
     if cfg.comm.period_s is not None:
         ratio = cfg.comm.period_s / period
         if cfg.comm.period_s <= 0 or abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
@@ -531,15 +597,27 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
         from hydromj.checkpoint import check_compatible
 
         try:
-            check_compatible(cfg.init_from, n_trials=int(cfg.trials), n_rams=len(cfg.task.offsets),
+            check_compatible(cfg.init_from, n_trials=int(cfg.trials), n_rams=n_rams(cfg),
                              hidden_control=int(cfg.learn.hidden_control),
                              hidden_estimator=int(cfg.learn.hidden_estimator))
         except (FileNotFoundError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
 
 
-def check_reference_in_stroke(cfg: DictConfig, params: list[RamParameters], mounting: Any) -> None:
-    """Reject a reference that leaves any ram's stroke [0, L]."""
+def _stable_timestep(rig) -> float:
+    """Stability limit of the physics step [s] from each cylinder's effective mass at rest."""
+    import mujoco
+
+    from hydromj.hydraulics.cylinder import HydraulicCylinders
+
+    model = rig.spec.copy().compile()
+    data = mujoco.MjData(model)
+    data.qpos[:] = rig.initial_qpos(rig.home)
+    return HydraulicCylinders(model, rig.cylinders).max_stable_timestep(data)
+
+
+def check_reference_in_stroke(cfg: DictConfig, rig) -> None:
+    """Reject a plan that leaves any ram's stroke [0, L]."""
     import numpy as np
 
     from hydromj.reference import get_profile
@@ -547,12 +625,13 @@ def check_reference_in_stroke(cfg: DictConfig, params: list[RamParameters], moun
     profile = get_profile(cfg.task.profile)
     duration = float(cfg.task.baseline_s + cfg.task.learn_s + cfg.task.exploit_s)
     times = np.arange(0.0, duration + cfg.sim.dt, 1e-3 if duration < 600 else duration / 6e5)
-    ref = profile(times, **OmegaConf.to_container(cfg.task))
-    stroke = (ref - mounting.base_x) * mounting.direction
-    for r, prm in enumerate(params):
+    args = OmegaConf.to_container(cfg.task)
+    args["offsets"] = reference_offsets(cfg, rig.home)
+    stroke = rig.kinematics.to_cylinder(profile(times, **args))
+    for r, cylinder in enumerate(rig.cylinders):
         lo, hi = stroke[:, r].min(), stroke[:, r].max()
-        if lo < 0 or hi > prm.stroke:
+        if lo < 0 or hi > cylinder.parameters.stroke:
             raise ConfigError(
-                f"task: ram {r + 1} reference spans stroke [{lo:.3f}, {hi:.3f}] m, outside its stroke [0, {prm.stroke:g}] m "
-                f"(check task.amplitude / task.offsets)"
+                f"task: ram {r + 1} reference spans stroke [{lo:.3f}, {hi:.3f}] m, outside its stroke "
+                f"[0, {cylinder.parameters.stroke:g}] m (check task.amplitude / task.offsets / rig.node_stroke)"
             )

@@ -34,15 +34,16 @@ def srv_settings(cfg: DictConfig) -> SRVSettings:
 
 
 class Coordination:
-    """Reinforcement and communication of B trials x 2 rams (the task's side).
+    """Reinforcement and communication of B trials x N rams (the task's side).
 
     Args:
       cfg: run config (``reward.*``, ``comm.*``, ``learn.rate_hz``, ``seed``).
       n_trials: B.
+      n_rams: N.
       trial_offset: global index of the first trial (its message-loss stream).
     """
 
-    def __init__(self, cfg: DictConfig, n_trials: int, *, trial_offset: int = 0) -> None:
+    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int = 2, *, trial_offset: int = 0) -> None:
         self.reward_shape = str(cfg.reward.shape)
         self.max_force = float(cfg.reward.max_force)
         self.comm: CommChannel | None = None
@@ -51,12 +52,14 @@ class Coordination:
             period = 1 if cfg.comm.period_s is None else int(round(cfg.comm.period_s * rate_hz))
             self.comm = CommChannel(
                 n_trials,
+                n_rams,
                 period_instants=period,
                 drop_prob=float(cfg.comm.drop_prob),
                 seed=int(cfg.seed),
                 trial_offset=trial_offset,
                 gamma=float(cfg.comm.gamma),
                 cap=float(cfg.comm.penalty_cap),
+                topology=str(cfg.comm.topology),
             )
         self.instant = 0
 
@@ -84,10 +87,10 @@ class Coordination:
         return r - penalty, {"force_reward": r, "penalty": penalty}
 
     def last_message_mm(self) -> np.ndarray:
-        """``(B, N)`` the other ram's actuator error [mm] each ram last received (0 before any)."""
+        """``(B, N, N - 1)`` the other rams' actuator errors [mm] each ram last received (0 before any)."""
         if self.comm is None:
             raise ValueError("no communication: comm.enabled is false")
-        return self.comm.received.copy()
+        return self.comm.from_others()
 
 
 class SRVAgent:
@@ -109,7 +112,7 @@ class SRVAgent:
         self.safety: SafetyRule | None = None
 
     def start(self, baseline_peak_force: np.ndarray) -> None:
-        """Called when corrections begin, with each trial's P-only peak |F| [N]."""
+        """Called when corrections begin, with each ram's P-only peak |F| [N] ``(B, N)`` (or ``(B,)``)."""
         rate_hz = float(self.cfg.learn.rate_hz)
         self.safety = SafetyRule(
             str(self.cfg.learn.safety),
@@ -158,7 +161,7 @@ class LearningLoop:
     """
 
     def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0) -> None:
-        self.coordination = Coordination(cfg, n_trials, trial_offset=trial_offset)
+        self.coordination = Coordination(cfg, n_trials, n_rams, trial_offset=trial_offset)
         self.agent = SRVAgent(cfg, n_trials, n_rams, trial_offset=trial_offset)
         self.signals: dict[str, np.ndarray] = {}
 

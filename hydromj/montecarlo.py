@@ -155,7 +155,7 @@ def run_block(job: dict) -> dict:
     for phase, values in result.phases.items():
         for key, value in values.items():
             if isinstance(value, np.ndarray):
-                per_trial[f"{phase}.{key}"] = [float(v) for v in value]
+                per_trial[f"{phase}.{key}"] = value.astype(np.float64).tolist()  # (B,) or (B, N) per ram
     for key, value in result.extra.items():
         per_trial[key] = [v.item() if hasattr(v, "item") else v for v in np.asarray(value)]
     traces = {}
@@ -321,7 +321,12 @@ def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
             base = np.asarray(per_trial["baseline.rms_force_N"])
             after = np.asarray(per_trial[f"{cfg.study.metric_phase}.rms_force_N"])
             per_trial["rms_reduction_pct"] = list(100.0 * (1.0 - after / base))
-        stats = {k: distribution(np.asarray(v, dtype=float)) for k, v in per_trial.items() if k not in ("runaway",)}
+        stats = {}
+        for k, v in per_trial.items():
+            if k == "runaway":
+                continue
+            values = np.asarray(v, dtype=float)
+            stats[k] = distribution(values) if values.ndim == 1 else [distribution(col) for col in values.T]
         entry = {"label": cond.label, "values": cond.values, "trials": len(per_trial["baseline.rms_force_N"]),
                  "trial_seeds": f"SeedSequence(({int(cfg.seed)}, i)) for i in 0..{len(per_trial['baseline.rms_force_N']) - 1}",
                  "per_trial": per_trial, "statistics": stats}
@@ -376,14 +381,25 @@ def _clean(value: Any) -> Any:
 
 
 def _write_csv(path: Path, conditions_: list[dict]) -> None:
+    """One row per trial; a per-ram metric becomes one column per ram (``key[1]`` .. ``key[N]``)."""
     keys = sorted({k for c in conditions_ for k in c["per_trial"]})
-    lines = ["condition,trial," + ",".join(keys)]
+    width = {}
+    for k in keys:
+        first = next(c["per_trial"][k][0] for c in conditions_ if k in c["per_trial"])
+        width[k] = len(first) if isinstance(first, list) else 0
+    header: list[str] = []
+    for k in keys:
+        header += [f"{k}[{i + 1}]" for i in range(width[k])] if width[k] else [k]
+    lines = ["condition,trial," + ",".join(header)]
     for c in conditions_:
         n = c["trials"]
         for i in range(n):
             row = [c["label"], str(i)]
             for k in keys:
                 v = c["per_trial"].get(k, [None] * n)[i]
-                row.append("" if v is None else (str(int(v)) if isinstance(v, bool) else repr(v)))
+                cells = v if width[k] else [v]
+                if v is None:
+                    cells = [None] * max(width[k], 1)
+                row += ["" if x is None else (str(int(x)) if isinstance(x, bool) else repr(x)) for x in cells]
             lines.append(",".join(row))
     _write_atomic(path, "\n".join(lines) + "\n")

@@ -1,7 +1,7 @@
-"""Direct binding of ``mj_step`` from MuJoCo's shared library.
+"""Direct bindings of ``mj_step``, ``mj_step1`` and ``mj_step2`` from MuJoCo's shared library.
 
 The coupled hydraulic/rigid-body loop runs inside one compiled numba function;
-calling MuJoCo's C ``mj_step`` from there removes the interpreter from the
+calling MuJoCo's C functions from there removes the interpreter from the
 1 kHz physics loop. The library and the ``MjModel``/``MjData`` pointers are the
 ones the ``mujoco`` Python package itself uses, so the result is bit-identical
 to ``mujoco.mj_step`` (checked in ``tests/test_rig.py``).
@@ -25,6 +25,17 @@ def _library() -> ctypes.CDLL:
 
 
 _LIB = _library()
-mj_step = _LIB.mj_step
-mj_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-mj_step.restype = None
+
+
+def _bind(name: str):
+    function = getattr(_LIB, name)
+    function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    function.restype = None
+    return function
+
+
+mj_step = _bind("mj_step")
+mj_step1 = _bind("mj_step1")
+"""Position and velocity stages (actuator lengths and velocities are then current)."""
+mj_step2 = _bind("mj_step2")
+"""Actuation, acceleration and integration (after the controls are written)."""

@@ -37,9 +37,11 @@ def to_jsonable(value: Any) -> Any:
 
 
 def per_trial(value: Any, n_trials: int) -> Any:
-    """A per-rig array as a scalar for one trial, a list for several."""
+    """A per-rig array ``(B,)`` or ``(B, N)``: for one trial its scalar (or its N values), else a list over trials."""
     if isinstance(value, np.ndarray):
-        return value.item() if n_trials == 1 and value.size == 1 else value.tolist()
+        if n_trials == 1 and value.ndim >= 1 and value.shape[0] == 1:
+            return value[0].item() if value.ndim == 1 else value[0].tolist()
+        return value.tolist()
     return value
 
 

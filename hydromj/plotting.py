@@ -1,4 +1,8 @@
-"""Figures in the style of the paper's Figs. 5 and 7 (force, corrections, errors)."""
+"""Figures in the style of the paper's Figs. 5 and 7 (force, corrections, errors).
+
+Drawn on ``matplotlib.figure.Figure`` objects, never through ``pyplot``, so
+the library neither picks a backend nor touches global plotting state.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,21 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+
+def _figure(rows: int, cols: int, **kwargs):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=kwargs.pop("figsize"), constrained_layout=True)
+    return fig, fig.subplots(rows, cols, **kwargs)
+
+
+def _ram_colours(n: int) -> list:
+    from matplotlib import colormaps
+
+    if n <= 10:
+        return [colormaps["tab10"](i) for i in range(n)]
+    return [colormaps["viridis"](i / max(n - 1, 1)) for i in range(n)]
 
 
 def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, float]], path: Path, title: str) -> None:
@@ -17,42 +36,46 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
       path: PNG file to write.
       title: figure title.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     t = trace["t"]
     learning = len(phases) > 1
     rows = 4 if learning else 3
-    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.3 * rows), sharex=True, constrained_layout=True)
+    fig, axes = _figure(rows, 1, figsize=(9, 2.3 * rows), sharex=True)
     ax = iter(axes)
+    n_rams = trace["position"].shape[-1]
+    colours = _ram_colours(n_rams)
 
     a = next(ax)
-    a.plot(t, trace["force"][:, 0], lw=0.8, color="k")
+    springs = trace["springs"][:, 0]
+    for j in range(springs.shape[1]):
+        label = "object F" if springs.shape[1] == 1 else f"spring {j + 1}"
+        a.plot(t, springs[:, j], lw=0.8, color="k" if springs.shape[1] == 1 else colours[j], label=label)
+    measured = trace["force"][:, 0, 0]
+    if springs.shape[1] > 1 or not np.array_equal(measured, springs[:, 0]):
+        a.plot(t, measured, lw=0.7, ls="--", color="0.45", label="ram 1 load cell (as measured)")
+        a.legend(loc="upper right", ncol=4, fontsize=7)
     a.axhline(0, color="0.6", lw=0.5)
     a.set_ylabel("object force F [N]\n(tension > 0)")
 
     a = next(ax)
-    for r, color in enumerate(("tab:blue", "tab:orange")):
+    for r, color in enumerate(colours):
         a.plot(t, 1e3 * trace["reference"][:, 0, r], lw=0.8, ls="--", color=color, label=f"$x_{r + 1}^d$")
         a.plot(t, 1e3 * trace["position"][:, 0, r], lw=0.8, color=color, label=f"$x_{r + 1}$")
     a.set_ylabel("position [mm]")
-    a.legend(loc="upper right", ncol=4, fontsize=7)
+    a.legend(loc="upper right", ncol=min(2 * n_rams, 8), fontsize=7)
 
     if learning:
         a = next(ax)
-        for r, color in enumerate(("tab:blue", "tab:orange")):
+        for r, color in enumerate(colours):
             a.plot(t, 1e3 * trace["correction"][:, 0, r], lw=0.6, color=color, label=rf"$\Delta x_{r + 1}$")
         a.set_ylabel("correction [mm]")
-        a.legend(loc="upper right", ncol=2, fontsize=7)
+        a.legend(loc="upper right", ncol=min(n_rams, 8), fontsize=7)
 
     a = next(ax)
-    for r, color in enumerate(("tab:blue", "tab:orange")):
+    for r, color in enumerate(colours):
         a.plot(t, 1e3 * trace["tracking_error"][:, 0, r], lw=0.8, color=color, label=f"$x_{r + 1}^d - x_{r + 1}$")
     a.set_ylabel("tracking error [mm]")
     a.set_xlabel("time [s]")
-    a.legend(loc="upper right", ncol=2, fontsize=7)
+    a.legend(loc="upper right", ncol=min(n_rams, 8), fontsize=7)
 
     for a in axes:
         for i, (name, t0, t1) in enumerate(phases):
@@ -63,20 +86,14 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
                          ha="center", va="bottom", fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_reward_shapes(path: Path, max_force: float = 100.0) -> None:
     """Write a PNG of every reinforcement shape r(|F|) of ``reward.REWARD_SHAPES`` (Fig. 4)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from hydromj.agents.reward import REWARD_SHAPES, reward
 
     f = np.linspace(0.0, 1.1 * max_force, 1101)
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    fig, axes = _figure(1, 2, figsize=(9, 3.4))
     for name in REWARD_SHAPES:
         r = reward(f, shape=name, max_force=max_force)
         label = name + (" (default)" if name == "sqrt" else "")
@@ -92,7 +109,6 @@ def plot_reward_shapes(path: Path, max_force: float = 100.0) -> None:
     for a in axes:
         a.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
@@ -102,11 +118,6 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
     trials in sequence. ``sweep`` (Sec. 4.1): rms-force reduction vs the swept
     value, median with quartiles and extremes.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     phase = summary["metric_phase"]
     written = []
     if cfg.study.figure == "scatter":
@@ -115,7 +126,7 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
             rms = np.asarray(pt[f"{phase}.rms_force_N"], dtype=float)
             c1 = np.asarray([np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None] * len(rms))], dtype=float)
             trial = np.arange(len(rms))
-            fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+            fig, axes = _figure(2, 1, figsize=(8, 6), sharex=True)
             axes[0].scatter(trial, rms, s=6, color="k")
             axes[0].axhline(np.median(rms), color="tab:red", lw=1, label=f"median {np.median(rms):.2f} N")
             axes[0].set_ylabel(f"rms F, {phase} [N]")
@@ -137,7 +148,6 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
             )
             path = outdir / (f"{summary['study']}.png" if len(summary["conditions"]) == 1 else f"{summary['study']}_{cond['label']}.png")
             fig.savefig(path, dpi=110)
-            plt.close(fig)
             written.append(path)
     else:
         xs, med, q1, q3, lo, hi, mean = [], [], [], [], [], [], []
@@ -151,7 +161,7 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
             hi.append(values.max())
             mean.append(values.mean())
         xs = np.asarray(xs, dtype=float)
-        fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+        fig, ax = _figure(1, 1, figsize=(7, 4))
         ax.fill_between(xs, q1, q3, color="tab:blue", alpha=0.25, label="quartiles")
         ax.plot(xs, med, "o-", color="tab:blue", label="median")
         ax.plot(xs, mean, "s--", color="tab:green", ms=4, label="mean")
@@ -165,6 +175,5 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
         ax.set_title(f"study {summary['study']}: {summary['conditions'][0]['trials']} trials per point", fontsize=10)
         path = outdir / f"{summary['study']}.png"
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         written.append(path)
     return written

@@ -4,10 +4,13 @@ Foxglove and the ``mcap`` reader open the file directly; every message has a
 ``t_s`` field and its log time is the simulated time. Topics, per recorded
 trial ``b``:
 
-* ``/trial<b>/object``: load-cell force [N] and the protocol phase;
-* ``/trial<b>/ram<k>``: position, reference, correction, tracking and actuator
-  errors [m], and the learner's reward r, estimate r_hat, exploration sigma
-  [mm], mean mu [mm] and communication penalty.
+* ``/trial<b>/object``: ram 1's load cell as measured [N] (for two rams the
+  object force), the force in each of the object's springs [N] and the
+  protocol phase;
+* ``/trial<b>/ram<k>``: its own load cell as measured [N], position, reference,
+  correction, tracking and actuator errors [m], and the learner's reward r,
+  estimate r_hat, exploration sigma [mm], mean mu [mm] and communication
+  penalty.
 """
 
 from __future__ import annotations
@@ -23,10 +26,12 @@ _NUMBER = {"type": "number"}
 OBJECT_SCHEMA = {
     "title": "hydromj.Object",
     "type": "object",
-    "properties": {"t_s": _NUMBER, "force_N": _NUMBER, "phase": {"type": "string"}},
+    "properties": {"t_s": _NUMBER, "force_N": _NUMBER, "spring_forces_N": {"type": "array", "items": _NUMBER},
+                   "phase": {"type": "string"}},
 }
 
 RAM_FIELDS = (
+    "load_cell_N",
     "position_m",
     "reference_m",
     "correction_m",
@@ -90,13 +95,16 @@ class McapRecorder:
             t = float(record.t[i])
             stamp = int(round(t * 1e9))
             for b in self.trials:
-                self._write(self._object[b], stamp, {"t_s": t, "force_N": float(record.force[i, b]), "phase": record.phase.name})
+                self._write(self._object[b], stamp, {"t_s": t, "force_N": float(record.force[i, b, 0]),
+                                                     "spring_forces_N": record.springs[i, b].tolist(),
+                                                     "phase": record.phase.name})
                 for r in range(self.n_rams):
                     pos = float(record.position[i, b, r])
                     ref = float(record.reference[i, r])
                     dx = float(record.correction[b, r])
                     msg = {
                         "t_s": t,
+                        "load_cell_N": float(record.force[i, b, r]),
                         "position_m": pos,
                         "reference_m": ref,
                         "correction_m": dx,

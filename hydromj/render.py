@@ -6,11 +6,12 @@ never sets ``MUJOCO_GL`` itself).
 
 :class:`RigRenderer` draws rig ``rig`` of a (batched) model from an
 ``MjData``; the other rigs of the batch are hidden, so a frame costs the same
-for B = 1 and B = 500. The object band (the spatial tendon ``object`` between
-the rod ends) is coloured by the load-cell force: grey at F = 0, blue in
-compression (F < 0), red in tension (F > 0), saturated at ``force_scale_N``.
-The overlay (top left) prints the force [N] and the time [s] and shows the
-force as a bar (left: compression, right: tension).
+for B = 1 and B = 500. Each spring of the object (the spatial tendons
+``spring<j>`` between rod ends) is coloured by its own force: grey at F = 0,
+blue in compression (F < 0), red in tension (F > 0), saturated at
+``force_scale_N``. The overlay (top left) prints a force [N] (ram 1's load
+cell) and the time [s] and shows the force as a bar (left: compression,
+right: tension).
 
 :class:`VideoRecorder` is a run-loop observer (``on_period(record)``) that
 renders every k-th control period of one trial into an MP4 (imageio-ffmpeg,
@@ -28,7 +29,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from hydromj.rig import RigLayout, rig_prefix
+from hydromj.rig import prefixed_qpos_addresses, rig_prefix
 
 if TYPE_CHECKING:
     from hydromj.runner import PeriodRecord
@@ -108,11 +109,8 @@ class RigRenderer:
         if not batched and rig != 0:
             raise ValueError(f"rig={rig}: the model is a single unprefixed rig (only rig=0)")
         self.camera_id = _resolve_camera(model, camera, prefix)
-        self._object_tendon = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, prefix + "object")
-        self._load_cell_adr = -1
-        sensor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, prefix + "load_cell")
-        if sensor >= 0:
-            self._load_cell_adr = int(model.sensor_adr[sensor])
+        self._prefix = prefix
+        self._springs = _spring_banks(model, prefix)  # [(visual tendon id, bank actuator ids)]
         if batched:
             _hide_other_rigs(self._model, rig)
         # The off-screen buffer must hold the image (rig.xml's offwidth/offheight are only defaults).
@@ -134,17 +132,24 @@ class RigRenderer:
         """``(rows, cols)`` of the overlay panel in a frame (what the force and time change)."""
         return self._overlay.region
 
-    def load_cell_force(self) -> float:
-        """The rig's load-cell reading in ``data`` [N] (NaN if the model has no ``load_cell``)."""
-        return float(self._data.sensordata[self._load_cell_adr]) if self._load_cell_adr >= 0 else float("nan")
+    def spring_forces(self) -> np.ndarray:
+        """``(S,)`` each spring's force in ``data`` [N], tension positive (its banks' actuator forces)."""
+        return np.array([self._data.actuator_force[banks].sum() for _, banks in self._springs])
 
-    def frame(self, force_N: float | None = None, time_s: float | None = None) -> np.ndarray:
+    def load_cell_force(self) -> float:
+        """The first spring's force in ``data`` [N] (for two rams: the object force; NaN without springs)."""
+        forces = self.spring_forces()
+        return float(forces[0]) if forces.size else float("nan")
+
+    def frame(self, force_N: float | None = None, time_s: float | None = None,
+              spring_forces_N: np.ndarray | None = None) -> np.ndarray:
         """Render the current state.
 
         Args:
-          force_N: load-cell force to show [N], tension positive; default the
-            rig's ``load_cell`` sensor in ``data``.
+          force_N: force to print [N]; default the first spring's force in ``data``.
           time_s: time to show [s]; default ``data.time``.
+          spring_forces_N: ``(S,)`` each spring's force [N] for its colour;
+            default the forces in ``data`` (or ``force_N`` for all, if given).
 
         Returns:
           ``(height, width, 3)`` uint8 RGB image (a new array).
@@ -154,8 +159,10 @@ class RigRenderer:
         force = self.load_cell_force() if force_N is None else float(force_N)
         t = float(self._data.time) if time_s is None else float(time_s)
         colour = force_colour(force, self.force_scale_N)
-        if self._object_tendon >= 0:
-            self._model.tendon_rgba[self._object_tendon, :3] = colour
+        if spring_forces_N is None:
+            spring_forces_N = self.spring_forces() if force_N is None else np.full(len(self._springs), force)
+        for (tendon, _), spring_force in zip(self._springs, spring_forces_N):
+            self._model.tendon_rgba[tendon, :3] = force_colour(float(spring_force), self.force_scale_N)
         self._renderer.update_scene(self._data, self._camera, self._option)
         image = self._renderer.render()
         if self.overlay:
@@ -190,10 +197,10 @@ class VideoRecorder:
     * ``data`` given (e.g. ``RigSimulator.data`` of the running simulator):
       frames draw that data as it is after each period;
     * ``data=None``: the recorder poses its own MjData of ``model`` from each
-      record's rod-end positions (``record.position``), so any model of the
-      same rig will do (e.g. a one-rig ``RigSimulator(...).model`` built from
-      the run's config), and it works with :func:`hydromj.runner.run`, which
-      builds its simulator internally.
+      record's joint positions (``record.qpos``), so any model of the same rig
+      will do (e.g. a one-rig ``RigSimulator(rig, 1, ...).model``), and it
+      works with :func:`hydromj.runner.run`, which builds its simulator
+      internally.
 
     Frames stream to ``<path stem>.partial.mp4`` beside ``path``, renamed to
     ``path`` by :meth:`close`; so ``path`` exists only once it is complete.
@@ -202,9 +209,7 @@ class VideoRecorder:
     Example, with the run loop (an entry point has called
     :func:`hydromj.glbackend.select_gl_backend` before importing hydromj)::
 
-        model = RigSimulator(1, config.ram_parameters(cfg), object_stiffness=...,
-                             object_free_length=..., timestep=cfg.sim.dt,
-                             xml_path=config.rig_xml(cfg)).model
+        model = RigSimulator(config.rig_description(cfg), 1, timestep=cfg.sim.dt).model
         with VideoRecorder(model, None, stage / "video.mp4", fps=30) as video:
             result = run(cfg, observers=[video])
 
@@ -251,7 +256,8 @@ class VideoRecorder:
         self._posed = data is None
         if self._posed:
             data = mujoco.MjData(model)
-            self._layout = RigLayout.resolve(model, rig + 1)
+            batched = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, rig_prefix(0) + "ram1_stroke") >= 0
+            self._qpos_adr = prefixed_qpos_addresses(model, rig_prefix(rig) if batched else "")
         self._data = data
         self._model = model
         self._renderer = RigRenderer(
@@ -280,10 +286,10 @@ class VideoRecorder:
         if k % self.every:
             return
         if self._posed:
-            qpos = self._layout.qpos_adr[self.rig]
-            self._data.qpos[qpos] = self._layout.to_stroke(np.asarray(record.position[-1, self.rig]))
+            self._data.qpos[self._qpos_adr] = record.qpos[self.rig]
             mujoco.mj_fwdPosition(self._model, self._data)
-        image = self._renderer.frame(force_N=float(record.force[-1, self.rig]), time_s=float(record.t[-1]))
+        image = self._renderer.frame(force_N=float(record.force[-1, self.rig, 0]), time_s=float(record.t[-1]),
+                                     spring_forces_N=record.springs[-1, self.rig])
         if self._writer is None:
             import imageio.v2 as imageio
 
@@ -344,6 +350,18 @@ def _resolve_camera(model: mujoco.MjModel, camera: str | int, prefix: str) -> in
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
     shown = [n for n in names if n and n.startswith(prefix)] or names
     raise ValueError(f"camera={camera!r}: no such camera; allowed: {', '.join(map(str, shown))}")
+
+
+def _spring_banks(model: mujoco.MjModel, prefix: str) -> list[tuple[int, np.ndarray]]:
+    """Each spring's visual tendon ``spring<j>`` and the actuators on its length tendon."""
+    out = []
+    j = 1
+    while (tendon := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, f"{prefix}spring{j}")) >= 0:
+        length = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, f"{prefix}spring{j}_length")
+        banks = np.flatnonzero((model.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON) & (model.actuator_trnid[:, 0] == length))
+        out.append((tendon, banks))
+        j += 1
+    return out
 
 
 def _hide_other_rigs(model: mujoco.MjModel, rig: int) -> None:

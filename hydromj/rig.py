@@ -1,16 +1,29 @@
-"""MuJoCo model of B independent rigs, built from ``rig.xml`` with MjSpec.
+"""Ram rigs: N servovalve-controlled rams holding an object of N - 1 springs in series.
 
-Physics accessors resolve every joint, actuator and sensor by MJCF name once,
-at construction (dm_control ``named`` / playground ``_post_init`` habit); the
-rest of the package indexes MuJoCo arrays only through :class:`RigLayout`.
+Every ram rig is built from ``assets/rig.xml`` (the paper's two-ram rig, itself
+two copies of ``assets/ram.xml``) by MjSpec edits, so all rigid-body numbers
+live in one place:
 
-Naming convention inside one rig: ram ``k`` (1-based) has joint
-``ram<k>_stroke`` (its own stroke coordinate, 0 = cap end), motor
-``ram<k>_cylinder`` and rod-end site ``ram<k>_end``; the object is the fixed
-tendon ``object_length`` with the spring-bank actuators
-``object_compression_bank`` and ``object_tension_bank``, and the load cell is
-the sensor ``load_cell`` (their summed force). Rig ``b``
-of a batched model carries the prefix ``rig<b>/``.
+* ram ``i`` (1-based) grips node ``i`` of the object; mountings alternate by
+  default (ram 1 extends towards +x, ram 2 towards -x, ram 3 towards +x, ...);
+* node ``i`` rests at ``c_i = first_node_x + (i - 1) l`` (l: the springs' free
+  length) and ram ``i``'s base sits where its own stroke reads ``node_stroke[i]``
+  there: ``base_i = c_i - direction_i * node_stroke[i]``;
+* spring ``j`` joins nodes ``j`` and ``j + 1``: a fixed tendon of length
+  ``L_j = direction_j y_j - direction_{j+1} y_{j+1}`` (linear in the strokes, so
+  of the right sign even if nodes crossed) carrying two bias-only actuators, one
+  bank per sign of the force (Sec. 5.1's fixture), so that
+  ``F_j = k (x_{j+1} - x_j - l)``, tension positive;
+* ram ``i``'s load cell reads the force the object exerts on it along its own
+  extension, ``sum_j (dL_j / dy_i) F_j``: for two rams both read F (Eq. 10); in
+  a chain an inner ram reads the difference of its two springs.
+
+With N = 2 and the paper's numbers the built model is ``rig.xml`` itself (the
+regression fixture holds it to the bit). Naming inside one rig: ``ram<i>_stroke``
+(joint), ``ram<i>_cylinder`` (the actuator the hydraulics drive), ``ram<i>_end``
+(rod-end site), ``spring<j>_length`` (tendon), ``spring<j>_compression_bank`` /
+``spring<j>_tension_bank`` (actuators), ``spring<j>`` (the visual band). Rig
+``b`` of a batched model carries the prefix ``rig<b>/``.
 """
 
 from __future__ import annotations
@@ -23,9 +36,14 @@ import mujoco
 import numpy as np
 
 from hydromj import paths
+from hydromj.hydraulics.cylinder import Cylinder, ForceProbe
 from hydromj.hydraulics.parameters import RamParameters
 
-RIG_SPACING_M = 0.3  # lateral distance between rigs of a batch, for rendering
+RIG_SPACING_M = 0.3
+"""Lateral distance between the rigs of a batch [m] (for rendering; they share nothing)."""
+RAM_LATERAL_STEP_M = 0.08
+"""Lateral offset between rams beyond the first two of a chain [m] (visual only)."""
+_BANK_FORCE_LIMIT_N = 1e6
 
 
 def rig_prefix(rig: int) -> str:
@@ -33,90 +51,246 @@ def rig_prefix(rig: int) -> str:
     return f"rig{rig}/"
 
 
-def count_rams(spec: mujoco.MjSpec) -> int:
-    """Number of rams (joints named ``ram<k>_stroke``) in a one-rig spec."""
-    n = 0
-    while spec.joint(f"ram{n + 1}_stroke") is not None:
-        n += 1
-    if n == 0:
-        raise ValueError("rig model has no joint named ram1_stroke")
-    return n
+@dataclasses.dataclass(frozen=True)
+class SpringObject:
+    """The held object: springs of one stiffness per sign of the force (Eq. 10).
+
+    Attributes:
+      stiffness: k [N/m] of the bank that resists compression (and of both, by default).
+      free_length: l [m] of each spring.
+      tension_stiffness: [N/m] of the bank that resists tension; None: ``stiffness``.
+    """
+
+    stiffness: float
+    free_length: float
+    tension_stiffness: float | None = None
 
 
-def load_rig_spec(
+@dataclasses.dataclass(frozen=True)
+class LinearKinematics:
+    """Each ram's task coordinate, the absolute rod-end x [m], against its stroke y [m].
+
+    ``x = base_x + direction * y``: the references, corrections, tracking errors
+    and messages of the paper are along world x; the P loops act on y.
+
+    Attributes:
+      base_x: ``(N,)`` x of each rod end at y = 0 [m].
+      direction: ``(N,)`` +1 if the ram extends towards +x, -1 otherwise.
+    """
+
+    base_x: np.ndarray
+    direction: np.ndarray
+
+    def to_cylinder(self, x: np.ndarray) -> np.ndarray:
+        """Absolute rod-end positions ``(..., N)`` [m] -> strokes [m]."""
+        return (x - self.base_x) * self.direction
+
+    def to_task(self, y: np.ndarray) -> np.ndarray:
+        """Strokes ``(..., N)`` [m] -> absolute rod-end positions [m]."""
+        return self.base_x + self.direction * y
+
+
+@dataclasses.dataclass(frozen=True)
+class RigDescription:
+    """Everything the physics core needs to know about one rig, built once from the config.
+
+    Attributes:
+      name: the rig's name.
+      spec: MjSpec of one rig (with a ``home`` keyframe).
+      cylinders: the hydraulic cylinders, one per ram.
+      load_cells: what each ram's controller measures (one per ram), before any filter.
+      springs: the force in each element of the object (its internal force).
+      spring_tendons: the visual tendon of each spring (coloured by its force when rendered).
+      kinematics: task coordinates against cylinder strokes.
+      home: ``(N,)`` task positions at rest [m]: the centres of the planned references.
+      qpos_index: qpos address of each ram joint in one rig.
+      nq: length of one rig's qpos.
+    """
+
+    name: str
+    spec: mujoco.MjSpec
+    cylinders: tuple[Cylinder, ...]
+    load_cells: tuple[ForceProbe, ...]
+    springs: tuple[ForceProbe, ...]
+    spring_tendons: tuple[str, ...]
+    kinematics: LinearKinematics
+    home: np.ndarray
+    qpos_index: tuple[int, ...]
+    nq: int
+
+    @property
+    def n_rams(self) -> int:
+        """Rams (agents, load cells) per rig N."""
+        return len(self.cylinders)
+
+    @property
+    def agent_names(self) -> tuple[str, ...]:
+        """``ram1`` ... ``ramN``."""
+        return tuple(f"ram{i + 1}" for i in range(self.n_rams))
+
+    def initial_qpos(self, task_positions: np.ndarray) -> np.ndarray:
+        """``(..., nq)`` joint positions of one rig with each rod end at ``task_positions`` ``(..., N)`` [m]."""
+        task = np.asarray(task_positions, dtype=np.float64)
+        qpos = np.zeros(task.shape[:-1] + (self.nq,))
+        qpos[..., list(self.qpos_index)] = self.kinematics.to_cylinder(task)
+        return qpos
+
+
+def alternating_directions(n_rams: int) -> tuple[int, ...]:
+    """+1, -1, +1, ...: ram 1 extends towards +x, ram 2 towards -x, ..."""
+    return tuple(1 if i % 2 == 0 else -1 for i in range(n_rams))
+
+
+def build_ram_rig(
     *,
-    object_stiffness: float,
-    object_free_length: float,
-    ram_parameters: Sequence[RamParameters],
-    object_tension_stiffness: float | None = None,
+    parameters: Sequence[RamParameters],
+    spring: SpringObject,
+    first_node_x: float,
+    node_stroke: Sequence[float],
+    directions: Sequence[int] | None = None,
+    name: str = "rams",
     xml_path: Path | None = None,
-    spec: mujoco.MjSpec | None = None,
-) -> mujoco.MjSpec:
-    """Load one rig and set the values that come from the run's configuration.
+) -> RigDescription:
+    """Build a rig of ``len(parameters)`` rams on a chain of springs (see the module docstring).
 
     Args:
-      object_stiffness: k [N/m] of the object spring (paper Eq. 10); with
-        ``object_tension_stiffness`` given, the stiffness of the bank that
-        resists compression (F < 0).
-      object_free_length: l [m].
-      ram_parameters: per ram; their strokes set the joint ranges.
-      object_tension_stiffness: [N/m] of the bank that resists tension (F > 0);
-        ``object_stiffness`` by default.
-      xml_path: MJCF file; ``rig.xml`` of the package by default.
-      spec: start from a copy of this spec instead of a file (e.g. a rig with
-        another mounting); it is not modified.
+      parameters: one parameter set per ram (their strokes set the joint ranges).
+      spring: the object's springs.
+      first_node_x: x of node 1 at rest [m].
+      node_stroke: each ram's stroke y at rest [m] (one value for all, or one per ram).
+      directions: +1 / -1 per ram (default alternating, as in the paper).
+      name: the rig's name.
+      xml_path: base model (default ``assets/rig.xml``).
 
     Returns:
-      An uncompiled spec of a single rig, without keyframes, whose object
-      spring and deformation tendon match its mounting.
+      The rig description, with a ``home`` keyframe at rest at the nodes.
     """
-    spec = spec.copy() if spec is not None else mujoco.MjSpec.from_file(str(xml_path or paths.rig_xml()))
-    n_rams = count_rams(spec)
-    if len(ram_parameters) != n_rams:
-        raise ValueError(f"rig has {n_rams} rams, got {len(ram_parameters)} parameter sets")
-    if n_rams != 2:
-        raise ValueError(f"the object spring couples 2 rams; the rig has {n_rams}")
-    for k, prm in enumerate(ram_parameters, start=1):
-        spec.joint(f"ram{k}_stroke").range = [0.0, prm.stroke]
-    _strip_keys(spec)
-    base, direction = _read_mounting(spec)
-    # Tendon length D - (x2 - x1) = dir1 y1 - dir2 y2 with D = base2 - base1.
-    # (MjsWrap.coef is read-only: replace the tendon, same name.)
-    spec.delete(spec.tendon("object_length"))
-    tendon = spec.add_tendon(name="object_length")
-    tendon.wrap_joint("ram1_stroke", float(direction[0]))
-    tendon.wrap_joint("ram2_stroke", -float(direction[1]))
-    gap = base[1] - base[0]
-    banks = {"object_compression_bank": object_stiffness, "object_tension_bank": object_tension_stiffness or object_stiffness}
-    for name, k in banks.items():
-        # force = b0 + b1 * length = k (x2 - x1 - l).
-        spec.actuator(name).biasprm[:3] = [k * (gap - object_free_length), -k, 0.0]
-    return spec
+    n = len(parameters)
+    if n < 2:
+        raise ValueError(f"rig.n_rams={n}: a held object needs at least 2 rams")
+    dirs = np.asarray(directions if directions is not None else alternating_directions(n), dtype=np.float64)
+    strokes_at_rest = np.broadcast_to(np.asarray(node_stroke, dtype=np.float64), (n,)) if len(node_stroke) in (1, n) else None
+    if strokes_at_rest is None:
+        raise ValueError(f"rig.node_stroke: give 1 value or {n} (one per ram), got {len(node_stroke)}")
+    if dirs.shape != (n,) or not np.all(np.abs(dirs) == 1.0):
+        raise ValueError(f"directions: {n} values of +1 or -1")
+    length = float(spring.free_length)
+    centres = float(first_node_x) + length * np.arange(n)
+    base = centres - dirs * strokes_at_rest
+    spec = mujoco.MjSpec.from_file(str(xml_path or paths.rig_xml()))
+    _place_rams(spec, base, dirs, [p.stroke for p in parameters])
+    _replace_springs(spec, n, base, dirs, spring)
+    _frame_cameras(spec, centres)
+    for key in list(spec.keys):
+        spec.delete(key)
+    strokes = (centres - base) * dirs
+    spec.add_key(name="home", qpos=strokes.tolist())
 
-
-def _read_mounting(spec: mujoco.MjSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Rod-end x at stroke 0 and extension direction of each ram of a one-rig spec."""
+    kinematics = LinearKinematics(base_x=base, direction=dirs)
+    cylinders = tuple(Cylinder(f"ram{i + 1}_cylinder", prm, 0.0) for i, prm in enumerate(parameters))
+    banks = lambda j: (f"spring{j}_compression_bank", f"spring{j}_tension_bank")  # noqa: E731
+    springs = tuple(ForceProbe(f"spring{j}", tuple((a, 1.0) for a in banks(j))) for j in range(1, n))
+    cells = []
+    for i in range(1, n + 1):
+        terms = []
+        for j in (i - 1, i):  # the springs on either side of node i
+            if 1 <= j <= n - 1:
+                # dL_j / dy_i: +direction_j for the spring's first node, -direction_{j+1} for its second.
+                coef = dirs[j - 1] if i == j else -dirs[j]
+                terms += [(a, float(coef)) for a in banks(j)]
+        cells.append(ForceProbe(f"ram{i}_load_cell", tuple(terms)))
     model = spec.copy().compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    n = count_rams(spec)
-    base = np.array([data.site(f"ram{k}_end").xpos[0] for k in range(1, n + 1)])
-    axis = np.array([data.joint(f"ram{k}_stroke").xaxis for k in range(1, n + 1)])
-    if np.any(np.abs(np.abs(axis[:, 0]) - 1.0) > 1e-9):
-        raise ValueError("ram joints must slide along world x")
-    return base, np.sign(axis[:, 0])
+    qpos_index = tuple(int(model.jnt_qposadr[model.joint(f"ram{i}_stroke").id]) for i in range(1, n + 1))
+    description = RigDescription(
+        name=name, spec=spec, cylinders=cylinders, load_cells=tuple(cells), springs=springs,
+        spring_tendons=tuple(f"spring{j}" for j in range(1, n)), kinematics=kinematics, home=centres,
+        qpos_index=qpos_index, nq=int(model.nq),
+    )
+    return description
+
+
+def _place_rams(spec: mujoco.MjSpec, base: np.ndarray, dirs: np.ndarray, strokes: Sequence[float]) -> None:
+    """Put ram i's frame at its base, facing its direction; rams beyond rig.xml's are attached from ram.xml."""
+    template = mujoco.MjSpec.from_file(str(paths.assets_dir() / "ram.xml"))
+    for i, (x, d, stroke) in enumerate(zip(base, dirs, strokes), start=1):
+        frame = spec.frame(f"ram{i}_frame")
+        if frame is None:
+            frame = spec.worldbody.add_frame(name=f"ram{i}_frame")
+            frame.attach_body(template.body("mount"), f"ram{i}_", "")
+        side = (i - 1) // 2 * RAM_LATERAL_STEP_M * (1.0 if d > 0 else -1.0)
+        frame.pos = [float(x), side, 0.0]
+        frame.quat = [1.0, 0.0, 0.0, 0.0] if d > 0 else [0.0, 0.0, 0.0, 1.0]  # half a turn about z, exactly
+        spec.joint(f"ram{i}_stroke").range = [0.0, float(stroke)]
+        # The visual barrel and rod follow the stroke (both massless).
+        half = 0.5 * stroke + 0.045
+        barrel = spec.geom(f"ram{i}_barrel")
+        barrel.size = [barrel.size[0], half, 0.0]
+        barrel.pos = [-half, 0.0, 0.0]
+        spec.geom(f"ram{i}_rod").fromto = [-(stroke + 0.01), 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def _replace_springs(spec: mujoco.MjSpec, n: int, base: np.ndarray, dirs: np.ndarray, spring: SpringObject) -> None:
+    """Remove rig.xml's object and add N - 1 springs between consecutive rod ends."""
+    width, rgba = float(spec.tendon("spring1").width), list(spec.tendon("spring1").rgba)
+    for sensor in [s for s in spec.sensors if s.name.startswith("spring")]:
+        spec.delete(sensor)
+    for actuator in [a for a in spec.actuators if a.name.startswith("spring")]:
+        spec.delete(actuator)
+    for tendon in [t for t in spec.tendons if t.name.startswith("spring")]:
+        spec.delete(tendon)
+    bank_class = spec.find_default("spring_bank")
+    k_comp = float(spring.stiffness)
+    k_tens = float(spring.tension_stiffness if spring.tension_stiffness is not None else spring.stiffness)
+    for j in range(1, n):
+        # L_j = d_j y_j - d_{j+1} y_{j+1} = D_j - (x_{j+1} - x_j), D_j = base_{j+1} - base_j.
+        tendon = spec.add_tendon(name=f"spring{j}_length")
+        tendon.wrap_joint(f"ram{j}_stroke", float(dirs[j - 1]))
+        tendon.wrap_joint(f"ram{j + 1}_stroke", -float(dirs[j]))
+        visual = spec.add_tendon(name=f"spring{j}", width=width, rgba=rgba)
+        visual.wrap_site(f"ram{j}_end")
+        visual.wrap_site(f"ram{j + 1}_end")
+    for j in range(1, n):
+        gap = float(base[j] - base[j - 1])
+        for bank, k, limits in (("compression", k_comp, [-_BANK_FORCE_LIMIT_N, 0.0]),
+                                ("tension", k_tens, [0.0, _BANK_FORCE_LIMIT_N])):
+            act = spec.add_actuator(default=bank_class, name=f"spring{j}_{bank}_bank",
+                                    trntype=mujoco.mjtTrn.mjTRN_TENDON, target=f"spring{j}_length")
+            # force = b0 + b1 * L_j = k (D_j - l) - k L_j = k (x_{j+1} - x_j - l).
+            act.biasprm[:3] = [k * (gap - spring.free_length), -k, 0.0]
+            act.forcerange = limits
+    for j in range(1, n):
+        for bank in ("compression", "tension"):
+            spec.add_sensor(name=f"spring{j}_{bank}_force", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"spring{j}_{bank}_bank")
+
+
+def _frame_cameras(spec: mujoco.MjSpec, centres: np.ndarray) -> None:
+    """Centre the cameras and the floor on the object; step back for long chains."""
+    mid = 0.5 * float(centres[0] + centres[-1])
+    extent = float(centres[-1] - centres[0])
+    scale = max(1.0, (extent + 1.0) / 1.12)
+    front, top = spec.camera("front"), spec.camera("top")
+    front.pos = [mid, -0.75 * scale, 0.55 * scale]
+    top.pos = [mid, 0.0, 1.8 * scale]
+    floor = spec.geom("floor")
+    floor.pos = [mid, floor.pos[1], floor.pos[2]]
+    floor.size = [max(1.2, 1.2 * scale), max(0.6, 0.6 * scale), floor.size[2]]
 
 
 def build_batched_model(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjModel:
     """Compile ``n_rigs`` independent copies of one rig into one MjModel.
 
     B = 1 goes through the same path (one prefixed copy). The copies share
-    nothing: no contacts, no tendons or equalities between rigs.
+    nothing: no contacts, no tendons or equalities between rigs. Keyframes are
+    dropped (their qpos would be one rig's).
     """
     if n_rigs < 1:
         raise ValueError(f"trials={n_rigs}: must be >= 1")
+    rig_spec = rig_spec.copy()
+    for key in list(rig_spec.keys):
+        rig_spec.delete(key)
     world = mujoco.MjSpec()
-    world.modelname = f"dual_ram_rig_x{n_rigs}"
+    world.modelname = f"{rig_spec.modelname}_x{n_rigs}"
     # Same global options as the rig, so attaching raises no conflict.
     world.option.timestep = rig_spec.option.timestep
     world.option.integrator = rig_spec.option.integrator
@@ -134,117 +308,27 @@ def build_batched_model(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjModel:
     return world.compile()
 
 
-@dataclasses.dataclass(frozen=True)
-class RigLayout:
-    """Indices of every named quantity of a batched model, resolved once.
+def prefixed_qpos_addresses(model: mujoco.MjModel, prefix: str) -> np.ndarray:
+    """qpos addresses of every joint whose name starts with ``prefix``, in joint order.
 
-    Attributes:
-      n_rigs: B.
-      n_rams: N rams per rig.
-      qpos_adr: ``(B, N)`` qpos address of each ram joint.
-      dof_adr: ``(B, N)`` dof address of each ram joint.
-      cylinder_id: ``(B, N)`` actuator id of each ram's motor.
-      load_cell_adr: ``(B,)`` sensordata address of each rig's load cell.
-      base_x: ``(N,)`` absolute x [m] of each rod end at stroke 0.
-      direction: ``(N,)`` +1 if the ram extends towards +x, -1 otherwise.
-      ram_mass: ``(N,)`` moving mass [kg] of each ram.
-      ram_damping: ``(N,)`` viscous damping [N s/m] of each ram.
+    For rig ``b`` of a batched model (``prefix = rig_prefix(b)``) that is the
+    rig's whole qpos, in the order of a lone rig's.
     """
-
-    n_rigs: int
-    n_rams: int
-    qpos_adr: np.ndarray
-    dof_adr: np.ndarray
-    cylinder_id: np.ndarray
-    load_cell_adr: np.ndarray
-    base_x: np.ndarray
-    direction: np.ndarray
-    ram_mass: np.ndarray
-    ram_damping: np.ndarray
-
-    @classmethod
-    def resolve(cls, model: mujoco.MjModel, n_rigs: int) -> "RigLayout":
-        """Look up all names of a model built by :func:`build_batched_model`."""
-        n_rams = 0
-        while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"rig0/ram{n_rams + 1}_stroke") >= 0:
-            n_rams += 1
-
-        def ids(kind: mujoco.mjtObj, fmt: str) -> np.ndarray:
-            out = np.empty((n_rigs, n_rams), dtype=np.int64)
-            for b in range(n_rigs):
-                for r in range(n_rams):
-                    name = rig_prefix(b) + fmt.format(r + 1)
-                    out[b, r] = mujoco.mj_name2id(model, kind, name)
-                    if out[b, r] < 0:
-                        raise ValueError(f"model has no {kind.name} named {name!r}")
-            return out
-
-        joints = ids(mujoco.mjtObj.mjOBJ_JOINT, "ram{}_stroke")
-        cylinders = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "ram{}_cylinder")
-        sites = ids(mujoco.mjtObj.mjOBJ_SITE, "ram{}_end")
-        sensors = np.array(
-            [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, rig_prefix(b) + "load_cell") for b in range(n_rigs)]
-        )
-        if (sensors < 0).any():
-            raise ValueError("model has no sensor named load_cell")
-
-        # Mounting, read off the kinematics at stroke 0 of rig 0.
-        data = mujoco.MjData(model)
-        data.qpos[:] = 0.0
-        mujoco.mj_kinematics(model, data)
-        base = data.site_xpos[sites[0], 0].copy()
-        axis = data.xaxis[joints[0], 0].copy()
-        direction = np.sign(axis)
-        if np.any(np.abs(np.abs(axis) - 1.0) > 1e-9):
-            raise ValueError("ram joints must slide along world x")
-        body = model.jnt_bodyid[joints[0]]
-        return cls(
-            n_rigs=n_rigs,
-            n_rams=n_rams,
-            qpos_adr=model.jnt_qposadr[joints],
-            dof_adr=model.jnt_dofadr[joints],
-            cylinder_id=cylinders,
-            load_cell_adr=model.sensor_adr[sensors],
-            base_x=base,
-            direction=direction,
-            ram_mass=model.body_subtreemass[body].copy(),
-            ram_damping=model.dof_damping[model.jnt_dofadr[joints[0]]].copy(),
-        )
-
-    def to_stroke(self, x_abs: np.ndarray) -> np.ndarray:
-        """Absolute rod-end position [m] -> each ram's own stroke coordinate [m]."""
-        return (x_abs - self.base_x) * self.direction
-
-    def to_absolute(self, y: np.ndarray) -> np.ndarray:
-        """Own stroke coordinate [m] -> absolute rod-end position [m]."""
-        return self.base_x + self.direction * y
+    widths = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4,
+              int(mujoco.mjtJoint.mjJNT_SLIDE): 1, int(mujoco.mjtJoint.mjJNT_HINGE): 1}
+    out = []
+    for j in range(model.njnt):
+        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "").startswith(prefix):
+            start = int(model.jnt_qposadr[j])
+            out.extend(range(start, start + widths[int(model.jnt_type[j])]))
+    return np.asarray(out, dtype=np.int64)
 
 
-@dataclasses.dataclass(frozen=True)
-class Mounting:
-    """Where the rams of the shipped rig sit (read off ``rig.xml``).
-
-    Attributes:
-      base_x: ``(N,)`` absolute x [m] of each rod end at stroke 0.
-      direction: ``(N,)`` +1 extending towards +x, -1 towards -x.
-      ram_mass: ``(N,)`` moving mass [kg].
-    """
-
-    base_x: np.ndarray
-    direction: np.ndarray
-    ram_mass: np.ndarray
+def rig_qpos_addresses(model: mujoco.MjModel, n_rigs: int) -> np.ndarray:
+    """``(B, nq)``: where each entry of one rig's qpos lives in a batched model."""
+    return np.stack([prefixed_qpos_addresses(model, rig_prefix(b)) for b in range(n_rigs)])
 
 
-def rig_mounting(xml_path: Path | None = None) -> Mounting:
-    """Compile one rig and read its mounting (cheap; used before big builds)."""
-    spec = mujoco.MjSpec.from_file(str(xml_path or paths.rig_xml()))
-    n = count_rams(spec)
-    layout = RigLayout.resolve(build_batched_model(_strip_keys(spec), 1), 1)
-    assert layout.n_rams == n
-    return Mounting(layout.base_x, layout.direction, layout.ram_mass)
-
-
-def _strip_keys(spec: mujoco.MjSpec) -> mujoco.MjSpec:
-    for key in list(spec.keys):
-        spec.delete(key)
-    return spec
+def spring_force(model: mujoco.MjModel, data: mujoco.MjData, spring: ForceProbe, prefix: str = "") -> float:
+    """The force [N] of one spring (or any probe) in ``data``, from its actuators' forces."""
+    return float(sum(coef * data.actuator_force[model.actuator(prefix + name).id] for name, coef in spring.terms))

@@ -1,11 +1,12 @@
 """The run loop: plan -> rig -> (agents) -> corrections -> servo loops -> forces.
 
-One control period at a time, for B rigs together:
+One control period at a time, for B rigs of N rams together:
 
 1. the task plans each ram's absolute reference over the period;
 2. the agents (when learning is on) choose a correction per ram, held over the
    period, from their local load-cell readings;
-3. the simulator steps the servo loops and MuJoCo through the period;
+3. the rig's kinematics turn the corrected references into cylinder strokes,
+   and the simulator steps the servo loops and MuJoCo through the period;
 4. observers (metrics, traces, recordings) see the results; they never touch
    the physics.
 """
@@ -23,6 +24,7 @@ from hydromj import config as config_mod
 from hydromj.learning import LearningLoop
 from hydromj.metrics import PhaseStatistics
 from hydromj.reference import get_profile
+from hydromj.rig import RigDescription
 from hydromj.sensors import LoadCellFilter, encoder_reading
 from hydromj.simulator import RigSimulator
 
@@ -60,12 +62,17 @@ class Plan:
 
     A ram whose start is skewed (``imperfections.start_skew_s``) follows the
     same plan that much later, holding its initial reference until it starts.
+
+    Args:
+      cfg: run config (``task.*``, ``imperfections.start_skew_s``).
+      home: ``(N,)`` the rig's rest positions, the centres when ``task.offsets`` is null.
     """
 
-    def __init__(self, cfg: DictConfig) -> None:
+    def __init__(self, cfg: DictConfig, home: np.ndarray) -> None:
         self._profile = get_profile(cfg.task.profile)
         self._args = OmegaConf.to_container(cfg.task)
-        self._skew = np.asarray(cfg.imperfections.start_skew_s, dtype=np.float64)
+        self._args["offsets"] = config_mod.reference_offsets(cfg, home)
+        self._skew = np.asarray(config_mod.per_ram(cfg, "start_skew_s"), dtype=np.float64)
 
     def __call__(self, times: np.ndarray) -> np.ndarray:
         if not self._skew.any():
@@ -82,20 +89,24 @@ class PeriodRecord:
     Attributes:
       t: ``(n,)`` sample times [s].
       phase: the phase this period belongs to.
-      force: ``(n, B)`` load cell as measured (after the sensor filter) [N].
+      force: ``(n, B, N)`` each ram's load cell as measured (after the sensor filter) [N].
+      springs: ``(n, B, S)`` the true force in each of the object's springs [N], tension positive.
       position: ``(n, B, N)`` absolute rod-end positions [m].
       reference: ``(n, N)`` planned absolute references [m] (without corrections).
       correction: ``(B, N)`` corrections [m] held over the period.
       agent: per-ram learner signals ``name -> (B, N)`` (empty without learning).
+      qpos: ``(B, nq)`` each rig's joint positions at the end of the period.
     """
 
     t: np.ndarray
     phase: Phase
     force: np.ndarray
+    springs: np.ndarray
     position: np.ndarray
     reference: np.ndarray
     correction: np.ndarray
     agent: dict[str, np.ndarray]
+    qpos: np.ndarray
 
 
 class Observer(Protocol):
@@ -121,6 +132,7 @@ class TraceRecorder:
         rows = {
             "t": record.t,
             "force": record.force[:, self.rigs],
+            "springs": record.springs[:, self.rigs],
             "position": record.position[:, self.rigs],
             "reference": record.reference,
             "correction": record.correction[None, self.rigs],  # one row per period
@@ -130,7 +142,7 @@ class TraceRecorder:
         self._lengths.append(record.t.shape[0])
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Concatenated traces: ``t (T,)``, ``force (T, R)``, others ``(T, R, N)``."""
+        """Concatenated traces: ``t (T,)``, ``force``/``position``/... ``(T, R, N)``, ``springs (T, R, S)``."""
         if not self._lengths:
             return {}
         out = {k: np.concatenate(v) for k, v in self._chunks.items()}
@@ -158,7 +170,7 @@ class Instant:
     """What each ram reads at a learning instant (arrays ``(B, N)``).
 
     Attributes:
-      force: F(t), the latest load-cell sample as measured [N].
+      force: F(t), the latest sample of each ram's own load cell as measured [N].
       previous_force: F(t - dt), the reading one control period earlier [N].
       trajectory_error: x^d - x [m] from the ram's own (encoder) position.
     """
@@ -180,6 +192,7 @@ class Episode:
       observers: watchers of every control period.
       trace_rigs: rigs whose every sample is kept (:meth:`trace`).
       n_rigs: override ``cfg.trials``.
+      rig: the rig, if already built from ``cfg`` (default: built here).
     """
 
     def __init__(
@@ -189,30 +202,26 @@ class Episode:
         observers: list[Observer] | None = None,
         trace_rigs: tuple[int, ...] = (0,),
         n_rigs: int | None = None,
+        rig: RigDescription | None = None,
     ) -> None:
         self.cfg = cfg
         self.n_rigs = int(cfg.trials if n_rigs is None else n_rigs)
-        self.sim = RigSimulator(
-            self.n_rigs,
-            config_mod.ram_parameters(cfg),
-            object_stiffness=float(cfg.object.stiffness),
-            object_free_length=float(cfg.object.free_length),
-            object_tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
-            timestep=float(cfg.sim.dt),
-            xml_path=config_mod.rig_xml(cfg),
-        )
-        self.n_rams = self.sim.n_rams
-        self.plan = Plan(cfg)
+        self.rig = rig if rig is not None else config_mod.rig_description(cfg)
         self.dt = float(cfg.sim.dt)
+        self.sim = RigSimulator(self.rig, self.n_rigs, timestep=self.dt)
+        self.n_rams = self.rig.n_rams
+        self.n_springs = len(self.rig.springs)
+        self.kinematics = self.rig.kinematics
+        self.plan = Plan(cfg, self.rig.home)
         self.n_sub = config_mod.substeps(cfg)
         self.phases = protocol(cfg)
         self.max_force = float(cfg.reward.max_force)
-        self._bias = np.asarray(cfg.imperfections.encoder_bias, dtype=np.float64)
-        self._drift = np.asarray(cfg.imperfections.encoder_drift, dtype=np.float64)
+        self._bias = np.asarray(config_mod.per_ram(cfg, "encoder_bias"), dtype=np.float64)
+        self._drift = np.asarray(config_mod.per_ram(cfg, "encoder_drift"), dtype=np.float64)
         self._resolution = float(cfg.sensors.encoder_resolution)
         self._load_cell = None
         if cfg.sensors.load_cell_filter_rad_s is not None:
-            self._load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), self.dt, self.n_rigs)
+            self._load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), self.dt, self.n_rigs * self.n_rams)
         self._schedule = [p for p in self.phases for _ in range(int(round((p.t_end_s - p.t_start_s) / (self.n_sub * self.dt))))]
         self._trace = TraceRecorder(tuple(trace_rigs))
         self.watchers: list[Observer] = ([self._trace] if trace_rigs else []) + list(observers or [])
@@ -220,10 +229,11 @@ class Episode:
 
     def reset(self) -> None:
         """Back to t = 0: at rest at the plan, spools closed, metrics cleared."""
-        self.sim.reset(self.plan(np.zeros(1))[0])
+        self.sim.reset(self.rig.initial_qpos(self.plan(np.zeros(1))[0]))
         if self._load_cell is not None:
-            self._load_cell.reset(np.zeros(self.n_rigs))
-        self.stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, self.n_rigs, self.n_rams) for p in self.phases}
+            self._load_cell.reset(np.zeros(self.n_rigs * self.n_rams))
+        self.stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, self.n_rigs, self.n_rams, self.n_springs)
+                      for p in self.phases}
         self.period = 0
         zeros = np.zeros((self.n_rigs, self.n_rams))
         self.instant = Instant(zeros, zeros.copy(), zeros.copy())
@@ -246,26 +256,35 @@ class Episode:
         return self._schedule[min(self.period, len(self._schedule) - 1)]
 
     def baseline_peak_force(self) -> np.ndarray:
-        """``(B,)`` max |F| [N] measured so far in the baseline (the P-only peak)."""
-        return self.stats["baseline"].summary(False)["peak_abs_force_N"]
+        """``(B, N)`` max |F| [N] each ram's load cell has read so far in the baseline (the P-only peak)."""
+        return self.stats["baseline"].cell_peak()
+
+    def _measure(self, raw: np.ndarray) -> np.ndarray:
+        if self._load_cell is None:
+            return raw
+        n = raw.shape[0]
+        return self._load_cell(raw.reshape(n, -1)).reshape(raw.shape)
 
     def advance(self, correction: np.ndarray, agent_signals: dict[str, np.ndarray] | None = None) -> PeriodRecord:
         """Run one control period with ``correction`` ``(B, N)`` [m] held on the references."""
         phase = self.phase
         times = (self.period * self.n_sub + np.arange(self.n_sub)) * self.dt
         reference = self.plan(times)
-        stroke_ref = self.sim.layout.to_stroke(reference[:, None, :] + correction[None, :, :])
+        stroke_ref = self.kinematics.to_cylinder(reference[:, None, :] + correction[None, :, :])
         offset = self._bias + self._drift * times[0]  # the encoders' error, held over the period
-        raw_force, stroke = self.sim.step(stroke_ref, encoder_offset=offset[None, :], encoder_resolution=self._resolution)
-        force = raw_force if self._load_cell is None else self._load_cell(raw_force)
-        position = self.sim.layout.to_absolute(stroke)
+        raw_force, stroke, springs = self.sim.step(stroke_ref, encoder_offset=offset[None, :],
+                                                   encoder_resolution=self._resolution)
+        force = self._measure(raw_force)
+        position = self.kinematics.to_task(stroke)
         # What each ram's PC believes its position is (for its errors and messages).
-        measured = self.sim.layout.to_absolute(encoder_reading(stroke[-1], offset[None, :], self._resolution))
-        record = PeriodRecord(t=times, phase=phase, force=force, position=position, reference=reference,
-                              correction=correction, agent=agent_signals or {})
-        self.stats[phase.name].add(force, correction)
+        measured = self.kinematics.to_task(encoder_reading(stroke[-1], offset[None, :], self._resolution))
+        record = PeriodRecord(t=times, phase=phase, force=force, springs=springs, position=position,
+                              reference=reference, correction=correction, agent=agent_signals or {},
+                              qpos=self.sim.rig_qpos())
+        self.stats[phase.name].add(force, correction, springs=springs,
+                                   tracking_error=reference[:, None, :] - position)
         if phase.corrections:
-            hit = np.abs(force) >= self.max_force
+            hit = (np.abs(force) >= self.max_force).any(axis=2)
             new = hit.any(axis=0) & ~self.runaway
             if new.any():
                 self.runaway_time_s[new] = times[hit.argmax(axis=0)[new]]
@@ -274,7 +293,7 @@ class Episode:
             w.on_period(record)
         # Readings at the next learning instant: the last sample of this period.
         self.instant = Instant(
-            force=np.repeat(force[-1][:, None], self.n_rams, axis=1),
+            force=force[-1].copy(),
             previous_force=self.instant.force,
             trajectory_error=reference[-1] - measured,
         )
@@ -282,8 +301,10 @@ class Episode:
         return record
 
     def summaries(self) -> dict[str, dict[str, Any]]:
-        """Per-phase metrics, arrays of length B."""
-        return {name: s.summary(with_corrections=s.name != "baseline") for name, s in self.stats.items()}
+        """Per-phase metrics, arrays of length B (``(B, N)`` per ram); sharing judged against the baseline's c*."""
+        target = self.stats["baseline"].ideal_sharing()
+        return {name: s.summary(with_corrections=s.name != "baseline", sharing_target=target)
+                for name, s in self.stats.items()}
 
     def trace(self) -> dict[str, np.ndarray]:
         """Every sample of the traced rigs."""
@@ -297,6 +318,7 @@ def run(
     progress: bool = True,
     trial_offset: int = 0,
     trace_rigs: tuple[int, ...] = (0,),
+    rig: RigDescription | None = None,
 ) -> RunResult:
     """Run ``cfg.trials`` batched trials of the configured task (the native trainer).
 
@@ -307,12 +329,13 @@ def run(
       trial_offset: global index of this batch's first trial; trial ``i`` draws
         its random streams from ``(cfg.seed, i)`` whatever batch it is in.
       trace_rigs: rigs (batch indices) whose every sample is kept in ``trace``.
+      rig: the rig, if already built from ``cfg``.
 
     Returns:
       Per-phase metrics (arrays of length B), wall time, trial-0 traces.
     """
     start = time.perf_counter()
-    episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs)
+    episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs, rig=rig)
     learner = LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset) if cfg.learn.enabled else None
     correction = np.zeros((episode.n_rigs, episode.n_rams))
     bar = _progress(episode.n_periods, progress)

@@ -1,170 +1,89 @@
-"""B rigs x N rams stepped together: MuJoCo rigid bodies + hydraulic rams.
+"""B rigs stepped together: MuJoCo rigid bodies + the hydraulic cylinders of each rig.
 
-One physics step, for every ram of every rig:
+One physics step, for every cylinder of every rig (``hydromj.hydraulics.cylinder``):
 
-1. read the piston position y and velocity v from MuJoCo;
-2. advance the spool and chamber states over the step by RK4 with y, v and the
-   P-control command u = K_p (y_ref - y) held (``hydraulics.servo``)
-   (saturated at the amplifier's +/- max_command);
-3. write the end-of-step cylinder force A_1 P_1 - A_2 P_2 into the ram's motor;
-4. ``mj_step``: MuJoCo integrates the rams and the object spring, and samples the
-   load cell at the start of the step.
+1. ``mj_step1``: MuJoCo's position and velocity stages; each cylinder's stroke
+   y and velocity v are its actuator's length (less its offset) and velocity;
+2. the spool and chamber states advance over the step by RK4 with y, v and the
+   P-control command u = K_p (y_ref - y_measured) held (saturated at the
+   amplifier's +/- max_command);
+3. the end-of-step cylinder force A_1 P_1 - A_2 P_2 goes into its actuator;
+4. ``mj_step2``: MuJoCo integrates the rigid bodies and the object's springs,
+   and the load cells and spring forces (``ForceProbe``) are sampled from the
+   actuator forces at the start of the step.
 
 The whole loop over a control period runs in one numba function (no Python per
-step, no Python per ram); B = 1 is the same code path.
+step, no Python per cylinder); B = 1 is the same code path.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mujoco
-import numba
 import numpy as np
 
-from hydromj import mujoco_c
-from hydromj.hydraulics import servo
-from hydromj.hydraulics.parameters import RamParameters, pack
-from hydromj.rig import RigLayout, build_batched_model, load_rig_spec
-from hydromj.sensors import encoder_reading
+from hydromj.hydraulics.cylinder import DIVERGED_FORCE_N, HydraulicCylinders, SimulationDiverged
+from hydromj.rig import RigDescription, build_batched_model, rig_prefix, rig_qpos_addresses
 
-_mj_step = mujoco_c.mj_step
-
-
-# A cylinder force beyond this [N] means the integration has blown up (MuJoCo
-# itself rejects controls beyond 1e10).
-DIVERGED_FORCE_N = 1e9
-
-
-class SimulationDiverged(RuntimeError):
-    """A state became non-finite (or blew up past any physical value)."""
-
-
-@numba.njit(nogil=True, cache=False)
-def _run_steps(
-    model_ptr: int,
-    data_ptr: int,
-    qpos: np.ndarray,
-    qvel: np.ndarray,
-    ctrl: np.ndarray,
-    sensordata: np.ndarray,
-    qpos_adr: np.ndarray,
-    dof_adr: np.ndarray,
-    cylinder_id: np.ndarray,
-    load_cell_adr: np.ndarray,
-    stroke_references: np.ndarray,
-    encoder_offset: np.ndarray,
-    encoder_resolution: float,
-    states: np.ndarray,
-    params: np.ndarray,
-    dt: float,
-    out_force: np.ndarray,
-    out_stroke: np.ndarray,
-) -> tuple:
-    # Returns (-1, -1), or (step, rig) of the first non-finite or absurd
-    # cylinder force, before it reaches MuJoCo (which would reset and go on).
-    n_steps, n_rigs, n_rams = stroke_references.shape
-    for k in range(n_steps):
-        for b in range(n_rigs):
-            for r in range(n_rams):
-                prm = params[b, r]
-                y = qpos[qpos_adr[b, r]]
-                out_stroke[k, b, r] = y
-                measured = encoder_reading(y, encoder_offset[b, r], encoder_resolution)
-                u = servo.servo_command(stroke_references[k, b, r], measured, prm)
-                servo.rk4_ram_step(states[b, r], y, qvel[dof_adr[b, r]], u, prm, dt)
-                f = servo.piston_force(states[b, r], prm)
-                if not abs(f) < DIVERGED_FORCE_N:  # also true for NaN
-                    return k, b
-                ctrl[cylinder_id[b, r]] = f
-        _mj_step(model_ptr, data_ptr)
-        for b in range(n_rigs):
-            out_force[k, b] = sensordata[load_cell_adr[b]]
-    return -1, -1
+__all__ = ["DIVERGED_FORCE_N", "RigSimulator", "SimulationDiverged"]
 
 
 class RigSimulator:
-    """B independent rigs of N rams in one MjModel, with their hydraulics.
+    """B independent copies of one rig in one MjModel, with their hydraulics.
 
     Args:
+      rig: the rig (its MjSpec, cylinders, load cells and springs).
       n_rigs: B.
-      ram_parameters: one :class:`RamParameters` per ram (shared by all rigs).
-      object_stiffness: k [N/m] (the compression bank if the banks differ).
-      object_free_length: l [m].
       timestep: physics step [s].
-      object_tension_stiffness: [N/m] of the tension bank (default: the same).
-      xml_path: MJCF of one rig (default ``rig.xml``).
-      rig_spec: one-rig spec to build from instead of ``rig.xml`` (e.g. another
-        mounting); the object and stroke settings above are applied to a copy.
+
+    Attributes:
+      model, data: the batched MuJoCo model and its data.
+      hydraulics: the ``(B, N)`` cylinders.
+      qpos_adr: ``(B, nq)`` where each rig's qpos lives in ``data.qpos``.
     """
 
-    def __init__(
-        self,
-        n_rigs: int,
-        ram_parameters: list[RamParameters],
-        *,
-        object_stiffness: float,
-        object_free_length: float,
-        timestep: float,
-        object_tension_stiffness: float | None = None,
-        xml_path: Path | None = None,
-        rig_spec: mujoco.MjSpec | None = None,
-    ) -> None:
-        spec = load_rig_spec(
-            object_stiffness=object_stiffness,
-            object_free_length=object_free_length,
-            object_tension_stiffness=object_tension_stiffness,
-            ram_parameters=ram_parameters,
-            xml_path=xml_path,
-            spec=rig_spec,
-        )
+    def __init__(self, rig: RigDescription, n_rigs: int, *, timestep: float) -> None:
+        spec = rig.spec.copy()
         spec.option.timestep = timestep
+        self.rig = rig
         self.model = build_batched_model(spec, n_rigs)
         self.data = mujoco.MjData(self.model)
-        self.layout = RigLayout.resolve(self.model, n_rigs)
-        self.ram_parameters = list(ram_parameters)
-        self.params = pack(ram_parameters, n_rigs)
-        self.states = np.zeros((n_rigs, self.layout.n_rams, servo.N_STATE))
+        self.hydraulics = HydraulicCylinders(
+            self.model, rig.cylinders, prefixes=[rig_prefix(b) for b in range(n_rigs)],
+            probes=rig.load_cells + rig.springs,
+        )
+        self.qpos_adr = rig_qpos_addresses(self.model, n_rigs)
+        self.n_rigs = n_rigs
+        self.n_rams = rig.n_rams
+        self.n_cells = len(rig.load_cells)
         self.timestep = timestep
         self.time = 0.0
         self._warnings: np.ndarray | None = None  # set by reset()
-        self._no_offset = np.zeros((n_rigs, self.layout.n_rams))
 
     @property
-    def n_rigs(self) -> int:
-        """Number of rigs B."""
-        return self.layout.n_rigs
+    def states(self) -> np.ndarray:
+        """``(B, N, 4)`` valve and chamber states (P1 [Pa], P2 [Pa], x_v [m], dx_v/dt [m/s])."""
+        return self.hydraulics.states
 
     @property
-    def n_rams(self) -> int:
-        """Rams per rig N."""
-        return self.layout.n_rams
+    def params(self) -> np.ndarray:
+        """``(B, N, P)`` packed cylinder parameters."""
+        return self.hydraulics.params
 
-    def reset(self, positions: np.ndarray) -> None:
-        """Put every rig at rest at absolute rod-end ``positions`` [m], ``(N,)`` or ``(B, N)``.
+    def reset(self, qpos: np.ndarray) -> None:
+        """Put every rig at rest at ``qpos`` (one rig's joint positions, ``(nq,)`` or ``(B, nq)``).
 
-        The spool is closed and each ram's chambers are at static balance with
-        the object force at that configuration, with P_1 + P_2 = P_s + P_r.
+        Spools closed, each cylinder's chambers at static balance with its load
+        (``HydraulicCylinders.reset``), P_1 + P_2 = P_s + P_r.
         """
-        lay = self.layout
         mujoco.mj_resetData(self.model, self.data)
-        y = lay.to_stroke(np.broadcast_to(positions, (lay.n_rigs, lay.n_rams)))
-        self.data.qpos[lay.qpos_adr] = y
-        mujoco.mj_forward(self.model, self.data)
-        # Generalised force of the object on each ram joint (motors are at 0).
-        load = self.data.qfrc_actuator[lay.dof_adr]
-        a1 = self.params[..., servo.A1]
-        a2 = self.params[..., servo.A2]
-        total = self.params[..., servo.PS] + self.params[..., servo.PR]
-        # A1 P1 - A2 P2 = -load, P1 + P2 = total.
-        p1 = (a2 * total - load) / (a1 + a2)
-        self.states[..., servo.P1] = p1
-        self.states[..., servo.P2] = total - p1
-        self.states[..., servo.XV] = 0.0
-        self.states[..., servo.VV] = 0.0
-        self.data.ctrl[lay.cylinder_id] = a1 * p1 - a2 * (total - p1)
+        self.data.qpos[self.qpos_adr] = np.broadcast_to(qpos, self.qpos_adr.shape)
+        self.hydraulics.reset(self.data)
         self.time = 0.0
         self._warnings = self.data.warning.number.copy()
+
+    def rig_qpos(self) -> np.ndarray:
+        """``(B, nq)`` each rig's joint positions now."""
+        return self.data.qpos[self.qpos_adr]
 
     def step(
         self,
@@ -172,66 +91,47 @@ class RigSimulator:
         *,
         encoder_offset: np.ndarray | None = None,
         encoder_resolution: float = 0.0,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance ``n`` physics steps.
 
         Args:
-          stroke_references: ``(n, B, N)`` position references in each ram's own
-            stroke coordinate [m], one per physics step.
+          stroke_references: ``(n, B, N)`` cylinder stroke references [m], one per physics step.
           encoder_offset: ``(B, N)`` error of each position reading [m] that the
             P loops act on (default none); see ``hydromj.sensors``.
           encoder_resolution: quantisation of the readings [m] (0: exact).
 
         Returns:
-          ``(force, stroke)``: load-cell force [N] ``(n, B)`` and ram stroke
-          positions [m] ``(n, B, N)``, both sampled at the start of each step.
+          ``(load_cells, strokes, springs)``: ``(n, B, N)`` each ram's load cell
+          [N] (before any filter), ``(n, B, N)`` strokes [m] and ``(n, B, S)``
+          spring forces [N], all sampled at the start of each step.
 
         Raises:
           SimulationDiverged: a state became non-finite (names time and rig).
         """
         if self._warnings is None:
             raise RuntimeError("RigSimulator.step() before reset()")
-        n = stroke_references.shape[0]
-        force = np.empty((n, self.n_rigs))
-        stroke = np.empty((n, self.n_rigs, self.n_rams))
-        lay = self.layout
-        bad_step, bad_rig = _run_steps(
-            self.model._address,
-            self.data._address,
-            self.data.qpos,
-            self.data.qvel,
-            self.data.ctrl,
-            self.data.sensordata,
-            lay.qpos_adr,
-            lay.dof_adr,
-            lay.cylinder_id,
-            lay.load_cell_adr,
-            np.ascontiguousarray(stroke_references, dtype=np.float64),
-            self._no_offset if encoder_offset is None else np.ascontiguousarray(np.broadcast_to(encoder_offset, self._no_offset.shape)),
-            float(encoder_resolution),
-            self.states,
-            self.params,
-            self.timestep,
-            force,
-            stroke,
-        )
         t0 = self.time
-        if bad_step >= 0:
-            self.time += bad_step * self.timestep
+        try:
+            stroke, probes = self.hydraulics.step(self.data, stroke_references, encoder_offset=encoder_offset,
+                                                  encoder_resolution=encoder_resolution)
+        except SimulationDiverged as exc:
+            self.time = t0 + exc.step * self.timestep
             raise SimulationDiverged(
-                f"state became non-finite (or |cylinder force| > {DIVERGED_FORCE_N:g} N) at t={self.time:.3f} s in rig {bad_rig}"
-            )
-        self.time += n * self.timestep
-        self._check_finite(force, t0)
-        return force, stroke
+                f"state became non-finite (or |cylinder force| > {DIVERGED_FORCE_N:g} N) at t={self.time:.3f} s "
+                f"in rig {exc.rig}", step=exc.step, rig=exc.rig,
+            ) from None
+        self.time = t0 + stroke.shape[0] * self.timestep
+        cells, springs = probes[..., : self.n_cells], probes[..., self.n_cells :]
+        self._check_finite(cells, t0)
+        return cells, stroke, springs
 
-    def _check_finite(self, force: np.ndarray, t0: float) -> None:
-        finite = np.isfinite(force)
+    def _check_finite(self, cells: np.ndarray, t0: float) -> None:
+        finite = np.isfinite(cells)
         warned = self.data.warning.number != self._warnings
         if finite.all() and not warned.any():
             return
         if not finite.all():
-            k, b = np.argwhere(~finite)[0]
+            k, b = np.argwhere(~finite)[0][:2]
             raise SimulationDiverged(f"state became non-finite at t={t0 + k * self.timestep:.3f} s in rig {b}")
         names = ", ".join(mujoco.mjtWarning(i).name for i in np.flatnonzero(warned))
         raise SimulationDiverged(f"MuJoCo warned {names} between t={t0:.3f} and {self.time:.3f} s")

@@ -53,9 +53,10 @@ def metrics_payload(cfg: DictConfig, result: "RunResult") -> dict:
 
 
 def summarize(result: "RunResult") -> dict:
-    """Distribution over trials of every per-trial metric, plus event counts."""
+    """Distribution over trials of every per-trial metric (per ram for per-ram metrics), plus event counts."""
     out: dict = {
-        phase: {k: distribution(v) for k, v in values.items() if isinstance(v, np.ndarray)}
+        phase: {k: (distribution(v) if v.ndim == 1 else [distribution(col) for col in v.T])
+                for k, v in values.items() if isinstance(v, np.ndarray)}
         for phase, values in result.phases.items()
     }
     if "runaway" in result.extra:
@@ -120,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
 
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
+    rig = config_mod.rig_description(cfg)
     try:
         with staged_directory(outdir) as stage:
             observers = []
@@ -127,13 +129,14 @@ def main(argv: list[str] | None = None) -> int:
             n_record = min(int(cfg.record.trials), int(cfg.trials))
             if cfg.record.mcap and n_record > 0:
                 decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
-                recorder = McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=2, decimation=decimation)
+                recorder = McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=rig.n_rams,
+                                        decimation=decimation)
                 observers.append(recorder)
-            video = _video_recorder(cfg, stage) if cfg.render else None
+            video = _video_recorder(cfg, rig, stage) if cfg.render else None
             if video is not None:
                 observers.append(video)
             try:
-                result = run(cfg, observers=observers)
+                result = run(cfg, observers=observers, rig=rig)
             finally:
                 if recorder is not None:
                     recorder.close()
@@ -155,20 +158,12 @@ def _wants_video(args: list[str]) -> bool:
     return any(a.replace(" ", "").lower() in ("render=true", "render=1", "render=yes", "render=on") for a in args)
 
 
-def _video_recorder(cfg: DictConfig, stage: Path):
+def _video_recorder(cfg: DictConfig, rig, stage: Path):
     """A VideoRecorder of trial 0 posing its own one-rig model from the run's records."""
     from hydromj.render import VideoRecorder
     from hydromj.simulator import RigSimulator
 
-    one_rig = RigSimulator(
-        1,
-        config_mod.ram_parameters(cfg),
-        object_stiffness=float(cfg.object.stiffness),
-        object_free_length=float(cfg.object.free_length),
-        object_tension_stiffness=cfg.object.tension_stiffness,
-        timestep=float(cfg.sim.dt),
-        xml_path=config_mod.rig_xml(cfg),
-    )
+    one_rig = RigSimulator(rig, 1, timestep=float(cfg.sim.dt))
     v = cfg.video
     return VideoRecorder(one_rig.model, None, stage / "video.mp4", fps=float(v.fps), playback_speed=float(v.playback_speed),
                          width=int(v.width), height=int(v.height), camera=str(v.camera), rig=0,
@@ -176,10 +171,17 @@ def _video_recorder(cfg: DictConfig, stage: Path):
 
 
 def _print_summary(cfg: DictConfig, result: "RunResult") -> None:
+    n_rams = int(cfg.rig.n_rams)
     for name, values in result.phases.items():
-        line = f"{name:>9} {values['t_start_s']:5.1f}-{values['t_end_s']:5.1f} s: rms F = {_fmt(values['rms_force_N'])} N, p-p F = {_fmt(values['p2p_force_N'])} N"
+        line = f"{name:>9} {values['t_start_s']:5.1f}-{values['t_end_s']:5.1f} s: "
+        if n_rams == 2:
+            line += f"rms F = {_fmt(values['rms_force_N'])} N, p-p F = {_fmt(values['p2p_force_N'])} N"
+        else:
+            line += (f"internal rms F = {_fmt(values['internal_rms_force_N'])} N, "
+                     f"peak = {_fmt(values['internal_peak_force_N'])} N")
         if "c1" in values:
-            line += f", c1 = {_fmt(values['c1'])}"
+            line += f", c1 = {_fmt(values['c1'])}" if n_rams == 2 else ""
+            line += f", sharing well: {100 * np.mean(values['sharing_ok']):.0f} %"
         print(line)
     if "runaway" in result.extra:
         print(f"runaways: {int(np.sum(result.extra['runaway']))} of {cfg.trials}; safety ({cfg.learn.safety}) interventions: {int(np.sum(result.extra['reinits']))}")

@@ -9,12 +9,18 @@
 # Moog D765 (ram 1) and Moog 31 series (ram 2), line volumes, masses, and the
 # imperfections, calibrated so that the P-control benchmark of Eqs. 22-23 gives
 # about 40 N peak to peak with a slow drift of the mean (Fig. 10).
+# Mounting (chosen): node 1 rests at x = 485 mm, node 2 at 705 mm (Eqs. 22-23);
+# ram 1's stroke reads 485 mm there (base at x = 0), ram 2's 100 mm, the middle
+# of its 200 mm stroke (base at x = 0.805 m).
 rig:
   name: experimental
-  xml: rig_experimental.xml
-  rams:
-    - {stroke: 0.61, spool_gain: 4.06e-5, spool_natural_frequency: 942.478, spool_damping_ratio: 0.5}
-    - {stroke: 0.20, spool_gain: 2.64e-5, spool_natural_frequency: 502.655, spool_damping_ratio: 0.7}
+  xml: rig.xml
+  n_rams: 2
+  first_node_x: 0.485
+  node_stroke: [0.485, 0.10]
+  cylinders:
+    ram1_cylinder: {stroke: 0.61, spool_gain: 4.06e-5, spool_natural_frequency: 942.478, spool_damping_ratio: 0.5}
+    ram2_cylinder: {stroke: 0.20, spool_gain: 2.64e-5, spool_natural_frequency: 502.655, spool_damping_ratio: 0.7}
 hydraulics:
   supply_pressure: 7.6e6
   piston_area: 6.3335e-4

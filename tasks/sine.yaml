@@ -7,7 +7,7 @@ task:
   profile: sine
   amplitude: 0.2        # m
   frequency_hz: 0.25    # 0.5 pi rad/s
-  offsets: [0.24, 0.36] # m, absolute centre of each ram's reference
+  offsets: null         # each ram's centre: the rig's rest positions (240 and 360 mm on rig.xml)
   baseline_s: 10.0
   learn_s: 30.0
   exploit_s: 10.0

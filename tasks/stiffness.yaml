@@ -7,7 +7,7 @@ task:
   profile: sine
   amplitude: 0.05
   frequency_hz: 0.25
-  offsets: [0.485, 0.705]
+  offsets: null   # the rig's rest positions (485 and 705 mm on rig=experimental)
   baseline_s: 4.0
   learn_s: 30.0
   exploit_s: 20.0

@@ -9,7 +9,7 @@
 task:
   name: stopstart
   profile: stopstart
-  offsets: [0.485, 0.705]
+  offsets: null   # the rig's rest positions (485 and 705 mm on rig=experimental)
   waypoints: [0.0, 0.05, -0.05]
   move_s: [1.5, 2.0, 1.5]
   dwell_s: [2.0, 2.5, 2.5]

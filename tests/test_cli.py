@@ -18,7 +18,10 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PHASE_KEYS = {"t_start_s", "t_end_s", "rms_force_N", "peak_abs_force_N", "p2p_force_N", "mean_force_N"}
+PHASE_KEYS = {"t_start_s", "t_end_s", "rms_force_N", "peak_abs_force_N", "p2p_force_N", "mean_force_N",
+              "internal_rms_force_N", "internal_peak_force_N", "internal_p2p_force_N", "cell_rms_force_N",
+              "sharing_target"}
+PER_RAM_KEYS = {"cell_rms_force_N", "sharing_target", "sharing"}
 
 
 def _env(pythonpath: str) -> dict[str, str]:
@@ -59,12 +62,21 @@ def _check_outputs(outdir: Path, stdout: str, n_trials: int, seconds: float) -> 
     for key in set(base) - {"t_start_s", "t_end_s"}:  # every per-trial value
         v = base[key]
         if n_trials == 1:
-            assert isinstance(v, float), key
+            if key in PER_RAM_KEYS:
+                assert isinstance(v, list) and len(v) == 2 and all(isinstance(x, float) for x in v), key
+            else:
+                assert isinstance(v, float), key
             v = [v]
         else:
             assert isinstance(v, list) and len(v) == n_trials, key
+            if key in PER_RAM_KEYS:
+                assert all(isinstance(row, list) and len(row) == 2 for row in v), key
         values[key] = v
     for i in range(n_trials):
+        # Two rams: the internal force is the load cell's (unfiltered here), both cells read it.
+        assert values["internal_rms_force_N"][i] == pytest.approx(values["rms_force_N"][i], rel=1e-12)
+        assert values["cell_rms_force_N"][i] == pytest.approx([values["rms_force_N"][i]] * 2, rel=1e-12)
+        assert values["sharing_target"][i] == pytest.approx([0.5, 0.5], rel=1e-9)
         rms, peak = values["rms_force_N"][i], values["peak_abs_force_N"][i]
         mean, p2p = values["mean_force_N"][i], values["p2p_force_N"][i]
         # Invariants of any force signal, and the baseline is compressive.

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 from hydromj import config
 from hydromj.agents.comm import CommChannel
-from hydromj.agents.reward import reward
+from hydromj.agents.reward import ideal_corrections, penalty_from_trajectory_errors, penalty_n, reward
 from hydromj.learning import Coordination
 
 GAMMA, CAP = 0.025, 0.5
@@ -54,7 +54,7 @@ def test_message_period_is_a_time():
         for k in range(12):
             e = np.array([[1e-3 * (k + 1), -1e-3 * (k + 1)]])
             coord.reinforcement(np.zeros((1, 2)), e, np.zeros((1, 2)))
-            seen.append(coord.last_message_mm()[0, 0])
+            seen.append(coord.last_message_mm()[0, 0, 0])
         # Ram 1 holds ram 2's error from the last sending instant (k = 0, period, 2 period, ...).
         expected = [-(period * (k // period) + 1.0) for k in range(12)]
         assert_allclose(seen, expected)
@@ -64,17 +64,18 @@ def test_a_lost_message_leaves_the_last_one_received():
     """Each instant every receiver holds either the newest message or exactly its previous copy."""
     n, steps = 50, 40
     ch = CommChannel(n, period_instants=1, drop_prob=0.4, seed=3, gamma=GAMMA, cap=CAP)
-    previous = ch.received.copy()
+    previous = ch.from_others()[..., 0]
     fresh_total = kept_total = 0
     for k in range(steps):
         errors = np.stack([np.full(n, 100.0 + k), np.full(n, -100.0 - k)], axis=1)
         ch.exchange(k, errors)
-        fresh = ch.received == errors[:, ::-1]
-        kept = ch.received == previous
+        now = ch.from_others()[..., 0]
+        fresh = now == errors[:, ::-1]
+        kept = now == previous
         assert np.all(fresh | kept)
         fresh_total += fresh.sum()
         kept_total += (kept & ~fresh).sum()
-        previous = ch.received.copy()
+        previous = now
     assert_allclose(fresh_total / (n * 2 * steps), 0.6, atol=0.05)
     assert kept_total > 0
     assert ch.delivered == fresh_total and ch.sent == 2 * n * steps
@@ -87,9 +88,63 @@ def test_drops_follow_the_global_trial_index():
         out = []
         for k in range(30):
             ch.exchange(k, np.stack([np.full(n, k + 1.0), np.full(n, -(k + 1.0))], axis=1))
-            out.append(ch.received.copy())
+            out.append(ch.from_others()[..., 0])
         return np.stack(out, axis=1)  # (B, T, 2)
 
     whole = history(6, 0)
     assert_allclose(history(2, 3), whole[3:5])
     assert not np.allclose(whole[0], whole[1]), "trials draw their own losses"
+
+
+def test_n_ram_penalty_is_eqs_14_15_for_two_rams():
+    rng = np.random.default_rng(3)
+    e, dx = rng.normal(0, 20, size=(2, 1000, 2))
+    p = penalty_from_trajectory_errors(e, dx, gamma=GAMMA, cap=CAP)
+    expected = np.array([_eq14_15(*e_row, *dx_row) for e_row, dx_row in zip(e, dx)])
+    assert_allclose(p, expected, rtol=1e-12, atol=1e-15)
+    assert (p == CAP).any() and (p < CAP).any(), "the example hits the cap and stays below it"
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_local_penalty_equals_the_definition(n):
+    """What each ram computes from its own e^_i, dx_i and the messages e^_j equals the definition of
+    p_i from every ram's trajectory error and correction (Eqs. 16-17 vs 14-15, for N rams)."""
+    rng = np.random.default_rng(n)
+    e, dx = rng.normal(0, 8, size=(2, 200, n))
+    e_hat = e + dx
+    received = np.broadcast_to(e_hat[:, None, :], (200, n, n))
+    heard = np.broadcast_to(~np.eye(n, dtype=bool), (200, n, n))
+    local = penalty_n(e_hat, received, heard, dx, gamma=GAMMA, cap=CAP)
+    assert_allclose(local, penalty_from_trajectory_errors(e, dx, gamma=GAMMA, cap=CAP), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 7])
+def test_penalty_vanishes_at_the_minimum_norm_correction(n):
+    """dx* = e^ - mean(e^): all trajectory errors equal (no internal force), sum of dx zero, every p_i = 0.
+
+    And it is the smallest such correction: any other dx with equal errors is
+    dx* plus a common shift c, of norm |dx*|^2 + N c^2.
+    """
+    rng = np.random.default_rng(10 + n)
+    e_hat = rng.normal(0, 10, size=(50, n))
+    dx = ideal_corrections(e_hat)
+    e = e_hat - dx
+    assert_allclose(e, e[:, :1].repeat(n, axis=1), atol=1e-12)
+    assert_allclose(dx.sum(axis=1), 0.0, atol=1e-12)
+    assert_allclose(penalty_from_trajectory_errors(e, dx, gamma=GAMMA, cap=CAP), 0.0, atol=1e-12)
+    # For the same actuator errors, any other correction dx* + d is penalised ram by ram: p_i = gamma N |d_i|.
+    delta = rng.uniform(-1.0, 1.0, size=dx.shape)
+    other = dx + delta
+    assert_allclose(penalty_from_trajectory_errors(e_hat - other, other, gamma=GAMMA, cap=CAP),
+                    GAMMA * n * np.abs(delta), rtol=1e-9, atol=1e-12)
+    shifted = dx + 0.7
+    assert np.all(np.linalg.norm(shifted, axis=1) > np.linalg.norm(dx, axis=1))
+
+
+def test_neighbour_topology_hears_only_adjacent_rams():
+    ch = CommChannel(1, 4, period_instants=1, drop_prob=0.0, seed=0, gamma=GAMMA, cap=CAP, topology="neighbours")
+    ch.exchange(0, np.array([[1.0, 2.0, 3.0, 4.0]]))
+    assert ch.has_message[0].tolist() == [[False, True, False, False], [True, False, True, False],
+                                          [False, True, False, True], [False, False, True, False]]
+    assert_allclose(ch.received[0], [[0, 2, 0, 0], [1, 0, 3, 0], [0, 2, 0, 4], [0, 0, 3, 0]])
+    assert ch.sent == 6

@@ -18,7 +18,7 @@ def _baseline_rms(*overrides: str) -> float:
     cfg = config.compose(["task=sine", "learn=false", "task.baseline_s=5", *overrides])
     trace = run(cfg, progress=False).trace
     settled = trace["t"] >= 2.0
-    return float(np.sqrt(np.mean(trace["force"][settled, 0] ** 2)))
+    return float(np.sqrt(np.mean(trace["force"][settled, 0, 0] ** 2)))
 
 
 def test_proportional_gain_scales_the_baseline_force_inversely():

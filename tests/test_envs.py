@@ -93,8 +93,9 @@ def test_observations_are_the_force_history_and_rewards_the_mean_reinforcement()
     previous = obs
     for _ in range(30):
         obs, reward, _, _, info = env.step(rng.uniform(-3e-3, 3e-3, size=2))
-        force = info["force_N"]
-        assert obs[0] == force and obs[2] == force  # both rams read the one load cell
+        force = info["force_N"][0]
+        assert np.all(info["force_N"] == force)  # both rams' cells read the object force
+        assert obs[0] == force and obs[2] == force
         assert obs[1] == previous[0] and obs[3] == previous[2]  # F(t - dt) is the previous F(t)
         r = 1.0 - np.sqrt(min(abs(force) / 100.0, 1.0))
         assert np.allclose(info["force_reward"], r, rtol=1e-12)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hydromj import config, paths
+from hydromj import config
 from hydromj.hydraulics import servo
 from hydromj.reference import stopstart
-from hydromj.rig import load_rig_spec, rig_mounting
+from hydromj.rig import spring_force
 from hydromj.runner import Plan, run
 from hydromj.sensors import LoadCellFilter, encoder_reading
 
@@ -33,19 +33,20 @@ def test_filter_step_response_is_two_poles_at_minus_25():
 
 
 def test_two_spring_banks_force_law():
-    prm = config.ram_parameters(config.compose(EXP))
-    spec = load_rig_spec(object_stiffness=5300.0, object_tension_stiffness=8000.0, object_free_length=0.22,
-                         ram_parameters=prm, xml_path=paths.assets_dir() / "rig_experimental.xml")
-    model = spec.compile()
+    rig = config.rig_description(config.compose(EXP + ["object.tension_stiffness=8000"]))
+    model = rig.spec.compile()
     data = mujoco.MjData(model)
-    base2 = rig_mounting(paths.assets_dir() / "rig_experimental.xml").base_x[1]
+    base2 = rig.kinematics.base_x[1]
     assert_allclose(base2, 0.805)
     for y1, y2 in [(0.485, 0.10), (0.49, 0.10), (0.47, 0.10), (0.485, 0.05), (0.485, 0.15)]:
         data.qpos[:] = [y1, y2]
         mujoco.mj_forward(model, data)
         stretch = (base2 - y2) - y1 - 0.22
         k = 8000.0 if stretch > 0 else 5300.0  # tension bank / compression bank
-        assert_allclose(data.sensor("load_cell").data[0], k * stretch, atol=1e-9)
+        assert_allclose(spring_force(model, data, rig.springs[0]), k * stretch, atol=1e-9)
+        # The bank force sensors of the MJCF say the same.
+        banks = data.sensor("spring1_compression_force").data[0] + data.sensor("spring1_tension_force").data[0]
+        assert_allclose(banks, k * stretch, atol=1e-9)
 
 
 def _steady_velocity(prm, spool: float) -> float:
@@ -93,7 +94,7 @@ def test_stopstart_reference_is_smooth_and_inside_both_strokes():
     cfg = config.compose(["rig=experimental", "task=stopstart", "imperfections.start_skew_s=[0.0,0.0]"])
     dt = 1e-4
     t = np.arange(0.0, 60.0, dt)
-    x = Plan(cfg)(t)
+    x = Plan(cfg, config.rig_description(cfg).home)(t)
     v = np.gradient(x, dt, axis=0)
     # Continuous position and velocity: no jumps larger than a smooth motion allows.
     assert np.abs(np.diff(x, axis=0)).max() < 0.2 * dt  # speeds stay below 0.2 m/s
@@ -101,8 +102,7 @@ def test_stopstart_reference_is_smooth_and_inside_both_strokes():
     # It starts, stops and dwells: long stretches at rest, and real motion.
     still = np.abs(v[:, 0]) < 1e-9
     assert still.mean() > 0.4 and np.abs(v[:, 0]).max() > 0.05
-    mounting = rig_mounting(paths.assets_dir() / "rig_experimental.xml")
-    stroke = (x - mounting.base_x) * mounting.direction
+    stroke = config.rig_description(cfg).kinematics.to_cylinder(x)
     for r, prm in enumerate(config.ram_parameters(cfg)):
         assert stroke[:, r].min() > 0.0 and stroke[:, r].max() < prm.stroke
     # Formation constrained: the rams' references keep the object at its free length.
@@ -123,7 +123,7 @@ def test_encoder_quantises_and_offsets():
 def test_start_skew_delays_one_ram():
     cfg = config.compose(EXP + ["imperfections.start_skew_s=[0.0,0.5]"])
     t = np.array([0.25, 1.0, 2.0])
-    x = Plan(cfg)(t)
+    x = Plan(cfg, config.rig_description(cfg).home)(t)
     w = 2 * math.pi * 0.25
     assert_allclose(x[:, 0], 0.05 * np.sin(w * t) + 0.485)
     assert_allclose(x[:, 1], 0.05 * np.sin(w * np.maximum(t - 0.5, 0)) + 0.705)
@@ -132,7 +132,7 @@ def test_start_skew_delays_one_ram():
 def test_p_control_benchmark_near_the_papers_40_newtons():
     """Fig. 10: about 40 N peak to peak on Eqs. 22-23 (calibration, +/- 25 %)."""
     result = run(config.compose(EXP + ["learn=false", "task.baseline_s=8"]), progress=False)
-    f = result.trace["force"][:, 0]
+    f = result.trace["force"][:, 0, 0]
     t = result.trace["t"]
     cycle = f[t >= 4.0]  # one full period after the start transient
     assert 30.0 <= cycle.max() - cycle.min() <= 50.0

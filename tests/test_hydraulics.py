@@ -19,6 +19,7 @@ from numpy.testing import assert_allclose
 
 from hydromj.hydraulics import servo
 from hydromj.hydraulics.parameters import RamParameters
+from support import paper_simulator, reset_at
 
 # Paper Table 1, typed in from the paper (not read from the package).
 TABLE1 = dict(
@@ -192,23 +193,19 @@ def test_ramp_tracking_in_mujoco_matches_closed_form():
     stroke coordinate), at several speeds (one rig per speed). The steady
     velocity MuJoCo reports must be the closed-form v(xv) of the settled xv.
     """
-    from hydromj.simulator import RigSimulator
-
     speeds = np.array([0.03, 0.06, 0.10, 0.14])  # m/s
     n_rigs = len(speeds)
     dt = 1e-3
-    sim = RigSimulator(
-        n_rigs, [P, P], object_stiffness=1e-6, object_free_length=0.12, timestep=dt
-    )
+    sim = paper_simulator(n_rigs, k=1e-6, parameters=[P, P])
     y0 = np.array([0.08, 0.52])  # ram 1 extends from 0.08, ram 2 retracts from 0.52
     # Absolute rod ends of the shipped rig: x1 = y1, x2 = 0.60 - y2.
-    sim.reset(np.array([y0[0], 0.60 - y0[1]]))
+    reset_at(sim, [y0[0], 0.60 - y0[1]])
     n = 1500
     t = np.arange(n) * dt
     ref = np.empty((n, n_rigs, 2))
     ref[:, :, 0] = y0[0] + speeds[None, :] * t[:, None]
     ref[:, :, 1] = y0[1] - speeds[None, :] * t[:, None]
-    _, stroke = sim.step(ref)
+    _, stroke, _ = sim.step(ref)
     assert (stroke > 0).all() and (stroke < P.stroke).all()
     window = 200
     v_sim = (stroke[-1] - stroke[-1 - window]) / (window * dt)  # (B, 2)
@@ -230,17 +227,15 @@ def test_saturated_command_gives_closed_form_full_speed():
     near its cap end towards a far target, ram 2 retracting from near its rod
     end. Object spring negligible (k = 1e-6 N/m).
     """
-    from hydromj.simulator import RigSimulator
-
     dt = 1e-3
-    sim = RigSimulator(1, [P, P], object_stiffness=1e-6, object_free_length=0.12, timestep=dt)
+    sim = paper_simulator(1, k=1e-6, parameters=[P, P])
     y0 = np.array([0.02, 0.59])
-    sim.reset(np.array([y0[0], 0.60 - y0[1]]))
+    reset_at(sim, [y0[0], 0.60 - y0[1]])
     target = np.array([0.60, 0.01])
-    _, s1 = sim.step(np.broadcast_to(target, (500, 1, 2)))
+    sim.step(np.broadcast_to(target, (500, 1, 2)))
     xv_expected = P.spool_gain * P.max_command
     assert_allclose(sim.states[0, :, servo.XV], [xv_expected, -xv_expected], rtol=1e-6)
-    _, s2 = sim.step(np.broadcast_to(target, (200, 1, 2)))
+    _, s2, _ = sim.step(np.broadcast_to(target, (200, 1, 2)))
     s2 = s2[:, 0, :]
     assert s2[-1, 0] < 0.55 and s2[-1, 1] > 0.05  # still far: saturated all along
     v_sim = (s2[-1] - s2[0]) / (199 * dt)
@@ -250,18 +245,16 @@ def test_saturated_command_gives_closed_form_full_speed():
 
 def test_static_balance_does_not_drift():
     """Spool closed, A1 P1 = A2 P2, P1 + P2 = Ps: nothing moves for 2 s."""
-    from hydromj.simulator import RigSimulator
-
-    sim = RigSimulator(1, [P, P], object_stiffness=3000.0, object_free_length=0.12, timestep=1e-3)
+    sim = paper_simulator(1, parameters=[P, P])
     x0 = np.array([0.24, 0.36])  # sine references at t = 0 (Eqs. 11-12)
-    sim.reset(x0)
+    reset_at(sim, x0)
     p1 = PS * A2 / (A1 + A2)  # A1 P1 = A2 (Ps - P1)
     assert_allclose(sim.states[0, :, servo.P1], p1, rtol=1e-12)
     assert_allclose(sim.states[0, :, servo.P2], PS - p1, rtol=1e-12)
     assert_allclose(sim.states[0, :, servo.XV], 0.0, atol=0)
     y0 = np.array([0.24, 0.60 - 0.36])
     ref = np.broadcast_to(y0, (2000, 1, 2))
-    force, stroke = sim.step(ref)
+    force, stroke, _ = sim.step(ref)
     assert_allclose(stroke[:, 0, :] - y0, 0.0, atol=1e-9)
     assert_allclose(sim.data.qpos[:2], y0, atol=1e-9)
     assert_allclose(force, 0.0, atol=1e-6)
@@ -270,13 +263,11 @@ def test_static_balance_does_not_drift():
 
 def test_static_balance_with_stretched_object_does_not_drift():
     """Reset with the object stretched: the chambers hold the spring force."""
-    from hydromj.simulator import RigSimulator
-
     k, l = 3000.0, 0.12
-    sim = RigSimulator(1, [P, P], object_stiffness=k, object_free_length=l, timestep=1e-3)
+    sim = paper_simulator(1, k=k, l=l, parameters=[P, P])
     x0 = np.array([0.20, 0.40])
     tension = k * (x0[1] - x0[0] - l)  # 240 N, pulls both rams towards the object
-    sim.reset(x0)
+    reset_at(sim, x0)
     st = sim.states[0]
     cyl = A1 * st[:, servo.P1] - A2 * st[:, servo.P2]
     # Tension pulls each rod end along its own extension direction, so each
@@ -284,7 +275,7 @@ def test_static_balance_with_stretched_object_does_not_drift():
     assert_allclose(cyl, -tension, rtol=1e-9)
     assert_allclose(st[:, servo.P1] + st[:, servo.P2], PS, rtol=1e-12)
     y0 = np.array([x0[0], 0.60 - x0[1]])
-    force, stroke = sim.step(np.broadcast_to(y0, (2000, 1, 2)))
+    force, stroke, _ = sim.step(np.broadcast_to(y0, (2000, 1, 2)))
     assert_allclose(stroke[:, 0, :] - y0, 0.0, atol=1e-9)
     assert_allclose(force, tension, rtol=1e-9)
 
@@ -379,7 +370,7 @@ def test_baseline_force_matches_paper_and_quasi_static_prediction(baseline_1ms):
     assert f_pred.max() <= 0
 
     trace = baseline_1ms.trace
-    f_sim = trace["force"][:, 0]
+    f_sim = trace["force"][:, 0, 0]
     assert_allclose(trace["t"], t, atol=1e-9)
     settled = t >= 2.0  # skip the start-up transient (starts at rest at full speed)
     assert f_sim.max() <= 1e-6  # always compressive
@@ -427,7 +418,7 @@ def test_baseline_force_matches_reduced_order_model(baseline_1ms):
         k4 = rhs(t + dt, y + dt * k3)
         y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
-    f_sim = baseline_1ms.trace["force"][:, 0]
+    f_sim = baseline_1ms.trace["force"][:, 0, 0]
     rms_sim = np.sqrt(np.mean(f_sim**2))
     assert_allclose(rms_sim, np.sqrt(np.mean(f_model**2)), rtol=0.01)
     assert_allclose(np.abs(f_sim).max(), np.abs(f_model).max(), rtol=0.01)

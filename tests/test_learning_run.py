@@ -129,7 +129,7 @@ def test_checkpoint_round_trip(tmp_path, seed):
                             "learn.exploit_noise=false"])
     result = run(later, progress=False)
     w = {k: v[0].numpy() for k, v in saved.items()}
-    force = result.trace["force"][:, 0]
+    force = result.trace["force"][:, 0, 0]
     x = np.array([1.0, force[999], force[989]])  # the last samples of the baseline's last two periods
     m = int(later.learn.hidden_control)
     for r in range(2):

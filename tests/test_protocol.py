@@ -49,7 +49,7 @@ def test_exploit_corrections_are_the_learned_mean_of_the_last_two_readings():
     assert int(np.sum(result.extra["reinits"])) == 0, "pick a seed without safety interventions"
     tr, w = result.trace, {k: v[0].numpy() for k, v in result.weights.items()}
     n_sub = config.substeps(cfg)
-    force = tr["force"][:, 0]
+    force = tr["force"][:, 0, 0]
     m = int(cfg.learn.hidden_control)
     first = int(round(3.0 / (n_sub * float(cfg.sim.dt))))  # first exploit period
     periods = range(first, first + 100)
@@ -99,14 +99,14 @@ def test_correction_moves_the_rod_end_along_world_x(ram, dx, force_sign):
         episode.advance(correction)
     tr = episode.trace()
     assert_allclose(tr["position"][-1, 0, ram] - tr["reference"][-1, 0, ram], dx, rtol=2e-3)
-    assert_allclose(tr["force"][-1, 0], force_sign * K_OBJ * abs(dx), rtol=2e-3)
+    assert_allclose(tr["force"][-1, 0], force_sign * K_OBJ * abs(dx), rtol=2e-3)  # both rams' cells
 
 
 def test_runaway_is_flagged_at_the_first_sample_past_fmax():
     """A trial is a runaway once |F| >= F_max during corrections; its time is that sample's."""
     result = run(config.compose([*SHORT, "seed=1", "task.exploit_s=1", "reward.max_force=12", "task.baseline_s=2",
                                  "learn.safety=none"]), progress=False)
-    t, f = result.trace["t"], result.trace["force"][:, 0]
+    t, f = result.trace["t"], result.trace["force"][:, 0, 0]
     past = np.flatnonzero((np.abs(f) >= 12.0) & (t >= 2.0))
     assert past.size > 0
     assert bool(result.extra["runaway"][0])

@@ -62,7 +62,8 @@ def test_every_field_equals_the_run(recorded):
     for b in (0, 1):
         for i, msg in enumerate(messages[f"/trial{b}/object"]):
             k = i * decimation
-            assert msg["force_N"] == tr["force"][k, b]
+            assert msg["force_N"] == tr["force"][k, b, 0]
+            assert msg["spring_forces_N"] == tr["springs"][k, b].tolist()
             assert msg["phase"] == signals.phase[k // n_sub]
         for r in (0, 1):
             for i, msg in enumerate(messages[f"/trial{b}/ram{r + 1}"]):
@@ -70,6 +71,7 @@ def test_every_field_equals_the_run(recorded):
                 pos, ref, dx = tr["position"][k, b, r], tr["reference"][k, b, r], tr["correction"][k, b, r]
                 assert set(msg) == {"t_s", *RAM_FIELDS}
                 assert msg["position_m"] == pos and msg["reference_m"] == ref and msg["correction_m"] == dx
+                assert msg["load_cell_N"] == tr["force"][k, b, r]
                 assert_allclose(msg["tracking_error_m"], ref - pos, rtol=1e-12, atol=1e-15)
                 assert_allclose(msg["actuator_error_m"], ref + dx - pos, rtol=1e-12, atol=1e-15)
                 agent = signals.agent[k // n_sub]

@@ -45,16 +45,14 @@ def _worker(out: Path) -> int:
     import imageio.v2 as imageio
 
     from hydromj import config
-    from hydromj.hydraulics.parameters import RamParameters
     from hydromj.reference import sine
     from hydromj.render import RigRenderer, VideoRecorder
     from hydromj.runner import PeriodRecord, Phase, run
     from hydromj.simulator import RigSimulator
-
-    prm = RamParameters()
+    from support import paper_simulator, reset_at
 
     def make_sim(n_rigs: int) -> RigSimulator:
-        return RigSimulator(n_rigs, [prm, prm], object_stiffness=3000.0, object_free_length=0.12, timestep=DT)
+        return paper_simulator(n_rigs, dt=DT)
 
     t = np.arange(N_STEPS) * DT
     x_ref = sine(t, amplitude=0.2, frequency_hz=0.25, offsets=[0.24, 0.36])
@@ -63,15 +61,16 @@ def _worker(out: Path) -> int:
 
     # 1. P control from rest at the sine reference, a frame every SNAP_EVERY steps.
     sim = make_sim(1)
-    sim.reset(x_ref[0])
+    kin = sim.rig.kinematics
+    reset_at(sim, x_ref[0])
     renderer = RigRenderer(sim.model, sim.data, width=W, height=H)
     info["label_region"] = [[s.start, s.stop] for s in renderer.label_region]
     snaps, forces, positions = [renderer.frame()], [renderer.load_cell_force()], [x_ref[0].tolist()]
     for k in range(0, N_STEPS, SNAP_EVERY):
-        force, stroke = sim.step(sim.layout.to_stroke(x_ref[k : k + SNAP_EVERY])[:, None, :])
+        force, stroke, _ = sim.step(kin.to_cylinder(x_ref[k : k + SNAP_EVERY])[:, None, :])
         snaps.append(renderer.frame())
         forces.append(renderer.load_cell_force())
-        positions.append(sim.layout.to_absolute(stroke[-1, 0]).tolist())
+        positions.append(kin.to_task(stroke[-1, 0]).tolist())
     arrays["motion"] = np.stack(snaps)
     info["motion_force_N"] = forces
     info["motion_position_m"] = positions
@@ -87,8 +86,8 @@ def _worker(out: Path) -> int:
 
     # 3. Rig 0 of a batch of 3 (the others elsewhere) looks like a lone rig.
     lone, batch = make_sim(1), make_sim(3)
-    lone.reset(np.array([0.20, 0.40]))
-    batch.reset(np.array([[0.20, 0.40], [0.05, 0.55], [0.40, 0.20]]))
+    reset_at(lone, [0.20, 0.40])
+    reset_at(batch, [[0.20, 0.40], [0.05, 0.55], [0.40, 0.20]])
     for name, s in (("lone", lone), ("batch", batch)):
         with RigRenderer(s.model, s.data, width=W, height=H) as r:
             arrays[name] = r.frame(force_N=-10.0, time_s=0.5)
@@ -102,7 +101,7 @@ def _worker(out: Path) -> int:
         info["bad_camera_error"] = str(exc)
 
     # 4. VideoRecorder fed control periods of 10 steps by hand: live data and posed from the records.
-    sim.reset(x_ref[0])
+    reset_at(sim, x_ref[0])
     live_path, posed_path = out / "live.mp4", out / "posed.mp4"
     # playback 1/4 real time at 25 fps: a frame every (0.25 / 25) / 0.010 = 1 period.
     live = VideoRecorder(sim.model, sim.data, live_path, fps=25.0, playback_speed=0.25, width=W, height=H)
@@ -110,21 +109,23 @@ def _worker(out: Path) -> int:
     phase = Phase("baseline", 0.0, 1.0, corrections=False, updates=False)
     first_frame = None
     for k in range(0, VIDEO_FRAMES * 10, 10):
-        force, stroke = sim.step(sim.layout.to_stroke(x_ref[k : k + 10])[:, None, :])
+        force, stroke, springs = sim.step(kin.to_cylinder(x_ref[k : k + 10])[:, None, :])
         record = PeriodRecord(
             t=t[k : k + 10],
             phase=phase,
             force=force,
-            position=sim.layout.to_absolute(stroke),
+            springs=springs,
+            position=kin.to_task(stroke),
             reference=x_ref[k : k + 10],
             correction=np.zeros((1, 2)),
             agent={},
+            qpos=sim.rig_qpos(),
         )
         live.on_period(record)
         posed.on_period(record)
         if first_frame is None:
             with RigRenderer(sim.model, sim.data, width=W, height=H) as r:
-                first_frame = r.frame(force_N=float(force[-1, 0]), time_s=float(t[k + 9]))
+                first_frame = r.frame(force_N=float(force[-1, 0, 0]), time_s=float(t[k + 9]))
     info["partial_before_close"] = live._partial.exists() and not live_path.exists()
     info["live"] = {"path": str(live.close()), "every": live.every, "fps": live.fps, "frames": live.frames_written}
     info["posed"] = {"path": str(posed.close()), "frames": posed.frames_written}
@@ -132,14 +133,7 @@ def _worker(out: Path) -> int:
 
     # 5. As an observer of the real run loop (which builds its own simulator).
     cfg = config.compose(["task=sine", "learn=false", "task.baseline_s=0.5"])
-    model = RigSimulator(
-        1,
-        config.ram_parameters(cfg),
-        object_stiffness=float(cfg.object.stiffness),
-        object_free_length=float(cfg.object.free_length),
-        timestep=float(cfg.sim.dt),
-        xml_path=config.rig_xml(cfg),
-    ).model
+    model = RigSimulator(config.rig_description(cfg), 1, timestep=float(cfg.sim.dt)).model
     run_path = out / "run.mp4"
     with VideoRecorder(model, None, run_path, fps=20.0, width=W, height=H) as recorder:
         result = run(cfg, observers=[recorder], progress=False)

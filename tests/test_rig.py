@@ -16,13 +16,13 @@ from numpy.testing import assert_allclose
 
 from hydromj import mujoco_c, paths
 from hydromj.hydraulics import servo
+from hydromj.hydraulics.cylinder import HydraulicCylinders
 from hydromj.hydraulics.parameters import RamParameters
-from hydromj.rig import RigLayout, build_batched_model, load_rig_spec
-from hydromj.simulator import RigSimulator
+from hydromj.rig import build_batched_model
+from support import X0_RAM2, paper_rig, paper_simulator, reset_at, shipped_stroke
 
 PRM = RamParameters()
 K_OBJ, L_OBJ = 3000.0, 0.12  # Sec. 4.1
-X0_RAM2 = 0.60  # ram 2 base [m] in the shipped rig
 DT = 1e-3
 OMEGA = 2 * np.pi * 0.25
 
@@ -32,20 +32,17 @@ def sine_abs(t, amplitude=0.2, offsets=(0.24, 0.36)):
     return amplitude * np.sin(OMEGA * np.asarray(t))[:, None] + np.asarray(offsets)[None, :]
 
 
-def shipped_stroke(x_abs):
-    """Absolute rod ends -> own strokes for the shipped (mirrored) mounting."""
-    x_abs = np.asarray(x_abs, dtype=np.float64)
-    return np.stack([x_abs[..., 0], X0_RAM2 - x_abs[..., 1]], axis=-1)
-
-
 def make_spec(k=K_OBJ, l=L_OBJ):
-    return load_rig_spec(object_stiffness=k, object_free_length=l, ram_parameters=[PRM, PRM])
+    return paper_rig(k, l).spec
 
 
-def make_sim(n_rigs=1, rig_spec=None, k=K_OBJ):
-    return RigSimulator(
-        n_rigs, [PRM, PRM], object_stiffness=k, object_free_length=L_OBJ, timestep=DT, rig_spec=rig_spec
-    )
+def make_sim(n_rigs=1, k=K_OBJ, directions=None):
+    return paper_simulator(n_rigs, k=k, directions=directions)
+
+
+def object_force(model, data, prefix=""):
+    """Sum of the two spring banks' force sensors [N] (the load cell of rig.xml)."""
+    return sum(data.sensor(prefix + f"spring1_{bank}_force").data[0] for bank in ("compression", "tension"))
 
 
 # --------------------------------------------------------------------------- 5
@@ -70,7 +67,7 @@ def test_rig_xml_compiles_alone_and_is_fully_named():
     for kind, n in counts.items():
         for i in range(n):
             assert mujoco.mj_id2name(model, kind, i), f"unnamed {kind.name} {i}"
-    assert model.njnt == 2 and model.ntendon == 2  # object_length (physics) + object (visual)
+    assert model.njnt == 2 and model.ntendon == 2  # spring1_length (physics) + spring1 (visual)
 
 
 def test_rig_xml_rigid_body_values_match_table1():
@@ -93,21 +90,39 @@ def test_home_keyframe_is_sine_start_at_free_length():
     mujoco.mj_resetDataKeyframe(model, data, key)
     mujoco.mj_forward(model, data)
     assert_allclose(data.qpos, shipped_stroke([0.24, 0.36]), atol=1e-12)
-    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "load_cell")
-    assert_allclose(data.sensordata[model.sensor_adr[sid]], 0.0, atol=1e-9)
+    assert_allclose(object_force(model, data), 0.0, atol=1e-9)
     ends = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"ram{k}_end") for k in (1, 2)]
     assert_allclose(data.site_xpos[ends, 0], [0.24, 0.36], atol=1e-12)
 
 
-def test_layout_mounting_read_off_the_model():
-    layout = RigLayout.resolve(build_batched_model(make_spec(), 1), 1)
-    assert_allclose(layout.base_x, [0.0, X0_RAM2], atol=1e-12)
-    assert_allclose(layout.direction, [1.0, -1.0])
-    assert_allclose(layout.ram_mass, [10.0, 10.0])
-    assert_allclose(layout.ram_damping, [350.0, 350.0])
+def test_built_rig_is_rig_xml():
+    """The builder's two-ram rig is rig.xml: same bodies, masses, damping, ranges, mounting, object."""
+    shipped = mujoco.MjModel.from_xml_path(str(paths.rig_xml()))
+    built = make_spec().compile()
+    for field in ("body_mass", "body_inertia", "body_ipos", "dof_damping", "jnt_range", "jnt_axis", "body_pos",
+                  "body_quat", "actuator_gear", "tendon_length0" if hasattr(shipped, "tendon_length0") else "body_mass"):
+        assert_allclose(getattr(built, field), getattr(shipped, field), rtol=0, atol=1e-15, err_msg=field)
+    for model in (shipped, built):
+        data = mujoco.MjData(model)
+        data.qpos[:] = [0.21, 0.25]
+        mujoco.mj_forward(model, data)
+        x1, x2 = 0.21, X0_RAM2 - 0.25
+        assert_allclose(object_force(model, data), K_OBJ * (x2 - x1 - L_OBJ), rtol=1e-12)
+
+
+def test_kinematics_and_effective_mass_read_off_the_model():
+    rig = paper_rig()
+    assert_allclose(rig.kinematics.base_x, [0.0, X0_RAM2], atol=1e-12)
+    assert_allclose(rig.kinematics.direction, [1.0, -1.0])
+    assert_allclose(rig.home, [0.24, 0.36])
     x = np.array([[0.1, 0.5], [0.3, 0.2]])
-    assert_allclose(layout.to_stroke(x), shipped_stroke(x), atol=1e-15)
-    assert_allclose(layout.to_absolute(shipped_stroke(x)), x, atol=1e-15)
+    assert_allclose(rig.kinematics.to_cylinder(x), shipped_stroke(x), atol=1e-15)
+    assert_allclose(rig.kinematics.to_task(shipped_stroke(x)), x, atol=1e-15)
+    model = build_batched_model(rig.spec, 1)
+    data = mujoco.MjData(model)
+    cylinders = HydraulicCylinders(model, rig.cylinders, prefixes=["rig0/"])
+    assert_allclose(cylinders.effective_mass(data), [[10.0, 10.0]], rtol=1e-12)  # Table 1's 10 kg
+    assert_allclose(model.dof_damping, [350.0, 350.0])
 
 
 # --------------------------------------------------------------------------- 6
@@ -117,9 +132,10 @@ def test_batch_of_100_steps_one_second_without_warnings():
     n_rigs = 100
     sim = make_sim(n_rigs)
     assert sim.model.nq == 2 * n_rigs and sim.model.nu == 4 * n_rigs  # 2 cylinders + 2 spring banks
-    sim.reset(np.array([0.24, 0.36]))
+    reset_at(sim, [0.24, 0.36])
     ref = shipped_stroke(sine_abs(np.arange(1000) * DT))
-    force, stroke = sim.step(np.broadcast_to(ref[:, None, :], (1000, n_rigs, 2)))
+    force, stroke, _ = sim.step(np.broadcast_to(ref[:, None, :], (1000, n_rigs, 2)))
+    force = force[..., 0]
     assert_allclose(sim.data.warning.number, 0, atol=0)
     assert np.isfinite(force).all() and np.isfinite(sim.states).all()
     assert sim.data.ncon == 0
@@ -136,9 +152,14 @@ def test_batch_of_100_steps_one_second_without_warnings():
 
 @pytest.mark.parametrize("k,l", [(K_OBJ, L_OBJ), (5300.0, 0.10)])
 def test_load_cell_is_k_times_stretch(k, l):
-    """sensordata[load_cell] = k (x2 - x1 - l) with x1 = y1, x2 = 0.60 - y2."""
+    """The object force (the banks' sensors) = k (x2 - x1 - l) with x1 = y1, x2 = X0 - y2.
+
+    The nodes rest one free length apart (0.24 and 0.24 + l), and each stroke
+    reads 0.24 m there, so ram 2's base is at X0 = 0.48 + l.
+    """
     model = build_batched_model(make_spec(k, l), 2)
     data = mujoco.MjData(model)
+    x0_ram2 = 0.48 + l
 
     def jadr(b, r):
         return model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"rig{b}/ram{r}_stroke")]
@@ -152,10 +173,9 @@ def test_load_cell_is_k_times_stretch(k, l):
         mujoco.mj_forward(model, data)
         for b in range(2):
             x1 = y1 + 0.01 * b
-            x2 = X0_RAM2 - y2
+            x2 = x0_ram2 - y2
             expected = k * (x2 - x1 - l)
-            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"rig{b}/load_cell")
-            reading = data.sensordata[model.sensor_adr[sid]]
+            reading = object_force(model, data, f"rig{b}/")
             assert_allclose(reading, expected, rtol=1e-12, atol=1e-9)
             ends = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"rig{b}/ram{r}_end") for r in (1, 2)]
             assert_allclose(data.site_xpos[ends, 0], [x1, x2], atol=1e-12)
@@ -173,27 +193,27 @@ def test_load_cell_is_k_times_stretch(k, l):
 def _run_sine(sim, to_stroke, seconds=4.0):
     n = int(round(seconds / DT))
     x_ref = sine_abs(np.arange(n) * DT)
-    sim.reset(x_ref[0])
-    force, stroke = sim.step(to_stroke(x_ref)[:, None, :])
-    return force[:, 0], stroke[:, 0]
+    reset_at(sim, x_ref[0])
+    force, stroke, _ = sim.step(to_stroke(x_ref)[:, None, :])
+    return force[:, 0, 0], stroke[:, 0]
 
 
 def test_same_direction_mounting_cancels_the_force():
     """Rams mounted alike see identical servo loops, so the object force vanishes.
 
-    Modified rig: ram 2's base at x = l = 0.12 m, extending +x like ram 1, so
-    x2 = 0.12 + y2 and the sine references need y2 = x2_ref - 0.12 = y1_ref
-    (inside the stroke: [0.04, 0.44] m). Both rams then run the same loop on
-    the same stroke reference and F = k (y2 - y1) stays ~0. The shipped,
-    mirrored mounting (ram 2 retracting while ram 1 extends) gives the paper's
-    ~25 N compressive peak.
+    Modified rig: ram 2 extends +x like ram 1, its base where its stroke reads
+    0.24 m at node 2 (x = 0.36): x = l = 0.12 m, so x2 = 0.12 + y2 and the sine
+    references need y2 = x2_ref - 0.12 = y1_ref (inside the stroke: [0.04, 0.44] m).
+    Both rams then run the same loop on the same stroke reference and
+    F = k (y2 - y1) stays ~0. The shipped, mirrored mounting (ram 2 retracting
+    while ram 1 extends) gives the paper's ~25 N compressive peak.
     """
-    spec = make_spec()
-    spec.body("ram2_mount").pos = [L_OBJ, 0.0, 0.0]
-    spec.joint("ram2_stroke").axis = [1.0, 0.0, 0.0]
-    same = make_sim(rig_spec=spec)
-    assert_allclose(same.layout.direction, [1.0, 1.0])
-    assert_allclose(same.layout.base_x, [0.0, L_OBJ], atol=1e-12)
+    same = make_sim(directions=[1, 1])
+    assert_allclose(same.rig.kinematics.direction, [1.0, 1.0])
+    assert_allclose(same.rig.kinematics.base_x, [0.0, L_OBJ], atol=1e-12)
+    data = mujoco.MjData(same.model)
+    mujoco.mj_kinematics(same.model, data)
+    assert_allclose(data.site("rig0/ram2_end").xpos[0], L_OBJ, atol=1e-12)  # the model agrees
 
     def same_stroke(x):
         return np.stack([x[:, 0], x[:, 1] - L_OBJ], axis=-1)
@@ -221,13 +241,13 @@ def test_batched_rigs_equal_separate_runs():
     refs = np.stack([shipped_stroke(sine_abs(t, a)) for a in amplitudes], axis=1)  # (n, 3, 2)
 
     batched = make_sim(3)
-    batched.reset(starts)
-    f_b, s_b = batched.step(refs)
+    reset_at(batched, starts)
+    f_b, s_b, _ = batched.step(refs)
 
     for b in range(3):
         single = make_sim(1)
-        single.reset(starts[b])
-        f_s, s_s = single.step(refs[:, b : b + 1])
+        reset_at(single, starts[b])
+        f_s, s_s, _ = single.step(refs[:, b : b + 1])
         assert_allclose(f_b[:, b], f_s[:, 0], rtol=0, atol=1e-12)
         assert_allclose(s_b[:, b], s_s[:, 0], rtol=0, atol=1e-12)
         assert_allclose(batched.states[b], single.states[0], rtol=1e-12, atol=0)
@@ -238,14 +258,15 @@ def test_batched_rigs_equal_separate_runs():
 def test_simulator_loop_equals_python_reference_loop():
     """The compiled loop does what its docstring says, index for index.
 
-    Python re-implementation of one step, by names: y, v from each ram joint;
-    RK4 of the fluid/spool with u = Kp (y_ref - y) clipped to +/- max_command;
-    end-of-step force into the
-    ram's motor; mujoco.mj_step; load cell read after the step.
+    Python re-implementation of one step, by names and with ``mujoco.mj_step``:
+    y, v from each ram joint; RK4 of the fluid/spool with u = Kp (y_ref - y)
+    clipped to +/- max_command; end-of-step force into the ram's cylinder
+    actuator; mujoco.mj_step; the object force (the banks' forces) after the
+    step. The kernel's mj_step1/mj_step2 split must give the same numbers.
     """
     sim = make_sim(2)
     starts = np.array([[0.24, 0.36], [0.22, 0.38]])
-    sim.reset(starts)
+    reset_at(sim, starts)
     model = sim.model
     data = mujoco.MjData(model)
     data.qpos[:] = sim.data.qpos
@@ -255,28 +276,25 @@ def test_simulator_loop_equals_python_reference_loop():
     params = PRM.packed()
     n = 300
     refs = np.stack([shipped_stroke(sine_abs(np.arange(n) * DT, a)) for a in (0.2, 0.1)], axis=1)
-    f_sim, s_sim = sim.step(refs)
-
-    def name2id(kind, name):
-        return mujoco.mj_name2id(model, kind, name)
+    f_sim, s_sim, springs = sim.step(refs)
 
     f_ref = np.empty((n, 2))
     for k in range(n):
         for b in range(2):
             for r in range(2):
-                jid = name2id(mujoco.mjtObj.mjOBJ_JOINT, f"rig{b}/ram{r + 1}_stroke")
-                y = data.qpos[model.jnt_qposadr[jid]]
-                v = data.qvel[model.jnt_dofadr[jid]]
+                joint = model.joint(f"rig{b}/ram{r + 1}_stroke")
+                y = data.qpos[joint.qposadr[0]]
+                v = data.qvel[joint.dofadr[0]]
                 assert y == s_sim[k, b, r]
                 u = np.clip(PRM.proportional_gain * (refs[k, b, r] - y), -PRM.max_command, PRM.max_command)
                 servo.rk4_ram_step(states[b, r], y, v, u, params, DT)
-                aid = name2id(mujoco.mjtObj.mjOBJ_ACTUATOR, f"rig{b}/ram{r + 1}_cylinder")
-                data.ctrl[aid] = PRM.piston_area * states[b, r, 0] - PRM.annulus_area * states[b, r, 1]
+                data.actuator(f"rig{b}/ram{r + 1}_cylinder").ctrl = PRM.piston_area * states[b, r, 0] - PRM.annulus_area * states[b, r, 1]
         mujoco.mj_step(model, data)
         for b in range(2):
-            sid = name2id(mujoco.mjtObj.mjOBJ_SENSOR, f"rig{b}/load_cell")
-            f_ref[k, b] = data.sensordata[model.sensor_adr[sid]]
-    assert_allclose(f_sim, f_ref, rtol=0, atol=0)
+            f_ref[k, b] = object_force(model, data, f"rig{b}/")
+    assert_allclose(f_sim[..., 0], f_ref, rtol=0, atol=0)
+    assert_allclose(f_sim[..., 1], f_ref, rtol=0, atol=0)  # both rams' cells read the object force
+    assert_allclose(springs[..., 0], f_ref, rtol=0, atol=0)
     assert_allclose(sim.data.qpos, data.qpos, rtol=0, atol=0)
     assert_allclose(sim.states, states, rtol=0, atol=0)
 
@@ -321,7 +339,7 @@ def test_non_finite_state_names_time_and_rig():
     sim = make_sim(n_rigs=3)
     sim.params[2, :, servo.WV] *= 50.0
     x_ref = sine_abs(np.arange(2000) * DT)
-    sim.reset(x_ref[0])
+    reset_at(sim, x_ref[0])
     stroke_ref = np.broadcast_to(shipped_stroke(x_ref)[:, None, :], (2000, 3, 2))
     with pytest.raises(SimulationDiverged, match=r"t=\d+\.\d+ s.*rig 2|rig 2.*t=") as err:
         for k in range(0, 2000, 10):

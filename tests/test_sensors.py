@@ -35,7 +35,7 @@ def test_twin_learns_on_the_filtered_load_cell():
     t = np.arange(raw.size + 1) * dt
     # Sample k is held over [t_k, t_k+1); the reading after step k is the filter output at t_k+1.
     _, expected, _ = signal.lsim(([a * a], [1.0, 2 * a, a * a]), np.append(raw, raw[-1]), t, interp=False)
-    measured = tr["force"][:, 0]
+    measured = tr["force"][:, 0, 0]
     assert_allclose(measured, expected[1:], rtol=0, atol=1e-7 * np.abs(raw).max())
     # ... and that is not the raw force: the filter lags it by newtons.
     assert np.abs(measured - raw).max() > 5.0
@@ -61,7 +61,7 @@ def test_encoder_bias_offsets_the_true_position_and_the_force(ram, bias):
     biases = [0.0, 0.0]
     biases[ram] = bias
     episode, tr = _constant_reference_run(f"imperfections.encoder_bias=[{biases[0]},{biases[1]}]")
-    force = tr["force"][-1, 0]
+    force = tr["force"][-1, 0]  # both rams' cells
     assert_allclose(force, K_SIM * bias, rtol=2e-3)
     # What the ram's computer believes: no tracking error (it reads the reference) ...
     assert_allclose(episode.instant.trajectory_error[0, ram], 0.0, atol=1e-6)
@@ -84,7 +84,7 @@ def test_encoder_drift_grows_with_time():
 
     drift = 1e-3
     _, tr = _constant_reference_run(f"imperfections.encoder_drift=[0.0,{drift}]", seconds=3.0)
-    t, force = tr["t"], tr["force"][:, 0]
+    t, force = tr["t"], tr["force"][:, 0, 0]
     p = RamParameters()
     c = p.discharge_coefficient * p.orifice_area_gradient * np.sqrt(2.0 / p.fluid_density)
     k_v = p.spool_gain * p.proportional_gain * c * np.sqrt(p.annulus_area * p.supply_pressure / (p.piston_area**3 + p.annulus_area**3))

@@ -8,12 +8,7 @@ import torch
 from numpy.testing import assert_allclose
 
 from hydromj.agents.comm import CommChannel
-from hydromj.agents.reward import (
-    REWARD_SHAPES,
-    penalty_from_actuator_errors,
-    penalty_from_trajectory_errors,
-    reward,
-)
+from hydromj.agents.reward import REWARD_SHAPES, reward
 from hydromj.agents.srv import SRVSettings, SRVTeam
 
 
@@ -109,18 +104,6 @@ def test_sigma_vanishes_as_estimate_reaches_one():
     assert sigmas[-1] < 1e-9
 
 
-def test_penalty_eqs_14_15_equal_16_17():
-    rng = np.random.default_rng(3)
-    e1, e2, dx1, dx2 = rng.normal(0, 20, size=(4, 1000))
-    p1, p2 = penalty_from_trajectory_errors(e1, e2, dx1, dx2, gamma=0.025, cap=0.5)
-    ehat1, ehat2 = e1 + dx1, e2 + dx2
-    q1 = penalty_from_actuator_errors(ehat1, ehat2, dx1, 0, gamma=0.025, cap=0.5)
-    q2 = penalty_from_actuator_errors(ehat2, ehat1, dx2, 1, gamma=0.025, cap=0.5)
-    assert_allclose(q1, p1, atol=1e-12)
-    assert_allclose(q2, p2, atol=1e-12)
-    assert (p1 == 0.5).any() and (p1 < 0.5).any(), "example should hit the cap and stay below it"
-
-
 @pytest.mark.parametrize("shape", sorted(REWARD_SHAPES))
 def test_reward_shape_monotone_bounded_zero_at_fmax(shape):
     f = np.linspace(0.0, 150.0, 3001)
@@ -143,7 +126,7 @@ def test_comm_period_and_drops():
     for k in range(7):
         ch.exchange(k, np.array([[k, -k], [10 + k, 20 + k]], dtype=float))
         sent_at = 3 * (k // 3)
-        assert_allclose(ch.received, [[-sent_at, sent_at], [20 + sent_at, 10 + sent_at]])
+        assert_allclose(ch.from_others()[..., 0], [[-sent_at, sent_at], [20 + sent_at, 10 + sent_at]])
     lossy = CommChannel(200, period_instants=1, drop_prob=0.3, seed=1, gamma=0.025, cap=0.5)
     for k in range(50):
         lossy.exchange(k, np.zeros((200, 2)))

@@ -49,30 +49,54 @@ def reward(force: np.ndarray, *, shape: str, max_force: float) -> np.ndarray:
     return np.clip(REWARD_SHAPES[shape](x), 0.0, 1.0)
 
 
-def penalty_from_trajectory_errors(
-    e1: np.ndarray, e2: np.ndarray, dx1: np.ndarray, dx2: np.ndarray, *, gamma: float, cap: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Penalties (p_1, p_2) of Eqs. 14-15 (errors and corrections in mm).
+def penalty_from_trajectory_errors(errors: np.ndarray, corrections: np.ndarray, *, gamma: float, cap: float) -> np.ndarray:
+    """Penalties p_i of N rams from every ram's trajectory error and correction (mm): the definition.
 
-    e_i = x_i^d - x_i are position trajectory errors, dx_i the corrections.
-    """
-    total = dx1 + dx2
-    p1 = np.minimum(gamma * np.abs((e1 - e2) - total), cap)
-    p2 = np.minimum(gamma * np.abs((e2 - e1) - total), cap)
-    return p1, p2
-
-
-def penalty_from_actuator_errors(
-    own_error: np.ndarray, other_error: np.ndarray, own_correction: np.ndarray, ram: int, *, gamma: float, cap: float
-) -> np.ndarray:
-    """One ram's penalty of Eqs. 16-17 from what it knows locally (mm).
+    ``p_i = min(gamma |sum_j (e_i - e_j) - sum_j dx_j|, cap)`` with
+    e_j = x_j^d - x_j and dx_j along world x. For two rams these are Eqs. 14-15:
+    p_1 = gamma |(e_1 - e_2) - (dx_1 + dx_2)|, p_2 = gamma |(e_2 - e_1) - (dx_1 + dx_2)|.
+    Every p_i is zero exactly at the minimum-norm correction that removes all
+    internal force, dx_i* = e^_i - mean_j e^_j with e^ = e + dx (all e equal,
+    sum of dx zero).
 
     Args:
-      own_error: this ram's actuator position error e^_i = x_i^d + dx_i - x_i.
-      other_error: the last received e^_j of the other ram.
-      own_correction: dx_i.
-      ram: 0 for actuator 1 (Eq. 16), 1 for actuator 2 (Eq. 17).
+      errors, corrections: ``(..., N)`` [mm].
     """
-    e_hat_1, e_hat_2 = (own_error, other_error) if ram == 0 else (other_error, own_error)
-    sign = -1.0 if ram == 0 else 1.0
-    return np.minimum(gamma * np.abs(sign * (e_hat_2 - e_hat_1) - 2.0 * own_correction), cap)
+    e = np.asarray(errors, dtype=np.float64)
+    dx = np.asarray(corrections, dtype=np.float64)
+    spread = (e[..., :, None] - e[..., None, :]).sum(axis=-1)
+    return np.minimum(gamma * np.abs(spread - dx.sum(axis=-1, keepdims=True)), cap)
+
+
+def penalty_n(
+    actuator_errors: np.ndarray, received: np.ndarray, has_message: np.ndarray, corrections: np.ndarray, *,
+    gamma: float, cap: float,
+) -> np.ndarray:
+    """Each ram's penalty from what it knows locally (mm): Eqs. 16-17 for N rams.
+
+    With e^_j = e_j + dx_j, ``sum_j (e_i - e_j) - sum_j dx_j = sum_j (e^_i - e^_j) - N dx_i``,
+    so ram i needs only its own e^_i and dx_i and the messages e^_j it holds.
+    For two rams: p_1 = gamma |-(e^_2 - e^_1) - 2 dx_1| (Eq. 16) and
+    p_2 = gamma |(e^_2 - e^_1) - 2 dx_2| (Eq. 17). The sums run over the rams
+    it has heard from (and itself); a ram that has heard from nobody takes no
+    penalty.
+
+    Args:
+      actuator_errors: ``(B, N)`` each ram's own e^_i.
+      received: ``(B, N, N)`` ``[b, i, j]`` ram i's last copy of e^_j.
+      has_message: ``(B, N, N)`` whether ram i holds a message from ram j.
+      corrections: ``(B, N)`` each ram's own dx_i.
+    """
+    n = actuator_errors.shape[-1]
+    own = np.eye(n, dtype=bool)
+    diff = np.where(own, 0.0, actuator_errors[:, :, None] - received)  # [b, i, j] = e^_i - e^_j
+    spread = np.where(has_message, diff, 0.0).sum(axis=2)
+    count = 1 + has_message.sum(axis=2)
+    penalty = np.minimum(gamma * np.abs(spread - count * corrections), cap)
+    return np.where(has_message.any(axis=2), penalty, 0.0)
+
+
+def ideal_corrections(actuator_errors: np.ndarray) -> np.ndarray:
+    """dx* = e^ - mean(e^) (``(..., N)``): the minimum-norm correction that removes all internal force."""
+    e = np.asarray(actuator_errors, dtype=np.float64)
+    return e - e.mean(axis=-1, keepdims=True)

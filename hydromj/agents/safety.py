@@ -1,14 +1,15 @@
 """Safety rules against runaway learning (``learn.safety``).
 
 A runaway: one ram's correction drifts the wrong way until |F| >= F_max, where
-r = 0 and no gradient is left (MODELLING.md). Rules, each local to one ram
+r = 0 and no gradient is left (docs/modelling.md). Rules, each local to one ram
 (it sees only its own force reading):
 
 * ``none``: the faithful algorithm; runaways happen and are counted.
 * ``reinit``: the paper's practical rule (Sec. 5.2.2): re-initialise the ram's
   networks with fresh random weights when |F| > F_max.
 * ``rollback``: every ``save_window_s`` of learning, keep the weights as "good"
-  if |F| stayed below the P-only peak of this trial's baseline over that window;
+  if |F| stayed below the P-only peak of this ram's load cell in this trial's
+  baseline over that window;
   restore the last good weights when |F| reaches ``trigger_fraction`` * F_max.
   The initial weights are the first good ones.
 """
@@ -29,8 +30,9 @@ class SafetyRule:
       kind: one of :data:`SAFETY_RULES`.
       team: the learners it guards.
       max_force: F_max [N].
-      save_threshold: ``(B,)`` |F| [N] a window must stay below to be kept
-        (rollback; the P-only peak of each trial's baseline).
+      save_threshold: ``(B, N)`` (or ``(B,)``: the same for every ram) |F| [N]
+        a window must stay below to be kept (rollback; the P-only peak of each
+        ram's load cell in its trial's baseline).
       window_instants: learning instants per save window (rollback).
       trigger_fraction: restore at this fraction of F_max (rollback).
     """
@@ -50,7 +52,8 @@ class SafetyRule:
         self.kind = kind
         self.team = team
         self.max_force = max_force
-        self.save_threshold = np.asarray(save_threshold, dtype=np.float64)[:, None]
+        threshold = np.asarray(save_threshold, dtype=np.float64)
+        self.save_threshold = threshold[:, None] if threshold.ndim == 1 else threshold
         self.window_instants = window_instants
         self.trigger_force = trigger_fraction * max_force
         shape = (team.n_trials, team.n_rams)

@@ -1,4 +1,4 @@
-"""The rig as an RL environment: one control period per step, one rig, N rams.
+"""The rig as an RL environment: one control period per step, one rig, N rams (agents).
 
 Shared by the Gymnasium, PettingZoo and dm_env front ends (one physics path,
 one reward): :class:`hydromj.runner.Episode` runs the physics and metrics,
@@ -52,15 +52,15 @@ class RigCore:
 
     @property
     def observation_size(self) -> int:
-        """Per-ram observation length: F(t), F(t - dt) [N], and the last message [mm] with comm."""
-        return 3 if self.comm else 2
+        """Per-ram observation length: F(t), F(t - dt) [N], and with comm the last message from each other ram [mm]."""
+        return 2 + (self.n_rams - 1 if self.comm else 0)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Run the baseline; return per-ram observations ``(N, obs)`` and info."""
         if seed is not None:
             self.seed = int(seed)
         cfg = self.cfg if self.seed == int(self.cfg.seed) else OmegaConf.merge(self.cfg, {"seed": self.seed})
-        self.coordination = Coordination(cfg, 1)  # message losses draw from (seed, 0)
+        self.coordination = Coordination(cfg, 1, self.n_rams)  # message losses draw from (seed, 0)
         self.episode.reset()
         self.correction = np.zeros((1, self.n_rams))
         while not self.episode.phase.corrections:
@@ -91,21 +91,21 @@ class RigCore:
     def observations(self) -> np.ndarray:
         """``(N, obs)``: what each ram measures now."""
         now = self.episode.instant
-        columns = [now.force[0], now.previous_force[0]]
+        columns = [now.force[0][:, None], now.previous_force[0][:, None]]
         if self.comm:
             columns.append(self.coordination.last_message_mm()[0])
-        return np.stack(columns, axis=1)
+        return np.concatenate(columns, axis=1)
 
     def info(self, reinforcement: np.ndarray) -> dict[str, Any]:
         """Reward terms and state of the protocol."""
         return {
             "phase": self.episode.phase.name,
             "time_s": self.episode.period * self.episode.n_sub * self.episode.dt,
-            "force_N": float(self.episode.instant.force[0, 0]),
+            "force_N": self.episode.instant.force[0].copy(),
             "force_reward": self.last_terms["force_reward"][0].copy(),
             "penalty": self.last_terms["penalty"][0].copy(),
             "reinforcement": reinforcement[0].copy(),
-            "baseline_peak_force_N": float(self.episode.baseline_peak_force()[0]),
+            "baseline_peak_force_N": self.episode.baseline_peak_force()[0].copy(),
         }
 
     def metrics(self) -> dict[str, Any]:

@@ -58,19 +58,19 @@ class RigPhysics(control.Physics):
         return self.core.observations()[:, :2]
 
     def last_messages(self) -> np.ndarray:
-        """``(N,)``: each ram's last received message [mm] (communication only)."""
-        return self.core.observations()[:, 2]
+        """``(N, N - 1)``: each ram's last received messages [mm] (communication only)."""
+        return self.core.observations()[:, 2:]
 
-    def load_cell_force(self) -> float:
-        """The load cell as measured [N], tension positive."""
-        return float(self.core.episode.instant.force[0, 0])
+    def load_cell_force(self) -> np.ndarray:
+        """``(N,)`` each ram's load cell as measured [N] (two rams: the object force, tension positive)."""
+        return self.core.episode.instant.force[0].copy()
 
 
 class CoordinationTask(control.Task):
     """Reduce the object force; observations are each ram's own readings.
 
     Observation dict: ``force_history`` ``(N, 2)`` [N]; with communication also
-    ``last_message`` ``(N,)`` [mm]. Action: ``correction`` ``(N,)`` [m] (nominal
+    ``last_message`` ``(N, N - 1)`` [mm]. Action: ``correction`` ``(N,)`` [m] (nominal
     bound +/- 0.05 m). Reward: mean over rams of r(|F|) minus each penalty.
     """
 
@@ -90,7 +90,7 @@ class CoordinationTask(control.Task):
     def observation_spec(self, physics: RigPhysics) -> collections.OrderedDict:
         spec = collections.OrderedDict(force_history=specs.Array((self.n_rams, 2), np.float64, name="force_history"))
         if self.comm:
-            spec["last_message"] = specs.Array((self.n_rams,), np.float64, name="last_message")
+            spec["last_message"] = specs.Array((self.n_rams, self.n_rams - 1), np.float64, name="last_message")
         return spec
 
     def get_observation(self, physics: RigPhysics) -> collections.OrderedDict:

@@ -13,24 +13,26 @@ from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
 
 
 class DualRamEnv(RenderMixin, gym.Env):
-    """Two hydraulic rams holding a spring-like object, controlled centrally.
+    """Hydraulic rams holding a spring-like object, controlled centrally.
 
-    Registered as ``hydromj/DualRam-v0``. One step = one control period
-    (1 / ``learn.rate_hz``). ``reset`` first runs the P-only baseline; the
-    episode then lasts the learning and exploit phases and ends by truncation.
+    Registered as ``hydromj/DualRam-v0``: the paper's two rams by default, N
+    rams with ``overrides=["rig=chain", "rig.n_rams=N"]``. One step = one
+    control period (1 / ``learn.rate_hz``). ``reset`` first runs the P-only
+    baseline; the episode then lasts the learning and exploit phases and ends
+    by truncation.
 
     ## Action space
     | index | action | min | max | unit |
     |---|---|---|---|---|
-    | 0 | correction dx_1 of ram 1's reference | -0.05 | 0.05 | m |
-    | 1 | correction dx_2 of ram 2's reference | -0.05 | 0.05 | m |
+    | i | correction dx_{i+1} of ram i+1's reference, along world x | -0.05 | 0.05 | m |
 
     ## Observation space
     | index | observation | unit |
     |---|---|---|
-    | 0, 1 | ram 1's load-cell reading F(t), F(t - dt) (tension > 0) | N |
-    | 2, 3 | ram 2's readings F(t), F(t - dt) | N |
-    | 4, 5 | (``comm=true`` only) each ram's last received message (the other's actuator error) | mm |
+    | 2i, 2i+1 | ram i+1's own load-cell reading F(t), F(t - dt) (force on it along its extension) | N |
+    | 2N + ... | (``comm=true`` only) each ram's last received messages, ram 1's first (N - 1 per ram: the others' actuator errors) | mm |
+
+    For two rams: [F1, F1', F2, F2'] and with communication [..., msg to ram 1, msg to ram 2].
 
     ## Reward
     The mean over the rams of r(|F|) (Fig. 4) minus each ram's communication
@@ -61,9 +63,9 @@ class DualRamEnv(RenderMixin, gym.Env):
 
     @staticmethod
     def _flatten(obs: np.ndarray) -> np.ndarray:
-        # (N, obs) -> [F1, F1', F2, F2', msg1, msg2]: force history of each ram, then messages.
+        # (N, obs) -> [F1, F1', F2, F2', ..., messages of ram 1, of ram 2, ...].
         history = obs[:, :2].reshape(-1)
-        return np.concatenate([history, obs[:, 2]]) if obs.shape[1] > 2 else history
+        return np.concatenate([history, obs[:, 2:].reshape(-1)]) if obs.shape[1] > 2 else history
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)

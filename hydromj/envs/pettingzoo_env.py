@@ -13,9 +13,10 @@ from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
 
 
 class DualRamParallelEnv(RenderMixin, ParallelEnv):
-    """Two hydraulic rams holding a spring-like object; each ram is an agent.
+    """Hydraulic rams holding a spring-like object; each ram is an agent.
 
-    Agents ``ram1``, ``ram2``. One step = one control period (1 / ``learn.rate_hz``).
+    Agents ``ram1``, ``ram2`` (``ram1`` .. ``ramN`` with ``rig=chain rig.n_rams=N``).
+    One step = one control period (1 / ``learn.rate_hz``).
     ``reset`` first runs the P-only baseline (``task.baseline_s``); the episode
     then lasts the protocol's learning and exploit phases (``info["phase"]``
     says which; it is the agent's business whether to learn), and ends by
@@ -31,9 +32,9 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
     ## Observation space (per agent)
     | index | observation | unit |
     |---|---|---|
-    | 0 | F(t): the ram's load-cell reading now (tension > 0) | N |
+    | 0 | F(t): the ram's own load-cell reading now (force on it along its extension; two rams: the object force, tension > 0) | N |
     | 1 | F(t - dt): its reading one control period earlier | N |
-    | 2 | (``comm=true`` only) last message received: the other ram's actuator position error | mm |
+    | 2 .. N | (``comm=true`` only) last messages received: the other rams' actuator position errors, in ram order | mm |
 
     ## Rewards
     Each agent gets r(|F|) (Fig. 4, ``reward.shape``) minus its communication
@@ -54,7 +55,7 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
     def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None) -> None:
         self.cfg = compose_env_config(overrides)
         self.core = RigCore(self.cfg)
-        self.possible_agents = [f"ram{i + 1}" for i in range(self.core.n_rams)]
+        self.possible_agents = list(self.core.episode.rig.agent_names)
         self.agents: list[str] = []
         n_obs = self.core.observation_size
         self._observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)

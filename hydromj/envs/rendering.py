@@ -16,7 +16,7 @@ def render_frame(renderer: Any, core: Any, width: int = 640, height: int = 480) 
         renderer = RigRenderer(sim.model, sim.data, width=width, height=height)
     force = float(core.episode.instant.force[0, 0])
     time_s = core.episode.period * core.episode.n_sub * core.episode.dt
-    return renderer, renderer.frame(force_N=force, time_s=time_s)
+    return renderer, renderer.frame(force_N=force, time_s=time_s, spring_forces_N=renderer.spring_forces())
 
 
 class RenderMixin:

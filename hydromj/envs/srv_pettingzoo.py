@@ -25,7 +25,7 @@ def run_srv(env: DualRamParallelEnv, seed: int | None = None) -> dict[str, Any]:
     agents = env.possible_agents
     learner = SRVAgent(env.cfg, 1, len(agents))
     observations, infos = env.reset(seed=seed)
-    learner.start(np.array([infos[agents[0]]["baseline_peak_force_N"]]))
+    learner.start(np.array([[infos[a]["baseline_peak_force_N"] for a in agents]]))
     rewards = {a: 0.0 for a in agents}  # nothing to learn from at the first instant
     while env.agents:
         force = np.array([[observations[a][0] for a in agents]])

@@ -1,0 +1,437 @@
+"""Hydraulic cylinders as a component of any MuJoCo model.
+
+A cylinder binds to one named MuJoCo actuator, of any transmission MuJoCo
+offers (a slide or hinge joint, a tendon such as a spatial tendon between the
+barrel and rod attach points, a slider-crank). Each physics step:
+
+1. MuJoCo's position/velocity stage (``mj_step1``) gives the actuator's length
+   and velocity; the cylinder's stroke is ``y = actuator_length - stroke_offset``
+   (0 = fully retracted) and its velocity ``v = actuator_velocity``;
+2. the valve, chambers and P loop (``hydromj.hydraulics.servo``) advance by RK4
+   over the step with y, v held;
+3. the end-of-step force ``A1 P1 - A2 P2`` goes into the actuator's control,
+   which must be a plain force input (unit gain, no bias, no dynamics, no
+   control limits): MuJoCo applies it through the transmission's moment arm;
+4. MuJoCo's acceleration stage and integration (``mj_step2``).
+
+``mj_step1`` + ``mj_step2`` is MuJoCo's own split of ``mj_step`` for
+controllers that need the current state, bit-identical to ``mj_step`` with the
+Euler and implicit integrators. The whole loop runs in one compiled function
+(:func:`run_steps`) with no Python per step or per cylinder.
+
+Example, on a model the user wrote (see ``examples/attach_cylinders.py``)::
+
+    spec = mujoco.MjSpec.from_file("my_machine.xml")
+    make_force_actuators(spec, ["boom_cylinder"])     # unit gain, no bias or limits
+    model = spec.compile()
+    cylinders = HydraulicCylinders(model, [Cylinder("boom_cylinder", CylinderParameters(stroke=0.4),
+                                                    stroke_offset=0.62)])
+    data = mujoco.MjData(model)
+    cylinders.reset(data)                             # static balance, gravity included
+    for _ in range(1000):
+        cylinders.step(data, references=[0.2])        # P loop on the stroke [m], one step
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Mapping, Sequence
+
+import mujoco
+import numba
+import numpy as np
+
+from hydromj import mujoco_c
+from hydromj.hydraulics import servo
+from hydromj.hydraulics.parameters import RamParameters, pack
+from hydromj.sensors import encoder_reading
+
+_mj_step1 = mujoco_c.mj_step1
+_mj_step2 = mujoco_c.mj_step2
+
+DIVERGED_FORCE_N = 1e9
+"""A cylinder force beyond this [N] means the integration has blown up (MuJoCo
+itself silently resets the data on controls beyond 1e10)."""
+
+
+class SimulationDiverged(RuntimeError):
+    """A state became non-finite (or blew up past any physical value).
+
+    Attributes:
+      step: index of the physics step (within the call) where it happened, if known.
+      rig: index of the rig, if known.
+    """
+
+    def __init__(self, message: str, *, step: int | None = None, rig: int | None = None) -> None:
+        super().__init__(message)
+        self.step = step
+        self.rig = rig
+
+
+@dataclasses.dataclass(frozen=True)
+class Cylinder:
+    """One hydraulic cylinder bound to a MuJoCo actuator.
+
+    Attributes:
+      actuator: name of the actuator it drives (a plain force input).
+      parameters: valve, chamber, oil and P-loop parameters.
+      stroke_offset: actuator length [m] at full retraction: the cylinder's
+        stroke is ``y = actuator_length - stroke_offset``, in [0, stroke].
+        0 for a slide joint whose range is [0, L]; for a cylinder on a spatial
+        tendon between its pins, the pin distance when fully retracted.
+    """
+
+    actuator: str
+    parameters: RamParameters
+    stroke_offset: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class ForceProbe:
+    """A force read from the model as a weighted sum of actuator forces [N].
+
+    MuJoCo's ``tendonactuatorfrc`` sensor sums over every actuator of the model,
+    which costs O(B^2) in a batch of B rigs; a probe names its few terms, so it
+    costs O(1). Load cells and the forces in an object's springs are probes.
+
+    Attributes:
+      name: what it measures.
+      terms: ``(actuator name, coefficient)`` pairs.
+    """
+
+    name: str
+    terms: tuple[tuple[str, float], ...]
+
+
+def make_force_actuators(spec: mujoco.MjSpec, names: Sequence[str]) -> None:
+    """Turn the named actuators of ``spec`` into plain force inputs, in place.
+
+    Gain 1, no bias, no activation dynamics, no control or force limits: the
+    control is then the force along the transmission [N] (or torque [N m] for
+    a hinge), which is what a hydraulic cylinder produces. The transmission
+    (joint, tendon, slider-crank, ...) and its gear are left as they are.
+
+    Raises:
+      ValueError: an actuator is not in the spec (the message lists them).
+    """
+    for name in names:
+        act = spec.actuator(name)
+        if act is None:
+            allowed = ", ".join(a.name for a in spec.actuators)
+            raise ValueError(f"actuator {name!r}: not in the model; actuators: {allowed}")
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.gainprm = np.r_[1.0, np.zeros(len(act.gainprm) - 1)]
+        act.biastype = mujoco.mjtBias.mjBIAS_NONE
+        act.biasprm = np.zeros(len(act.biasprm))
+        act.dyntype = mujoco.mjtDyn.mjDYN_NONE
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def check_force_actuator(model: mujoco.MjModel, actuator_id: int) -> None:
+    """Raise ``ValueError`` unless the actuator passes its control through as force."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator_id)
+    plain = (
+        model.actuator_gaintype[actuator_id] == mujoco.mjtGain.mjGAIN_FIXED
+        and model.actuator_gainprm[actuator_id, 0] == 1.0
+        and not model.actuator_gainprm[actuator_id, 1:].any()
+        and model.actuator_biastype[actuator_id] == mujoco.mjtBias.mjBIAS_NONE
+        and model.actuator_dyntype[actuator_id] == mujoco.mjtDyn.mjDYN_NONE
+        and not model.actuator_ctrllimited[actuator_id]
+        and not model.actuator_forcelimited[actuator_id]
+    )
+    if not plain:
+        raise ValueError(
+            f"actuator {name!r}: a cylinder needs a plain force input (gain 1, no bias, no dynamics, no limits); "
+            f"call hydromj.make_force_actuators(spec, [{name!r}]) before compiling"
+        )
+
+
+def resolve_probes(model: mujoco.MjModel, probes: Sequence[ForceProbe], prefixes: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Actuator ids ``(B, M, T)`` and coefficients ``(B, M, T)`` of ``probes`` in each prefixed copy.
+
+    T is the most terms of any probe; shorter probes are padded with
+    coefficient 0 on actuator 0.
+    """
+    n_terms = max((len(p.terms) for p in probes), default=0)
+    ids = np.zeros((len(prefixes), len(probes), n_terms), dtype=np.int64)
+    coefs = np.zeros((len(prefixes), len(probes), n_terms))
+    for b, prefix in enumerate(prefixes):
+        for m, probe in enumerate(probes):
+            for t, (name, coef) in enumerate(probe.terms):
+                ids[b, m, t] = _actuator_id(model, prefix + name)
+                coefs[b, m, t] = coef
+    return ids, coefs
+
+
+def _actuator_id(model: mujoco.MjModel, name: str) -> int:
+    aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+    if aid < 0:
+        allowed = ", ".join(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu))
+        raise ValueError(f"actuator {name!r}: not in the model; actuators: {allowed}")
+    return aid
+
+
+@numba.njit(nogil=True, cache=False)
+def run_steps(
+    model_ptr: int,
+    data_ptr: int,
+    actuator_length: np.ndarray,
+    actuator_velocity: np.ndarray,
+    actuator_force: np.ndarray,
+    ctrl: np.ndarray,
+    cylinder_id: np.ndarray,
+    stroke_offset: np.ndarray,
+    stroke_references: np.ndarray,
+    encoder_offset: np.ndarray,
+    encoder_resolution: float,
+    states: np.ndarray,
+    params: np.ndarray,
+    dt: float,
+    probe_id: np.ndarray,
+    probe_coef: np.ndarray,
+    out_stroke: np.ndarray,
+    out_probe: np.ndarray,
+) -> tuple:
+    """Advance ``n`` physics steps of every cylinder of every rig, and MuJoCo with them.
+
+    Args:
+      model_ptr, data_ptr: addresses of the MjModel / MjData (``._address``).
+      actuator_length, actuator_velocity, actuator_force, ctrl: MjData's arrays (views).
+      cylinder_id: ``(B, N)`` actuator of each cylinder.
+      stroke_offset: ``(B, N)`` actuator length at y = 0 [m].
+      stroke_references: ``(n, B, N)`` P-loop references on the stroke [m].
+      encoder_offset: ``(B, N)`` error of each position reading [m] (the P loop acts on the reading).
+      encoder_resolution: quantisation of the readings [m] (0: exact).
+      states: ``(B, N, 4)`` valve and chamber states, updated in place.
+      params: ``(B, N, P)`` packed parameter rows.
+      dt: step [s].
+      probe_id, probe_coef: ``(B, M, T)`` force probes (see :class:`ForceProbe`).
+      out_stroke: ``(n, B, N)`` written with y at the start of each step [m].
+      out_probe: ``(n, B, M)`` written with each probe after each step's
+        acceleration stage (the force at the start of the step) [N].
+
+    Returns:
+      ``(-1, -1)``, or ``(step, rig)`` of the first non-finite or absurd
+      cylinder force, before it reaches MuJoCo.
+    """
+    n_steps, n_rigs, n_cyl = stroke_references.shape
+    n_probes, n_terms = probe_id.shape[1], probe_id.shape[2]
+    for k in range(n_steps):
+        _mj_step1(model_ptr, data_ptr)
+        for b in range(n_rigs):
+            for c in range(n_cyl):
+                prm = params[b, c]
+                a = cylinder_id[b, c]
+                y = actuator_length[a] - stroke_offset[b, c]
+                out_stroke[k, b, c] = y
+                measured = encoder_reading(y, encoder_offset[b, c], encoder_resolution)
+                u = servo.servo_command(stroke_references[k, b, c], measured, prm)
+                servo.rk4_ram_step(states[b, c], y, actuator_velocity[a], u, prm, dt)
+                f = servo.piston_force(states[b, c], prm)
+                if not abs(f) < DIVERGED_FORCE_N:  # also true for NaN
+                    return k, b
+                ctrl[a] = f
+        _mj_step2(model_ptr, data_ptr)
+        for b in range(n_rigs):
+            for m in range(n_probes):
+                total = 0.0
+                for t in range(n_terms):
+                    total += probe_coef[b, m, t] * actuator_force[probe_id[b, m, t]]
+                out_probe[k, b, m] = total
+    return -1, -1
+
+
+class HydraulicCylinders:
+    """The cylinders of one model, arranged ``(B, N)``: B copies (rigs) of N cylinders each.
+
+    For a user's own model, B = 1 and the names are used as they are; a batch
+    of rigs built by :func:`hydromj.rig.build_batched_model` passes one name
+    prefix per rig. One physics path for one rig and for many.
+
+    Args:
+      model: the compiled model; every bound actuator must be a plain force
+        input (see :func:`make_force_actuators`).
+      cylinders: the N cylinders of one rig.
+      prefixes: name prefix of each of the B rigs (default one rig, no prefix).
+      probes: forces to sample every step (load cells, spring forces).
+
+    Attributes:
+      states: ``(B, N, 4)`` P1 [Pa], P2 [Pa], spool x_v [m], spool velocity [m/s].
+      params: ``(B, N, P)`` packed parameter rows (``parameters.PACKED_FIELDS``).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        cylinders: Sequence[Cylinder],
+        *,
+        prefixes: Sequence[str] = ("",),
+        probes: Sequence[ForceProbe] = (),
+    ) -> None:
+        if not cylinders:
+            raise ValueError("no cylinders given")
+        self.model = model
+        self.cylinders = tuple(cylinders)
+        self.prefixes = tuple(prefixes)
+        n_rigs, n_cyl = len(self.prefixes), len(self.cylinders)
+        self.actuator_id = np.array(
+            [[_actuator_id(model, p + c.actuator) for c in self.cylinders] for p in self.prefixes], dtype=np.int64
+        )
+        for aid in np.unique(self.actuator_id):
+            check_force_actuator(model, int(aid))
+        self.stroke_offset = np.array([[c.stroke_offset for c in self.cylinders]] * n_rigs, dtype=np.float64)
+        self.params = pack([c.parameters for c in self.cylinders], n_rigs)
+        self.states = np.zeros((n_rigs, n_cyl, servo.N_STATE))
+        self.probes = tuple(probes)
+        self.probe_id, self.probe_coef = resolve_probes(model, self.probes, self.prefixes)
+        self._no_offset = np.zeros((n_rigs, n_cyl))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(B, N)``."""
+        return self.actuator_id.shape
+
+    def strokes(self, data: mujoco.MjData) -> np.ndarray:
+        """``(B, N)`` stroke y [m] of every cylinder at ``data``'s last position stage."""
+        return data.actuator_length[self.actuator_id] - self.stroke_offset
+
+    def reset(self, data: mujoco.MjData) -> np.ndarray:
+        """Close every spool and balance the chambers against each cylinder's static load.
+
+        ``data`` holds the configuration (qpos) to start from; its velocities are
+        zeroed. The load is what the rest of the model exerts along each
+        cylinder's transmission at rest, gravity included: the cylinder forces f
+        solve ``moment^T f = qfrc_inverse - (other actuators' force)`` over the
+        degrees of freedom the rig's cylinders move (MuJoCo's inverse dynamics
+        at zero acceleration), exactly where the system is square, in the least
+        squares sense otherwise. Each chamber pair then holds f with
+        ``P1 + P2 = Ps + Pr``: A1 P1 - A2 P2 = f.
+
+        Returns:
+          ``(B, N)`` the static cylinder forces f [N].
+        """
+        model = self.model
+        data.qvel[:] = 0.0
+        data.ctrl[self.actuator_id] = 0.0
+        mujoco.mj_forward(model, data)
+        moment = np.zeros((model.nu, model.nv))
+        mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+        other = data.qfrc_actuator.copy()  # cylinders are at 0: these are the other actuators
+        data.qacc[:] = 0.0
+        mujoco.mj_inverse(model, data)
+        need = data.qfrc_inverse - other - data.qfrc_applied
+        force = np.empty(self.shape)
+        for b in range(self.shape[0]):
+            rows = moment[self.actuator_id[b]]  # (N, nv)
+            dofs = np.flatnonzero(np.any(rows != 0.0, axis=0))
+            a = rows[:, dofs].T  # (n_dofs, N)
+            if a.shape[0] == a.shape[1]:
+                force[b] = np.linalg.solve(a, need[dofs])
+            else:
+                force[b] = np.linalg.lstsq(a, need[dofs], rcond=None)[0]
+        a1 = self.params[..., servo.A1]
+        a2 = self.params[..., servo.A2]
+        total = self.params[..., servo.PS] + self.params[..., servo.PR]
+        p1 = (a2 * total + force) / (a1 + a2)  # A1 P1 - A2 (total - P1) = f
+        self.states[..., servo.P1] = p1
+        self.states[..., servo.P2] = total - p1
+        self.states[..., servo.XV] = 0.0
+        self.states[..., servo.VV] = 0.0
+        data.ctrl[self.actuator_id] = a1 * p1 - a2 * (total - p1)
+        mujoco.mj_forward(model, data)
+        return force
+
+    def effective_mass(self, data: mujoco.MjData) -> np.ndarray:
+        """``(B, N)`` mass [kg] each cylinder drives through its transmission at ``data``'s configuration.
+
+        1 / (J M^-1 J^T) with J the actuator's moment row (for a slide joint
+        with unit gear, the moving mass; for a cylinder on a linkage, the
+        inertia of everything it moves, reflected to its own axis).
+        """
+        model = self.model
+        mujoco.mj_forward(model, data)
+        moment = np.zeros((model.nu, model.nv))
+        mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+        out = np.empty(self.shape)
+        for idx, aid in np.ndenumerate(self.actuator_id):
+            j = moment[aid].copy()
+            x = np.zeros(model.nv)
+            mujoco.mj_solveM(model, data, x.reshape(1, -1), j.reshape(1, -1))
+            out[idx] = 1.0 / float(j @ x)
+        return out
+
+    def max_stable_timestep(self, data: mujoco.MjData) -> float:
+        """Largest physics step [s] for the explicit coupling, from each cylinder's effective mass."""
+        mass = self.effective_mass(data)
+        limits = [c.parameters.max_stable_timestep(float(m)) for row in mass for c, m in zip(self.cylinders, row)]
+        return min(limits)
+
+    def step(
+        self,
+        data: mujoco.MjData,
+        references: np.ndarray,
+        *,
+        n_steps: int | None = None,
+        encoder_offset: np.ndarray | None = None,
+        encoder_resolution: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Advance physics steps with the P loops following ``references``.
+
+        Args:
+          data: the MjData to advance.
+          references: stroke references [m]: ``(N,)`` or ``(B, N)`` held for
+            ``n_steps`` (default 1), or ``(n, B, N)`` one per step.
+          n_steps: steps to take with a held reference.
+          encoder_offset: ``(B, N)`` error of the position readings [m].
+          encoder_resolution: quantisation of the readings [m].
+
+        Returns:
+          ``(stroke (n, B, N) [m], probes (n, B, M) [N])``, sampled at the start of each step.
+
+        Raises:
+          SimulationDiverged: a cylinder force became non-finite (names the step and rig).
+        """
+        refs = np.asarray(references, dtype=np.float64)
+        if refs.ndim < 3:
+            refs = np.broadcast_to(refs, (n_steps or 1,) + self.shape)
+        elif n_steps is not None and n_steps != refs.shape[0]:
+            raise ValueError(f"n_steps={n_steps} but references hold {refs.shape[0]} steps")
+        refs = np.ascontiguousarray(refs)
+        if refs.shape[1:] != self.shape:
+            raise ValueError(f"references of shape {refs.shape}: need (n, {self.shape[0]}, {self.shape[1]})")
+        n = refs.shape[0]
+        stroke = np.empty((n,) + self.shape)
+        probe = np.empty((n, self.shape[0], len(self.probes)))
+        offset = self._no_offset if encoder_offset is None else np.ascontiguousarray(
+            np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
+        bad_step, bad_rig = run_steps(
+            self.model._address, data._address, data.actuator_length, data.actuator_velocity, data.actuator_force,
+            data.ctrl, self.actuator_id, self.stroke_offset, refs, offset, float(encoder_resolution), self.states,
+            self.params, float(self.model.opt.timestep), self.probe_id, self.probe_coef, stroke, probe,
+        )
+        if bad_step >= 0:
+            raise SimulationDiverged(
+                f"state became non-finite (or |cylinder force| > {DIVERGED_FORCE_N:g} N) at step {bad_step} in rig {bad_rig}",
+                step=int(bad_step), rig=int(bad_rig),
+            )
+        return stroke, probe
+
+    def pressures(self) -> np.ndarray:
+        """``(B, N, 2)`` chamber pressures (P1, P2) [Pa]."""
+        return self.states[..., [servo.P1, servo.P2]].copy()
+
+    def forces(self) -> np.ndarray:
+        """``(B, N)`` cylinder forces A1 P1 - A2 P2 [N] of the current states."""
+        return self.params[..., servo.A1] * self.states[..., servo.P1] - self.params[..., servo.A2] * self.states[..., servo.P2]
+
+
+def cylinders_from_mapping(
+    parameters: Mapping[str, RamParameters], stroke_offsets: Mapping[str, float] | None = None
+) -> list[Cylinder]:
+    """``{actuator: parameters}`` (and optional ``{actuator: offset}``) -> cylinders, in the mapping's order."""
+    offsets = dict(stroke_offsets or {})
+    unknown = set(offsets) - set(parameters)
+    if unknown:
+        raise ValueError(f"stroke_offsets: {sorted(unknown)[0]!r} has no cylinder; cylinders: {', '.join(parameters)}")
+    return [Cylinder(name, prm, float(offsets.get(name, 0.0))) for name, prm in parameters.items()]
