@@ -41,6 +41,7 @@ Run from the repository root, in the project's environment::
     python benchmarks/bench_pcontrol.py --rigs 1 10 100 --seconds 10
     python benchmarks/bench_pcontrol.py --json bench.json    # also write numbers
     python benchmarks/bench_pcontrol.py --repeat 3           # best of 3 (noisy machines)
+    python benchmarks/bench_pcontrol.py --rig rig=chain rig.n_rams=3   # N = 3 rams
 
 With the defaults it takes one to two minutes (most of it B = 500).
 """
@@ -65,8 +66,12 @@ from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
 
 
+RIG_OVERRIDES: list[str] = []
+"""Extra overrides choosing the rig (``--rig rig=chain rig.n_rams=3``)."""
+
+
 def _compose(seconds: float, n_rigs: int):
-    return config_mod.compose(["task=sine", "learn=false", f"task.baseline_s={seconds}", f"trials={n_rigs}"])
+    return config_mod.compose(["task=sine", "learn=false", f"task.baseline_s={seconds}", f"trials={n_rigs}", *RIG_OVERRIDES])
 
 
 def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> dict[str, Any]:
@@ -132,7 +137,7 @@ def _print_tables(rows: list[dict[str, Any]], seconds: float) -> None:
              f"{b['step_glue_us_per_period'] + b['runner_glue_us_per_period']:>15.1f}"
              for r in rows if (b := r.get("breakdown")) is not None),
         )
-        print("kernel = numba _run_steps (hydraulics RK4 + mj_step); step glue = rest of RigSimulator.step;")
+        print("kernel = numba run_steps (hydraulics RK4 + mj_step1/2); step glue = rest of RigSimulator.step;")
         print("runner glue = rest of runner.run (plan, references, records, metrics, trace)")
     print()
 
@@ -146,7 +151,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="time run and floors this many times each and keep the best (default: 1)")
     parser.add_argument("--no-breakdown", dest="breakdown", action="store_false",
                         help="skip the instrumented run that splits the wall time")
+    parser.add_argument("--rig", nargs="*", default=[], metavar="KEY=VALUE", help="overrides choosing the rig")
     args = parser.parse_args(argv)
+    RIG_OVERRIDES[:] = args.rig
     if any(b < 1 for b in args.rigs):
         parser.error("--rigs: every B must be >= 1")
     if args.repeat < 1:
@@ -177,7 +184,8 @@ def main(argv: list[str] | None = None) -> int:
 
     write_results_json(args.json, {
         "environment": env,
-        "args": {"rigs": args.rigs, "seconds": args.seconds, "repeat": args.repeat, "breakdown": args.breakdown},
+        "args": {"rigs": args.rigs, "seconds": args.seconds, "repeat": args.repeat, "breakdown": args.breakdown,
+                 "rig": args.rig},
         "results": rows,
     })
     return 0

@@ -60,21 +60,22 @@ def worker(sizes: list[tuple[int, int]], rigs: list[int], n_frames: int) -> list
     """Measure in this process (``MUJOCO_GL`` must already be set)."""
     import numpy as np
 
-    from hydromj.hydraulics.parameters import RamParameters
+    from hydromj import config
     from hydromj.reference import sine
     from hydromj.render import FORCE_SCALE_N, RigRenderer, VideoRecorder, _Overlay, force_colour
     from hydromj.runner import PeriodRecord, Phase
     from hydromj.simulator import RigSimulator
 
-    prm = RamParameters()
+    rig = config.rig_description(config.compose(["task=sine"]))
     dt, n_steps = 1e-3, 1500
-    x_ref = sine(np.arange(n_steps) * dt, amplitude=0.2, frequency_hz=0.25, offsets=[0.24, 0.36])
+    x_ref = sine(np.arange(n_steps) * dt, amplitude=0.2, frequency_hz=0.25, offsets=list(rig.home))
     rows = []
     for n_rigs in rigs:
-        sim = RigSimulator(n_rigs, [prm, prm], object_stiffness=3000.0, object_free_length=0.12, timestep=dt)
-        sim.reset(x_ref[0])
-        ref = np.ascontiguousarray(np.broadcast_to(sim.layout.to_stroke(x_ref)[:, None, :], (n_steps, n_rigs, 2)))
-        force, _ = sim.step(ref)
+        sim = RigSimulator(rig, n_rigs, timestep=dt)
+        sim.reset(rig.initial_qpos(x_ref[0]))
+        ref = np.ascontiguousarray(np.broadcast_to(rig.kinematics.to_cylinder(x_ref)[:, None, :], (n_steps, n_rigs, 2)))
+        force, _, _ = sim.step(ref)
+        force = force[..., 0]
         for width, height in sizes:
             row: dict[str, Any] = {"rigs": n_rigs, "width": width, "height": height}
             for key, overlay in (("frame_fps", True), ("no_overlay_fps", False)):
@@ -99,11 +100,13 @@ def _video_fps(sim, width, height, n_frames, PeriodRecord, Phase, VideoRecorder)
     record = PeriodRecord(
         t=t,
         phase=phase,
-        force=np.full((10, sim.n_rigs), -10.0),
-        position=np.broadcast_to(sim.layout.to_absolute(sim.data.qpos[sim.layout.qpos_adr]), (10, sim.n_rigs, 2)),
+        force=np.full((10, sim.n_rigs, 2), -10.0),
+        springs=np.full((10, sim.n_rigs, 1), -10.0),
+        position=np.broadcast_to(sim.rig.kinematics.to_task(sim.hydraulics.strokes(sim.data)), (10, sim.n_rigs, 2)),
         reference=np.zeros((10, 2)),
         correction=np.zeros((sim.n_rigs, 2)),
         agent={},
+        qpos=sim.rig_qpos(),
     )
     with tempfile.TemporaryDirectory() as tmp:
         # fps = 1 / period: a frame every period.

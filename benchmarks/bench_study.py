@@ -84,13 +84,7 @@ def floor_seconds(trials: int) -> float:
     """Bare stepping of one T-rig model for the study's simulated time (numba loop, one core)."""
     cfg = config.compose(["study=fig6", f"trials={trials}"], "study_app")
     run_cfg = condition_config(cfg, conditions(cfg)[0], trials=trials)
-    sim = RigSimulator(
-        trials,
-        config.ram_parameters(run_cfg),
-        object_stiffness=run_cfg.object.stiffness,
-        object_free_length=run_cfg.object.free_length,
-        timestep=run_cfg.sim.dt,
-    )
+    sim = RigSimulator(config.rig_description(run_cfg), trials, timestep=float(run_cfg.sim.dt))
     duration = run_cfg.task.baseline_s + run_cfg.task.learn_s + run_cfg.task.exploit_s
     n = int(round(duration / run_cfg.sim.dt))
     floor_numba(sim, run_cfg, 100)  # compile

@@ -53,7 +53,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hydromj import mujoco_c, runner  # noqa: E402
 from hydromj import simulator as simulator_mod  # noqa: E402
-from hydromj.reference import get_profile  # noqa: E402
+from hydromj.hydraulics import cylinder as cylinder_mod  # noqa: E402
 
 _MJ_STEP = mujoco_c.mj_step
 
@@ -85,7 +85,7 @@ def _torch_autograd():
 
 TIMING_POINTS: dict[str, tuple[Callable[[], Any], str]] = {
     "sim_step": (lambda: simulator_mod.RigSimulator, "step"),
-    "kernel": (lambda: simulator_mod, "_run_steps"),
+    "kernel": (lambda: cylinder_mod, "run_steps"),
     "learning_step": (lambda: _learning_module().LearningLoop, "step"),
     "act": (lambda: _srv_module().SRVTeam, "act"),
     "learn": (lambda: _srv_module().SRVTeam, "learn"),
@@ -94,8 +94,9 @@ TIMING_POINTS: dict[str, tuple[Callable[[], Any], str]] = {
 """``name -> (owner getter, attribute)`` of what :func:`probed` can time:
 
 * ``sim_step``: ``hydromj.simulator.RigSimulator.step`` (one control period);
-* ``kernel``: ``hydromj.simulator._run_steps``, the numba kernel it calls
-  (hydraulics RK4 + ``mj_step``), looked up as a module global at call time;
+* ``kernel``: ``hydromj.hydraulics.cylinder.run_steps``, the numba kernel it
+  calls (hydraulics RK4 + ``mj_step1``/``mj_step2``), looked up as a module
+  global at call time;
 * ``learning_step``: ``hydromj.learning.LearningLoop.step`` (one learning instant);
 * ``act`` / ``learn``: ``hydromj.agents.srv.SRVTeam.act`` / ``.learn``;
 * ``autograd``: ``torch.autograd.grad`` (the backward pass ``SRVTeam.learn``
@@ -191,7 +192,7 @@ def probed(timed: Iterable[str] = ()) -> Iterator[Probe]:
 
 def n_signatures() -> int:
     """Number of compiled signatures of the simulator's numba kernel."""
-    kernel = getattr(simulator_mod, "_run_steps", None)
+    kernel = getattr(cylinder_mod, "run_steps", None)
     return len(getattr(kernel, "signatures", ()))
 
 
@@ -223,9 +224,8 @@ def best_run(cfg: DictConfig, repeat: int, timed: Iterable[str] = ()) -> tuple[f
 
 # ------------------------------------------------------------------------ floors
 def reset_like_run(sim, cfg: DictConfig) -> None:
-    """Put ``sim`` where ``runner.run`` starts it (same call as in run())."""
-    profile = get_profile(cfg.task.profile)
-    sim.reset(profile(np.zeros(1), **OmegaConf.to_container(cfg.task))[0])
+    """Put ``sim`` where ``runner.run`` starts it (same call as in Episode.reset)."""
+    sim.reset(sim.rig.initial_qpos(runner.Plan(cfg, sim.rig.home)(np.zeros(1))[0]))
 
 
 def _check_floor_state(sim, label: str) -> None:

@@ -41,11 +41,14 @@ class Coordination:
       n_trials: B.
       n_rams: N.
       trial_offset: global index of the first trial (its message-loss stream).
+      max_force: ``(N,)`` each ram's F_max [N] (default ``reward.max_force`` for all;
+        see ``RigDescription.allowable_force``).
     """
 
-    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int = 2, *, trial_offset: int = 0) -> None:
+    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int = 2, *, trial_offset: int = 0,
+                 max_force: np.ndarray | None = None) -> None:
         self.reward_shape = str(cfg.reward.shape)
-        self.max_force = float(cfg.reward.max_force)
+        self.max_force = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
         self.comm: CommChannel | None = None
         if cfg.comm.enabled:
             rate_hz = float(cfg.learn.rate_hz)
@@ -101,10 +104,13 @@ class SRVAgent:
       n_trials: B.
       n_rams: N.
       trial_offset: global index of the first trial.
+      max_force: ``(N,)`` each ram's F_max [N] (default ``reward.max_force`` for all).
     """
 
-    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0) -> None:
+    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0,
+                 max_force: np.ndarray | None = None) -> None:
         self.cfg = cfg
+        self.max_force = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
         self.team = SRVTeam(n_trials, n_rams, srv_settings(cfg), seed=int(cfg.seed), trial_offset=trial_offset)
         if cfg.init_from:
             self.team.load_state_dict(load_checkpoint(cfg.init_from)["weights"])
@@ -117,7 +123,7 @@ class SRVAgent:
         self.safety = SafetyRule(
             str(self.cfg.learn.safety),
             self.team,
-            max_force=float(self.cfg.reward.max_force),
+            max_force=self.max_force,
             save_threshold=baseline_peak_force,
             window_instants=max(1, int(round(float(self.cfg.learn.rollback_window_s) * rate_hz))),
             trigger_fraction=float(self.cfg.learn.rollback_trigger),
@@ -158,11 +164,13 @@ class LearningLoop:
       n_trials: B.
       n_rams: N.
       trial_offset: global index of the first trial (chunked studies).
+      max_force: ``(N,)`` each ram's F_max [N] (default ``reward.max_force`` for all).
     """
 
-    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0) -> None:
-        self.coordination = Coordination(cfg, n_trials, n_rams, trial_offset=trial_offset)
-        self.agent = SRVAgent(cfg, n_trials, n_rams, trial_offset=trial_offset)
+    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0,
+                 max_force: np.ndarray | None = None) -> None:
+        self.coordination = Coordination(cfg, n_trials, n_rams, trial_offset=trial_offset, max_force=max_force)
+        self.agent = SRVAgent(cfg, n_trials, n_rams, trial_offset=trial_offset, max_force=max_force)
         self.signals: dict[str, np.ndarray] = {}
 
     @property

@@ -317,9 +317,10 @@ def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
             parts.append(record)
         parts.sort(key=lambda r: r["first"])
         per_trial = {k: sum((p["per_trial"][k] for p in parts), []) for k in parts[0]["per_trial"]}
-        if "baseline.rms_force_N" in per_trial and f"{cfg.study.metric_phase}.rms_force_N" in per_trial:
-            base = np.asarray(per_trial["baseline.rms_force_N"])
-            after = np.asarray(per_trial[f"{cfg.study.metric_phase}.rms_force_N"])
+        # Reduction of the object's internal force (for two unfiltered rams: the load cell's rms).
+        if "baseline.internal_rms_force_N" in per_trial and f"{cfg.study.metric_phase}.internal_rms_force_N" in per_trial:
+            base = np.asarray(per_trial["baseline.internal_rms_force_N"])
+            after = np.asarray(per_trial[f"{cfg.study.metric_phase}.internal_rms_force_N"])
             per_trial["rms_reduction_pct"] = list(100.0 * (1.0 - after / base))
         stats = {}
         for k, v in per_trial.items():

@@ -123,23 +123,36 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
     if cfg.study.figure == "scatter":
         for cond in summary["conditions"]:
             pt = cond["per_trial"]
-            rms = np.asarray(pt[f"{phase}.rms_force_N"], dtype=float)
-            c1 = np.asarray([np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None] * len(rms))], dtype=float)
+            sharing = np.asarray(pt.get(f"{phase}.sharing", [[np.nan, np.nan]]), dtype=float)
+            n_rams = sharing.shape[1]
+            key = "rms_force_N" if n_rams == 2 else "internal_rms_force_N"
+            rms = np.asarray(pt[f"{phase}.{key}"], dtype=float)
             trial = np.arange(len(rms))
             fig, axes = _figure(2, 1, figsize=(8, 6), sharex=True)
             axes[0].scatter(trial, rms, s=6, color="k")
             axes[0].axhline(np.median(rms), color="tab:red", lw=1, label=f"median {np.median(rms):.2f} N")
-            axes[0].set_ylabel(f"rms F, {phase} [N]")
+            axes[0].set_ylabel(f"rms F, {phase} [N]" if n_rams == 2 else f"internal rms F, {phase} [N]")
             axes[0].set_yscale("log")
             axes[0].legend(loc="upper right", fontsize=8)
-            axes[1].scatter(trial, c1, s=6, color="k")
-            for y in (0.3, 0.7):
-                axes[1].axhline(y, color="0.5", lw=0.8, ls="--")
-            inside = np.mean((c1 >= 0.3) & (c1 <= 0.7))
+            if n_rams == 2:
+                c1 = np.asarray([np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None] * len(rms))], dtype=float)
+                axes[1].scatter(trial, c1, s=6, color="k")
+                for y in (0.3, 0.7):
+                    axes[1].axhline(y, color="0.5", lw=0.8, ls="--")
+                inside = np.mean((c1 >= 0.3) & (c1 <= 0.7))
+                axes[1].set_ylabel("c1 (Eq. 13)")
+                axes[1].set_title(f"{100 * inside:.0f} % of trials with c1 in [0.3, 0.7]", fontsize=9)
+            else:
+                target = np.asarray(pt.get(f"{phase}.sharing_target"), dtype=float).mean(axis=0)
+                for i, colour in enumerate(_ram_colours(n_rams)):
+                    axes[1].scatter(trial, sharing[:, i], s=5, color=colour, label=f"c{i + 1}")
+                    axes[1].axhline(target[i], color=colour, lw=0.8, ls="--")
+                ok = np.mean(np.asarray(pt[f"{phase}.sharing_ok"], dtype=float))
+                axes[1].set_ylabel("share c_i (dashed: c_i*)")
+                axes[1].legend(loc="upper right", ncol=n_rams, fontsize=7)
+                axes[1].set_title(f"{100 * ok:.0f} % of trials sharing well (every c_i / c_i* in [0.6, 1.4])", fontsize=9)
             axes[1].set_ylim(0, 1)
-            axes[1].set_ylabel("c1 (Eq. 13)")
             axes[1].set_xlabel("trial")
-            axes[1].set_title(f"{100 * inside:.0f} % of trials with c1 in [0.3, 0.7]", fontsize=9)
             runaways = cond.get("runaways", 0)
             fig.suptitle(
                 f"study {summary['study']}: {len(rms)} trials, {phase} window; runaways {runaways}, "

@@ -105,6 +105,10 @@ class RigDescription:
       home: ``(N,)`` task positions at rest [m]: the centres of the planned references.
       qpos_index: qpos address of each ram joint in one rig.
       nq: length of one rig's qpos.
+      cell_springs: ``(N,)`` how many of the object's springs each load cell
+        carries (1 at the ends of a chain, 2 inside): an inner ram's cell reads
+        the sum of two springs' pulls, so its allowable force (F_max) and the
+        thresholds tied to it scale by this.
     """
 
     name: str
@@ -117,6 +121,7 @@ class RigDescription:
     home: np.ndarray
     qpos_index: tuple[int, ...]
     nq: int
+    cell_springs: tuple[int, ...]
 
     @property
     def n_rams(self) -> int:
@@ -127,6 +132,10 @@ class RigDescription:
     def agent_names(self) -> tuple[str, ...]:
         """``ram1`` ... ``ramN``."""
         return tuple(f"ram{i + 1}" for i in range(self.n_rams))
+
+    def allowable_force(self, max_force: float) -> np.ndarray:
+        """``(N,)`` each ram's allowable load-cell force [N]: ``max_force`` per spring it carries."""
+        return float(max_force) * np.asarray(self.cell_springs, dtype=np.float64)
 
     def initial_qpos(self, task_positions: np.ndarray) -> np.ndarray:
         """``(..., nq)`` joint positions of one rig with each rod end at ``task_positions`` ``(..., N)`` [m]."""
@@ -190,32 +199,33 @@ def build_ram_rig(
     cylinders = tuple(Cylinder(f"ram{i + 1}_cylinder", prm, 0.0) for i, prm in enumerate(parameters))
     banks = lambda j: (f"spring{j}_compression_bank", f"spring{j}_tension_bank")  # noqa: E731
     springs = tuple(ForceProbe(f"spring{j}", tuple((a, 1.0) for a in banks(j))) for j in range(1, n))
-    cells = []
+    cells, cell_springs = [], []
     for i in range(1, n + 1):
         terms = []
-        for j in (i - 1, i):  # the springs on either side of node i
-            if 1 <= j <= n - 1:
-                # dL_j / dy_i: +direction_j for the spring's first node, -direction_{j+1} for its second.
-                coef = dirs[j - 1] if i == j else -dirs[j]
-                terms += [(a, float(coef)) for a in banks(j)]
+        adjacent = [j for j in (i - 1, i) if 1 <= j <= n - 1]  # the springs on either side of node i
+        cell_springs.append(len(adjacent))
+        for j in adjacent:
+            # dL_j / dy_i: +direction_j for the spring's first node, -direction_{j+1} for its second.
+            coef = dirs[j - 1] if i == j else -dirs[j]
+            terms += [(a, float(coef)) for a in banks(j)]
         cells.append(ForceProbe(f"ram{i}_load_cell", tuple(terms)))
     model = spec.copy().compile()
     qpos_index = tuple(int(model.jnt_qposadr[model.joint(f"ram{i}_stroke").id]) for i in range(1, n + 1))
     description = RigDescription(
         name=name, spec=spec, cylinders=cylinders, load_cells=tuple(cells), springs=springs,
         spring_tendons=tuple(f"spring{j}" for j in range(1, n)), kinematics=kinematics, home=centres,
-        qpos_index=qpos_index, nq=int(model.nq),
+        qpos_index=qpos_index, nq=int(model.nq), cell_springs=tuple(cell_springs),
     )
     return description
 
 
 def _place_rams(spec: mujoco.MjSpec, base: np.ndarray, dirs: np.ndarray, strokes: Sequence[float]) -> None:
     """Put ram i's frame at its base, facing its direction; rams beyond rig.xml's are attached from ram.xml."""
-    template = mujoco.MjSpec.from_file(str(paths.assets_dir() / "ram.xml"))
     for i, (x, d, stroke) in enumerate(zip(base, dirs, strokes), start=1):
         frame = spec.frame(f"ram{i}_frame")
         if frame is None:
             frame = spec.worldbody.add_frame(name=f"ram{i}_frame")
+            template = mujoco.MjSpec.from_file(str(paths.assets_dir() / "ram.xml"))  # attaching moves its body
             frame.attach_body(template.body("mount"), f"ram{i}_", "")
         side = (i - 1) // 2 * RAM_LATERAL_STEP_M * (1.0 if d > 0 else -1.0)
         frame.pos = [float(x), side, 0.0]

@@ -215,7 +215,7 @@ class Episode:
         self.plan = Plan(cfg, self.rig.home)
         self.n_sub = config_mod.substeps(cfg)
         self.phases = protocol(cfg)
-        self.max_force = float(cfg.reward.max_force)
+        self.max_force = self.rig.allowable_force(float(cfg.reward.max_force))  # (N,) per ram
         self._bias = np.asarray(config_mod.per_ram(cfg, "encoder_bias"), dtype=np.float64)
         self._drift = np.asarray(config_mod.per_ram(cfg, "encoder_drift"), dtype=np.float64)
         self._resolution = float(cfg.sensors.encoder_resolution)
@@ -336,7 +336,8 @@ def run(
     """
     start = time.perf_counter()
     episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs, rig=rig)
-    learner = LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset) if cfg.learn.enabled else None
+    learner = (LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset, max_force=episode.max_force)
+               if cfg.learn.enabled else None)
     correction = np.zeros((episode.n_rigs, episode.n_rams))
     bar = _progress(episode.n_periods, progress)
     while not episode.done:

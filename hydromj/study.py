@@ -74,9 +74,15 @@ def report(summary: dict) -> None:
         line = (f"{cond['label']:>20}: {cond['trials']} trials, {phase} rms F median {rms['median']:.3f} N "
                 f"(q1 {rms['q1']:.3f}, q3 {rms['q3']:.3f}, max {rms['max']:.2f})")
         c1 = cond["per_trial"].get(f"{phase}.c1")
-        if c1 is not None:
+        sharing = cond["per_trial"].get(f"{phase}.sharing")
+        if c1 is not None and sharing is not None and len(sharing[0]) == 2:
             c = np.asarray([np.nan if v is None else v for v in c1], dtype=float)
             line += f", c1 in [{np.nanmin(c):.3f}, {np.nanmax(c):.3f}], {100 * np.nanmean((c >= 0.3) & (c <= 0.7)):.0f} % in [0.3, 0.7]"
+        elif sharing is not None:
+            internal = st[f"{phase}.internal_rms_force_N"]
+            ok = np.asarray(cond["per_trial"][f"{phase}.sharing_ok"], dtype=float)
+            line += (f", internal rms F median {internal['median']:.3f} N, {100 * np.nanmean(ok):.0f} % sharing well "
+                     f"(every c_i / c_i* in [0.6, 1.4])")
         if "rms_reduction_pct" in st:
             line += f", reduction mean {st['rms_reduction_pct']['mean']:.1f} %"
         if "runaways" in cond:

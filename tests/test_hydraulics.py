@@ -350,7 +350,7 @@ def test_baseline_force_matches_paper_and_quasi_static_prediction(baseline_1ms):
     (extension or retraction). Moving right, ram 1 extends and ram 2 retracts;
     F = k (x2 - x1 - l) = k sign(v) (e1 - e2) is then always <= 0 (retraction
     lags more) with a rectified-cosine shape and peak at full reference speed.
-    Paper / MODELLING.md: peak ~ 25 N ("nearly 25 N"), rms 16.9 N over 0-10 s.
+    Paper: peak ~ 25 N ("nearly 25 N"), rms 16.9 N over 0-10 s (docs/modelling.md).
     """
     k_obj = 3000.0
     kvkp = P.spool_gain * P.proportional_gain

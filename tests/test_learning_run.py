@@ -50,7 +50,7 @@ def test_learning_reduces_force_below_baseline():
     result = _run("seed=0", "trials=6", "task.baseline_s=4", "task.learn_s=20", "task.exploit_s=4")
     baseline = np.asarray(result.phases["baseline"]["rms_force_N"])
     assert np.median(_exploit(result)) < 0.2 * baseline[0]
-    # 20 s is short: a trial may still be stuck (MODELLING.md); most are not.
+    # 20 s is short: a trial may still be stuck (docs/modelling.md); most are not.
     assert np.sum(_exploit(result) < 0.5 * baseline) >= 5
 
 

@@ -345,3 +345,30 @@ def test_non_finite_state_names_time_and_rig():
         for k in range(0, 2000, 10):
             sim.step(stroke_ref[k : k + 10])
     assert "rig 0" not in str(err.value) and "rig 1" not in str(err.value)
+
+
+@pytest.mark.parametrize("xml", sorted(p.name for p in paths.assets_dir().glob("*.xml")))
+def test_every_model_in_assets_compiles_and_steps_without_warnings(xml):
+    """Menagerie's model test: each MJCF compiles, is fully named, and steps 1 s with no warnings."""
+    model = mujoco.MjModel.from_xml_path(str(paths.assets_dir() / xml))
+    data = mujoco.MjData(model)
+    if model.nkey:
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+    for _ in range(int(round(1.0 / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+    assert_allclose(data.warning.number, 0, atol=0)
+    assert np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
+    for kind, n in ((mujoco.mjtObj.mjOBJ_JOINT, model.njnt), (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
+                    (mujoco.mjtObj.mjOBJ_SENSOR, model.nsensor), (mujoco.mjtObj.mjOBJ_SITE, model.nsite)):
+        assert all(mujoco.mj_id2name(model, kind, i) for i in range(n)), kind.name
+
+
+def test_built_chain_steps_without_warnings():
+    """The N-ram chains built from rig.xml by MjSpec edits step cleanly too."""
+    for n in (3, 4, 6):
+        sim = paper_simulator(2, n_rams=n)
+        reset_at(sim, sim.rig.home)
+        t = np.arange(1000) * DT
+        ref = sim.rig.kinematics.to_cylinder(0.2 * np.sin(OMEGA * t)[:, None] + sim.rig.home)
+        sim.step(np.broadcast_to(ref[:, None, :], (1000, 2, n)))
+        assert_allclose(sim.data.warning.number, 0, atol=0)

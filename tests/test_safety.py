@@ -118,4 +118,4 @@ def test_rollback_window_is_a_time_in_seconds():
     agent = SRVAgent(cfg, 1, 2)
     agent.start(np.array([30.0]))
     assert agent.safety.window_instants == 40
-    assert agent.safety.trigger_force == 0.5 * 100.0
+    assert np.all(agent.safety.trigger_force == 0.5 * 100.0)

@@ -3,7 +3,8 @@
 Fig. 4 is drawn, not given in closed form: piecewise continuous, r in [0, 1],
 r = 0 at |F| >= F_max = 100 N, steeper as |F| -> 0. ``sqrt`` (the default) and
 ``piecewise`` both have that shape; ``linear`` does not steepen and is kept to
-show why the shape matters (MODELLING.md: ~7.5 N rms after learning).
+show why the shape matters (median 6.6 N rms after learning against 0.77 N with
+``sqrt``, 100 trials; docs/learning.md).
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ class SafetyRule:
     Args:
       kind: one of :data:`SAFETY_RULES`.
       team: the learners it guards.
-      max_force: F_max [N].
+      max_force: F_max [N], one for all rams or ``(N,)`` one per ram.
       save_threshold: ``(B, N)`` (or ``(B,)``: the same for every ram) |F| [N]
         a window must stay below to be kept (rollback; the P-only peak of each
         ram's load cell in its trial's baseline).
@@ -42,7 +42,7 @@ class SafetyRule:
         kind: str,
         team: SRVTeam,
         *,
-        max_force: float,
+        max_force: float | np.ndarray,
         save_threshold: np.ndarray,
         window_instants: int,
         trigger_fraction: float,
@@ -51,11 +51,11 @@ class SafetyRule:
             raise ValueError(f"learn.safety={kind!r}: allowed: {', '.join(SAFETY_RULES)}")
         self.kind = kind
         self.team = team
-        self.max_force = max_force
+        self.max_force = np.asarray(max_force, dtype=np.float64)
         threshold = np.asarray(save_threshold, dtype=np.float64)
         self.save_threshold = threshold[:, None] if threshold.ndim == 1 else threshold
         self.window_instants = window_instants
-        self.trigger_force = trigger_fraction * max_force
+        self.trigger_force = trigger_fraction * self.max_force
         shape = (team.n_trials, team.n_rams)
         self.interventions = np.zeros(shape, dtype=np.int64)
         self._window_max = np.zeros(shape)

@@ -60,7 +60,7 @@ class RigCore:
         if seed is not None:
             self.seed = int(seed)
         cfg = self.cfg if self.seed == int(self.cfg.seed) else OmegaConf.merge(self.cfg, {"seed": self.seed})
-        self.coordination = Coordination(cfg, 1, self.n_rams)  # message losses draw from (seed, 0)
+        self.coordination = Coordination(cfg, 1, self.n_rams, max_force=self.episode.max_force)  # losses: (seed, 0)
         self.episode.reset()
         self.correction = np.zeros((1, self.n_rams))
         while not self.episode.phase.corrections:

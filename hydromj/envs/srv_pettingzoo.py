@@ -23,7 +23,7 @@ def run_srv(env: DualRamParallelEnv, seed: int | None = None) -> dict[str, Any]:
     (observation), its reward, the phase and the P-only baseline peak (info).
     """
     agents = env.possible_agents
-    learner = SRVAgent(env.cfg, 1, len(agents))
+    learner = SRVAgent(env.cfg, 1, len(agents), max_force=env.core.episode.max_force)
     observations, infos = env.reset(seed=seed)
     learner.start(np.array([[infos[a]["baseline_peak_force_N"] for a in agents]]))
     rewards = {a: 0.0 for a in agents}  # nothing to learn from at the first instant

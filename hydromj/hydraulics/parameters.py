@@ -135,6 +135,9 @@ class RamParameters:
         return max(oil, self.spool_natural_frequency)
 
 
+CylinderParameters = RamParameters
+"""The public name: parameters of one servovalve-controlled cylinder (Table 1 by default)."""
+
 # omega_max * dt allowed; see RamParameters.max_stable_timestep. Measured on the
 # sine task at Table 1 values: 1 ms (omega_max dt = 1.5) and 1.25 ms are clean,
 # 2 ms leaves a visible ripple, 2.5 ms diverges.

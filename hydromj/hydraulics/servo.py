@@ -6,10 +6,10 @@ Eqs. 1c-1f). Piston position and velocity belong to MuJoCo; over one physics
 step they are held at the values MuJoCo reports, the fluid and spool states are
 advanced by RK4, and the force from the *end-of-step* pressures is what MuJoCo
 applies during its step (the ordering that is stable at 1 ms, see
-``MODELLING.md``).
+``docs/modelling.md``).
 
 All functions are compiled with numba (``nogil``) so that the whole coupled loop
-runs without the interpreter; see ``hydromj.simulator``.
+runs without the interpreter; see ``hydromj.hydraulics.cylinder.run_steps``.
 """
 
 from __future__ import annotations
@@ -130,34 +130,3 @@ def servo_command(reference: float, y: float, prm: np.ndarray) -> float:
     """P control u = K_p (y_ref - y) [V] (Eq. 1g), saturated at +/- max_command."""
     u = prm[KP] * (reference - y)
     return min(max(u, -prm[UMAX]), prm[UMAX])
-
-
-@_jit
-def advance_rams(
-    states: np.ndarray,
-    positions: np.ndarray,
-    velocities: np.ndarray,
-    references: np.ndarray,
-    params: np.ndarray,
-    dt: float,
-    forces: np.ndarray,
-) -> None:
-    """Advance every ram of every rig by one step and return its force.
-
-    Args:
-      states: ``(B, N, 4)`` fluid/spool states, updated in place.
-      positions: ``(B, N)`` own-stroke piston positions y [m].
-      velocities: ``(B, N)`` dy/dt [m/s].
-      references: ``(B, N)`` own-stroke position references [m].
-      params: ``(B, N, N_PACKED)`` packed parameters.
-      dt: step [s].
-      forces: ``(B, N)`` written with A_1 P_1 - A_2 P_2 [N] at the end of the step.
-    """
-    n_rigs, n_rams = positions.shape
-    for b in range(n_rigs):
-        for r in range(n_rams):
-            prm = params[b, r]
-            y = positions[b, r]
-            u = servo_command(references[b, r], y, prm)
-            rk4_ram_step(states[b, r], y, velocities[b, r], u, prm, dt)
-            forces[b, r] = piston_force(states[b, r], prm)

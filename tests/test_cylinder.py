@@ -1,0 +1,208 @@
+"""Cylinders as a component on any MuJoCo actuator: joint, tendon and slider-crank transmissions.
+
+Models here are written in this file (not hydromj's rigs). Expected values
+come from statics and geometry worked out by hand: a ram lifting a mass up an
+incline carries m g sin(theta); a link held by a cylinder pinned off its hinge
+carries the gravity torque over the moment arm (the distance from the hinge to
+the cylinder's line); reflected masses are m for a slide and I / r^2 for a
+hinge driven at moment arm r.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import hydromj
+from hydromj.hydraulics import servo
+from test_hydraulics import closed_form_steady_state
+
+G = 9.81
+PRM = hydromj.CylinderParameters()  # Table 1
+A1, A2, PS = PRM.piston_area, PRM.annulus_area, PRM.supply_pressure
+
+
+def _incline(theta_deg: float, mass: float = 40.0) -> mujoco.MjSpec:
+    """A ram sliding up an incline of theta (0: horizontal, 90: vertical), its actuator a position servo."""
+    return mujoco.MjSpec.from_string(f"""
+<mujoco>
+  <compiler angle="degree"/>
+  <option timestep="0.001" gravity="0 0 -{G}"><flag contact="disable"/></option>
+  <worldbody>
+    <body name="guide" euler="0 {-theta_deg} 0">
+      <body name="carriage">
+        <joint name="slide" type="slide" axis="1 0 0" damping="350" range="0 0.61"/>
+        <geom type="box" size="0.05 0.05 0.05" mass="{mass}"/>
+        <site name="end"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator><position name="lift" joint="slide" kp="5000"/></actuator>
+</mujoco>""")
+
+
+# Link of mass m, length 1 m, hinged at the origin about y; cylinder from a pin on the ground below the
+# hinge to a pin 0.4 m along the link.
+LINK_MASS, LINK_LENGTH, PIN_GROUND, PIN_LINK = 25.0, 1.0, np.array([0.0, 0.0, -0.5]), 0.4
+
+
+def _link(transmission: str) -> mujoco.MjSpec:
+    if transmission == "tendon":
+        actuator = '<general name="cylinder" tendon="cylinder_line"/>'
+        tendon = '<tendon><spatial name="cylinder_line"><site site="ground_pin"/><site site="link_pin"/></spatial></tendon>'
+    else:  # MuJoCo's slider-crank: the slider site moves along its z axis, the crank pin is on the link
+        actuator = f'<general name="cylinder" cranksite="link_pin" slidersite="ground_pin" cranklength="{0.9:g}"/>'
+        tendon = ""
+    return mujoco.MjSpec.from_string(f"""
+<mujoco>
+  <option timestep="0.0005" gravity="0 0 -{G}"><flag contact="disable"/></option>
+  <worldbody>
+    <site name="ground_pin" pos="{PIN_GROUND[0]} {PIN_GROUND[1]} {PIN_GROUND[2]}" zaxis="0.4 0 0.5"/>
+    <body name="link">
+      <joint name="hinge" type="hinge" axis="0 -1 0" damping="30" armature="0.02"/>
+      <!-- A thin rod: I = m L^2 / 12 about its centre, m L^2 / 3 about the hinge. -->
+      <inertial pos="{LINK_LENGTH / 2} 0 0" mass="{LINK_MASS}" diaginertia="1e-4 {LINK_MASS * LINK_LENGTH**2 / 12} {LINK_MASS * LINK_LENGTH**2 / 12}"/>
+      <geom type="capsule" fromto="0 0 0 {LINK_LENGTH} 0 0" size="0.03" mass="0"/>
+      <site name="link_pin" pos="{PIN_LINK} 0 0"/>
+    </body>
+  </worldbody>
+  {tendon}
+  <actuator>{actuator}</actuator>
+</mujoco>""")
+
+
+def _bind(spec: mujoco.MjSpec, actuator: str, offset_from_length: float | None = None, prm=PRM, qpos=None):
+    hydromj.make_force_actuators(spec, [actuator])
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    if qpos is not None:
+        data.qpos[:] = qpos
+    mujoco.mj_forward(model, data)
+    offset = 0.0 if offset_from_length is None else float(data.actuator_length[0]) - offset_from_length
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder(actuator, prm, stroke_offset=offset)])
+    return model, data, cylinders
+
+
+@pytest.mark.parametrize("theta", [0.0, 30.0, 90.0])
+def test_static_balance_on_an_incline_holds_the_weight(theta):
+    """Reset: A1 P1 - A2 P2 = m g sin(theta) with P1 + P2 = Ps; 10 s at rest then drifts < 0.1 mm."""
+    model, data, cylinders = _bind(_incline(theta), "lift", qpos=[0.3])
+    force = cylinders.reset(data)
+    weight = 40.0 * G * math.sin(math.radians(theta))
+    assert_allclose(force, [[weight]], rtol=1e-9, atol=1e-9)
+    p1, p2 = cylinders.pressures()[0, 0]
+    assert_allclose(A1 * p1 - A2 * p2, weight, rtol=1e-9, atol=1e-6)
+    assert_allclose(p1 + p2, PS, rtol=1e-12)
+    assert_allclose(cylinders.effective_mass(data), [[40.0]], rtol=1e-9)
+    y0 = cylinders.strokes(data).copy()
+    stroke, _ = cylinders.step(data, y0[0], n_steps=10_000)
+    assert np.abs(stroke - y0).max() < 1e-4
+
+
+def test_without_the_balance_a_vertical_ram_sags():
+    """The same vertical ram started at P1 = P2 balance of no load moves (so the test above is not vacuous)."""
+    model, data, cylinders = _bind(_incline(90.0), "lift", qpos=[0.3])
+    cylinders.reset(data)
+    p = PS * A2 / (A1 + A2)
+    cylinders.states[0, 0, :2] = [p, PS - p]
+    data.ctrl[:] = 0.0
+    y0 = cylinders.strokes(data).copy()
+    stroke, _ = cylinders.step(data, y0[0], n_steps=2000)
+    assert np.abs(stroke - y0).max() > 1e-4
+
+
+def test_ramp_up_a_vertical_incline_matches_the_loaded_closed_form():
+    """Lifting at constant speed: the steady opening and speed obey the steady state with load -m g."""
+    model, data, cylinders = _bind(_incline(90.0), "lift", qpos=[0.05])
+    cylinders.reset(data)
+    speed, dt = 0.08, model.opt.timestep
+    t = np.arange(3000) * dt
+    refs = (0.05 + speed * t)[:, None, None]
+    stroke, _ = cylinders.step(data, refs)
+    v_sim = (stroke[-1, 0, 0] - stroke[-201, 0, 0]) / (200 * dt)
+    xv = cylinders.states[0, 0, servo.XV]
+    # Same steady state as test_hydraulics, with b = 350 N s/m and the weight against the extension.
+    assert_allclose(v_sim, closed_form_steady_state(xv, load=-40.0 * G)[0], rtol=1e-4)
+    assert_allclose(v_sim, speed, rtol=1e-4)
+    unloaded = closed_form_steady_state(xv)[0]
+    assert unloaded > 1.02 * v_sim, "the weight slows the ram measurably"
+
+
+def _moment_arm(angle: float) -> float:
+    """Distance from the hinge to the cylinder's line at link angle ``angle`` (tendon case), by geometry."""
+    pin = PIN_LINK * np.array([math.cos(angle), 0.0, math.sin(angle)])
+    line = pin - PIN_GROUND
+    return float(np.linalg.norm(np.cross(-PIN_GROUND, line)) / np.linalg.norm(line))
+
+
+@pytest.mark.parametrize("angle_deg", [-20.0, 10.0, 35.0])
+def test_link_on_a_tendon_cylinder_holds_still_against_gravity(angle_deg):
+    """Torque balance about the hinge: f r = m g (L / 2) cos(angle); I / r^2 reflected; 10 s still."""
+    angle = math.radians(angle_deg)
+    model, data, cylinders = _bind(_link("tendon"), "cylinder", offset_from_length=0.3, qpos=[angle])
+    force = cylinders.reset(data)[0, 0]
+    r = _moment_arm(angle)
+    # Positive cylinder force pushes the pins apart (the tendon's length grows): it lifts the link.
+    assert_allclose(force, LINK_MASS * G * 0.5 * LINK_LENGTH * math.cos(angle) / r, rtol=1e-6)
+    inertia = LINK_MASS * LINK_LENGTH**2 / 3 + 0.02  # the rod about its end, plus the joint's armature
+    assert_allclose(cylinders.effective_mass(data)[0, 0], inertia / r**2, rtol=1e-9)
+    y0 = cylinders.strokes(data).copy()
+    assert_allclose(y0, 0.3, atol=1e-12)
+    stroke, _ = cylinders.step(data, y0[0], n_steps=20_000)  # 10 s at 0.5 ms
+    assert np.abs(stroke - y0).max() < 1e-4
+    assert abs(data.qpos[0] - angle) < 1e-4
+
+
+def test_slider_crank_cylinder_holds_still_and_moves_on_command():
+    """MuJoCo's slider-crank transmission: balance from its own moment arm, then a stroke step."""
+    model, data, cylinders = _bind(_link("slider_crank"), "cylinder", offset_from_length=0.3, qpos=[0.2])
+    force = cylinders.reset(data)[0, 0]
+    torque = LINK_MASS * G * 0.5 * LINK_LENGTH * math.cos(0.2)
+    moment = np.zeros((model.nu, model.nv))
+    mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+    assert_allclose(force * moment[0, 0], torque, rtol=1e-9)
+    y0 = cylinders.strokes(data).copy()
+    stroke, _ = cylinders.step(data, y0[0], n_steps=4000)
+    assert np.abs(stroke - y0).max() < 1e-4
+    stroke, _ = cylinders.step(data, y0[0] + 0.02, n_steps=8000)  # a 20 mm step
+    # Through the crank the loop is lightly damped: it rings around the new stroke (+/- 2 mm after 2 s).
+    assert_allclose(stroke[-4000:].mean(), y0 + 0.02, atol=5e-4)
+    assert np.abs(stroke[-4000:] - y0 - 0.02).max() < 3e-3
+    assert abs(data.qpos[0] - 0.2) > 1e-3, "the link turned"
+
+
+def test_make_force_actuators_and_the_checks():
+    spec = _incline(30.0)
+    model = spec.compile()
+    with pytest.raises(ValueError, match="make_force_actuators"):
+        hydromj.HydraulicCylinders(model, [hydromj.Cylinder("lift", PRM)])
+    with pytest.raises(ValueError, match="nope.*lift"):
+        hydromj.HydraulicCylinders(model, [hydromj.Cylinder("nope", PRM)])
+    with pytest.raises(ValueError, match="actuators: lift"):
+        hydromj.make_force_actuators(spec, ["nope"])
+    hydromj.make_force_actuators(spec, ["lift"])
+    model = spec.compile()
+    assert model.actuator_gainprm[0, 0] == 1.0 and not model.actuator_biasprm[0].any()
+    data = mujoco.MjData(model)
+    data.ctrl[0] = 123.0
+    mujoco.mj_forward(model, data)
+    assert data.actuator_force[0] == 123.0  # the control is the force
+
+
+def test_the_example_runs(tmp_path):
+    """examples/attach_cylinders.py: a two-link arm nobody wrote for hydromj holds still, moves, plots."""
+    import subprocess
+    import sys
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "attach_cylinders.py"
+    proc = subprocess.run([sys.executable, str(example), "--out", str(tmp_path / "arm.png"), "--seconds", "3"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "arm.png").stat().st_size > 20_000
+    drift = float(proc.stdout.split("tip moved ")[1].split(" mm")[0])
+    assert drift < 0.1
