@@ -8,7 +8,7 @@ run of each rig at B = 100 and B = 1000 (model build excluded) against bare
 MuJoCo stepping of the same model, and, for comparison, the same model with one
 ``tendonactuatorfrc`` sensor per rig added back::
 
-    python benchmarks/bench_scaling.py                       # paper rig and N = 3, 5 s simulated
+    python benchmarks/bench_scaling.py                       # paper rig and N = 3, 5 s simulated, best of 3
     python benchmarks/bench_scaling.py --rigs 100 1000 --seconds 2 --json scaling.json
 
 Target: per rig-step cost at B = 1000 within 1.2x of B = 100 for every rig.
@@ -37,7 +37,7 @@ from hydromj.simulator import RigSimulator  # noqa: E402
 RIGS = {"paper rig (N = 2)": ["task=sine"], "chain N = 3": ["task=sine", "rig=chain", "rig.n_rams=3"]}
 
 
-def _sensor_floor(overrides: list[str], n_rigs: int, n_steps: int) -> float:
+def _sensor_floor(overrides: list[str], n_rigs: int, n_steps: int) -> float:  # noqa: D103
     """Bare stepping of the same batch with one tendonactuatorfrc sensor per rig added (the old load cell)."""
     cfg = config_mod.compose([*overrides, "learn=false", f"trials={n_rigs}"])
     rig = config_mod.rig_description(cfg)
@@ -54,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rigs", type=int, nargs=2, default=[100, 1000], metavar=("SMALL", "LARGE"))
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--repeat", type=int, default=3, help="best of this many runs and floors (default: 3)")
     args = parser.parse_args(argv)
     env = environment()
     print(f"mujoco {env['mujoco']}, numba {env['numba']}; {env['cpu']} ({env['cpu_count']} cpus)")
@@ -65,8 +66,8 @@ def main(argv: list[str] | None = None) -> int:
             cfg = config_mod.compose([*overrides, "learn=false", f"task.baseline_s={args.seconds:g}", f"trials={n_rigs}"])
             n_steps = int(round(args.seconds / float(cfg.sim.dt)))
             t0 = time.perf_counter()
-            row = run_against_floors(cfg, n_steps=n_steps, n_rigs=n_rigs, sim_seconds=args.seconds, repeat=1)
-            sensor = _sensor_floor(overrides, n_rigs, n_steps)
+            row = run_against_floors(cfg, n_steps=n_steps, n_rigs=n_rigs, sim_seconds=args.seconds, repeat=args.repeat)
+            sensor = min(_sensor_floor(overrides, n_rigs, n_steps) for _ in range(args.repeat))
             row.update(rig=name, rigs=n_rigs, sensor_floor_us_per_step_rig=1e6 * sensor / n_steps / n_rigs)
             rows.append(row)
             print(f"{name}, B = {n_rigs}: {time.perf_counter() - t0:.1f} s", flush=True)

@@ -419,10 +419,14 @@ def cylinder_names(cfg: DictConfig) -> list[str]:
     return [f"ram{i + 1}_cylinder" for i in range(n_rams(cfg))]
 
 
+def shared_parameters(cfg: DictConfig) -> RamParameters:
+    """The parameters every cylinder starts from: ``hydraulics.*`` and ``control.kp``."""
+    return RamParameters(**OmegaConf.to_container(cfg.hydraulics), proportional_gain=float(cfg.control.kp))
+
+
 def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
-    """Per-cylinder hydraulic parameters: ``hydraulics.*`` and ``control.kp``, then ``rig.cylinders.<actuator>``."""
-    values = OmegaConf.to_container(cfg.hydraulics)
-    shared = RamParameters(**values, proportional_gain=float(cfg.control.kp))
+    """Per-cylinder hydraulic parameters: :func:`shared_parameters`, then ``rig.cylinders.<actuator>``."""
+    shared = shared_parameters(cfg)
     names = cylinder_names(cfg)
     overrides = dict(OmegaConf.to_container(cfg.rig.cylinders) or {})
     unknown = set(overrides) - set(names)
@@ -526,7 +530,7 @@ def validate(cfg: DictConfig) -> None:
     if cfg.task.profile not in PROFILES:
         raise ConfigError(f"task.profile={cfg.task.profile}: allowed: {', '.join(sorted(PROFILES))}")
     try:
-        RamParameters(**OmegaConf.to_container(cfg.hydraulics), proportional_gain=float(cfg.control.kp)).validate()
+        shared_parameters(cfg).validate()
         for name, prm in zip(cylinder_names(cfg), ram_parameters(cfg)):
             prm.validate(prefix=f"rig.cylinders.{name}")
     except ConfigError:

@@ -139,3 +139,17 @@ def test_three_rams_learn_to_share_with_communication():
     assert np.median(exploit["internal_rms_force_N"]) <= 1.0
     assert np.mean(exploit["sharing_ok"]) >= 0.9
     assert np.median(exploit["internal_rms_force_N"]) < 0.1 * np.median(result.phases["baseline"]["internal_rms_force_N"])
+
+
+def test_inner_rams_carry_two_springs_worth_of_allowable_force():
+    """F_max per ram = reward.max_force x springs it carries: the reward and the thresholds follow."""
+    from hydromj.learning import LearningLoop
+
+    cfg = config.compose(["rig=chain", "rig.n_rams=4", "task=sine", "comm=false"])
+    rig = config.rig_description(cfg)
+    assert_allclose(rig.allowable_force(100.0), [100.0, 200.0, 200.0, 100.0])
+    loop = LearningLoop(cfg, 1, 4, max_force=rig.allowable_force(100.0))
+    r, terms = loop.coordination.reinforcement(np.full((1, 4), 50.0), np.zeros((1, 4)), np.zeros((1, 4)))
+    assert_allclose(terms["force_reward"][0], [1 - np.sqrt(0.5), 0.5, 0.5, 1 - np.sqrt(0.5)], rtol=1e-12)
+    loop.start(np.full((1, 4), 20.0))
+    assert_allclose(loop.agent.safety.trigger_force, [50.0, 100.0, 100.0, 50.0])

@@ -65,3 +65,22 @@ def test_distribution_of_per_trial_values():
     v = np.array([4.0, 1.0, np.nan, 3.0, 2.0])
     d = distribution(v)
     assert d == {"median": 2.5, "mean": 2.5, "q1": 1.75, "q3": 3.25, "min": 1.0, "max": 4.0}
+
+
+@pytest.mark.parametrize("shares, ok", [((0.3, 0.7), True), ((0.7, 0.3), True), ((0.29, 0.71), False),
+                                        ((0.5, 0.5), True), ((1.0, 0.0), False)])
+def test_sharing_ok_is_every_share_within_0_6_to_1_4_of_its_target(shares, ok):
+    """Two rams, target [0.5, 0.5]: the band [0.6, 1.4] of the target is Eq. 13's c1 in [0.3, 0.7]."""
+    stats = PhaseStatistics("exploit", 0.0, 1.0, 1, 2)
+    stats.add(np.zeros((10, 1, 2)), np.array([shares]) * 1e-3)
+    out = stats.summary(True, sharing_target=np.array([[0.5, 0.5]]))
+    assert_allclose(out["sharing"][0], shares, rtol=1e-12)
+    assert bool(out["sharing_ok"][0]) is ok
+
+
+def test_ideal_sharing_of_a_three_ram_baseline():
+    """Tracking errors (e, -e, e): dx* = e - mean(e) = e/3 (2, -4, 2): shares [0.25, 0.5, 0.25]."""
+    stats = PhaseStatistics("baseline", 0.0, 1.0, 1, 3)
+    e = np.sin(np.linspace(0, 6, 50))[:, None, None] * np.array([1.0, -1.0, 1.0])
+    stats.add(np.zeros((50, 1, 3)), np.zeros((1, 3)), springs=np.zeros((50, 1, 2)), tracking_error=e)
+    assert_allclose(stats.ideal_sharing()[0], [0.25, 0.5, 0.25], rtol=1e-12)
