@@ -1,6 +1,6 @@
 """Speed and memory of Monte Carlo studies: ``python benchmarks/bench_study.py``.
 
-Runs ``python -m hydromj.study study=fig6 trials=T`` as a user would (fresh
+Runs ``python -m hydromj.study study=fig6 trials=T`` (or ``--study arms``) as a user would (fresh
 process, default two workers) for each T in ``--trials``, and reports:
 
 * wall time of the whole command (imports, JIT compilation and model builds
@@ -59,10 +59,14 @@ def _tree_rss_kib(root: int) -> tuple[int, int]:
     return total, biggest
 
 
+STUDY = ["fig6"]
+"""The study benchmarked (``--study``)."""
+
+
 def run_study(trials: int, workdir: Path, extra: list[str]) -> dict:
     """Time one study command and watch its memory."""
-    out = workdir / f"fig6-{trials}"
-    cmd = [sys.executable, "-m", "hydromj.study", "study=fig6", f"trials={trials}", f"outdir={out}", *extra]
+    out = workdir / f"{STUDY[0]}-{trials}"
+    cmd = [sys.executable, "-m", "hydromj.study", f"study={STUDY[0]}", f"trials={trials}", f"outdir={out}", *extra]
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     peak_total = peak_single = 0
@@ -82,7 +86,7 @@ def run_study(trials: int, workdir: Path, extra: list[str]) -> dict:
 
 def floor_seconds(trials: int) -> float:
     """Bare stepping of one T-rig model for the study's simulated time (numba loop, one core)."""
-    cfg = config.compose(["study=fig6", f"trials={trials}"], "study_app")
+    cfg = config.compose([f"study={STUDY[0]}", f"trials={trials}"], "study_app")
     run_cfg = condition_config(cfg, conditions(cfg)[0], trials=trials)
     sim = RigSimulator(config.rig_description(run_cfg), trials, timestep=float(run_cfg.sim.dt))
     duration = run_cfg.task.baseline_s + run_cfg.task.learn_s + run_cfg.task.exploit_s
@@ -96,8 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trials", type=int, nargs="+", default=[1, 10, 100, 500, 1000])
     parser.add_argument("--floor-trials", type=int, default=500)
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--study", default="fig6", help="the study to run (default fig6; e.g. arms)")
     parser.add_argument("--extra", nargs="*", default=[], help="more study overrides")
     args = parser.parse_args(argv)
+    STUDY[0] = args.study
     env = environment()
     print(f"{env}")
     rows = []
@@ -110,11 +116,11 @@ def main(argv: list[str] | None = None) -> int:
                   f"median exploit rms {row['median_exploit_rms_N']:.3f} N", flush=True)
     floor = floor_seconds(args.floor_trials)
     study = next((r for r in rows if r["trials"] == args.floor_trials), None)
-    print(f"\nfloor: bare mj_step of one {args.floor_trials}-rig model for 50 s simulated, one core: {floor:.2f} s")
+    print(f"\nfloor: bare mj_step of one {args.floor_trials}-rig model for the study's simulated time, one core: {floor:.2f} s")
     if study:
         ratio = study["wall_s"] / floor
-        print(f"fig6 study with {args.floor_trials} trials: {study['wall_s']:.2f} s = {ratio:.2f} x floor (target <= 2x: "
-              f"{'met' if ratio <= 2 else 'MISSED'})")
+        print(f"{args.study} study with {args.floor_trials} trials: {study['wall_s']:.2f} s = {ratio:.2f} x floor "
+              f"(target <= 2x: {'met' if ratio <= 2 else 'MISSED'})")
     big = [r for r in rows if r["trials"] >= 100]
     if len(big) >= 2:
         a, b = big[0], big[-1]

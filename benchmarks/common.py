@@ -225,7 +225,7 @@ def best_run(cfg: DictConfig, repeat: int, timed: Iterable[str] = ()) -> tuple[f
 # ------------------------------------------------------------------------ floors
 def reset_like_run(sim, cfg: DictConfig) -> None:
     """Put ``sim`` where ``runner.run`` starts it (same call as in Episode.reset)."""
-    sim.reset(sim.rig.initial_qpos(runner.Plan(cfg, sim.rig.home)(np.zeros(1))[0]))
+    sim.reset(sim.rig.initial_qpos(runner.Plan(cfg, sim.rig)(np.zeros(1))[0]))
 
 
 def _check_floor_state(sim, label: str) -> None:

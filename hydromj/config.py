@@ -47,10 +47,17 @@ class TaskConfig:
     """Learning [s]."""
     exploit_s: float = 10.0
     """Learned behaviour without weight updates [s]."""
+    centre: Optional[list[float]] = None
+    """carry profiles: the object's centre (x, z) [m]; None: the arm rig's rest pose."""
+    lift: float = 0.0
+    """carry: vertical amplitude of the object's path [m]."""
+    tilt: float = 0.0
+    """carry: amplitude of the object's axis angle [rad]."""
     phase_order: list[str] = field(default_factory=lambda: ["baseline", "learning", "exploit"])
     """Order of the phases after the baseline (stop-start: exploit before more learning)."""
-    waypoints: list[float] = field(default_factory=list)
-    """stopstart profile: positions relative to ``offsets`` [m], visited cyclically."""
+    waypoints: list[Any] = field(default_factory=list)
+    """stopstart profile: positions relative to ``offsets`` [m], visited cyclically; carry_stopstart:
+    object poses [dx, dz, dphi] relative to ``centre`` [m, m, rad]."""
     move_s: list[float] = field(default_factory=list)
     """stopstart: duration of the minimum-jerk move from waypoint i to i + 1 [s]."""
     dwell_s: list[float] = field(default_factory=list)
@@ -79,6 +86,8 @@ class RigConfig:
     """
 
     name: str = "simulation"
+    kind: str = "rams"
+    """rams: N rams on a chain of springs (``hydromj.rig``) | arms: two hydraulic arms carrying a bar (``hydromj.arms``)."""
     xml: str = "rig.xml"
     """Base MJCF in ``assets/``."""
     n_rams: int = 2
@@ -88,7 +97,15 @@ class RigConfig:
     node_stroke: list[float] = field(default_factory=lambda: [0.24])
     """Each ram's own stroke at rest [m]: one value for all rams, or one per ram."""
     cylinders: Dict[str, Any] = field(default_factory=dict)
-    """Per-cylinder overrides of ``hydraulics.*``, keyed by actuator name (``ram2_cylinder: {spool_gain: ...}``)."""
+    """Per-cylinder overrides of ``hydraulics.*``, keyed by actuator name (``ram2_cylinder: {spool_gain: ...}``);
+    a key also applies to every actuator whose name ends with ``_<key>`` (``boom_cylinder`` sets both arms'
+    boom cylinders), the exact name last."""
+    agents: str = "arms"
+    """arms: one learner per arm, correcting its grasp along the bar | cylinders: one per cylinder (comparison)."""
+    base_distance: float = 2.7
+    """arms: x of arm 2's base [m] (arm 1's is at 0)."""
+    grasp_height: float = 0.3
+    """arms: height of the carried bar at rest [m]."""
 
 
 @dataclass
@@ -410,12 +427,21 @@ def compose(overrides: list[str], config_name: str = "train") -> DictConfig:
 
 
 def n_rams(cfg: DictConfig) -> int:
-    """Rams of the configured rig."""
+    """Agents of the configured rig: its rams, its arms, or (``rig.agents=cylinders``) an arm rig's six cylinders."""
+    if cfg.rig.kind == "arms" and cfg.rig.agents == "cylinders":
+        return 6
     return int(cfg.rig.n_rams)
 
 
+RIG_KINDS = ("rams", "arms")
+
+
 def cylinder_names(cfg: DictConfig) -> list[str]:
-    """Actuator names of the rig's cylinders, ram 1 first."""
+    """Actuator names of the rig's cylinders, ram 1 (or arm 1's boom) first."""
+    if cfg.rig.kind == "arms":
+        from hydromj.arms import cylinder_names as arm_cylinders
+
+        return arm_cylinders()
     return [f"ram{i + 1}_cylinder" for i in range(n_rams(cfg))]
 
 
@@ -429,17 +455,21 @@ def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
     shared = shared_parameters(cfg)
     names = cylinder_names(cfg)
     overrides = dict(OmegaConf.to_container(cfg.rig.cylinders) or {})
-    unknown = set(overrides) - set(names)
+    unknown = [key for key in overrides if not any(n == key or n.endswith("_" + key) for n in names)]
     if unknown:
         raise ConfigError(f"rig.cylinders.{sorted(unknown)[0]}: no such cylinder; allowed: {', '.join(names)}")
     known = {f.name for f in dataclasses.fields(RamParameters)}
+    for key, extra in overrides.items():
+        bad = set(extra or {}) - known
+        if bad:
+            raise ConfigError(f"rig.cylinders.{key}.{sorted(bad)[0]}: unknown; allowed: {', '.join(sorted(known))}")
     out = []
     for name in names:
-        extra = dict(overrides.get(name) or {})
-        bad = set(extra) - known
-        if bad:
-            raise ConfigError(f"rig.cylinders.{name}.{sorted(bad)[0]}: unknown; allowed: {', '.join(sorted(known))}")
-        out.append(dataclasses.replace(shared, **{k: float(v) for k, v in extra.items()}))
+        values: dict = {}
+        for key in sorted((k for k in overrides if name.endswith("_" + k)), key=len):  # kinds first
+            values.update(overrides[key] or {})
+        values.update(overrides.get(name) or {})
+        out.append(dataclasses.replace(shared, **{k: float(v) for k, v in values.items()}))
     return out
 
 
@@ -460,7 +490,16 @@ def rig_description(cfg: DictConfig):
         free_length=float(cfg.object.free_length),
         tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
     )
+    if cfg.rig.kind not in RIG_KINDS:
+        raise ConfigError(f"rig.kind={cfg.rig.kind}: allowed: {', '.join(RIG_KINDS)}")
     try:
+        if cfg.rig.kind == "arms":
+            from hydromj.arms import build_two_arms, per_cylinder_agents
+
+            rig = build_two_arms(parameters=ram_parameters(cfg), spring=spring,
+                                 base_distance=float(cfg.rig.base_distance), grasp_height=float(cfg.rig.grasp_height),
+                                 name=str(cfg.rig.name), xml_path=rig_xml(cfg))
+            return per_cylinder_agents(rig) if cfg.rig.agents == "cylinders" else rig
         return build_ram_rig(parameters=ram_parameters(cfg), spring=spring, first_node_x=float(cfg.rig.first_node_x),
                              node_stroke=[float(v) for v in cfg.rig.node_stroke], name=str(cfg.rig.name),
                              xml_path=rig_xml(cfg))
@@ -470,15 +509,30 @@ def rig_description(cfg: DictConfig):
         raise ConfigError(str(exc)) from None
 
 
-def per_ram(cfg: DictConfig, key: str) -> list[float]:
-    """``imperfections.<key>`` as one value per ram (an empty list: zeros)."""
+def per_cylinder(cfg: DictConfig, key: str, rig) -> list[float]:
+    """``imperfections.<key>`` as one value per cylinder (an empty list: zeros)."""
     values = [float(v) for v in cfg.imperfections[key]]
-    return values or [0.0] * n_rams(cfg)
+    return values or [0.0] * rig.n_cylinders
 
 
 def reference_offsets(cfg: DictConfig, home) -> list[float]:
     """Each ram's reference centre [m]: ``task.offsets``, or the rig's rest positions."""
     return [float(v) for v in (cfg.task.offsets if cfg.task.offsets is not None else home)]
+
+
+def profile_arguments(cfg: DictConfig, rig) -> dict:
+    """Keyword arguments of the task's reference profile, with the rig's rest pose where the task leaves it open.
+
+    A ram rig's plan centres on each ram's rest position (``task.offsets``); an
+    arm rig's on the object's rest pose (``task.centre``).
+    """
+    args = OmegaConf.to_container(cfg.task)
+    if rig.kind == "arms":
+        if args.get("centre") is None:
+            args["centre"] = [float(rig.home[0]), float(rig.home[1])]
+    else:
+        args["offsets"] = reference_offsets(cfg, rig.home)
+    return args
 
 
 def learning_period(cfg: DictConfig) -> float:
@@ -510,10 +564,16 @@ def validate(cfg: DictConfig) -> None:
     if not cfg.sensors.encoder_resolution >= 0:
         raise ConfigError(f"sensors.encoder_resolution={cfg.sensors.encoder_resolution}: must be >= 0 (0: exact)")
     n = n_rams(cfg)
-    if not 2 <= n <= MAX_RAMS:
-        raise ConfigError(f"rig.n_rams={n}: must be an integer in [2, {MAX_RAMS}]")
+    if cfg.rig.kind not in RIG_KINDS:
+        raise ConfigError(f"rig.kind={cfg.rig.kind}: allowed: {', '.join(RIG_KINDS)}")
+    if cfg.rig.agents not in ("arms", "cylinders"):
+        raise ConfigError(f"rig.agents={cfg.rig.agents}: allowed: arms, cylinders")
+    if not 2 <= int(cfg.rig.n_rams) <= MAX_RAMS or (cfg.rig.kind == "arms" and int(cfg.rig.n_rams) != 2):
+        raise ConfigError(f"rig.n_rams={cfg.rig.n_rams}: must be an integer in [2, {MAX_RAMS}] (2 for rig.kind=arms)")
     for key in ("start_skew_s", "encoder_bias", "encoder_drift"):
         values = list(cfg.imperfections[key])
+        if values and cfg.rig.kind == "arms":
+            raise ConfigError(f"imperfections.{key}={values}: not modelled for rig.kind=arms; leave it empty")
         if values and (len(values) != n or not all(math.isfinite(v) for v in values)):
             raise ConfigError(f"imperfections.{key}={values}: give {n} finite numbers, one per ram (or none)")
     if any(v < 0 for v in cfg.imperfections.start_skew_s):
@@ -539,6 +599,8 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(str(exc)) from None
     if not math.isfinite(cfg.rig.first_node_x):
         raise ConfigError(f"rig.first_node_x={cfg.rig.first_node_x}: must be a finite number")
+    for key in ("rig.base_distance", "rig.grasp_height"):
+        _positive(cfg, key)
     rig = rig_description(cfg)
     limit = _stable_timestep(rig)
     period = learning_period(cfg)
@@ -621,7 +683,7 @@ def _stable_timestep(rig) -> float:
 
 
 def check_reference_in_stroke(cfg: DictConfig, rig) -> None:
-    """Reject a plan that leaves any ram's stroke [0, L]."""
+    """Reject a plan that leaves any cylinder's stroke [0, L] (or an arm's reach)."""
     import numpy as np
 
     from hydromj.reference import get_profile
@@ -629,13 +691,16 @@ def check_reference_in_stroke(cfg: DictConfig, rig) -> None:
     profile = get_profile(cfg.task.profile)
     duration = float(cfg.task.baseline_s + cfg.task.learn_s + cfg.task.exploit_s)
     times = np.arange(0.0, duration + cfg.sim.dt, 1e-3 if duration < 600 else duration / 6e5)
-    args = OmegaConf.to_container(cfg.task)
-    args["offsets"] = reference_offsets(cfg, rig.home)
-    stroke = rig.kinematics.to_cylinder(profile(times, **args))
+    try:
+        plan = profile(times, **profile_arguments(cfg, rig))
+        stroke = rig.kinematics.cylinder_references(plan, np.zeros((1, rig.n_rams)))[:, 0]
+    except ValueError as exc:
+        raise ConfigError(f"task: {exc} (check task.amplitude / task.centre / task.offsets)") from None
     for r, cylinder in enumerate(rig.cylinders):
         lo, hi = stroke[:, r].min(), stroke[:, r].max()
         if lo < 0 or hi > cylinder.parameters.stroke:
+            who = f"ram {r + 1}" if rig.kind == "rams" else cylinder.actuator
             raise ConfigError(
-                f"task: ram {r + 1} reference spans stroke [{lo:.3f}, {hi:.3f}] m, outside its stroke "
+                f"task: {who} reference spans stroke [{lo:.3f}, {hi:.3f}] m, outside its stroke "
                 f"[0, {cylinder.parameters.stroke:g}] m (check task.amplitude / task.offsets / rig.node_stroke)"
             )

@@ -12,6 +12,8 @@ Metrics of a phase (arrays over the B rigs; ``(B, N)`` where per ram):
   the true force in the object's springs (rms over springs and samples; the
   largest |F_j|; the largest p-p of any spring);
 * ``cell_rms_force_N`` ``(B, N)``: each ram's load cell, rms;
+* ``tracking_rms_m`` ``(B, N)``: rms distance of each ram's rod end (each arm's
+  grasp point) from its plan, without the corrections;
 * with corrections: ``sharing`` ``(B, N)`` c_i = rms(dx_i) / sum_j rms(dx_j)
   (Eq. 13's c1 for i = 1, kept as ``c1``), ``rms_correction_<i>_m``, and
   ``sharing_ok``: every c_i / c_i* in [0.6, 1.4];
@@ -58,9 +60,10 @@ class PhaseStatistics:
         self.spring_max = np.full((n_rigs, n_springs), -np.inf)
         self.correction_sumsq = np.zeros((n_rigs, n_rams))
         self.ideal_sumsq = np.zeros((n_rigs, n_rams))
+        self.task_sumsq = np.zeros((n_rigs, n_rams))
 
     def add(self, force: np.ndarray, correction: np.ndarray, *, springs: np.ndarray | None = None,
-            tracking_error: np.ndarray | None = None) -> None:
+            tracking_error: np.ndarray | None = None, task_error: np.ndarray | None = None) -> None:
         """Add one control period.
 
         Args:
@@ -68,6 +71,7 @@ class PhaseStatistics:
           correction: ``(B, N)`` trajectory corrections [m] held over the period.
           springs: ``(n, B, S)`` the springs' forces [N] (default: the first cell, one spring).
           tracking_error: ``(n, B, N)`` x^d - x along world x [m] (for the ideal sharing).
+          task_error: ``(n, B, N)`` distance of each agent's grasp (rod end) from its plan [m].
         """
         force = force[..., None] if force.ndim == 2 else force
         first = np.ascontiguousarray(force[..., 0])  # (n, B), laid out as a lone cell's samples
@@ -87,6 +91,8 @@ class PhaseStatistics:
         if tracking_error is not None:
             ideal = tracking_error - tracking_error.mean(axis=-1, keepdims=True)
             self.ideal_sumsq += np.einsum("kbn,kbn->bn", ideal, ideal)
+        if task_error is not None:
+            self.task_sumsq += np.einsum("kbn,kbn->bn", task_error, task_error)
 
     def rms_force(self) -> np.ndarray:
         """``(B,)`` rms of ram 1's load cell [N] over the samples so far."""
@@ -121,6 +127,7 @@ class PhaseStatistics:
             "internal_peak_force_N": np.maximum(np.abs(self.spring_min), np.abs(self.spring_max)).max(axis=1),
             "internal_p2p_force_N": (self.spring_max - self.spring_min).max(axis=1),
             "cell_rms_force_N": np.sqrt(self.cell_sumsq / n),
+            "tracking_rms_m": np.sqrt(self.task_sumsq / n),
             "sharing_target": target,
         }
         if with_corrections:

@@ -27,18 +27,22 @@ def _ram_colours(n: int) -> list:
     return [colormaps["viridis"](i / max(n - 1, 1)) for i in range(n)]
 
 
-def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, float]], path: Path, title: str) -> None:
-    """Write a PNG of one trial: force, positions, corrections, tracking errors vs time.
+def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, float]], path: Path, title: str,
+             *, cylinder_names: Sequence[str] = (), position_label: str = "position") -> None:
+    """Write a PNG of one trial: force, positions, corrections, tracking errors (and chamber pressures) vs time.
 
     Args:
       trace: arrays of :meth:`hydromj.runner.TraceRecorder.arrays`; trial 0 is drawn.
       phases: ``(name, t_start_s, t_end_s)`` windows, marked (1), (2), (3) as in the paper.
       path: PNG file to write.
       title: figure title.
+      cylinder_names: with names given, a last panel draws each cylinder's chamber pressures.
+      position_label: what the agents' coordinate is (an arm's grasp along the bar).
     """
     t = trace["t"]
     learning = len(phases) > 1
-    rows = 4 if learning else 3
+    pressures = trace.get("pressures") if cylinder_names else None
+    rows = (4 if learning else 3) + (pressures is not None)
     fig, axes = _figure(rows, 1, figsize=(9, 2.3 * rows), sharex=True)
     ax = iter(axes)
     n_rams = trace["position"].shape[-1]
@@ -60,7 +64,7 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
     for r, color in enumerate(colours):
         a.plot(t, 1e3 * trace["reference"][:, 0, r], lw=0.8, ls="--", color=color, label=f"$x_{r + 1}^d$")
         a.plot(t, 1e3 * trace["position"][:, 0, r], lw=0.8, color=color, label=f"$x_{r + 1}$")
-    a.set_ylabel("position [mm]")
+    a.set_ylabel(f"{position_label} [mm]")
     a.legend(loc="upper right", ncol=min(2 * n_rams, 8), fontsize=7)
 
     if learning:
@@ -74,8 +78,17 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
     for r, color in enumerate(colours):
         a.plot(t, 1e3 * trace["tracking_error"][:, 0, r], lw=0.8, color=color, label=f"$x_{r + 1}^d - x_{r + 1}$")
     a.set_ylabel("tracking error [mm]")
-    a.set_xlabel("time [s]")
     a.legend(loc="upper right", ncol=min(n_rams, 8), fontsize=7)
+
+    if pressures is not None:
+        a = next(ax)
+        cyl_colours = _ram_colours(len(cylinder_names))
+        for c, (name, color) in enumerate(zip(cylinder_names, cyl_colours)):
+            a.plot(t, pressures[:, 0, c, 0] / 1e6, lw=0.7, color=color, label=f"{name} P1")
+            a.plot(t, pressures[:, 0, c, 1] / 1e6, lw=0.7, ls="--", color=color)
+        a.set_ylabel("chamber pressure [MPa]\n(solid P1, dashed P2)")
+        a.legend(loc="upper right", ncol=3, fontsize=6)
+    axes[-1].set_xlabel("time [s]")
 
     for a in axes:
         for i, (name, t0, t1) in enumerate(phases):

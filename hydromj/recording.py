@@ -7,10 +7,13 @@ trial ``b``:
 * ``/trial<b>/object``: ram 1's load cell as measured [N] (for two rams the
   object force), the force in each of the object's springs [N] and the
   protocol phase;
-* ``/trial<b>/ram<k>``: its own load cell as measured [N], position, reference,
-  correction, tracking and actuator errors [m], and the learner's reward r,
-  estimate r_hat, exploration sigma [mm], mean mu [mm] and communication
-  penalty.
+* ``/trial<b>/ram<k>`` (``arm<k>`` on an arm rig): its own load cell as measured
+  [N], position, reference, correction, tracking and actuator errors [m], and the
+  learner's reward r, estimate r_hat, exploration sigma [mm], mean mu [mm] and
+  communication penalty;
+* ``/trial<b>/cylinder/<actuator>``: once per control period (at its last
+  sample), the cylinder's stroke [m], chamber pressures P1, P2 [Pa] and force
+  A1 P1 - A2 P2 [N].
 """
 
 from __future__ import annotations
@@ -49,6 +52,13 @@ RAM_SCHEMA = {
     "properties": {"t_s": _NUMBER, **{name: _NUMBER for name in RAM_FIELDS}},
 }
 
+CYLINDER_FIELDS = ("stroke_m", "cap_pressure_Pa", "rod_pressure_Pa", "force_N")
+CYLINDER_SCHEMA = {
+    "title": "hydromj.Cylinder",
+    "type": "object",
+    "properties": {"t_s": _NUMBER, **{name: _NUMBER for name in CYLINDER_FIELDS}},
+}
+
 # Learner signal name in LearningLoop.signals -> MCAP field.
 _AGENT_FIELDS = {"reward": "reward", "r_hat": "reward_estimate", "sigma_mm": "sigma_mm", "mu_mm": "mu_mm", "penalty": "penalty"}
 
@@ -59,11 +69,16 @@ class McapRecorder:
     Args:
       path: file to write.
       n_trials: trials to record (the first ones).
-      n_rams: N.
+      n_rams: N agents.
       decimation: physics steps per recorded sample.
+      agent_names: channel names of the agents (default ``ram1`` ... ``ramN``).
+      cylinders: ``(actuator name, piston area A1 [m^2], annulus area A2 [m^2])`` of
+        each cylinder, for the per-period cylinder channels (none by default).
     """
 
-    def __init__(self, path: Path, *, n_trials: int, n_rams: int, decimation: int) -> None:
+    def __init__(self, path: Path, *, n_trials: int, n_rams: int, decimation: int,
+                 agent_names: tuple[str, ...] | None = None,
+                 cylinders: tuple[tuple[str, float, float], ...] = ()) -> None:
         from mcap.writer import Writer
 
         self._file: BinaryIO = open(path, "wb")
@@ -75,11 +90,21 @@ class McapRecorder:
         self.n_rams = n_rams
         self.decimation = decimation
         self._object = {b: self._writer.register_channel(f"/trial{b}/object", "json", object_schema) for b in self.trials}
+        names = agent_names or tuple(f"ram{r + 1}" for r in range(n_rams))
         self._rams = {
-            (b, r): self._writer.register_channel(f"/trial{b}/ram{r + 1}", "json", ram_schema)
+            (b, r): self._writer.register_channel(f"/trial{b}/{names[r]}", "json", ram_schema)
             for b in self.trials
             for r in range(n_rams)
         }
+        self.cylinders = tuple(cylinders)
+        if self.cylinders:
+            cylinder_schema = self._writer.register_schema("hydromj.Cylinder", "jsonschema",
+                                                           json.dumps(CYLINDER_SCHEMA).encode())
+            self._cylinders = {
+                (b, c): self._writer.register_channel(f"/trial{b}/cylinder/{name}", "json", cylinder_schema)
+                for b in self.trials
+                for c, (name, _, _) in enumerate(self.cylinders)
+            }
         self._step = 0
         self.messages = 0
 
@@ -88,6 +113,15 @@ class McapRecorder:
         n = record.t.shape[0]
         picks = [i for i in range(n) if (self._step + i) % self.decimation == 0]
         self._step += n
+        if self.cylinders and self.trials and record.pressures is not None:
+            t = float(record.t[-1])
+            stamp = int(round(t * 1e9))
+            for b in self.trials:
+                for c, (_, a1, a2) in enumerate(self.cylinders):
+                    p1, p2 = (float(v) for v in record.pressures[b, c])
+                    self._write(self._cylinders[(b, c)], stamp, {
+                        "t_s": t, "stroke_m": float(record.strokes[b, c]), "cap_pressure_Pa": p1,
+                        "rod_pressure_Pa": p2, "force_N": a1 * p1 - a2 * p2})
         if not picks or not self.trials:
             return
         agent = {field: record.agent.get(name) for name, field in _AGENT_FIELDS.items()}

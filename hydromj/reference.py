@@ -39,6 +39,31 @@ def minimum_jerk(fraction: np.ndarray) -> np.ndarray:
     return tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
 
 
+def waypoint_path(times: np.ndarray, *, waypoints: np.ndarray, move_s: list[float], dwell_s: list[float]) -> np.ndarray:
+    """Dwell at each waypoint, then a minimum-jerk move to the next, cyclically: ``(T, D)`` for ``(K, D)`` waypoints.
+
+    The path dwells ``dwell_s[i]`` at ``waypoints[i]``, then moves to the next
+    waypoint in ``move_s[i]``; the sequence repeats. Position, velocity and
+    acceleration are continuous everywhere.
+    """
+    p = np.asarray(waypoints, dtype=np.float64)
+    p = p[:, None] if p.ndim == 1 else p
+    moves = np.asarray(move_s, dtype=np.float64)
+    dwells = np.asarray(dwell_s, dtype=np.float64)
+    if not (len(p) == len(moves) == len(dwells) >= 2):
+        raise ValueError("task.waypoints, task.move_s and task.dwell_s need the same length >= 2")
+    # Segment i: dwell at p[i] over [start_i, start_i + dwell_i), then move to p[i+1].
+    durations = dwells + moves
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    cycle = durations.sum()
+    t = np.mod(np.asarray(times, dtype=np.float64), cycle)
+    seg = np.searchsorted(starts, t, side="right") - 1
+    into = t - starts[seg]
+    frac = (into - dwells[seg]) / moves[seg]
+    target = p[(seg + 1) % len(p)]
+    return p[seg] + (target - p[seg]) * minimum_jerk(frac)[:, None]
+
+
 def stopstart(
     times: np.ndarray,
     *,
@@ -64,25 +89,44 @@ def stopstart(
     Returns:
       ``(T, N)`` absolute references [m].
     """
-    p = np.asarray(waypoints, dtype=np.float64)
-    moves = np.asarray(move_s, dtype=np.float64)
-    dwells = np.asarray(dwell_s, dtype=np.float64)
-    if not (len(p) == len(moves) == len(dwells) >= 2):
-        raise ValueError("task.waypoints, task.move_s and task.dwell_s need the same length >= 2")
-    # Segment i: dwell at p[i] over [start_i, start_i + dwell_i), then move to p[i+1].
-    durations = dwells + moves
-    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
-    cycle = durations.sum()
-    t = np.mod(np.asarray(times, dtype=np.float64), cycle)
-    seg = np.searchsorted(starts, t, side="right") - 1
-    into = t - starts[seg]
-    frac = (into - dwells[seg]) / moves[seg]
-    target = p[(seg + 1) % len(p)]
-    rel = p[seg] + (target - p[seg]) * minimum_jerk(frac)
-    return rel[:, None] + np.asarray(offsets, dtype=np.float64)[None, :]
+    rel = waypoint_path(times, waypoints=np.asarray(waypoints, dtype=np.float64), move_s=move_s, dwell_s=dwell_s)
+    return rel + np.asarray(offsets, dtype=np.float64)[None, :]
 
 
-PROFILES: dict[str, Profile] = {"sine": sine, "stopstart": stopstart}
+def carry(times: np.ndarray, *, centre: list[float], amplitude: float, frequency_hz: float, lift: float = 0.0,
+          tilt: float = 0.0, **_: object) -> np.ndarray:
+    """The carried object's planned pose: a sinusoid along x, with an optional lift and tilt.
+
+    x = x_c + amplitude sin(w t), z = z_c + lift sin(w t), phi = tilt sin(w t),
+    w = 2 pi frequency_hz: a straight path (inclined when lifting) with the bar's
+    axis rocking, the arms' counterpart of Eqs. 11-12.
+
+    Args:
+      times: ``(T,)`` [s].
+      centre: ``(x_c, z_c)`` [m].
+      amplitude, lift: [m]; tilt: [rad]; frequency_hz: [Hz].
+
+    Returns:
+      ``(T, 3)`` poses (x, z, phi) [m, m, rad].
+    """
+    wave = np.sin(2.0 * np.pi * frequency_hz * np.asarray(times, dtype=np.float64))
+    return np.stack([centre[0] + amplitude * wave, centre[1] + lift * wave, tilt * wave], axis=1)
+
+
+def carry_stopstart(times: np.ndarray, *, centre: list[float], waypoints: list[list[float]], move_s: list[float],
+                    dwell_s: list[float], **_: object) -> np.ndarray:
+    """The carried object dwells at and moves between poses [dx, dz, dphi] relative to ``centre`` (minimum jerk).
+
+    Returns:
+      ``(T, 3)`` poses (x, z, phi) [m, m, rad].
+    """
+    rel = waypoint_path(times, waypoints=np.asarray(waypoints, dtype=np.float64), move_s=move_s, dwell_s=dwell_s)
+    if rel.shape[1] != 3:
+        raise ValueError("task.waypoints: each carry waypoint is [dx, dz, dphi]")
+    return rel + np.array([centre[0], centre[1], 0.0])[None, :]
+
+
+PROFILES: dict[str, Profile] = {"sine": sine, "stopstart": stopstart, "carry": carry, "carry_stopstart": carry_stopstart}
 
 
 def get_profile(name: str) -> Profile:

@@ -102,9 +102,10 @@ class RigRenderer:
         self.rig = rig
         self.force_scale_N = float(force_scale_N)
         self.overlay = overlay
-        batched = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, rig_prefix(0) + "ram1_stroke") >= 0
+        batched = _is_batched(model)
         prefix = rig_prefix(rig) if batched else ""
-        if batched and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, prefix + "ram1_stroke") < 0:
+        if batched and not any((mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "").startswith(prefix)
+                               for j in range(model.njnt)):
             raise ValueError(f"rig={rig}: the model has no rig of that index")
         if not batched and rig != 0:
             raise ValueError(f"rig={rig}: the model is a single unprefixed rig (only rig=0)")
@@ -134,7 +135,7 @@ class RigRenderer:
 
     def spring_forces(self) -> np.ndarray:
         """``(S,)`` each spring's force in ``data`` [N], tension positive (its banks' actuator forces)."""
-        return np.array([self._data.actuator_force[banks].sum() for _, banks in self._springs])
+        return np.array([sign * self._data.actuator_force[banks].sum() for _, banks, sign in self._springs])
 
     def load_cell_force(self) -> float:
         """The first spring's force in ``data`` [N] (for two rams: the object force; NaN without springs)."""
@@ -161,7 +162,7 @@ class RigRenderer:
         colour = force_colour(force, self.force_scale_N)
         if spring_forces_N is None:
             spring_forces_N = self.spring_forces() if force_N is None else np.full(len(self._springs), force)
-        for (tendon, _), spring_force in zip(self._springs, spring_forces_N):
+        for (tendon, _, _), spring_force in zip(self._springs, spring_forces_N):
             self._model.tendon_rgba[tendon, :3] = force_colour(float(spring_force), self.force_scale_N)
         self._renderer.update_scene(self._data, self._camera, self._option)
         image = self._renderer.render()
@@ -256,8 +257,7 @@ class VideoRecorder:
         self._posed = data is None
         if self._posed:
             data = mujoco.MjData(model)
-            batched = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, rig_prefix(0) + "ram1_stroke") >= 0
-            self._qpos_adr = prefixed_qpos_addresses(model, rig_prefix(rig) if batched else "")
+            self._qpos_adr = prefixed_qpos_addresses(model, rig_prefix(rig) if _is_batched(model) else "")
         self._data = data
         self._model = model
         self._renderer = RigRenderer(
@@ -352,14 +352,26 @@ def _resolve_camera(model: mujoco.MjModel, camera: str | int, prefix: str) -> in
     raise ValueError(f"camera={camera!r}: no such camera; allowed: {', '.join(map(str, shown))}")
 
 
-def _spring_banks(model: mujoco.MjModel, prefix: str) -> list[tuple[int, np.ndarray]]:
-    """Each spring's visual tendon ``spring<j>`` and the actuators on its length tendon."""
+def _is_batched(model: mujoco.MjModel) -> bool:
+    """Whether ``model`` is a batch built by ``build_batched_model`` (its names carry ``rig<b>/``)."""
+    return model.njnt > 0 and (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, 0) or "").startswith(rig_prefix(0))
+
+
+def _spring_banks(model: mujoco.MjModel, prefix: str) -> list[tuple[int, np.ndarray, float]]:
+    """Each spring's visual tendon ``spring<j>``, the actuators on its length tendon and the sign of their force.
+
+    A ram rig's spring acts on a fixed tendon ``spring<j>_length`` whose actuator
+    force is the tension; an arm rig's spring is the spatial tendon itself, whose
+    actuator force pushes the halves apart (minus the tension).
+    """
     out = []
     j = 1
     while (tendon := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, f"{prefix}spring{j}")) >= 0:
         length = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, f"{prefix}spring{j}_length")
-        banks = np.flatnonzero((model.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON) & (model.actuator_trnid[:, 0] == length))
-        out.append((tendon, banks))
+        sign = 1.0 if length >= 0 else -1.0
+        target = length if length >= 0 else tendon
+        banks = np.flatnonzero((model.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON) & (model.actuator_trnid[:, 0] == target))
+        out.append((tendon, banks, sign))
         j += 1
     return out
 

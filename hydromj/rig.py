@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import mujoco
 import numpy as np
@@ -71,15 +71,25 @@ class LinearKinematics:
     """Each ram's task coordinate, the absolute rod-end x [m], against its stroke y [m].
 
     ``x = base_x + direction * y``: the references, corrections, tracking errors
-    and messages of the paper are along world x; the P loops act on y.
+    and messages of the paper are along world x; the P loops act on y. The plan
+    of a ram rig is each ram's absolute reference ``(n, N)``.
 
     Attributes:
       base_x: ``(N,)`` x of each rod end at y = 0 [m].
       direction: ``(N,)`` +1 if the ram extends towards +x, -1 otherwise.
+      qpos_index: qpos address of each ram joint in one rig.
+      nq: length of one rig's qpos.
     """
 
     base_x: np.ndarray
     direction: np.ndarray
+    qpos_index: tuple[int, ...] = ()
+    nq: int = 0
+
+    @property
+    def n_agents(self) -> int:
+        """One agent per ram."""
+        return len(self.base_x)
 
     def to_cylinder(self, x: np.ndarray) -> np.ndarray:
         """Absolute rod-end positions ``(..., N)`` [m] -> strokes [m]."""
@@ -88,6 +98,30 @@ class LinearKinematics:
     def to_task(self, y: np.ndarray) -> np.ndarray:
         """Strokes ``(..., N)`` [m] -> absolute rod-end positions [m]."""
         return self.base_x + self.direction * y
+
+    # The kinematics interface the run loop uses (``hydromj.arms.ArmKinematics`` has the same).
+    def agent_references(self, plan: np.ndarray) -> np.ndarray:
+        """``(n, N)`` each agent's planned coordinate [m]: the plan itself."""
+        return plan
+
+    def cylinder_references(self, plan: np.ndarray, correction: np.ndarray) -> np.ndarray:
+        """``(n, B, N)`` stroke references [m] of the plan ``(n, N)`` with corrections ``(B, N)`` [m] along x."""
+        return self.to_cylinder(plan[:, None, :] + correction[None, :, :])
+
+    def agent_positions(self, strokes: np.ndarray, plan: np.ndarray) -> np.ndarray:  # noqa: ARG002
+        """``(n, B, N)`` rod-end positions [m] of strokes ``(n, B, N)``."""
+        return self.to_task(strokes)
+
+    def measure(self, plan: np.ndarray, strokes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rod-end positions ``(n, B, N)`` [m] of strokes ``(n, B, N)`` and their distance from the plan."""
+        position = self.to_task(strokes)
+        return position, np.abs(plan[:, None, :] - position)
+
+    def initial_qpos(self, plan_sample: np.ndarray) -> np.ndarray:
+        """``(nq,)`` joint positions of one rig with each rod end at ``plan_sample`` ``(N,)`` [m]."""
+        qpos = np.zeros(self.nq)
+        qpos[list(self.qpos_index)] = self.to_cylinder(np.asarray(plan_sample, dtype=np.float64))
+        return qpos
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,10 +135,10 @@ class RigDescription:
       load_cells: what each ram's controller measures (one per ram), before any filter.
       springs: the force in each element of the object (its internal force).
       spring_tendons: the visual tendon of each spring (coloured by its force when rendered).
-      kinematics: task coordinates against cylinder strokes.
-      home: ``(N,)`` task positions at rest [m]: the centres of the planned references.
-      qpos_index: qpos address of each ram joint in one rig.
-      nq: length of one rig's qpos.
+      kinematics: the plan and corrections against cylinder strokes
+        (:class:`LinearKinematics`, ``hydromj.arms.ArmKinematics``).
+      home: the plan at rest: ``(N,)`` rod-end positions of a ram rig [m], ``(3,)``
+        the object's pose of an arm rig; the default centre of the task's plan.
       cell_springs: ``(N,)`` how many of the object's springs each load cell
         carries (1 at the ends of a chain, 2 inside): an inner ram's cell reads
         the sum of two springs' pulls, so its allowable force (F_max) and the
@@ -117,32 +151,42 @@ class RigDescription:
     load_cells: tuple[ForceProbe, ...]
     springs: tuple[ForceProbe, ...]
     spring_tendons: tuple[str, ...]
-    kinematics: LinearKinematics
+    kinematics: LinearKinematics | Any
     home: np.ndarray
-    qpos_index: tuple[int, ...]
-    nq: int
     cell_springs: tuple[int, ...]
+    agent_prefix: str = "ram"
+    kind: str = "rams"
 
     @property
     def n_rams(self) -> int:
-        """Rams (agents, load cells) per rig N."""
+        """Agents (and load cells) per rig N: one per ram, or one per arm."""
+        return len(self.load_cells)
+
+    @property
+    def n_cylinders(self) -> int:
+        """Hydraulic cylinders per rig."""
         return len(self.cylinders)
 
     @property
+    def nq(self) -> int:
+        """Length of one rig's qpos."""
+        return self.kinematics.nq
+
+    @property
     def agent_names(self) -> tuple[str, ...]:
-        """``ram1`` ... ``ramN``."""
-        return tuple(f"ram{i + 1}" for i in range(self.n_rams))
+        """``ram1`` ... ``ramN`` (or ``arm1``, ``arm2``)."""
+        return tuple(f"{self.agent_prefix}{i + 1}" for i in range(self.n_rams))
 
     def allowable_force(self, max_force: float) -> np.ndarray:
         """``(N,)`` each ram's allowable load-cell force [N]: ``max_force`` per spring it carries."""
         return float(max_force) * np.asarray(self.cell_springs, dtype=np.float64)
 
-    def initial_qpos(self, task_positions: np.ndarray) -> np.ndarray:
-        """``(..., nq)`` joint positions of one rig with each rod end at ``task_positions`` ``(..., N)`` [m]."""
-        task = np.asarray(task_positions, dtype=np.float64)
-        qpos = np.zeros(task.shape[:-1] + (self.nq,))
-        qpos[..., list(self.qpos_index)] = self.kinematics.to_cylinder(task)
-        return qpos
+    def initial_qpos(self, plan_sample: np.ndarray) -> np.ndarray:
+        """``(nq,)`` (or ``(B, nq)``) joint positions of one rig at rest at the plan ``plan_sample``."""
+        plan = np.asarray(plan_sample, dtype=np.float64)
+        if plan.ndim > np.asarray(self.home).ndim:
+            return np.stack([self.kinematics.initial_qpos(p) for p in plan])
+        return self.kinematics.initial_qpos(plan)
 
 
 def alternating_directions(n_rams: int) -> tuple[int, ...]:
@@ -195,7 +239,6 @@ def build_ram_rig(
     strokes = (centres - base) * dirs
     spec.add_key(name="home", qpos=strokes.tolist())
 
-    kinematics = LinearKinematics(base_x=base, direction=dirs)
     cylinders = tuple(Cylinder(f"ram{i + 1}_cylinder", prm, 0.0) for i, prm in enumerate(parameters))
     banks = lambda j: (f"spring{j}_compression_bank", f"spring{j}_tension_bank")  # noqa: E731
     springs = tuple(ForceProbe(f"spring{j}", tuple((a, 1.0) for a in banks(j))) for j in range(1, n))
@@ -211,12 +254,12 @@ def build_ram_rig(
         cells.append(ForceProbe(f"ram{i}_load_cell", tuple(terms)))
     model = spec.copy().compile()
     qpos_index = tuple(int(model.jnt_qposadr[model.joint(f"ram{i}_stroke").id]) for i in range(1, n + 1))
-    description = RigDescription(
+    kinematics = LinearKinematics(base_x=base, direction=dirs, qpos_index=qpos_index, nq=int(model.nq))
+    return RigDescription(
         name=name, spec=spec, cylinders=cylinders, load_cells=tuple(cells), springs=springs,
         spring_tendons=tuple(f"spring{j}" for j in range(1, n)), kinematics=kinematics, home=centres,
-        qpos_index=qpos_index, nq=int(model.nq), cell_springs=tuple(cell_springs),
+        cell_springs=tuple(cell_springs),
     )
-    return description
 
 
 def _place_rams(spec: mujoco.MjSpec, base: np.ndarray, dirs: np.ndarray, strokes: Sequence[float]) -> None:

@@ -58,21 +58,21 @@ def protocol(cfg: DictConfig) -> list[Phase]:
 
 
 class Plan:
-    """Each ram's planned absolute reference [m] at given times (``(n,)`` -> ``(n, N)``).
+    """The task's plan at given times: ``(n,)`` -> ``(n, N)`` ram references [m] (or ``(n, 3)`` object poses).
 
     A ram whose start is skewed (``imperfections.start_skew_s``) follows the
     same plan that much later, holding its initial reference until it starts.
 
     Args:
       cfg: run config (``task.*``, ``imperfections.start_skew_s``).
-      home: ``(N,)`` the rig's rest positions, the centres when ``task.offsets`` is null.
+      rig: the rig (its rest pose centres the plan where the task leaves it open).
     """
 
-    def __init__(self, cfg: DictConfig, home: np.ndarray) -> None:
+    def __init__(self, cfg: DictConfig, rig: RigDescription) -> None:
         self._profile = get_profile(cfg.task.profile)
-        self._args = OmegaConf.to_container(cfg.task)
-        self._args["offsets"] = config_mod.reference_offsets(cfg, home)
-        self._skew = np.asarray(config_mod.per_ram(cfg, "start_skew_s"), dtype=np.float64)
+        self._args = config_mod.profile_arguments(cfg, rig)
+        skew = list(cfg.imperfections.start_skew_s)
+        self._skew = np.asarray(skew or [0.0], dtype=np.float64)
 
     def __call__(self, times: np.ndarray) -> np.ndarray:
         if not self._skew.any():
@@ -96,6 +96,8 @@ class PeriodRecord:
       correction: ``(B, N)`` corrections [m] held over the period.
       agent: per-ram learner signals ``name -> (B, N)`` (empty without learning).
       qpos: ``(B, nq)`` each rig's joint positions at the end of the period.
+      pressures: ``(B, C, 2)`` each cylinder's chamber pressures P1, P2 [Pa] at the end of the period.
+      strokes: ``(B, C)`` each cylinder's stroke [m] at the period's last sample.
     """
 
     t: np.ndarray
@@ -107,6 +109,8 @@ class PeriodRecord:
     correction: np.ndarray
     agent: dict[str, np.ndarray]
     qpos: np.ndarray
+    pressures: np.ndarray | None = None
+    strokes: np.ndarray | None = None
 
 
 class Observer(Protocol):
@@ -136,17 +140,20 @@ class TraceRecorder:
             "position": record.position[:, self.rigs],
             "reference": record.reference,
             "correction": record.correction[None, self.rigs],  # one row per period
+            "pressures": record.pressures[None, self.rigs],  # (1, R, C, 2), at the period's end
         }
         for key, value in rows.items():
             self._chunks.setdefault(key, []).append(value)
         self._lengths.append(record.t.shape[0])
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Concatenated traces: ``t (T,)``, ``force``/``position``/... ``(T, R, N)``, ``springs (T, R, S)``."""
+        """Concatenated traces: ``t (T,)``, ``force``/``position``/... ``(T, R, N)``, ``springs (T, R, S)``,
+        ``pressures (T, R, C, 2)`` (held over each period from its end)."""
         if not self._lengths:
             return {}
         out = {k: np.concatenate(v) for k, v in self._chunks.items()}
         out["correction"] = np.repeat(out["correction"], self._lengths, axis=0)
+        out["pressures"] = np.repeat(out["pressures"], self._lengths, axis=0)
         n_traced = len(self.rigs)
         out["reference"] = np.repeat(out["reference"][:, None, :], n_traced, axis=1)
         out["tracking_error"] = out["reference"] - out["position"]
@@ -212,12 +219,12 @@ class Episode:
         self.n_rams = self.rig.n_rams
         self.n_springs = len(self.rig.springs)
         self.kinematics = self.rig.kinematics
-        self.plan = Plan(cfg, self.rig.home)
+        self.plan = Plan(cfg, self.rig)
         self.n_sub = config_mod.substeps(cfg)
         self.phases = protocol(cfg)
         self.max_force = self.rig.allowable_force(float(cfg.reward.max_force))  # (N,) per ram
-        self._bias = np.asarray(config_mod.per_ram(cfg, "encoder_bias"), dtype=np.float64)
-        self._drift = np.asarray(config_mod.per_ram(cfg, "encoder_drift"), dtype=np.float64)
+        self._bias = np.asarray(config_mod.per_cylinder(cfg, "encoder_bias", self.rig), dtype=np.float64)
+        self._drift = np.asarray(config_mod.per_cylinder(cfg, "encoder_drift", self.rig), dtype=np.float64)
         self._resolution = float(cfg.sensors.encoder_resolution)
         self._load_cell = None
         if cfg.sensors.load_cell_filter_rad_s is not None:
@@ -229,7 +236,7 @@ class Episode:
 
     def reset(self) -> None:
         """Back to t = 0: at rest at the plan, spools closed, metrics cleared."""
-        self.sim.reset(self.rig.initial_qpos(self.plan(np.zeros(1))[0]))
+        self.sim.reset(self.kinematics.initial_qpos(self.plan(np.zeros(1))[0]))
         if self._load_cell is not None:
             self._load_cell.reset(np.zeros(self.n_rigs * self.n_rams))
         self.stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, self.n_rigs, self.n_rams, self.n_springs)
@@ -266,23 +273,26 @@ class Episode:
         return self._load_cell(raw.reshape(n, -1)).reshape(raw.shape)
 
     def advance(self, correction: np.ndarray, agent_signals: dict[str, np.ndarray] | None = None) -> PeriodRecord:
-        """Run one control period with ``correction`` ``(B, N)`` [m] held on the references."""
+        """Run one control period with ``correction`` ``(B, N)`` [m] held on the agents' references."""
         phase = self.phase
         times = (self.period * self.n_sub + np.arange(self.n_sub)) * self.dt
-        reference = self.plan(times)
-        stroke_ref = self.kinematics.to_cylinder(reference[:, None, :] + correction[None, :, :])
+        plan = self.plan(times)
+        reference = self.kinematics.agent_references(plan)
+        stroke_ref = self.kinematics.cylinder_references(plan, correction)
         offset = self._bias + self._drift * times[0]  # the encoders' error, held over the period
         raw_force, stroke, springs = self.sim.step(stroke_ref, encoder_offset=offset[None, :],
                                                    encoder_resolution=self._resolution)
         force = self._measure(raw_force)
-        position = self.kinematics.to_task(stroke)
-        # What each ram's PC believes its position is (for its errors and messages).
-        measured = self.kinematics.to_task(encoder_reading(stroke[-1], offset[None, :], self._resolution))
+        position, task_error = self.kinematics.measure(plan, stroke)
+        # What each agent's computer believes its position is (for its errors and messages).
+        readings = encoder_reading(stroke[-1], offset[None, :], self._resolution)
+        measured = self.kinematics.agent_positions(readings[None], plan[-1:])[0]
         record = PeriodRecord(t=times, phase=phase, force=force, springs=springs, position=position,
                               reference=reference, correction=correction, agent=agent_signals or {},
-                              qpos=self.sim.rig_qpos())
+                              qpos=self.sim.rig_qpos(), pressures=self.sim.hydraulics.pressures(),
+                              strokes=stroke[-1].copy())
         self.stats[phase.name].add(force, correction, springs=springs,
-                                   tracking_error=reference[:, None, :] - position)
+                                   tracking_error=reference[:, None, :] - position, task_error=task_error)
         if phase.corrections:
             hit = (np.abs(force) >= self.max_force).any(axis=2)
             new = hit.any(axis=0) & ~self.runaway

@@ -78,7 +78,11 @@ def write_results(cfg: DictConfig, result: "RunResult", stage: Path) -> None:
     (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     windows = [(p.name, p.t_start_s, p.t_end_s) for p in protocol(cfg)]
     mode = "learning" + (" with communication" if cfg.comm.enabled else "") if cfg.learn.enabled else "P control only"
-    plot_run(result.trace, windows, stage / "run.png", f"hydromj task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}")
+    arms = cfg.rig.kind == "arms"
+    plot_run(result.trace, windows, stage / "run.png",
+             f"hydromj rig={cfg.rig.name} task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}",
+             cylinder_names=config_mod.cylinder_names(cfg) if arms else (),
+             position_label="grasp along the bar" if arms else "position")
     if result.weights is not None:
         meta = {
             "task": str(cfg.task.name),
@@ -129,8 +133,11 @@ def main(argv: list[str] | None = None) -> int:
             n_record = min(int(cfg.record.trials), int(cfg.trials))
             if cfg.record.mcap and n_record > 0:
                 decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
-                recorder = McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=rig.n_rams,
-                                        decimation=decimation)
+                recorder = McapRecorder(
+                    stage / "recording.mcap", n_trials=n_record, n_rams=rig.n_rams, decimation=decimation,
+                    agent_names=rig.agent_names,
+                    cylinders=tuple((c.actuator, c.parameters.piston_area, c.parameters.annulus_area)
+                                    for c in rig.cylinders))
                 observers.append(recorder)
             video = _video_recorder(cfg, rig, stage) if cfg.render else None
             if video is not None:

@@ -108,7 +108,9 @@ def test_contract_keys_with_learning(tmp_path):
     from hydromj.recording import read_topics
 
     topics = read_topics(out / "recording.mcap")
-    assert set(topics) == {f"/trial0/{n}" for n in ("object", "ram1", "ram2", "ram3")}  # record.trials=1
+    expected = {f"/trial0/{n}" for n in ("object", "ram1", "ram2", "ram3")}  # record.trials=1
+    expected |= {f"/trial0/cylinder/ram{i}_cylinder" for i in (1, 2, 3)}
+    assert set(topics) == expected
     assert (out / "run.png").stat().st_size > 20_000
 
 

@@ -20,8 +20,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PHASE_KEYS = {"t_start_s", "t_end_s", "rms_force_N", "peak_abs_force_N", "p2p_force_N", "mean_force_N",
               "internal_rms_force_N", "internal_peak_force_N", "internal_p2p_force_N", "cell_rms_force_N",
-              "sharing_target"}
-PER_RAM_KEYS = {"cell_rms_force_N", "sharing_target", "sharing"}
+              "sharing_target", "tracking_rms_m"}
+PER_RAM_KEYS = {"cell_rms_force_N", "sharing_target", "sharing", "tracking_rms_m"}
 
 
 def _env(pythonpath: str) -> dict[str, str]:
@@ -216,7 +216,8 @@ def test_installed_package_runs_from_another_cwd(installed_site, tmp_path):
     assert not (cwd / "outputs").exists()
 
 
-def test_render_true_writes_a_video(tmp_path):
+@pytest.mark.parametrize("rig", [["task=sine"], ["rig=two_arms", "task=carry"]], ids=["rams", "arms"])
+def test_render_true_writes_a_video(tmp_path, rig):
     """``render=true`` writes video.mp4 of trial 0 (needs an off-screen GL backend)."""
     from hydromj.glbackend import BACKENDS, probe_gl_backend
 
@@ -226,7 +227,7 @@ def test_render_true_writes_a_video(tmp_path):
         pytest.skip("no off-screen GL backend (EGL or OSMesa) on this machine")
     out = tmp_path / "video-run"
     proc = subprocess.run(
-        [sys.executable, "-m", "hydromj.train", "task=sine", "learn=false", "task.baseline_s=1", "render=true",
+        [sys.executable, "-m", "hydromj.train", *rig, "learn=false", "task.baseline_s=1", "render=true",
          "video.width=160", "video.height=120", "video.fps=20", f"outdir={out}"],
         capture_output=True, text=True, cwd=tmp_path, env={k: v for k, v in os.environ.items() if k != "MUJOCO_GL"},
     )

@@ -94,7 +94,7 @@ def test_stopstart_reference_is_smooth_and_inside_both_strokes():
     cfg = config.compose(["rig=experimental", "task=stopstart", "imperfections.start_skew_s=[0.0,0.0]"])
     dt = 1e-4
     t = np.arange(0.0, 60.0, dt)
-    x = Plan(cfg, config.rig_description(cfg).home)(t)
+    x = Plan(cfg, config.rig_description(cfg))(t)
     v = np.gradient(x, dt, axis=0)
     # Continuous position and velocity: no jumps larger than a smooth motion allows.
     assert np.abs(np.diff(x, axis=0)).max() < 0.2 * dt  # speeds stay below 0.2 m/s
@@ -123,7 +123,7 @@ def test_encoder_quantises_and_offsets():
 def test_start_skew_delays_one_ram():
     cfg = config.compose(EXP + ["imperfections.start_skew_s=[0.0,0.5]"])
     t = np.array([0.25, 1.0, 2.0])
-    x = Plan(cfg, config.rig_description(cfg).home)(t)
+    x = Plan(cfg, config.rig_description(cfg))(t)
     w = 2 * math.pi * 0.25
     assert_allclose(x[:, 0], 0.05 * np.sin(w * t) + 0.485)
     assert_allclose(x[:, 1], 0.05 * np.sin(w * np.maximum(t - 0.5, 0)) + 0.705)

@@ -79,13 +79,14 @@ def test_mcap_reads_back_with_expected_channels_and_counts(tmp_path):
     assert proc.returncode == 0, proc.stderr
     counts = read_topics(out / "recording.mcap")
     expected = {f"/trial{b}/{name}": 4 * 50 for b in (0, 1) for name in ("object", "ram1", "ram2")}
+    expected.update({f"/trial{b}/cylinder/ram{k}_cylinder": 4 * 100 for b in (0, 1) for k in (1, 2)})  # per period
     assert counts == expected
     from mcap.reader import make_reader
 
     with open(out / "recording.mcap", "rb") as f:
         reader = make_reader(f)
         schemas = {s.name: s for s in reader.get_summary().schemas.values()}
-        assert set(schemas) == {"hydromj.Object", "hydromj.Ram"}
+        assert set(schemas) == {"hydromj.Object", "hydromj.Ram", "hydromj.Cylinder"}
         assert all(s.encoding == "jsonschema" for s in schemas.values())
         fields = json.loads(schemas["hydromj.Ram"].data)["properties"]
         for name in ("position_m", "reference_m", "correction_m", "reward", "reward_estimate", "sigma_mm"):
