@@ -20,7 +20,10 @@
 
   <default>
     <default class="arm">
-      <joint type="hinge" axis="0 -1 0" armature="0.01" limited="true"/>
+      <!-- Stiff end stops where each cylinder bottoms out (2 ms limit time constant,
+           impedance 0.99-0.999; MuJoCo's default limit is much softer). -->
+      <joint type="hinge" axis="0 -1 0" armature="0.01" limited="true"
+             solreflimit="0.002 1" solimplimit="0.99 0.999 0.001"/>
       <geom contype="0" conaffinity="0" group="1" rgba="0.95 0.65 0.1 1"/>
       <site size="0.012" rgba="0.15 0.15 0.15 1" group="1"/>
       <default class="cylinder_line">
@@ -110,5 +113,13 @@
     <jointpos name="shoulder_angle" joint="shoulder"/>
     <jointpos name="elbow_angle" joint="elbow"/>
     <jointpos name="wrist_angle" joint="wrist"/>
+    <!-- Each cylinder's chamber pressures P1 (cap), P2 (rod) [Pa gauge], written by the
+         hydraulics after every physics step (user sensors: MuJoCo has no fluid model). -->
+    <user name="boom_cylinder_cap_pressure" dim="1" needstage="acc" datatype="real"/>
+    <user name="boom_cylinder_rod_pressure" dim="1" needstage="acc" datatype="real"/>
+    <user name="stick_cylinder_cap_pressure" dim="1" needstage="acc" datatype="real"/>
+    <user name="stick_cylinder_rod_pressure" dim="1" needstage="acc" datatype="real"/>
+    <user name="wrist_cylinder_cap_pressure" dim="1" needstage="acc" datatype="real"/>
+    <user name="wrist_cylinder_rod_pressure" dim="1" needstage="acc" datatype="real"/>
   </sensor>
 </mujoco>

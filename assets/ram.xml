@@ -18,8 +18,13 @@
   <default>
     <default class="ram">
       <!-- Table 1: viscous damping b = 350 N s/m, stroke L = 0.61 m (the builder sets
-           the range from each ram's configured stroke). -->
-      <joint type="slide" damping="350" range="0 0.61" limited="true"/>
+           the range from each ram's configured stroke). The end stops are stiff: the
+           limit constraint's time constant is 2 ms (the smallest MuJoCo allows at a
+           1 ms step) with impedance 0.99-0.999, so a ram stalled against a stop under
+           full supply pressure sits < 0.05 mm inside it (MuJoCo's default soft limit
+           lets it sink 9-16 mm, see docs/hydraulics.md). -->
+      <joint type="slide" damping="350" range="0 0.61" limited="true"
+             solreflimit="0.002 1" solimplimit="0.99 0.999 0.001"/>
       <geom contype="0" conaffinity="0" group="1"/>
       <default class="barrel">
         <geom type="cylinder" size="0.03 0.35" rgba="0.35 0.38 0.42 1" mass="0"/>
@@ -55,5 +60,9 @@
   <sensor>
     <!-- The ram's position encoder, in its own stroke coordinate [m]. -->
     <jointpos name="encoder" joint="stroke"/>
+    <!-- Chamber pressures P1 (cap) and P2 (rod) [Pa gauge], written by the hydraulics
+         after every physics step (MuJoCo has no fluid model: these are user sensors). -->
+    <user name="cylinder_cap_pressure" dim="1" needstage="acc" datatype="real"/>
+    <user name="cylinder_rod_pressure" dim="1" needstage="acc" datatype="real"/>
   </sensor>
 </mujoco>

@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from hydromj import paths
 from hydromj.agents.settings import SRVSettings
 from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.supply import SupplyParameters
 
 
 class ConfigError(ValueError):
@@ -117,6 +118,11 @@ class SensorConfig:
     cell (Sec. 5.1: 25); None: the raw load cell."""
     encoder_resolution: float = 0.0
     """Position quantisation of the encoders [m]; 0: exact."""
+    load_cell_noise: float = 0.0
+    """Standard deviation [N] of white noise on each load-cell sample (per physics step); 0: none.
+    Trial i draws it from its own stream (seed, i); applied before the ADC and the filter."""
+    load_cell_resolution: float = 0.0
+    """Quantisation of the load-cell reading by its ADC [N] (after the noise, before the filter); 0: exact."""
 
 
 @dataclass
@@ -139,6 +145,10 @@ def _mirror(source: type, exclude: tuple[str, ...] = ()) -> list[tuple[str, type
         if f.name not in exclude
     ]
 
+
+SupplyConfig = dataclasses.make_dataclass("SupplyConfig", _mirror(SupplyParameters))
+SupplyConfig.__doc__ = ("Each rig's power unit, shared by its cylinders (see hydromj.hydraulics.supply); "
+                        "default pump_flow=inf: the paper's ideal supply at hydraulics.supply_pressure.")
 
 # The loop gain of RamParameters is control.kp.
 HydraulicsConfig = dataclasses.make_dataclass("HydraulicsConfig", _mirror(RamParameters, exclude=("proportional_gain",)))
@@ -251,6 +261,7 @@ class TrainConfig:
     sensors: SensorConfig = field(default_factory=SensorConfig)
     imperfections: ImperfectionConfig = field(default_factory=ImperfectionConfig)
     hydraulics: Any = field(default_factory=HydraulicsConfig)
+    supply: Any = field(default_factory=SupplyConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     learn: LearnConfig = field(default_factory=LearnConfig)
@@ -473,6 +484,11 @@ def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
     return out
 
 
+def supply_parameters(cfg: DictConfig) -> SupplyParameters:
+    """The rig's power unit (``supply.*``)."""
+    return SupplyParameters(**{k: float(v) for k, v in OmegaConf.to_container(cfg.supply).items()})
+
+
 def rig_xml(cfg: DictConfig):
     """Path of the rig's base MJCF (``rig.xml`` in ``assets/``)."""
     path = paths.assets_dir() / str(cfg.rig.xml)
@@ -499,10 +515,12 @@ def rig_description(cfg: DictConfig):
             rig = build_two_arms(parameters=ram_parameters(cfg), spring=spring,
                                  base_distance=float(cfg.rig.base_distance), grasp_height=float(cfg.rig.grasp_height),
                                  name=str(cfg.rig.name), xml_path=rig_xml(cfg))
-            return per_cylinder_agents(rig) if cfg.rig.agents == "cylinders" else rig
-        return build_ram_rig(parameters=ram_parameters(cfg), spring=spring, first_node_x=float(cfg.rig.first_node_x),
-                             node_stroke=[float(v) for v in cfg.rig.node_stroke], name=str(cfg.rig.name),
-                             xml_path=rig_xml(cfg))
+            rig = per_cylinder_agents(rig) if cfg.rig.agents == "cylinders" else rig
+        else:
+            rig = build_ram_rig(parameters=ram_parameters(cfg), spring=spring, first_node_x=float(cfg.rig.first_node_x),
+                                node_stroke=[float(v) for v in cfg.rig.node_stroke], name=str(cfg.rig.name),
+                                xml_path=rig_xml(cfg))
+        return dataclasses.replace(rig, supply=supply_parameters(cfg))
     except ValueError as exc:
         if isinstance(exc, ConfigError):
             raise
@@ -561,8 +579,10 @@ def validate(cfg: DictConfig) -> None:
         _positive(cfg, "object.tension_stiffness")
     if cfg.sensors.load_cell_filter_rad_s is not None:
         _positive(cfg, "sensors.load_cell_filter_rad_s")
-    if not cfg.sensors.encoder_resolution >= 0:
-        raise ConfigError(f"sensors.encoder_resolution={cfg.sensors.encoder_resolution}: must be >= 0 (0: exact)")
+    for key in ("encoder_resolution", "load_cell_noise", "load_cell_resolution"):
+        value = cfg.sensors[key]
+        if not (math.isfinite(value) and value >= 0):
+            raise ConfigError(f"sensors.{key}={value}: must be a finite number >= 0 (0: off)")
     n = n_rams(cfg)
     if cfg.rig.kind not in RIG_KINDS:
         raise ConfigError(f"rig.kind={cfg.rig.kind}: allowed: {', '.join(RIG_KINDS)}")
@@ -591,8 +611,14 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"task.profile={cfg.task.profile}: allowed: {', '.join(sorted(PROFILES))}")
     try:
         shared_parameters(cfg).validate()
-        for name, prm in zip(cylinder_names(cfg), ram_parameters(cfg)):
+        cylinders = ram_parameters(cfg)
+        for name, prm in zip(cylinder_names(cfg), cylinders):
             prm.validate(prefix=f"rig.cylinders.{name}")
+        supply = supply_parameters(cfg)
+        if not supply.ideal and len({p.supply_pressure for p in cylinders}) > 1:
+            raise ConfigError(f"supply.pump_flow={supply.pump_flow}: one power unit needs one supply pressure for "
+                              f"every cylinder (remove the per-cylinder supply_pressure overrides)")
+        supply.validate(max(p.supply_pressure for p in cylinders))
     except ConfigError:
         raise
     except ValueError as exc:
@@ -613,6 +639,11 @@ def validate(cfg: DictConfig) -> None:
         )
     if cfg.sim.dt > limit:
         raise ConfigError(f"sim.dt={cfg.sim.dt}: past the stability limit {limit:.3g} s of the stiffest hydraulic mode")
+    for cylinder in rig.cylinders:
+        t_c = cylinder.parameters.control_period
+        if t_c > 0 and (round(t_c / cfg.sim.dt) < 1 or abs(round(t_c / cfg.sim.dt) * cfg.sim.dt - t_c) > 1e-9 * t_c):
+            raise ConfigError(f"hydraulics.control_period={t_c}: must be a whole number of physics steps "
+                              f"sim.dt={cfg.sim.dt} (0: every step)")
     for phase in ("baseline_s", "learn_s", "exploit_s"):
         value = cfg.task[phase] / period
         if abs(value - round(value)) > 1e-6 * max(1.0, value):

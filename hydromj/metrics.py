@@ -12,6 +12,10 @@ Metrics of a phase (arrays over the B rigs; ``(B, N)`` where per ram):
   the true force in the object's springs (rms over springs and samples; the
   largest |F_j|; the largest p-p of any spring);
 * ``cell_rms_force_N`` ``(B, N)``: each ram's load cell, rms;
+* ``pressure_clips``: chamber pressures held at the cavitation floor (one per
+  chamber and physics step; 0 unless ``hydraulics.cavitation_pressure`` is set);
+  ``min_supply_pressure_Pa``: the lowest supply pressure at a period's end (the
+  pump setting with the paper's ideal supply);
 * ``tracking_rms_m`` ``(B, N)``: rms distance of each ram's rod end (each arm's
   grasp point) from its plan, without the corrections;
 * with corrections: ``sharing`` ``(B, N)`` c_i = rms(dx_i) / sum_j rms(dx_j)
@@ -61,9 +65,12 @@ class PhaseStatistics:
         self.correction_sumsq = np.zeros((n_rigs, n_rams))
         self.ideal_sumsq = np.zeros((n_rigs, n_rams))
         self.task_sumsq = np.zeros((n_rigs, n_rams))
+        self.pressure_clips = np.zeros(n_rigs, dtype=np.int64)
+        self.min_supply_pressure = np.full(n_rigs, np.inf)
 
     def add(self, force: np.ndarray, correction: np.ndarray, *, springs: np.ndarray | None = None,
-            tracking_error: np.ndarray | None = None, task_error: np.ndarray | None = None) -> None:
+            tracking_error: np.ndarray | None = None, task_error: np.ndarray | None = None,
+            pressure_clips: np.ndarray | None = None, supply_pressure: np.ndarray | None = None) -> None:
         """Add one control period.
 
         Args:
@@ -72,6 +79,8 @@ class PhaseStatistics:
           springs: ``(n, B, S)`` the springs' forces [N] (default: the first cell, one spring).
           tracking_error: ``(n, B, N)`` x^d - x along world x [m] (for the ideal sharing).
           task_error: ``(n, B, N)`` distance of each agent's grasp (rod end) from its plan [m].
+          pressure_clips: ``(B,)`` cavitation clips during the period.
+          supply_pressure: ``(B,)`` supply pressure at the period's end [Pa].
         """
         force = force[..., None] if force.ndim == 2 else force
         first = np.ascontiguousarray(force[..., 0])  # (n, B), laid out as a lone cell's samples
@@ -93,6 +102,10 @@ class PhaseStatistics:
             self.ideal_sumsq += np.einsum("kbn,kbn->bn", ideal, ideal)
         if task_error is not None:
             self.task_sumsq += np.einsum("kbn,kbn->bn", task_error, task_error)
+        if pressure_clips is not None:
+            self.pressure_clips += pressure_clips
+        if supply_pressure is not None:
+            np.minimum(self.min_supply_pressure, supply_pressure, out=self.min_supply_pressure)
 
     def rms_force(self) -> np.ndarray:
         """``(B,)`` rms of ram 1's load cell [N] over the samples so far."""
@@ -128,6 +141,8 @@ class PhaseStatistics:
             "internal_p2p_force_N": (self.spring_max - self.spring_min).max(axis=1),
             "cell_rms_force_N": np.sqrt(self.cell_sumsq / n),
             "tracking_rms_m": np.sqrt(self.task_sumsq / n),
+            "pressure_clips": self.pressure_clips.astype(np.float64),
+            "min_supply_pressure_Pa": self.min_supply_pressure.copy(),
             "sharing_target": target,
         }
         if with_corrections:

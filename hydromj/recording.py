@@ -52,7 +52,7 @@ RAM_SCHEMA = {
     "properties": {"t_s": _NUMBER, **{name: _NUMBER for name in RAM_FIELDS}},
 }
 
-CYLINDER_FIELDS = ("stroke_m", "cap_pressure_Pa", "rod_pressure_Pa", "force_N")
+CYLINDER_FIELDS = ("stroke_m", "cap_pressure_Pa", "rod_pressure_Pa", "force_N", "supply_pressure_Pa")
 CYLINDER_SCHEMA = {
     "title": "hydromj.Cylinder",
     "type": "object",
@@ -121,7 +121,8 @@ class McapRecorder:
                     p1, p2 = (float(v) for v in record.pressures[b, c])
                     self._write(self._cylinders[(b, c)], stamp, {
                         "t_s": t, "stroke_m": float(record.strokes[b, c]), "cap_pressure_Pa": p1,
-                        "rod_pressure_Pa": p2, "force_N": a1 * p1 - a2 * p2})
+                        "rod_pressure_Pa": p2, "force_N": a1 * p1 - a2 * p2,
+                        "supply_pressure_Pa": float(record.supply_pressure[b])})
         if not picks or not self.trials:
             return
         agent = {field: record.agent.get(name) for name, field in _AGENT_FIELDS.items()}

@@ -38,6 +38,7 @@ import numpy as np
 from hydromj import paths
 from hydromj.hydraulics.cylinder import Cylinder, ForceProbe
 from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.supply import SupplyParameters
 
 RIG_SPACING_M = 0.3
 """Lateral distance between the rigs of a batch [m] (for rendering; they share nothing)."""
@@ -156,6 +157,8 @@ class RigDescription:
     cell_springs: tuple[int, ...]
     agent_prefix: str = "ram"
     kind: str = "rams"
+    supply: SupplyParameters = SupplyParameters()
+    """The power unit shared by the rig's cylinders (default: the paper's ideal supply)."""
 
     @property
     def n_rams(self) -> int:

@@ -98,6 +98,7 @@ class PeriodRecord:
       qpos: ``(B, nq)`` each rig's joint positions at the end of the period.
       pressures: ``(B, C, 2)`` each cylinder's chamber pressures P1, P2 [Pa] at the end of the period.
       strokes: ``(B, C)`` each cylinder's stroke [m] at the period's last sample.
+      supply_pressure: ``(B,)`` each rig's supply pressure [Pa] at the end of the period.
     """
 
     t: np.ndarray
@@ -111,6 +112,7 @@ class PeriodRecord:
     qpos: np.ndarray
     pressures: np.ndarray | None = None
     strokes: np.ndarray | None = None
+    supply_pressure: np.ndarray | None = None
 
 
 class Observer(Protocol):
@@ -200,6 +202,7 @@ class Episode:
       trace_rigs: rigs whose every sample is kept (:meth:`trace`).
       n_rigs: override ``cfg.trials``.
       rig: the rig, if already built from ``cfg`` (default: built here).
+      trial_offset: global index of the first rig's trial (its sensor-noise stream is ``(seed, trial, 2)``).
     """
 
     def __init__(
@@ -210,8 +213,10 @@ class Episode:
         trace_rigs: tuple[int, ...] = (0,),
         n_rigs: int | None = None,
         rig: RigDescription | None = None,
+        trial_offset: int = 0,
     ) -> None:
         self.cfg = cfg
+        self.trial_offset = int(trial_offset)
         self.n_rigs = int(cfg.trials if n_rigs is None else n_rigs)
         self.rig = rig if rig is not None else config_mod.rig_description(cfg)
         self.dt = float(cfg.sim.dt)
@@ -229,16 +234,21 @@ class Episode:
         self._load_cell = None
         if cfg.sensors.load_cell_filter_rad_s is not None:
             self._load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), self.dt, self.n_rigs * self.n_rams)
+        self._cell_noise = float(cfg.sensors.load_cell_noise)
+        self._cell_resolution = float(cfg.sensors.load_cell_resolution)
         self._schedule = [p for p in self.phases for _ in range(int(round((p.t_end_s - p.t_start_s) / (self.n_sub * self.dt))))]
         self._trace = TraceRecorder(tuple(trace_rigs))
         self.watchers: list[Observer] = ([self._trace] if trace_rigs else []) + list(observers or [])
         self.reset()
 
-    def reset(self) -> None:
-        """Back to t = 0: at rest at the plan, spools closed, metrics cleared."""
+    def reset(self, seed: int | None = None) -> None:
+        """Back to t = 0: at rest at the plan, spools closed, metrics cleared (``seed``: new sensor-noise streams)."""
+        self.seed = int(self.cfg.seed) if seed is None else int(seed)
         self.sim.reset(self.kinematics.initial_qpos(self.plan(np.zeros(1))[0]))
         if self._load_cell is not None:
             self._load_cell.reset(np.zeros(self.n_rigs * self.n_rams))
+        self._noise_rngs = [np.random.default_rng(np.random.SeedSequence((self.seed, self.trial_offset + b, 2)))
+                            for b in range(self.n_rigs)] if self._cell_noise > 0 else []
         self.stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, self.n_rigs, self.n_rams, self.n_springs)
                       for p in self.phases}
         self.period = 0
@@ -267,10 +277,17 @@ class Episode:
         return self.stats["baseline"].cell_peak()
 
     def _measure(self, raw: np.ndarray) -> np.ndarray:
+        """Each ram's load cell as its computer reads it: raw ``(n, B, N)`` [N] -> noise -> ADC -> filter."""
+        reading = raw
+        if self._noise_rngs:
+            noise = np.stack([rng.standard_normal(raw.shape[::2]) for rng in self._noise_rngs], axis=1)
+            reading = reading + self._cell_noise * noise
+        if self._cell_resolution > 0:
+            reading = np.floor(reading / self._cell_resolution + 0.5) * self._cell_resolution
         if self._load_cell is None:
-            return raw
+            return reading
         n = raw.shape[0]
-        return self._load_cell(raw.reshape(n, -1)).reshape(raw.shape)
+        return self._load_cell(reading.reshape(n, -1)).reshape(raw.shape)
 
     def advance(self, correction: np.ndarray, agent_signals: dict[str, np.ndarray] | None = None) -> PeriodRecord:
         """Run one control period with ``correction`` ``(B, N)`` [m] held on the agents' references."""
@@ -280,6 +297,7 @@ class Episode:
         reference = self.kinematics.agent_references(plan)
         stroke_ref = self.kinematics.cylinder_references(plan, correction)
         offset = self._bias + self._drift * times[0]  # the encoders' error, held over the period
+        clips_before = self.sim.hydraulics.pressure_clips.copy()
         raw_force, stroke, springs = self.sim.step(stroke_ref, encoder_offset=offset[None, :],
                                                    encoder_resolution=self._resolution)
         force = self._measure(raw_force)
@@ -290,9 +308,11 @@ class Episode:
         record = PeriodRecord(t=times, phase=phase, force=force, springs=springs, position=position,
                               reference=reference, correction=correction, agent=agent_signals or {},
                               qpos=self.sim.rig_qpos(), pressures=self.sim.hydraulics.pressures(),
-                              strokes=stroke[-1].copy())
+                              strokes=stroke[-1].copy(), supply_pressure=self.sim.hydraulics.supply_pressure.copy())
         self.stats[phase.name].add(force, correction, springs=springs,
-                                   tracking_error=reference[:, None, :] - position, task_error=task_error)
+                                   tracking_error=reference[:, None, :] - position, task_error=task_error,
+                                   pressure_clips=self.sim.hydraulics.pressure_clips - clips_before,
+                                   supply_pressure=record.supply_pressure)
         if phase.corrections:
             hit = (np.abs(force) >= self.max_force).any(axis=2)
             new = hit.any(axis=0) & ~self.runaway
@@ -345,7 +365,7 @@ def run(
       Per-phase metrics (arrays of length B), wall time, trial-0 traces.
     """
     start = time.perf_counter()
-    episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs, rig=rig)
+    episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs, rig=rig, trial_offset=trial_offset)
     learner = (LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset, max_force=episode.max_force)
                if cfg.learn.enabled else None)
     correction = np.zeros((episode.n_rigs, episode.n_rams))

@@ -49,7 +49,7 @@ class RigSimulator:
         self.data = mujoco.MjData(self.model)
         self.hydraulics = HydraulicCylinders(
             self.model, rig.cylinders, prefixes=[rig_prefix(b) for b in range(n_rigs)],
-            probes=rig.load_cells + rig.springs,
+            probes=rig.load_cells + rig.springs, supply=rig.supply,
         )
         self.qpos_adr = rig_qpos_addresses(self.model, n_rigs)
         self.n_rigs = n_rigs

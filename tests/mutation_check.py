@@ -58,12 +58,53 @@ SENS = "tests/test_sensors.py"
 REC = "tests/test_recording.py"
 STUDY = "tests/test_study.py"
 ENVS = "tests/test_envs.py"
+FID = "tests/test_fidelity.py"
 CFG = "tests/test_config.py"
 EXP = "tests/test_experimental.py"
 LRUN = "tests/test_learning_run.py"
 REG = "tests/test_regression.py"
 
 MUTANTS: list[Mutant] = [
+    # ------------------------------------------------- hydraulics beyond the paper
+    Mutant("laminar law square root of the sum", "hydromj/hydraulics/servo.py",
+           "dp / (dp * dp + laminar_pressure * laminar_pressure) ** 0.25", "dp / (dp * dp + laminar_pressure * laminar_pressure) ** 0.5", (FID,)),
+    Mutant("cavitation floor only on the cap side", "hydromj/hydraulics/servo.py",
+           "    if p2 < prm[PCAV]:\n        p2 = prm[PCAV]\n        clips += 1\n", "", (FID,)),
+    Mutant("clips not counted", "hydromj/hydraulics/cylinder.py", "clips[b] += clipped", "clips[b] += 0", (FID,)),
+    Mutant("internal leakage rod to cap", "hydromj/hydraulics/servo.py",
+           "leak_in = prm[CI] * (p1 - p2)", "leak_in = prm[CI] * (p2 - p1)", (FID,)),
+    Mutant("external leakage from the cap only", "hydromj/hydraulics/servo.py",
+           "k2 * (prm[A2] * v - q2 + leak_in - prm[CE] * (p2 - prm[PR]))", "k2 * (prm[A2] * v - q2 + leak_in)", (FID,)),
+    Mutant("overlap opens the P->A edge early", "hydromj/hydraulics/servo.py",
+           "forward = max(xv - xo, 0.0)", "forward = max(xv, 0.0)", (FID,)),
+    Mutant("null bias ignored", "hydromj/hydraulics/servo.py", "(u + prm[U0])", "(u)", (FID,)),
+    Mutant("spool limit leaves the velocity", "hydromj/hydraulics/servo.py",
+           "            xv = math.copysign(prm[XMAX], xv)\n            vv = 0.0", "            xv = math.copysign(prm[XMAX], xv)", (FID,)),
+    Mutant("air compliance without 1/n", "hydromj/hydraulics/servo.py",
+           "compliance += prm[XA] / (n * absolute)", "compliance += prm[XA] / absolute", (FID,)),
+    Mutant("hose compliance ignored", "hydromj/hydraulics/servo.py",
+           "compliance = 1.0 / prm[BETA] + 1.0 / prm[BHOSE]", "compliance = 1.0 / prm[BETA]", (FID,)),
+    Mutant("Stribeck exponent not squared", "hydromj/hydraulics/servo.py",
+           "math.exp(-(v / prm[VS]) ** 2)", "math.exp(-abs(v / prm[VS]))", (FID,)),
+    Mutant("friction level without the gear", "hydromj/hydraulics/cylinder.py",
+           "level = friction_base[i, 0] + friction_base[i, 1] *", "level = friction_base[i, 0] + 0.5 *", (FID,)),
+    Mutant("viscous seal friction not added", "hydromj/hydraulics/cylinder.py",
+           "model.dof_damping[index] += gear * gear * prm.viscous_friction", "model.dof_damping[index] += 0.0", (FID,)),
+    Mutant("friction constraint left soft", "hydromj/hydraulics/cylinder.py",
+           "                    model.dof_solimp[index] = FRICTION_SOLIMP\n", "", (FID,)),
+    Mutant("sample-and-hold off by one", "hydromj/hydraulics/cylinder.py", "if wire[3] >= wire[2]:", "if wire[3] > wire[2]:", (FID,)),
+    Mutant("DAC quantisation skipped", "hydromj/hydraulics/cylinder.py",
+           "servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC])",
+           "servo.servo_command(stroke_references[k, b, c], measured, prm), 0.0)", (FID,)),
+    Mutant("accumulator compliance without 1/n", "hydromj/hydraulics/supply.py",
+           "c += accumulator_gas_volume(p, prm) / (prm[NGAS] * (p + prm[PATM]))", "c += accumulator_gas_volume(p, prm) / (p + prm[PATM])", (FID,)),
+    Mutant("supply demand ignored", "hydromj/hydraulics/supply.py",
+           "rate = q_pump - q_relief - demand", "rate = q_pump - q_relief", (FID,)),
+    Mutant("relief valve never opens", "hydromj/hydraulics/supply.py",
+           "    if p <= prm[PRELIEF]:\n        return 0.0, 0.0", "    if True:\n        return 0.0, 0.0", (FID,)),
+    Mutant("pressure sensors swapped", "hydromj/hydraulics/cylinder.py",
+           "sensordata[pressure_adr[b, c, j]] = states[b, c, j]", "sensordata[pressure_adr[b, c, j]] = states[b, c, 1 - j]", (FID,)),
+    Mutant("end stops left soft", "assets/ram.xml", 'solreflimit="0.002 1" solimplimit="0.99 0.999 0.001"', "", (FID,)),
     # ------------------------------------------------------------ hydraulics
     Mutant("spool damping zeta*w instead of 2 zeta*w", "hydromj/hydraulics/servo.py",
            "2.0 * prm[ZV] * wv,", "prm[ZV] * wv,", (H,)),

@@ -34,9 +34,12 @@ class RigCore:
     Args:
       cfg: run config with ``trials=1`` and learning enabled.
       observers: watchers of every control period (video, recordings).
+      observe_pressures: append each agent's cylinders' chamber pressures P1, P2
+        [MPa] to its observation (a ram: its one cylinder; an arm: its three).
     """
 
-    def __init__(self, cfg: DictConfig, observers: list[Observer] | None = None) -> None:
+    def __init__(self, cfg: DictConfig, observers: list[Observer] | None = None, *,
+                 observe_pressures: bool = False) -> None:
         if int(cfg.trials) != 1:
             raise ValueError(f"trials={cfg.trials}: an environment drives one rig")
         if not cfg.learn.enabled:
@@ -49,11 +52,22 @@ class RigCore:
         self.correction = np.zeros((1, self.n_rams))
         self.coordination: Coordination | None = None
         self.last_terms: dict[str, np.ndarray] = {}
+        self.observe_pressures = bool(observe_pressures)
+        n_cylinders = self.episode.rig.n_cylinders
+        if n_cylinders % self.n_rams:
+            raise ValueError(f"observe_pressures: {n_cylinders} cylinders do not split evenly over {self.n_rams} agents")
+        self.cylinders_per_agent = n_cylinders // self.n_rams
+
+    @property
+    def n_messages(self) -> int:
+        """Messages each ram holds (one from each other ram with communication, else none)."""
+        return self.n_rams - 1 if self.comm else 0
 
     @property
     def observation_size(self) -> int:
-        """Per-ram observation length: F(t), F(t - dt) [N], and with comm the last message from each other ram [mm]."""
-        return 2 + (self.n_rams - 1 if self.comm else 0)
+        """Per-ram observation length: F(t), F(t - dt) [N], with comm the last message from each other ram [mm],
+        with ``observe_pressures`` its cylinders' P1, P2 [MPa]."""
+        return 2 + self.n_messages + (2 * self.cylinders_per_agent if self.observe_pressures else 0)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Run the baseline; return per-ram observations ``(N, obs)`` and info."""
@@ -61,7 +75,7 @@ class RigCore:
             self.seed = int(seed)
         cfg = self.cfg if self.seed == int(self.cfg.seed) else OmegaConf.merge(self.cfg, {"seed": self.seed})
         self.coordination = Coordination(cfg, 1, self.n_rams, max_force=self.episode.max_force)  # losses: (seed, 0)
-        self.episode.reset()
+        self.episode.reset(seed=self.seed)
         self.correction = np.zeros((1, self.n_rams))
         while not self.episode.phase.corrections:
             self.episode.advance(self.correction)
@@ -94,7 +108,13 @@ class RigCore:
         columns = [now.force[0][:, None], now.previous_force[0][:, None]]
         if self.comm:
             columns.append(self.coordination.last_message_mm()[0])
+        if self.observe_pressures:
+            columns.append(self.chamber_pressures_mpa())
         return np.concatenate(columns, axis=1)
+
+    def chamber_pressures_mpa(self) -> np.ndarray:
+        """``(N, 2 C)``: each agent's cylinders' chamber pressures [P1, P2, ...] [MPa] now (C cylinders per agent)."""
+        return self.episode.sim.hydraulics.pressures()[0].reshape(self.n_rams, -1) / 1e6
 
     def info(self, reinforcement: np.ndarray) -> dict[str, Any]:
         """Reward terms and state of the protocol."""

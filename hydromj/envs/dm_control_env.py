@@ -59,7 +59,11 @@ class RigPhysics(control.Physics):
 
     def last_messages(self) -> np.ndarray:
         """``(N, N - 1)``: each ram's last received messages [mm] (communication only)."""
-        return self.core.observations()[:, 2:]
+        return self.core.observations()[:, 2:2 + self.core.n_messages]
+
+    def chamber_pressures(self) -> np.ndarray:
+        """``(N, 2 C)``: each agent's cylinders' chamber pressures P1, P2 [MPa]."""
+        return self.core.chamber_pressures_mpa()
 
     def load_cell_force(self) -> np.ndarray:
         """``(N,)`` each ram's load cell as measured [N] (two rams: the object force, tension positive)."""
@@ -70,13 +74,16 @@ class CoordinationTask(control.Task):
     """Reduce the object force; observations are each ram's own readings.
 
     Observation dict: ``force_history`` ``(N, 2)`` [N]; with communication also
-    ``last_message`` ``(N, N - 1)`` [mm]. Action: ``correction`` ``(N,)`` [m] (nominal
+    ``last_message`` ``(N, N - 1)`` [mm]; with ``observe_pressures`` also
+    ``chamber_pressures`` ``(N, 2 C)`` [MPa]. Action: ``correction`` ``(N,)`` [m] (nominal
     bound +/- 0.05 m). Reward: mean over rams of r(|F|) minus each penalty.
     """
 
-    def __init__(self, n_rams: int, comm: bool) -> None:
+    def __init__(self, n_rams: int, comm: bool, pressures: int = 0) -> None:
         self.n_rams = n_rams
         self.comm = comm
+        self.pressures = pressures
+        """Chamber pressures per agent in the observation (0: none)."""
 
     def initialize_episode(self, physics: RigPhysics) -> None:
         pass  # RigPhysics.reset has run the baseline
@@ -91,12 +98,16 @@ class CoordinationTask(control.Task):
         spec = collections.OrderedDict(force_history=specs.Array((self.n_rams, 2), np.float64, name="force_history"))
         if self.comm:
             spec["last_message"] = specs.Array((self.n_rams, self.n_rams - 1), np.float64, name="last_message")
+        if self.pressures:
+            spec["chamber_pressures"] = specs.Array((self.n_rams, self.pressures), np.float64, name="chamber_pressures")
         return spec
 
     def get_observation(self, physics: RigPhysics) -> collections.OrderedDict:
         obs = collections.OrderedDict(force_history=physics.force_history())
         if self.comm:
             obs["last_message"] = physics.last_messages()
+        if self.pressures:
+            obs["chamber_pressures"] = physics.chamber_pressures()
         return obs
 
     def get_reward(self, physics: RigPhysics) -> float:
@@ -106,13 +117,15 @@ class CoordinationTask(control.Task):
         return None  # episodes end by the time limit (the protocol's end)
 
 
-def load(overrides: Sequence[str] = ()) -> control.Environment:
-    """The dm_env environment for config ``overrides`` (as for ``python -m hydromj.train``)."""
-    core = RigCore(compose_env_config(overrides))
+def load(overrides: Sequence[str] = (), observe_pressures: bool = False) -> control.Environment:
+    """The dm_env environment for config ``overrides`` (as for ``python -m hydromj.train``);
+    ``observe_pressures`` adds each agent's chamber pressures [MPa]."""
+    core = RigCore(compose_env_config(overrides), observe_pressures=observe_pressures)
     physics = RigPhysics(core)
     steps = core.episode.n_periods - _baseline_periods(core)  # the correction phases
     # Half a step of slack so that float division ends the episode after exactly `steps`.
-    return control.Environment(physics, CoordinationTask(core.n_rams, core.comm), time_limit=(steps - 0.5) * physics.timestep())
+    task = CoordinationTask(core.n_rams, core.comm, 2 * core.cylinders_per_agent if observe_pressures else 0)
+    return control.Environment(physics, task, time_limit=(steps - 0.5) * physics.timestep())
 
 
 def _baseline_periods(core: RigCore) -> int:

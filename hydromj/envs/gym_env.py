@@ -31,6 +31,7 @@ class DualRamEnv(RenderMixin, gym.Env):
     |---|---|---|
     | 2i, 2i+1 | ram i+1's own load-cell reading F(t), F(t - dt) (force on it along its extension) | N |
     | 2N + ... | (``comm=true`` only) each ram's last received messages, ram 1's first (N - 1 per ram: the others' actuator errors) | mm |
+    | ... | (``observe_pressures=True`` only) after each ram's messages: its cylinder's chamber pressures P1, P2 (an arm: its three cylinders') | MPa |
 
     For two rams: [F1, F1', F2, F2'] and with communication [..., msg to ram 1, msg to ram 2].
 
@@ -44,7 +45,8 @@ class DualRamEnv(RenderMixin, gym.Env):
 
     ## Arguments
     ``overrides``: config overrides as for ``python -m hydromj.train``;
-    ``render_mode``: ``None`` or ``"rgb_array"``.
+    ``render_mode``: ``None`` or ``"rgb_array"``; ``observe_pressures``: add the
+    chamber pressures to the observation.
 
     ## Version history
     v0: first release.
@@ -52,9 +54,10 @@ class DualRamEnv(RenderMixin, gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None) -> None:
+    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None,
+                 observe_pressures: bool = False) -> None:
         self.cfg = compose_env_config(overrides)
-        self.core = RigCore(self.cfg)
+        self.core = RigCore(self.cfg, observe_pressures=observe_pressures)
         n = self.core.n_rams
         per_ram = self.core.observation_size
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n * per_ram,), dtype=np.float64)

@@ -35,6 +35,7 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
     | 0 | F(t): the ram's own load-cell reading now (force on it along its extension; two rams: the object force, tension > 0) | N |
     | 1 | F(t - dt): its reading one control period earlier | N |
     | 2 .. N | (``comm=true`` only) last messages received: the other rams' actuator position errors, in ram order | mm |
+    | next 2 C | (``observe_pressures=True`` only) its cylinders' chamber pressures P1, P2 (C = 1 for a ram, 3 for an arm) | MPa |
 
     ## Rewards
     Each agent gets r(|F|) (Fig. 4, ``reward.shape``) minus its communication
@@ -44,7 +45,8 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
 
     ## Arguments
     ``overrides``: config overrides as for ``python -m hydromj.train``, e.g.
-    ``["task=sine", "comm=true"]``; ``render_mode``: ``None`` or ``"rgb_array"``.
+    ``["task=sine", "comm=true"]``; ``render_mode``: ``None`` or ``"rgb_array"``;
+    ``observe_pressures``: add the chamber pressures to each observation.
 
     ## Version history
     v0: first release.
@@ -52,9 +54,10 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
 
     metadata = {"name": "hydromj_dual_ram_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
-    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None) -> None:
+    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None,
+                 observe_pressures: bool = False) -> None:
         self.cfg = compose_env_config(overrides)
-        self.core = RigCore(self.cfg)
+        self.core = RigCore(self.cfg, observe_pressures=observe_pressures)
         self.possible_agents = list(self.core.episode.rig.agent_names)
         self.agents: list[str] = []
         n_obs = self.core.observation_size

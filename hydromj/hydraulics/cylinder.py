@@ -37,13 +37,16 @@ from __future__ import annotations
 import dataclasses
 from typing import Mapping, Sequence
 
+import math
+
 import mujoco
 import numba
 import numpy as np
 
 from hydromj import mujoco_c
-from hydromj.hydraulics import servo
+from hydromj.hydraulics import servo, supply
 from hydromj.hydraulics.parameters import RamParameters, pack
+from hydromj.hydraulics.supply import SupplyParameters
 from hydromj.sensors import encoder_reading
 
 _mj_step1 = mujoco_c.mj_step1
@@ -52,6 +55,14 @@ _mj_step2 = mujoco_c.mj_step2
 DIVERGED_FORCE_N = 1e9
 """A cylinder force beyond this [N] means the integration has blown up (MuJoCo
 itself silently resets the data on controls beyond 1e10)."""
+
+
+FRICTION_SOLREF = (0.002, 1.0)
+FRICTION_SOLIMP = (0.999, 0.9999, 0.001, 0.5, 2.0)
+"""Seal friction is MuJoCo's friction-loss constraint made stiff (2 ms time constant, the
+smallest MuJoCo allows at a 1 ms step; impedance 0.999): below the friction level a
+stuck rod creeps at v = F R / b, about 1e-7 m/s per newton for a 10 kg rod, where
+MuJoCo's default soft friction (20 ms, 0.9) creeps 1000 times faster (docs/hydraulics.md)."""
 
 
 class SimulationDiverged(RuntimeError):
@@ -192,6 +203,18 @@ def run_steps(
     probe_coef: np.ndarray,
     out_stroke: np.ndarray,
     out_probe: np.ndarray,
+    wiring: np.ndarray,
+    held_command: np.ndarray,
+    supply_pressure: np.ndarray,
+    supply_setting: np.ndarray,
+    supply_params: np.ndarray,
+    clips: np.ndarray,
+    friction_wiring: np.ndarray,
+    friction_base: np.ndarray,
+    dof_frictionloss: np.ndarray,
+    tendon_frictionloss: np.ndarray,
+    pressure_adr: np.ndarray,
+    sensordata: np.ndarray,
 ) -> tuple:
     """Advance ``n`` physics steps of every cylinder of every rig, and MuJoCo with them.
 
@@ -210,6 +233,19 @@ def run_steps(
       out_stroke: ``(n, B, N)`` written with y at the start of each step [m].
       out_probe: ``(n, B, M)`` written with each probe after each step's
         acceleration stage (the force at the start of the step) [N].
+      wiring: ``(B, N, 4)`` int: [model (0: the paper's RK4 step, 1: the
+        extended model), chamber sub-steps, physics steps per control sample,
+        steps since the last sample (updated)].
+      held_command: ``(B, N)`` the valve command held since the last sample [V] (updated).
+      supply_pressure: ``(B,)`` each rig's supply pressure [Pa] (updated when finite).
+      supply_setting: ``(B,)`` each rig's pump setting [Pa]; supply_params: the
+        packed ``supply.SUPPLY_FIELDS`` row (``pump_flow`` inf: ideal supply).
+      clips: ``(B,)`` chamber-pressure clips at the cavitation floor (incremented).
+      friction_wiring: ``(F, 4)`` int [rig, cylinder, 0 dof / 1 tendon, index] of
+        each cylinder with seal friction; friction_base ``(F, 2)``: [the element's
+        own friction loss, |gear|]; dof_frictionloss, tendon_frictionloss: MjModel's arrays.
+      pressure_adr: ``(B, N, 2)`` sensordata address of each chamber's pressure
+        sensor (-1: none); sensordata: MjData's array.
 
     Returns:
       ``(-1, -1)``, or ``(step, rig)`` of the first non-finite or absurd
@@ -217,21 +253,49 @@ def run_steps(
     """
     n_steps, n_rigs, n_cyl = stroke_references.shape
     n_probes, n_terms = probe_id.shape[1], probe_id.shape[2]
+    ideal_supply = not supply_params[supply.QMAX] < math.inf
     for k in range(n_steps):
+        # Seal friction at the level of the Stribeck curve for the last velocity:
+        # MuJoCo's friction-loss constraint then applies it (stable at any step).
+        for i in range(friction_wiring.shape[0]):
+            b, c, kind, index = friction_wiring[i, 0], friction_wiring[i, 1], friction_wiring[i, 2], friction_wiring[i, 3]
+            level = friction_base[i, 0] + friction_base[i, 1] * servo.friction_level(
+                actuator_velocity[cylinder_id[b, c]], params[b, c])
+            if kind == 0:
+                dof_frictionloss[index] = level
+            else:
+                tendon_frictionloss[index] = level
         _mj_step1(model_ptr, data_ptr)
         for b in range(n_rigs):
+            ps = supply_pressure[b]
+            demand = 0.0
             for c in range(n_cyl):
                 prm = params[b, c]
                 a = cylinder_id[b, c]
                 y = actuator_length[a] - stroke_offset[b, c]
                 out_stroke[k, b, c] = y
-                measured = encoder_reading(y, encoder_offset[b, c], encoder_resolution)
-                u = servo.servo_command(stroke_references[k, b, c], measured, prm)
-                servo.rk4_ram_step(states[b, c], y, actuator_velocity[a], u, prm, dt)
+                wire = wiring[b, c]
+                if wire[3] == 0:  # the controller samples, computes and holds its command
+                    measured = encoder_reading(y, encoder_offset[b, c], encoder_resolution)
+                    held_command[b, c] = servo.quantise(
+                        servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC])
+                wire[3] += 1
+                if wire[3] >= wire[2]:
+                    wire[3] = 0
+                u = held_command[b, c]
+                if wire[0] == 0:
+                    servo.rk4_ram_step(states[b, c], y, actuator_velocity[a], u, prm, dt)
+                else:
+                    clipped, drawn = servo.rk4_full_step(states[b, c], y, actuator_velocity[a], u, prm, dt,
+                                                         prm[servo.PS] if ideal_supply else ps, wire[1])
+                    clips[b] += clipped
+                    demand += drawn
                 f = servo.piston_force(states[b, c], prm)
                 if not abs(f) < DIVERGED_FORCE_N:  # also true for NaN
                     return k, b
                 ctrl[a] = f
+            if not ideal_supply:
+                supply_pressure[b] = supply.advance(ps, demand, supply_setting[b], supply_params, dt)
         _mj_step2(model_ptr, data_ptr)
         for b in range(n_rigs):
             for m in range(n_probes):
@@ -239,6 +303,10 @@ def run_steps(
                 for t in range(n_terms):
                     total += probe_coef[b, m, t] * actuator_force[probe_id[b, m, t]]
                 out_probe[k, b, m] = total
+            for c in range(n_cyl):  # MuJoCo zeroes user sensors in mj_step2: write after it
+                for j in range(2):
+                    if pressure_adr[b, c, j] >= 0:
+                        sensordata[pressure_adr[b, c, j]] = states[b, c, j]
     return -1, -1
 
 
@@ -255,10 +323,21 @@ class HydraulicCylinders:
       cylinders: the N cylinders of one rig.
       prefixes: name prefix of each of the B rigs (default one rig, no prefix).
       probes: forces to sample every step (load cells, spring forces).
+      supply: each rig's power unit, shared by its cylinders (default: the
+        paper's ideal supply at each cylinder's ``supply_pressure``).
+
+    Seal friction (``coulomb_friction``, ``static_friction``) is applied by
+    MuJoCo as the friction loss of the cylinder's joint or tendon, and
+    ``viscous_friction`` is added to its damping: the component owns those two
+    values of ``model`` for joint and tendon transmissions (other transmissions
+    refuse friction). Chamber pressures are written to user sensors named
+    ``<actuator>_cap_pressure`` / ``<actuator>_rod_pressure`` when the model has them.
 
     Attributes:
       states: ``(B, N, 4)`` P1 [Pa], P2 [Pa], spool x_v [m], spool velocity [m/s].
       params: ``(B, N, P)`` packed parameter rows (``parameters.PACKED_FIELDS``).
+      supply_pressure: ``(B,)`` each rig's supply pressure [Pa].
+      pressure_clips: ``(B,)`` chamber pressures clipped at the cavitation floor since reset (one per chamber and step).
     """
 
     def __init__(
@@ -268,6 +347,7 @@ class HydraulicCylinders:
         *,
         prefixes: Sequence[str] = ("",),
         probes: Sequence[ForceProbe] = (),
+        supply: SupplyParameters | None = None,
     ) -> None:
         if not cylinders:
             raise ValueError("no cylinders given")
@@ -286,6 +366,21 @@ class HydraulicCylinders:
         self.probes = tuple(probes)
         self.probe_id, self.probe_coef = resolve_probes(model, self.probes, self.prefixes)
         self._no_offset = np.zeros((n_rigs, n_cyl))
+        self.supply = supply or SupplyParameters()
+        settings = {c.parameters.supply_pressure for c in self.cylinders}
+        if not self.supply.ideal and len(settings) > 1:
+            raise ValueError(f"supply.pump_flow={self.supply.pump_flow!r}: one power unit per rig needs one "
+                             f"hydraulics.supply_pressure for all its cylinders (got {sorted(settings)})")
+        self.supply.validate(max(settings))
+        self.supply_setting = np.full(n_rigs, max(settings))
+        self.supply_params = self.supply.packed(max(settings))
+        self.supply_pressure = self.supply_setting.copy()
+        self.pressure_clips = np.zeros(n_rigs, dtype=np.int64)
+        self.wiring = np.zeros((n_rigs, n_cyl, 4), dtype=np.int64)
+        self.held_command = np.zeros((n_rigs, n_cyl))
+        self._timestep = None
+        self.friction_wiring, self.friction_base = self._bind_friction()
+        self.pressure_adr = self._pressure_sensors()
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -340,7 +435,72 @@ class HydraulicCylinders:
         self.states[..., servo.VV] = 0.0
         data.ctrl[self.actuator_id] = a1 * p1 - a2 * (total - p1)
         mujoco.mj_forward(model, data)
+        self.supply_pressure[:] = self.supply_setting
+        self.pressure_clips[:] = 0
+        self.held_command[:] = 0.0
+        self.wiring[..., 3] = 0
         return force
+
+    def _bind_friction(self) -> tuple[np.ndarray, np.ndarray]:
+        """Wire each cylinder with seal friction to its joint's dof or its tendon; add viscous friction to damping."""
+        model = self.model
+        wiring, base = [], []
+        for (b, c), aid in np.ndenumerate(self.actuator_id):
+            prm = self.cylinders[c].parameters
+            if not (prm.has_friction or prm.viscous_friction > 0):
+                continue
+            name = self.prefixes[b] + self.cylinders[c].actuator
+            gear = abs(float(model.actuator_gear[aid, 0]))
+            trn, target = int(model.actuator_trntype[aid]), int(model.actuator_trnid[aid, 0])
+            if trn == mujoco.mjtTrn.mjTRN_JOINT:
+                kind, index = 0, int(model.jnt_dofadr[target])
+                model.dof_damping[index] += gear * gear * prm.viscous_friction
+                own = float(model.dof_frictionloss[index])
+                if prm.has_friction:
+                    model.dof_solref[index] = FRICTION_SOLREF
+                    model.dof_solimp[index] = FRICTION_SOLIMP
+            elif trn == mujoco.mjtTrn.mjTRN_TENDON:
+                kind, index = 1, target
+                model.tendon_damping[index] += gear * gear * prm.viscous_friction
+                own = float(model.tendon_frictionloss[index])
+                if prm.has_friction:
+                    model.tendon_solref_fri[index] = FRICTION_SOLREF
+                    model.tendon_solimp_fri[index] = FRICTION_SOLIMP
+            else:
+                raise ValueError(f"actuator {name!r}: seal friction needs a joint or tendon transmission, "
+                                 f"not {mujoco.mjtTrn(trn).name}")
+            if prm.has_friction:
+                wiring.append((b, c, kind, index))
+                base.append((own, gear))
+        return (np.array(wiring, dtype=np.int64).reshape(-1, 4), np.array(base, dtype=np.float64).reshape(-1, 2))
+
+    def _pressure_sensors(self) -> np.ndarray:
+        """``(B, N, 2)`` sensordata addresses of user sensors ``<actuator>_cap_pressure`` / ``_rod_pressure`` (-1: none)."""
+        adr = np.full(self.shape + (2,), -1, dtype=np.int64)
+        for (b, c), _ in np.ndenumerate(self.actuator_id):
+            for j, side in enumerate(("cap", "rod")):
+                sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR,
+                                        f"{self.prefixes[b]}{self.cylinders[c].actuator}_{side}_pressure")
+                if sid >= 0:
+                    adr[b, c, j] = self.model.sensor_adr[sid]
+        return adr
+
+    def _configure(self, timestep: float) -> None:
+        """Per-cylinder model choice, sub-steps and control-sample period for the physics step [s]."""
+        if timestep == self._timestep:
+            return
+        for c, cyl in enumerate(self.cylinders):
+            prm = cyl.parameters
+            steps = 1
+            if prm.control_period > 0:
+                steps = round(prm.control_period / timestep)
+                if steps < 1 or abs(steps * timestep - prm.control_period) > 1e-9 * prm.control_period:
+                    raise ValueError(f"{cyl.actuator}.control_period={prm.control_period!r}: must be a whole number "
+                                     f"of physics steps of {timestep:g} s")
+            self.wiring[:, c, 0] = int(prm.extended or not self.supply.ideal)
+            self.wiring[:, c, 1] = prm.hydraulic_substeps(timestep)
+            self.wiring[:, c, 2] = steps
+        self._timestep = timestep
 
     def effective_mass(self, data: mujoco.MjData) -> np.ndarray:
         """``(B, N)`` mass [kg] each cylinder drives through its transmission at ``data``'s configuration.
@@ -405,10 +565,16 @@ class HydraulicCylinders:
         probe = np.empty((n, self.shape[0], len(self.probes)))
         offset = self._no_offset if encoder_offset is None else np.ascontiguousarray(
             np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
+        timestep = float(self.model.opt.timestep)
+        self._configure(timestep)
+        model = self.model
         bad_step, bad_rig = run_steps(
-            self.model._address, data._address, data.actuator_length, data.actuator_velocity, data.actuator_force,
+            model._address, data._address, data.actuator_length, data.actuator_velocity, data.actuator_force,
             data.ctrl, self.actuator_id, self.stroke_offset, refs, offset, float(encoder_resolution), self.states,
-            self.params, float(self.model.opt.timestep), self.probe_id, self.probe_coef, stroke, probe,
+            self.params, timestep, self.probe_id, self.probe_coef, stroke, probe,
+            self.wiring, self.held_command, self.supply_pressure, self.supply_setting, self.supply_params,
+            self.pressure_clips, self.friction_wiring, self.friction_base, model.dof_frictionloss,
+            model.tendon_frictionloss, self.pressure_adr, data.sensordata,
         )
         if bad_step >= 0:
             raise SimulationDiverged(

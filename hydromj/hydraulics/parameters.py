@@ -30,8 +30,40 @@ PACKED_FIELDS: tuple[str, ...] = (
     "bulk_modulus",
     "proportional_gain",
     "max_command",
+    # Beyond the paper (each at its default reproduces the paper's model exactly; docs/hydraulics.md).
+    "laminar_pressure",
+    "spool_overlap",
+    "null_bias",
+    "spool_limit",
+    "internal_leakage",
+    "external_leakage",
+    "entrained_air",
+    "air_polytropic",
+    "atmospheric_pressure",
+    "hose_bulk_modulus",
+    "cavitation_pressure",
+    "coulomb_friction",
+    "static_friction",
+    "stribeck_velocity",
+    "viscous_friction",
+    "control_period",
+    "dac_resolution",
 )
 N_PACKED = len(PACKED_FIELDS)
+
+# Each option of the extended model at the value that leaves the paper's model unchanged.
+PAPER_VALUES: dict[str, float] = {
+    "laminar_pressure": 0.0,
+    "spool_overlap": 0.0,
+    "null_bias": 0.0,
+    "spool_limit": math.inf,
+    "internal_leakage": 0.0,
+    "external_leakage": 0.0,
+    "entrained_air": 0.0,
+    "hose_bulk_modulus": math.inf,
+    "cavitation_pressure": -math.inf,
+}
+"""Valve and chamber options; any other value switches a cylinder to the extended model (``servo.rk4_full_step``)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,9 +111,56 @@ class RamParameters:
     from the ram (a runaway learner), where it keeps the valve opening, and so
     the explicit integration, bounded."""
 
+    # ----------------------------------------------------- beyond the paper
+    laminar_pressure: float = 0.0
+    """p_t [Pa]: below this pressure drop an open orifice turns laminar, Q = c x dp / (dp^2 + p_t^2)^(1/4)
+    (smooth, linear at small dp, the square root above; Chrono's hydraulic actuator uses ~2 bar). 0: the
+    paper's square root everywhere, whose stiffness is unbounded at dp -> 0. With p_t > 0 the chamber
+    states are sub-stepped so the linear region stays resolved (``hydraulic_substeps``)."""
+    spool_overlap: float = 0.0
+    """x_o [m]: each metering edge opens only past |x_v| > x_o (overlap: a dead band); negative: underlap,
+    every edge already open by |x_o| at null (leakage through a centred valve). 0: critically centred."""
+    null_bias: float = 0.0
+    """u_0 [V]: valve null shift, as a command offset on the spool (x_v rests at k_v u_0 for u = 0)."""
+    spool_limit: float = math.inf
+    """x_max [m]: the spool's travel stops at |x_v| = x_max (its velocity is stopped there); inf: no stop
+    (at zeta = 0.5 a saturated command overshoots k_v u_max by 16 %)."""
+    internal_leakage: float = 0.0
+    """C_i [m^3/(s Pa)]: leakage past the piston seal, Q = C_i (P_1 - P_2) from cap to rod side."""
+    external_leakage: float = 0.0
+    """C_e [m^3/(s Pa)]: leakage past the rod seal and fittings, each chamber to drain, Q = C_e (P - P_r)."""
+    entrained_air: float = 0.0
+    """x_a [-]: free air volume fraction at atmospheric pressure; the oil's effective bulk modulus falls at
+    low pressure, 1/beta_e = 1/beta + (x_a / (n p)) (p_atm / p)^(1/n) with p absolute (isentropic air)."""
+    air_polytropic: float = 1.4
+    """n [-]: polytropic exponent of the entrained air (1.4: fast, adiabatic; 1: slow, isothermal)."""
+    atmospheric_pressure: float = 1.013e5
+    """p_atm [Pa]: absolute pressure of gauge zero (the chamber pressures are gauge)."""
+    hose_bulk_modulus: float = math.inf
+    """beta_h [Pa]: the lines' and hoses' wall compliance, in series with the oil (rubber hoses: a few
+    hundred MPa); inf: rigid lines."""
+    cavitation_pressure: float = -math.inf
+    """p_c [Pa gauge]: the chambers cannot fall below this (oil cavitates near -0.09 MPa gauge, i.e. about
+    10 kPa absolute); each clip is counted (``pressure_clips``). -inf: unbounded, as in the paper."""
+    coulomb_friction: float = 0.0
+    """F_c [N]: seal friction while sliding. Applied by MuJoCo's constraint solver as the friction loss of
+    the cylinder's joint or tendon (stable at any step), at a level that follows the Stribeck curve."""
+    static_friction: float = 0.0
+    """F_s [N]: breakaway friction (>= F_c; 0: equal to F_c). The friction level is
+    F_c + (F_s - F_c) exp(-(v / v_s)^2) at the cylinder's current velocity v."""
+    stribeck_velocity: float = 0.01
+    """v_s [m/s]: the Stribeck velocity of the friction curve."""
+    viscous_friction: float = 0.0
+    """b_s [N s/m]: viscous seal friction, added to the damping of the cylinder's joint or tendon."""
+    control_period: float = 0.0
+    """T_c [s]: the P loop's sample-and-hold period (a whole number of physics steps); 0: every step."""
+    dac_resolution: float = 0.0
+    """[V]: quantisation of the valve command by the controller's DAC (e.g. 20 V / 4096 for 12 bits); 0: exact."""
+
     def validate(self, prefix: str = "hydraulics") -> None:
         """Raise ``ValueError`` naming the first non-physical value."""
-        positive = [f for f in PACKED_FIELDS if f not in ("return_pressure",)]
+        positive = [f for f in PACKED_FIELDS[: PACKED_FIELDS.index("laminar_pressure")] if f != "return_pressure"]
+        positive += ["air_polytropic", "atmospheric_pressure", "stribeck_velocity"]
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -92,6 +171,52 @@ class RamParameters:
                 f"{prefix}.return_pressure={self.return_pressure!r}: must be in "
                 f"[0, supply_pressure={self.supply_pressure!r})"
             )
+        for name in ("laminar_pressure", "internal_leakage", "external_leakage", "entrained_air", "coulomb_friction",
+                     "static_friction", "viscous_friction", "control_period", "dac_resolution"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{prefix}.{name}={value!r}: must be a finite number >= 0")
+        for name in ("spool_limit", "hose_bulk_modulus"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{prefix}.{name}={getattr(self, name)!r}: must be > 0 (inf: none)")
+        if not math.isfinite(self.spool_overlap) or abs(self.spool_overlap) >= self.spool_gain * self.max_command:
+            raise ValueError(f"{prefix}.spool_overlap={self.spool_overlap!r}: must be finite and smaller than the full "
+                             f"opening spool_gain * max_command = {self.spool_gain * self.max_command:g} m")
+        if not (math.isfinite(self.null_bias) and abs(self.null_bias) < self.max_command):
+            raise ValueError(f"{prefix}.null_bias={self.null_bias!r}: must be a finite voltage below max_command")
+        if not self.cavitation_pressure < self.return_pressure:
+            raise ValueError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be below the return "
+                             f"pressure ({self.return_pressure:g} Pa; -inf: no floor)")
+        if self.cavitation_pressure != -math.inf and self.cavitation_pressure <= -self.atmospheric_pressure:
+            raise ValueError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be above absolute zero "
+                             f"(-atmospheric_pressure = {-self.atmospheric_pressure:g} Pa gauge)")
+        if self.static_friction and self.static_friction < self.coulomb_friction:
+            raise ValueError(f"{prefix}.static_friction={self.static_friction!r}: must be >= coulomb_friction "
+                             f"({self.coulomb_friction:g} N), or 0")
+
+    @property
+    def extended(self) -> bool:
+        """Whether any valve or chamber option differs from the paper's model."""
+        return any(getattr(self, name) != value for name, value in PAPER_VALUES.items())
+
+    @property
+    def has_friction(self) -> bool:
+        """Whether the seal has Coulomb or static friction."""
+        return self.coulomb_friction > 0 or self.static_friction > 0
+
+    def hydraulic_substeps(self, timestep: float) -> int:
+        """Chamber sub-steps per physics step of ``timestep`` [s] that keep the laminar region stable.
+
+        Near zero pressure drop a fully open orifice into the smallest chamber
+        (the line volume) decays at rate beta c x_max / (V sqrt(p_t)); RK4 is
+        kept at rate x step <= 1.5 (its stable bound is 2.8).
+        """
+        if self.laminar_pressure <= 0:
+            return 1
+        c = self.discharge_coefficient * self.orifice_area_gradient * math.sqrt(2.0 / self.fluid_density)
+        opening = min(self.spool_limit, 1.2 * self.spool_gain * (self.max_command + abs(self.null_bias))) + abs(self.spool_overlap)
+        rate = self.bulk_modulus * c * opening / (self.line_volume * math.sqrt(self.laminar_pressure))
+        return max(1, math.ceil(rate * timestep / 1.5))
 
     def packed(self) -> np.ndarray:
         """Return the parameters as a float64 vector in ``PACKED_FIELDS`` order."""

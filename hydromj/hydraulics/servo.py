@@ -20,7 +20,8 @@ import numba
 import numpy as np
 
 # Indices into a packed parameter row (see parameters.PACKED_FIELDS).
-PS, PR, A1, A2, STROKE, VLINE, CV, W, KV, WV, ZV, RHO, BETA, KP, UMAX = range(15)
+(PS, PR, A1, A2, STROKE, VLINE, CV, W, KV, WV, ZV, RHO, BETA, KP, UMAX,
+ PT, XO, U0, XMAX, CI, CE, XA, NPOLY, PATM, BHOSE, PCAV, FC, FS, VS, BV, TC, DAC) = range(32)
 # Indices into a ram state row.
 P1, P2, XV, VV = range(4)
 N_STATE = 4
@@ -117,6 +118,114 @@ def rk4_ram_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarra
     state[P2] = p2 + w * (a[1] + 2.0 * b[1] + 2.0 * e[1] + f[1])
     state[XV] = xv + w * (a[2] + 2.0 * b[2] + 2.0 * e[2] + f[2])
     state[VV] = vv + w * (a[3] + 2.0 * b[3] + 2.0 * e[3] + f[3])
+
+
+# ------------------------------------------------------------ beyond the paper
+@_jit
+def orifice_law(dp: float, laminar_pressure: float) -> float:
+    """Flow per unit (c x) through a metering edge at pressure drop ``dp`` [Pa].
+
+    The square root of Eqs. 2-3 (signed), or with a laminar region below
+    p_t: dp / (dp^2 + p_t^2)^(1/4), linear at small dp and -> sqrt(|dp|) above.
+    """
+    if laminar_pressure > 0.0:
+        return dp / (dp * dp + laminar_pressure * laminar_pressure) ** 0.25
+    return signed_sqrt(dp)
+
+
+@_jit
+def chamber_stiffness(p: float, volume: float, prm: np.ndarray) -> float:
+    """beta_e / V [Pa/m^3] of a chamber at gauge pressure ``p`` [Pa]: oil, hose walls and entrained air in series."""
+    compliance = 1.0 / prm[BETA] + 1.0 / prm[BHOSE]
+    if prm[XA] > 0.0:
+        absolute = max(p + prm[PATM], 1e-3 * prm[PATM])
+        n = prm[NPOLY]
+        compliance += prm[XA] / (n * absolute) * (prm[PATM] / absolute) ** (1.0 / n)
+    return 1.0 / (compliance * volume)
+
+
+@_jit
+def full_flows(p1: float, p2: float, xv: float, prm: np.ndarray, ps: float) -> tuple:
+    """(Q_1 into the cap, Q_2 out of the rod, Q_s from the supply) [m^3/s] through four metering edges.
+
+    Edge P->A and B->T open by max(x_v - x_o, 0), A->T and P->B by
+    max(-x_v - x_o, 0): overlap x_o > 0 is a dead band, underlap x_o < 0 opens
+    every edge at null. With x_o = 0 and the square root law these are Eqs. 2-3.
+    """
+    c = prm[CV] * prm[W] * math.sqrt(2.0 / prm[RHO])
+    pr, pt, xo = prm[PR], prm[PT], prm[XO]
+    forward = max(xv - xo, 0.0)
+    backward = max(-xv - xo, 0.0)
+    supply_a = c * forward * orifice_law(ps - p1, pt)
+    supply_b = c * backward * orifice_law(ps - p2, pt)
+    q1 = supply_a - c * backward * orifice_law(p1 - pr, pt)
+    q2 = c * forward * orifice_law(p2 - pr, pt) - supply_b
+    return q1, q2, supply_a + supply_b
+
+
+@_jit
+def full_rhs(p1, p2, xv, vv, y, v, u, prm, ps) -> tuple:
+    """Time derivative of (P_1, P_2, x_v, v_v) in the extended model (docs/hydraulics.md)."""
+    q1, q2, _ = full_flows(p1, p2, xv, prm, ps)
+    leak_in = prm[CI] * (p1 - p2)
+    k1 = chamber_stiffness(p1, prm[A1] * y + prm[VLINE], prm)
+    k2 = chamber_stiffness(p2, prm[A2] * (prm[STROKE] - y) + prm[VLINE], prm)
+    wv = prm[WV]
+    return (
+        k1 * (q1 - prm[A1] * v - leak_in - prm[CE] * (p1 - prm[PR])),
+        k2 * (prm[A2] * v - q2 + leak_in - prm[CE] * (p2 - prm[PR])),
+        vv,
+        prm[KV] * wv * wv * (u + prm[U0]) - wv * wv * xv - 2.0 * prm[ZV] * wv * vv,
+    )
+
+
+@_jit
+def rk4_full_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, dt: float, ps: float,
+                  substeps: int) -> tuple:
+    """Advance one cylinder's state by ``dt`` [s] in the extended model, in ``substeps`` RK4 steps.
+
+    Then the spool stops at +/- spool_limit and the chambers at the cavitation
+    floor. Returns (number of chambers clipped, supply flow at the end [m^3/s]).
+    """
+    h = dt / substeps
+    p1, p2, xv, vv = state[P1], state[P2], state[XV], state[VV]
+    for _ in range(substeps):
+        a = full_rhs(p1, p2, xv, vv, y, v, u, prm, ps)
+        b = full_rhs(p1 + 0.5 * h * a[0], p2 + 0.5 * h * a[1], xv + 0.5 * h * a[2], vv + 0.5 * h * a[3], y, v, u, prm, ps)
+        e = full_rhs(p1 + 0.5 * h * b[0], p2 + 0.5 * h * b[1], xv + 0.5 * h * b[2], vv + 0.5 * h * b[3], y, v, u, prm, ps)
+        f = full_rhs(p1 + h * e[0], p2 + h * e[1], xv + h * e[2], vv + h * e[3], y, v, u, prm, ps)
+        w = h / 6.0
+        p1 += w * (a[0] + 2.0 * b[0] + 2.0 * e[0] + f[0])
+        p2 += w * (a[1] + 2.0 * b[1] + 2.0 * e[1] + f[1])
+        xv += w * (a[2] + 2.0 * b[2] + 2.0 * e[2] + f[2])
+        vv += w * (a[3] + 2.0 * b[3] + 2.0 * e[3] + f[3])
+        if abs(xv) > prm[XMAX]:
+            xv = math.copysign(prm[XMAX], xv)
+            vv = 0.0
+    clips = 0
+    if p1 < prm[PCAV]:
+        p1 = prm[PCAV]
+        clips += 1
+    if p2 < prm[PCAV]:
+        p2 = prm[PCAV]
+        clips += 1
+    state[P1], state[P2], state[XV], state[VV] = p1, p2, xv, vv
+    return clips, full_flows(p1, p2, xv, prm, ps)[2]
+
+
+@_jit
+def friction_level(v: float, prm: np.ndarray) -> float:
+    """Seal friction force magnitude [N] at velocity ``v``: F_c + (F_s - F_c) exp(-(v / v_s)^2)."""
+    fs = prm[FS] if prm[FS] > 0.0 else prm[FC]
+    return prm[FC] + (fs - prm[FC]) * math.exp(-(v / prm[VS]) ** 2)
+
+
+@_jit
+def quantise(value: float, step: float) -> float:
+    """``value`` rounded to a multiple of ``step`` (0: unchanged)."""
+    if step > 0.0:
+        return math.floor(value / step + 0.5) * step
+    return value
 
 
 @_jit
