@@ -135,6 +135,9 @@ class ImperfectionConfig:
     """Per ram: constant error of the position reading in its own stroke frame [m] (empty: none)."""
     encoder_drift: list[float] = field(default_factory=list)
     """Per ram: drift of the position reading in its own stroke frame [m/s] (empty: none)."""
+    encoder_slip: list[float] = field(default_factory=list)
+    """Per ram: error of the position reading per metre of stroke travelled, in either direction [m/m]
+    (a slipping cable or wheel: it grows while the ram moves and stays put while it dwells; empty: none)."""
 
 
 def _mirror(source: type, exclude: tuple[str, ...] = ()) -> list[tuple[str, type, Any]]:
@@ -187,7 +190,7 @@ LearnConfig.__doc__ = """Online SRV learning of trajectory corrections (paper Se
 
     enabled: ``learn=false`` runs P control only for ``task.baseline_s``.
     rate_hz: learning (and control-period) rate [Hz] (Sec. 4.1: 100 Hz).
-    hidden_control ... init_range: the SRV constants, see ``hydromj.agents.srv.SRVSettings``.
+    hidden_control ... input_scale: the SRV constants, see ``hydromj.agents.srv.SRVSettings``.
     exploit_noise: keep sampling N(mu, sigma) while exploiting (Eq. 4 makes sigma
       small once r_hat is high); false uses dx = mu.
     safety: none | reinit (the paper's rule, Sec. 5.2.2, at F_max) | rollback (to
@@ -590,7 +593,7 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"rig.agents={cfg.rig.agents}: allowed: arms, cylinders")
     if not 2 <= int(cfg.rig.n_rams) <= MAX_RAMS or (cfg.rig.kind == "arms" and int(cfg.rig.n_rams) != 2):
         raise ConfigError(f"rig.n_rams={cfg.rig.n_rams}: must be an integer in [2, {MAX_RAMS}] (2 for rig.kind=arms)")
-    for key in ("start_skew_s", "encoder_bias", "encoder_drift"):
+    for key in ("start_skew_s", "encoder_bias", "encoder_drift", "encoder_slip"):
         values = list(cfg.imperfections[key])
         if values and cfg.rig.kind == "arms":
             raise ConfigError(f"imperfections.{key}={values}: not modelled for rig.kind=arms; leave it empty")
@@ -663,7 +666,7 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
     for key in ("learn.hidden_control", "learn.hidden_estimator"):
         if OmegaConf.select(cfg, key) < 1:
             raise ConfigError(f"{key}={OmegaConf.select(cfg, key)}: must be an integer >= 1")
-    for key in ("learn.exploration_scale", "learn.correction_gain", "reward.max_force", "learn.rollback_window_s",
+    for key in ("learn.exploration_scale", "learn.correction_gain", "learn.input_scale", "reward.max_force", "learn.rollback_window_s",
                 "learn.rollback_trigger", "comm.gamma", "comm.penalty_cap", "record.rate_hz"):
         _positive(cfg, key)
     for key in ("learn.output_rate", "learn.input_rate", "learn.estimator_rate", "learn.init_range"):

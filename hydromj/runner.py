@@ -230,6 +230,9 @@ class Episode:
         self.max_force = self.rig.allowable_force(float(cfg.reward.max_force))  # (N,) per ram
         self._bias = np.asarray(config_mod.per_cylinder(cfg, "encoder_bias", self.rig), dtype=np.float64)
         self._drift = np.asarray(config_mod.per_cylinder(cfg, "encoder_drift", self.rig), dtype=np.float64)
+        self._slip = np.asarray(config_mod.per_cylinder(cfg, "encoder_slip", self.rig), dtype=np.float64)
+        self._travelled = np.zeros((self.n_rigs, self.rig.n_cylinders))  # stroke distance so far [m]
+        self._last_stroke: np.ndarray | None = None
         self._resolution = float(cfg.sensors.encoder_resolution)
         self._load_cell = None
         if cfg.sensors.load_cell_filter_rad_s is not None:
@@ -256,6 +259,8 @@ class Episode:
         self.instant = Instant(zeros, zeros.copy(), zeros.copy())
         self.runaway = np.zeros(self.n_rigs, dtype=bool)
         self.runaway_time_s = np.full(self.n_rigs, np.nan)
+        self._travelled[:] = 0.0
+        self._last_stroke = None
 
     @property
     def n_periods(self) -> int:
@@ -275,6 +280,14 @@ class Episode:
     def baseline_peak_force(self) -> np.ndarray:
         """``(B, N)`` max |F| [N] each ram's load cell has read so far in the baseline (the P-only peak)."""
         return self.stats["baseline"].cell_peak()
+
+    def _track_travel(self, stroke: np.ndarray) -> None:
+        """Add this period's stroke distance ``(n, B, N)`` [m], either direction, to each cylinder's total."""
+        if not self._slip.any():
+            return
+        previous = stroke[:1] if self._last_stroke is None else self._last_stroke[None]
+        self._travelled += np.abs(np.diff(np.concatenate([previous, stroke]), axis=0)).sum(axis=0)
+        self._last_stroke = stroke[-1].copy()
 
     def _measure(self, raw: np.ndarray) -> np.ndarray:
         """Each ram's load cell as its computer reads it: raw ``(n, B, N)`` [N] -> noise -> ADC -> filter."""
@@ -296,14 +309,16 @@ class Episode:
         plan = self.plan(times)
         reference = self.kinematics.agent_references(plan)
         stroke_ref = self.kinematics.cylinder_references(plan, correction)
-        offset = self._bias + self._drift * times[0]  # the encoders' error, held over the period
+        # The encoders' error, held over the period: bias, drift in time, slip per distance travelled.
+        offset = self._bias + self._drift * times[0] + self._slip * self._travelled  # (B, N)
         clips_before = self.sim.hydraulics.pressure_clips.copy()
-        raw_force, stroke, springs = self.sim.step(stroke_ref, encoder_offset=offset[None, :],
+        raw_force, stroke, springs = self.sim.step(stroke_ref, encoder_offset=offset,
                                                    encoder_resolution=self._resolution)
         force = self._measure(raw_force)
+        self._track_travel(stroke)
         position, task_error = self.kinematics.measure(plan, stroke)
         # What each agent's computer believes its position is (for its errors and messages).
-        readings = encoder_reading(stroke[-1], offset[None, :], self._resolution)
+        readings = encoder_reading(stroke[-1], offset, self._resolution)
         measured = self.kinematics.agent_positions(readings[None], plan[-1:])[0]
         record = PeriodRecord(t=times, phase=phase, force=force, springs=springs, position=position,
                               reference=reference, correction=correction, agent=agent_signals or {},

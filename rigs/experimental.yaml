@@ -34,9 +34,14 @@ sensors:
 imperfections:
   start_skew_s: [0.0, 0.02]
   encoder_bias: [0.0, 0.0]
-  encoder_drift: [0.0, -2.0e-5]
+  # ram 2's reading slips 0.4 mm per metre of stroke travelled (-0.02 mm/s on
+  # average on the 0.25 Hz, 50 mm sine; none while the rams dwell)
+  encoder_slip: [0.0, -4.0e-4]
 learn:
   rate_hz: 80.0
+  # Sec. 3: lambda is chosen from the object's compliance so that exploration
+  # modulates the force by about 3 N (1 mm at 3 kN/m): 3 / 5.3 mm at 5.3 kN/m.
+  exploration_scale: 0.566
   safety: reinit
 sim:
   dt: 0.00125

@@ -106,3 +106,29 @@ def test_encoder_quantisation_acts_on_the_loop():
     y1 = tr["position"][-200:, 0, 0]
     assert_allclose(y1.mean(), 0.2405, atol=1.5e-4)
     assert np.abs(y1 - 0.2405).max() < 4e-4
+
+
+def test_encoder_slip_grows_with_distance_travelled_and_not_while_dwelling():
+    """A reading that slips s [m] per metre travelled: after the ram has moved D its error is s D.
+
+    On the stop-start plan ram 2 moves 0.05, 0.10 and 0.05 m between dwells;
+    in each dwell the type-1 loop settles where the reading equals the
+    reference, so the force is off by k s D (as for a bias) and stays put,
+    where a drift in time would keep growing.
+    """
+    slip = 2e-3
+
+    def run_plan(*overrides):
+        cfg = config.compose(["task=stopstart", "learn=false", "task.baseline_s=14", *overrides])
+        episode = Episode(cfg)
+        while not episode.done:
+            episode.advance(np.zeros((1, 2)))
+        return episode.trace()
+
+    clean, slipping = run_plan(), run_plan(f"imperfections.encoder_slip=[0.0,{slip}]")
+    t = clean["t"]
+    shift = slipping["force"][:, 0, 0] - clean["force"][:, 0, 0]
+    for when, travelled in ((5.4, 0.05), (9.9, 0.15), (13.9, 0.20)):
+        k = int(np.searchsorted(t, when))
+        assert_allclose(shift[k], K_SIM * slip * travelled, rtol=5e-3)
+        assert abs(shift[k] - shift[k - 100]) < 1e-3 * shift[k]  # 0.1 s earlier in the dwell: no growth

@@ -167,3 +167,17 @@ def test_reward_values_of_the_documented_formulas(shape, force, expected):
     assert_allclose(reward(np.array([force, -force]), shape=shape, max_force=100.0), expected, rtol=1e-12)
     # The knots scale with F_max.
     assert_allclose(reward(np.array([2.0 * force]), shape=shape, max_force=200.0), expected, rtol=1e-12)
+
+
+def test_input_scale_is_the_same_as_scaling_the_input_weights():
+    """Inputs s F: a team with input_scale s acts as a team reading F whose force weights are s w."""
+    import dataclasses
+
+    scaled_settings = dataclasses.replace(SRVSettings(), input_scale=0.1)
+    plain, scaled = SRVTeam(1, 1, SRVSettings(), seed=3), SRVTeam(1, 1, scaled_settings, seed=3)
+    for key in ("w0", "v0"):
+        plain.weights[key][..., 1:] *= 0.1
+    force, previous = np.array([[12.0]]), np.array([[-7.0]])
+    assert_allclose(scaled.act(force, previous, explore=False), plain.act(force, previous, explore=False), rtol=1e-12)
+    unscaled = SRVTeam(1, 1, SRVSettings(), seed=3).act(force, previous, explore=False)
+    assert np.abs(unscaled - plain.act(force, previous, explore=False)).max() > 1e-6

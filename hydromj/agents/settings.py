@@ -25,3 +25,7 @@ class SRVSettings:
     """Gradient-descent rate of the estimator (Sec. 3: 0.5)."""
     init_range: float = 0.5
     """Weights start U[-init_range, init_range] (Sec. 4.2: [-0.5, 0.5])."""
+    input_scale: float = 1.0
+    """[1/N]: the networks' force inputs are input_scale * F. 1: newtons, as in the paper's simulations
+    (forces of tens of N then saturate the logistic hidden units, so the learned map is nearly a relay);
+    a rig whose computers read the load cell in other units (volts, ADC counts) sees a different scale."""

@@ -4,7 +4,7 @@ One network pair per ram (paper Sec. 3, Fig. 3b), for B trials x N rams at once
 (every weight tensor has leading dimensions ``(B, N)``; one code path for one or
 many):
 
-* control network: inputs (1, F(t), F(t - dt)), m logistic hidden units, linear
+* control network: inputs (1, s F(t), s F(t - dt)) (s: ``input_scale``, 1/N by default), m logistic hidden units, linear
   output mu [mm] (Eq. 5);
 * reinforcement estimator: same inputs, n logistic hidden units, logistic
   output r_hat (Eq. 6);
@@ -132,8 +132,9 @@ class SRVTeam:
         w = {k: v.requires_grad_(True) for k, v in self.weights.items()}
         inputs = np.empty(np.shape(force) + (3, 1))
         inputs[..., 0, 0] = 1.0
-        inputs[..., 1, 0] = force
-        inputs[..., 2, 0] = previous_force
+        scale = self.settings.input_scale
+        inputs[..., 1, 0] = force if scale == 1.0 else scale * np.asarray(force)
+        inputs[..., 2, 0] = previous_force if scale == 1.0 else scale * np.asarray(previous_force)
         x = torch.from_numpy(inputs)  # (B, N, 3, 1)
         m, n = self.settings.hidden_control, self.settings.hidden_estimator
         z = torch.sigmoid(torch.matmul(w["w0"], x).squeeze(-1))  # (B, N, m), Eq. 5 hidden layer
