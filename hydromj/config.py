@@ -12,6 +12,7 @@ import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Dict, Optional
 
 from omegaconf import DictConfig, OmegaConf
@@ -229,6 +230,16 @@ class CommConfig:
 
 
 @dataclass
+class AdmittanceConfig:
+    """The admittance comparator (``agent=admittance``): dx_i = -s_i K_f F_i / (tau s + 1) on ram i's own cell."""
+
+    gain: float = 0.0256
+    """K_f [m/N] (tuned by ``scripts/tune_admittance.py`` on seed 1000: the best with a gain margin of 2)."""
+    time_constant_s: float = 0.1
+    """tau [s] of the first-order force filter (0: no filter; tuned with the gain)."""
+
+
+@dataclass
 class RecordConfig:
     """What a run records besides its metrics."""
 
@@ -268,6 +279,10 @@ class TrainConfig:
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     learn: LearnConfig = field(default_factory=LearnConfig)
+    agent: str = "srv"
+    """Who chooses the corrections in the learning and exploit phases (``hydromj.agents.registry``):
+    srv (the paper's learners) | p_only | admittance | oracle | ppo | sac (a trained policy: init_from=PATH.zip)."""
+    admittance: AdmittanceConfig = field(default_factory=AdmittanceConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     comm: CommConfig = field(default_factory=CommConfig)
     record: RecordConfig = field(default_factory=RecordConfig)
@@ -693,7 +708,20 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
             _positive(cfg, key)
     if cfg.record.trials < 0:
         raise ConfigError(f"record.trials={cfg.record.trials}: must be >= 0")
-    if cfg.init_from is not None:
+    from hydromj.agents import registry
+
+    if cfg.agent not in registry.names():
+        raise ConfigError(f"agent={cfg.agent}: allowed: {', '.join(registry.names())}")
+    if cfg.admittance.gain < 0 or not math.isfinite(cfg.admittance.gain):
+        raise ConfigError(f"admittance.gain={cfg.admittance.gain}: must be a finite number >= 0 [m/N]")
+    if cfg.admittance.time_constant_s < 0 or not math.isfinite(cfg.admittance.time_constant_s):
+        raise ConfigError(f"admittance.time_constant_s={cfg.admittance.time_constant_s}: must be a finite number >= 0 [s]")
+    if cfg.agent in ("ppo", "sac"):
+        if cfg.init_from is None or not Path(str(cfg.init_from)).expanduser().is_file():
+            raise ConfigError(f"init_from={cfg.init_from}: agent={cfg.agent} needs a saved policy file (.zip)")
+    elif cfg.init_from is not None and cfg.agent != "srv":
+        raise ConfigError(f"init_from={cfg.init_from}: agent={cfg.agent} has nothing to load (allowed with agent=srv, ppo, sac)")
+    elif cfg.init_from is not None:
         from hydromj.checkpoint import check_compatible
 
         try:

@@ -6,8 +6,10 @@ At every learning instant of the learning and exploit phases, for B trials:
    cell F(t) and, with communication on, exchanges its actuator position
    error; it is told the reinforcement r = r(|F|) (Fig. 4) minus its penalty
    (Eqs. 16-17) for the action it took one period earlier.
-2. :class:`SRVAgent` (the agent's side): each ram learns from that (learning
-   phase only), its safety rule may restore or re-initialise its networks, and
+2. :class:`GuardedAgent` (the agent's side): any agent of
+   :mod:`hydromj.agents.registry` (``agent=srv`` by default) learns from that
+   (learning phase only, if it learns), the safety rule may restore or
+   re-initialise it (if it can, :class:`hydromj.agents.base.Recoverable`), and
    it chooses a new correction dx, held until the next instant.
 
 :class:`LearningLoop` joins the two for the native trainer; the RL environments
@@ -21,11 +23,12 @@ import dataclasses
 import numpy as np
 from omegaconf import DictConfig
 
+from hydromj.agents import registry
+from hydromj.agents.base import Agent, AgentContext, Observation, Recoverable
 from hydromj.agents.comm import CommChannel
 from hydromj.agents.reward import reward
 from hydromj.agents.safety import SafetyRule
-from hydromj.agents.srv import SRVSettings, SRVTeam
-from hydromj.checkpoint import load_checkpoint
+from hydromj.agents.settings import SRVSettings
 
 
 def srv_settings(cfg: DictConfig) -> SRVSettings:
@@ -96,91 +99,118 @@ class Coordination:
         return self.comm.from_others()
 
 
-class SRVAgent:
-    """SRV learners of B trials x N rams with their safety rule (the agent's side).
+def make_agent(cfg: DictConfig, n_trials: int, n_rams: int, *, rig=None, trial_offset: int = 0,
+               max_force: np.ndarray | None = None) -> Agent:
+    """The agent ``cfg.agent`` for B = ``n_trials`` trials x ``n_rams`` rams (``rig``: built from ``cfg`` if needed)."""
+    from hydromj import config as config_mod
+
+    if rig is None and str(cfg.agent) == "admittance":
+        rig = config_mod.rig_description(cfg)
+    forces = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
+    context = AgentContext(cfg=cfg, rig=rig, n_trials=n_trials, n_rams=n_rams, trial_offset=trial_offset,
+                           max_force=forces, period_s=1.0 / float(cfg.learn.rate_hz))
+    return registry.load(str(cfg.agent), context)
+
+
+class GuardedAgent:
+    """An agent with its safety rule (the agent's side of the seam).
 
     Args:
-      cfg: run config (``learn.*``, ``seed``, ``init_from``).
-      n_trials: B.
-      n_rams: N.
-      trial_offset: global index of the first trial.
+      agent: any :class:`hydromj.agents.base.Agent`; the safety rule
+        (``learn.safety``) guards it if it is :class:`~hydromj.agents.base.Recoverable`.
+      cfg: run config (``learn.*``).
       max_force: ``(N,)`` each ram's F_max [N] (default ``reward.max_force`` for all).
     """
 
-    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0,
-                 max_force: np.ndarray | None = None) -> None:
+    def __init__(self, agent: Agent, cfg: DictConfig, max_force: np.ndarray | None = None) -> None:
+        self.agent = agent
         self.cfg = cfg
-        self.max_force = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
-        self.team = SRVTeam(n_trials, n_rams, srv_settings(cfg), seed=int(cfg.seed), trial_offset=trial_offset)
-        if cfg.init_from:
-            self.team.load_state_dict(load_checkpoint(cfg.init_from)["weights"])
+        self.max_force = (np.full(agent.n_rams, float(cfg.reward.max_force)) if max_force is None
+                          else np.asarray(max_force, dtype=np.float64))
         self.exploit_noise = bool(cfg.learn.exploit_noise)
         self.safety: SafetyRule | None = None
+        self.started = False
 
     def start(self, baseline_peak_force: np.ndarray) -> None:
         """Called when corrections begin, with each ram's P-only peak |F| [N] ``(B, N)`` (or ``(B,)``)."""
+        self.started = True
+        if not isinstance(self.agent, Recoverable):
+            return
         rate_hz = float(self.cfg.learn.rate_hz)
         self.safety = SafetyRule(
             str(self.cfg.learn.safety),
-            self.team,
+            self.agent,
             max_force=self.max_force,
             save_threshold=baseline_peak_force,
             window_instants=max(1, int(round(float(self.cfg.learn.rollback_window_s) * rate_hz))),
             trigger_fraction=float(self.cfg.learn.rollback_trigger),
         )
 
-    def step(self, *, update: bool, force: np.ndarray, previous_force: np.ndarray, reinforcement: np.ndarray) -> np.ndarray:
+    def step(self, *, update: bool, observation: Observation, reinforcement: np.ndarray) -> np.ndarray:
         """Learn from ``reinforcement`` (if ``update``), apply the safety rule, act.
 
         Args:
           update: learn from the last action (false while exploiting).
-          force: ``(B, N)`` F(t) [N]; previous_force: F(t - dt) [N].
+          observation: what each ram measures now.
           reinforcement: ``(B, N)`` for the last action.
 
         Returns:
           ``(B, N)`` new corrections [m].
         """
-        assert self.safety is not None, "start() first"
-        trigger = self.safety.triggered(force)
+        assert self.started, "start() first"
+        force = observation.force
+        trigger = self.safety.triggered(force) if self.safety is not None else None
         if update:
-            self.team.learn(reinforcement, mask=~trigger)
-            self.safety.after_update(np.where(trigger, 0.0, force))
-        self.safety.intervene(trigger)
-        return self.team.act(force, previous_force, explore=update or self.exploit_noise)
+            self.agent.learn(reinforcement, mask=None if trigger is None else ~trigger)
+            if self.safety is not None:
+                self.safety.after_update(np.where(trigger, 0.0, force))
+        if self.safety is not None:
+            self.safety.intervene(trigger)
+        return self.agent.act(observation, explore=update or self.exploit_noise)
 
     @property
     def interventions(self) -> np.ndarray:
         """``(B,)`` safety interventions per trial (restores or re-inits, all rams)."""
         if self.safety is None:
-            return np.zeros(self.team.n_trials, dtype=np.int64)
+            return np.zeros(self.agent.n_trials, dtype=np.int64)
         return self.safety.interventions.sum(axis=1)
 
 
 class LearningLoop:
-    """The native trainer's learners: :class:`Coordination` + :class:`SRVAgent`.
+    """The native trainer's learners: :class:`Coordination` + the configured agent with its safety rule.
 
     Args:
-      cfg: run config.
+      cfg: run config (``agent``: which agent, default ``srv``).
       n_trials: B.
       n_rams: N.
       trial_offset: global index of the first trial (chunked studies).
       max_force: ``(N,)`` each ram's F_max [N] (default ``reward.max_force`` for all).
+      rig: the rig description (some agents identify it; built from ``cfg`` if needed).
+      agent: use this agent instead of building ``cfg.agent``.
     """
 
     def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0,
-                 max_force: np.ndarray | None = None) -> None:
+                 max_force: np.ndarray | None = None, rig=None, agent: Agent | None = None) -> None:
         self.coordination = Coordination(cfg, n_trials, n_rams, trial_offset=trial_offset, max_force=max_force)
-        self.agent = SRVAgent(cfg, n_trials, n_rams, trial_offset=trial_offset, max_force=max_force)
+        if agent is None:
+            agent = make_agent(cfg, n_trials, n_rams, rig=rig, trial_offset=trial_offset, max_force=max_force)
+        self.agent = agent
+        self.guard = GuardedAgent(agent, cfg, max_force)
         self.signals: dict[str, np.ndarray] = {}
 
     @property
     def started(self) -> bool:
         """Whether :meth:`start` was called."""
-        return self.agent.safety is not None
+        return self.guard.started
+
+    @property
+    def safety(self) -> SafetyRule | None:
+        """The safety rule (None for an agent it cannot guard)."""
+        return self.guard.safety
 
     def start(self, baseline_peak_force: np.ndarray) -> None:
         """Called when corrections begin, with each trial's P-only peak |F| [N]."""
-        self.agent.start(baseline_peak_force)
+        self.guard.start(baseline_peak_force)
 
     def step(
         self,
@@ -193,11 +223,14 @@ class LearningLoop:
     ) -> np.ndarray:
         """One learning instant (see the module docstring); returns ``(B, N)`` corrections [m]."""
         reinforcement, terms = self.coordination.reinforcement(force, trajectory_error, correction)
-        dx = self.agent.step(update=update, force=force, previous_force=previous_force, reinforcement=reinforcement)
-        self.signals = {"reward": reinforcement, "penalty": terms["penalty"], **self.agent.team.signals}
+        messages = self.coordination.last_message_mm() if self.coordination.comm is not None else None
+        observation = Observation(force=force, previous_force=previous_force, trajectory_error=trajectory_error,
+                                  correction=correction, messages_mm=messages)
+        dx = self.guard.step(update=update, observation=observation, reinforcement=reinforcement)
+        self.signals = {"reward": reinforcement, "penalty": terms["penalty"], **self.agent.signals}
         return dx
 
     @property
     def interventions(self) -> np.ndarray:
         """``(B,)`` safety interventions per trial."""
-        return self.agent.interventions
+        return self.guard.interventions

@@ -26,7 +26,7 @@ from hydromj.metrics import PhaseStatistics
 from hydromj.reference import get_profile
 from hydromj.rig import RigDescription
 from hydromj.sensors import LoadCellFilter, encoder_reading
-from hydromj.simulator import RigSimulator
+from hydromj.simulator import RigSimulator, ShardedSimulator
 
 
 @dataclasses.dataclass(frozen=True)
@@ -203,6 +203,7 @@ class Episode:
       n_rigs: override ``cfg.trials``.
       rig: the rig, if already built from ``cfg`` (default: built here).
       trial_offset: global index of the first rig's trial (its sensor-noise stream is ``(seed, trial, 2)``).
+      threads: step the rigs in this many parallel shards (:class:`~hydromj.simulator.ShardedSimulator`; same results).
     """
 
     def __init__(
@@ -214,13 +215,15 @@ class Episode:
         n_rigs: int | None = None,
         rig: RigDescription | None = None,
         trial_offset: int = 0,
+        threads: int = 1,
     ) -> None:
         self.cfg = cfg
         self.trial_offset = int(trial_offset)
         self.n_rigs = int(cfg.trials if n_rigs is None else n_rigs)
         self.rig = rig if rig is not None else config_mod.rig_description(cfg)
         self.dt = float(cfg.sim.dt)
-        self.sim = RigSimulator(self.rig, self.n_rigs, timestep=self.dt)
+        self.sim = (ShardedSimulator(self.rig, self.n_rigs, timestep=self.dt, shards=threads) if threads > 1
+                    else RigSimulator(self.rig, self.n_rigs, timestep=self.dt))
         self.n_rams = self.rig.n_rams
         self.n_springs = len(self.rig.springs)
         self.kinematics = self.rig.kinematics
@@ -266,6 +269,11 @@ class Episode:
     def n_periods(self) -> int:
         """Control periods in the whole protocol."""
         return len(self._schedule)
+
+    @property
+    def correction_periods(self) -> int:
+        """Control periods of the phases with corrections (learning, exploit): an RL episode's steps."""
+        return sum(1 for p in self._schedule if p.corrections)
 
     @property
     def done(self) -> bool:
@@ -381,7 +389,8 @@ def run(
     """
     start = time.perf_counter()
     episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs, rig=rig, trial_offset=trial_offset)
-    learner = (LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset, max_force=episode.max_force)
+    learner = (LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset, max_force=episode.max_force,
+                            rig=episode.rig)
                if cfg.learn.enabled else None)
     correction = np.zeros((episode.n_rigs, episode.n_rams))
     bar = _progress(episode.n_periods, progress)
@@ -411,7 +420,7 @@ def run(
     if learner is not None:
         extra = {"runaway": episode.runaway.copy(), "runaway_time_s": episode.runaway_time_s.copy(),
                  "reinits": learner.interventions}
-        weights = learner.agent.team.state_dict()
+        weights = learner.agent.state() or None
     return RunResult(phases=episode.summaries(), wall_s=time.perf_counter() - start, trace=episode.trace(),
                      extra=extra, weights=weights)
 

@@ -135,3 +135,81 @@ class RigSimulator:
             raise SimulationDiverged(f"state became non-finite at t={t0 + k * self.timestep:.3f} s in rig {b}")
         names = ", ".join(mujoco.mjtWarning(i).name for i in np.flatnonzero(warned))
         raise SimulationDiverged(f"MuJoCo warned {names} between t={t0:.3f} and {self.time:.3f} s")
+
+
+class _ShardedHydraulics:
+    """The hydraulic read-outs of a :class:`ShardedSimulator`, joined along the batch."""
+
+    def __init__(self, shards: list[RigSimulator]) -> None:
+        self._shards = shards
+
+    def pressures(self) -> np.ndarray:
+        """``(B, N, 2)`` chamber pressures [Pa]."""
+        return np.concatenate([s.hydraulics.pressures() for s in self._shards])
+
+    @property
+    def pressure_clips(self) -> np.ndarray:
+        """``(B,)`` chamber-steps clipped at the cavitation floor so far."""
+        return np.concatenate([s.hydraulics.pressure_clips for s in self._shards])
+
+    @property
+    def supply_pressure(self) -> np.ndarray:
+        """``(B,)`` each rig's supply pressure [Pa]."""
+        return np.concatenate([s.hydraulics.supply_pressure for s in self._shards])
+
+    @property
+    def states(self) -> np.ndarray:
+        """``(B, N, 4)`` valve and chamber states."""
+        return np.concatenate([s.hydraulics.states for s in self._shards])
+
+
+class ShardedSimulator:
+    """B rigs as ``shards`` :class:`RigSimulator` of about B / shards rigs each, stepped in parallel threads.
+
+    The compiled loop holds no interpreter lock, so the shards' physics runs on
+    as many cores as there are shards. Each rig's arithmetic is that of a
+    single :class:`RigSimulator` (the rigs of a batched model are
+    independent), so results equal the unsharded ones. Same interface as
+    :class:`RigSimulator` for what :class:`hydromj.runner.Episode` uses;
+    ``model`` and ``data`` are the first shard's (rig 0 is its rig 0).
+    """
+
+    def __init__(self, rig: RigDescription, n_rigs: int, *, timestep: float, shards: int) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        shards = max(1, min(int(shards), n_rigs))
+        sizes = [len(part) for part in np.array_split(np.arange(n_rigs), shards)]
+        self._shards = [RigSimulator(rig, size, timestep=timestep) for size in sizes]
+        self._bounds = np.cumsum([0, *sizes])
+        self._pool = ThreadPoolExecutor(max_workers=shards, thread_name_prefix="hydromj-shard")
+        self.hydraulics = _ShardedHydraulics(self._shards)
+        self.rig, self.n_rigs, self.n_rams, self.timestep = rig, n_rigs, rig.n_rams, timestep
+        self.model, self.data = self._shards[0].model, self._shards[0].data
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self._shards[0].time
+
+    def reset(self, qpos: np.ndarray) -> None:
+        """As :meth:`RigSimulator.reset` (``qpos`` ``(nq,)`` or ``(B, nq)``)."""
+        q = np.asarray(qpos)
+        for k, shard in enumerate(self._shards):
+            shard.reset(q if q.ndim == 1 else q[self._bounds[k]:self._bounds[k + 1]])
+
+    def rig_qpos(self) -> np.ndarray:
+        """``(B, nq)`` each rig's joint positions now."""
+        return np.concatenate([s.rig_qpos() for s in self._shards])
+
+    def step(self, stroke_references: np.ndarray, *, encoder_offset: np.ndarray | None = None,
+             encoder_resolution: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`RigSimulator.step`, the shards in parallel."""
+        offset = None if encoder_offset is None else np.broadcast_to(encoder_offset, (self.n_rigs, self.n_rams))
+
+        def run(k: int):
+            lo, hi = self._bounds[k], self._bounds[k + 1]
+            return self._shards[k].step(stroke_references[:, lo:hi], encoder_resolution=encoder_resolution,
+                                        encoder_offset=None if offset is None else offset[lo:hi])
+
+        parts = list(self._pool.map(run, range(len(self._shards))))
+        return tuple(np.concatenate([p[i] for p in parts], axis=1) for i in range(3))

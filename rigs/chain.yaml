@@ -12,3 +12,7 @@ rig:
   n_rams: 3
   first_node_x: 0.24
   node_stroke: [0.24]
+# The admittance comparator, tuned on this rig by scripts/tune_admittance.py (seed 1000; docs/compare.md).
+admittance:
+  gain: 0.0256
+  time_constant_s: 0.3

@@ -28,3 +28,7 @@ object:
   free_length: 0.1
 control:
   kp: 250.0
+# The admittance comparator, tuned on this rig by scripts/tune_admittance.py (seed 1000; docs/compare.md).
+admittance:
+  gain: 0.0128
+  time_constant_s: 0.3

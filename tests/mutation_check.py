@@ -63,6 +63,8 @@ CFG = "tests/test_config.py"
 EXP = "tests/test_experimental.py"
 LRUN = "tests/test_learning_run.py"
 REG = "tests/test_regression.py"
+AGT = "tests/test_agents.py"
+VEC = "tests/test_vector_env.py"
 
 MUTANTS: list[Mutant] = [
     # ------------------------------------------------- hydraulics beyond the paper
@@ -370,6 +372,24 @@ MUTANTS: list[Mutant] = [
     Mutant("paper-rig learning results drift (noise drawn transposed)", "hydromj/agents/srv.py",
            "rng.standard_normal((_NOISE_BLOCK, self.n_rams))", "rng.standard_normal((self.n_rams, _NOISE_BLOCK)).T",
            (REG,)),
+    # ---------------------------------------------------------- agents, vector env
+    Mutant("oracle keeps the common mode", "hydromj/agents/classical.py",
+           "return error - error.mean(axis=1, keepdims=True)", "return error", (AGT,)),
+    Mutant("admittance pushes the wrong way", "hydromj/agents/classical.py",
+           "np.clip(-self.direction * self.gain", "np.clip(self.direction * self.gain", (AGT,)),
+    Mutant("admittance filter gain dropped", "hydromj/agents/classical.py",
+           "(1.0 - self.pole) * observation.force", "observation.force", (AGT,)),
+    Mutant("sensitivity per two steps", "hydromj/agents/classical.py",
+           "/ IDENTIFICATION_STEP_M\n", "/ (2 * IDENTIFICATION_STEP_M)\n", (AGT,)),
+    Mutant("autoreset repeats the seed", "hydromj/envs/vector_env.py",
+           "            self._seed += 1\n", "", (VEC,)),
+    Mutant("shards all read the first rigs' references", "hydromj/simulator.py",
+           "self._shards[k].step(stroke_references[:, lo:hi]", "self._shards[k].step(stroke_references[:, :hi - lo]", (VEC,)),
+    Mutant("policy units ignored on the observation", "hydromj/agents/policy.py",
+           "            obs = self.units.observation(obs)\n", "", (VEC,)),
+    Mutant("vector env ignores the trial index of its rigs", "hydromj/envs/core.py",
+           "self.coordination = Coordination(cfg, self.n_rigs, self.n_rams, max_force=self.episode.max_force)",
+           "self.coordination = Coordination(cfg, 1, self.n_rams, max_force=self.episode.max_force)", (VEC,)),
 ]
 
 

@@ -154,4 +154,4 @@ def test_inner_rams_carry_two_springs_worth_of_allowable_force():
     r, terms = loop.coordination.reinforcement(np.full((1, 4), 50.0), np.zeros((1, 4)), np.zeros((1, 4)))
     assert_allclose(terms["force_reward"][0], [1 - np.sqrt(0.5), 0.5, 0.5, 1 - np.sqrt(0.5)], rtol=1e-12)
     loop.start(np.full((1, 4), 20.0))
-    assert_allclose(loop.agent.safety.trigger_force, [50.0, 100.0, 100.0, 50.0])
+    assert_allclose(loop.safety.trigger_force, [50.0, 100.0, 100.0, 50.0])

@@ -8,7 +8,7 @@ import torch
 from hydromj import config
 from hydromj.agents.safety import SafetyRule
 from hydromj.agents.srv import SRVSettings, SRVTeam
-from hydromj.learning import SRVAgent
+from hydromj.learning import LearningLoop
 
 F_MAX = 100.0
 
@@ -115,7 +115,7 @@ def test_reinit_draws_fresh_weights_for_the_triggered_ram_only():
 def test_rollback_window_is_a_time_in_seconds():
     """learn.rollback_window_s is converted with the learning rate (80 Hz on the twin)."""
     cfg = config.compose(["rig=experimental", "task=sine_rig", "learn.safety=rollback", "learn.rollback_window_s=0.5"])
-    agent = SRVAgent(cfg, 1, 2)
+    agent = LearningLoop(cfg, 1, 2)
     agent.start(np.array([30.0]))
     assert agent.safety.window_instants == 40
     assert np.all(agent.safety.trigger_force == 0.5 * 100.0)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hydromj.agents.srv import SRVTeam
+from hydromj.agents.base import Recoverable
 
 SAFETY_RULES = ("none", "reinit", "rollback")
 
@@ -28,7 +28,7 @@ class SafetyRule:
 
     Args:
       kind: one of :data:`SAFETY_RULES`.
-      team: the learners it guards.
+      team: the agent it guards (anything :class:`~hydromj.agents.base.Recoverable`: snapshot, restore, re-draw).
       max_force: F_max [N], one for all rams or ``(N,)`` one per ram.
       save_threshold: ``(B, N)`` (or ``(B,)``: the same for every ram) |F| [N]
         a window must stay below to be kept (rollback; the P-only peak of each
@@ -40,7 +40,7 @@ class SafetyRule:
     def __init__(
         self,
         kind: str,
-        team: SRVTeam,
+        team: Recoverable,
         *,
         max_force: float | np.ndarray,
         save_threshold: np.ndarray,

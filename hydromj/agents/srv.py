@@ -179,3 +179,63 @@ class SRVTeam:
             self.weights["w0"].add_(s.input_rate * grads["w0"])
             self.weights["v0"].add_(s.estimator_rate * grads["v0"])
             self.weights["v1"].add_(s.estimator_rate * grads["v1"])
+
+
+class SRVAgent:
+    """The SRV team as an :class:`hydromj.agents.base.Agent` (and :class:`~hydromj.agents.base.Recoverable`).
+
+    Each ram's networks see only its own force history (the observation's
+    ``force`` and ``previous_force``); communication reaches them through the
+    reinforcement (Eqs. 16-17), not as an input.
+
+    Args:
+      context: the run (``learn.*``, ``seed``, ``init_from``).
+    """
+
+    def __init__(self, context) -> None:
+        from hydromj.checkpoint import load_checkpoint
+        from hydromj.learning import srv_settings
+
+        cfg = context.cfg
+        self.team = SRVTeam(context.n_trials, context.n_rams, srv_settings(cfg), seed=int(cfg.seed),
+                            trial_offset=context.trial_offset)
+        if cfg.init_from:
+            self.team.load_state_dict(load_checkpoint(cfg.init_from)["weights"])
+        self.n_trials, self.n_rams = context.n_trials, context.n_rams
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        """mu, r_hat and sigma of the last action, ``(B, N)`` each."""
+        return self.team.signals
+
+    def act(self, observation, *, explore: bool) -> np.ndarray:
+        """``(B, N)`` corrections [m]: K_n N(mu, sigma) (or K_n mu without exploring)."""
+        return self.team.act(observation.force, observation.previous_force, explore=explore)
+
+    def learn(self, reinforcement: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Eqs. 7-9 and the estimator's delta rule."""
+        self.team.learn(reinforcement, mask=mask)
+
+    def state(self) -> dict[str, torch.Tensor]:
+        """The weights (``checkpoint.pt``)."""
+        return self.team.state_dict()
+
+    def load_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Weights of an earlier run."""
+        self.team.load_state_dict(state)
+
+    def snapshot(self) -> dict[str, torch.Tensor]:
+        """A copy of all weights (for the safety rules)."""
+        return self.team.snapshot()
+
+    def restore(self, saved: dict[str, torch.Tensor], mask: np.ndarray) -> None:
+        """Weights of ``saved`` back for the rams in ``mask``."""
+        self.team.restore(saved, mask)
+
+    def keep_snapshot(self, saved: dict[str, torch.Tensor], mask: np.ndarray) -> None:
+        """Overwrite ``saved`` with the current weights where ``mask``."""
+        self.team.keep_snapshot(saved, mask)
+
+    def reinitialize(self, mask: np.ndarray) -> None:
+        """Fresh U[-a, a] weights for the rams in ``mask``."""
+        self.team.reinitialize(mask)

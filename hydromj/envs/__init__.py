@@ -1,7 +1,9 @@
 """Standard RL interfaces to the rig: Gymnasium, PettingZoo, dm_env (dm_control conventions).
 
 All three drive :class:`hydromj.envs.core.RigCore` (one physics path, one reward).
-Importing this package registers the Gymnasium id ``hydromj/DualRam-v0``.
+Importing this package registers the Gymnasium id ``hydromj/DualRam-v0``, with a
+vector entry point (``gymnasium.make_vec(ENV_ID, num_envs=B, vectorization_mode="vector_entry_point")``:
+B rigs in one batched episode, :mod:`hydromj.envs.vector_env`).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import gymnasium
 ENV_ID = "hydromj/DualRam-v0"
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="hydromj.envs.gym_env:DualRamEnv")
+    gymnasium.register(id=ENV_ID, entry_point="hydromj.envs.gym_env:DualRamEnv",
+                       vector_entry_point="hydromj.envs.vector_env:DualRamVectorEnv")
 
 __all__ = ["ENV_ID"]

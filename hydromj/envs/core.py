@@ -1,4 +1,4 @@
-"""The rig as an RL environment: one control period per step, one rig, N rams (agents).
+"""The rig as an RL environment: one control period per step, B rigs of N rams (agents) in lockstep.
 
 Shared by the Gymnasium, PettingZoo and dm_env front ends (one physics path,
 one reward): :class:`hydromj.runner.Episode` runs the physics and metrics,
@@ -23,33 +23,63 @@ MAX_CORRECTION_M = 0.05
 """Nominal bound of a correction [m] in the action spaces (actions are applied as given)."""
 
 
-def compose_env_config(overrides: Sequence[str] = ()) -> DictConfig:
-    """A one-trial run config from ``key=value`` overrides (as on the command line)."""
-    return config_mod.compose(["trials=1", "record.mcap=false", *overrides])
+def compose_env_config(overrides: Sequence[str] = (), n_rigs: int = 1) -> DictConfig:
+    """A run config of ``n_rigs`` trials from ``key=value`` overrides (as on the command line)."""
+    return config_mod.compose([f"trials={n_rigs}", "record.mcap=false", *overrides])
+
+
+def flat_observation(per_ram: np.ndarray) -> np.ndarray:
+    """``(B, obs)`` the central (Gymnasium) observation of B rigs from the per-ram ones ``(B, N, k)``.
+
+    Order: every ram's force history first, [F1, F1', F2, F2', ...] [N], then
+    each ram's other entries (its messages [mm], then its pressures [MPa]),
+    ram 1's first.
+    """
+    b = per_ram.shape[0]
+    history = per_ram[..., :2].reshape(b, -1)
+    if per_ram.shape[2] == 2:
+        return history
+    return np.concatenate([history, per_ram[..., 2:].reshape(b, -1)], axis=1)
+
+
+def per_ram_observation(force: np.ndarray, previous_force: np.ndarray, messages_mm: np.ndarray | None = None,
+                        pressures_mpa: np.ndarray | None = None) -> np.ndarray:
+    """``(B, N, k)`` each ram's observation: F(t), F(t - dt) [N], its messages [mm], its pressures [MPa]."""
+    columns = [force[..., None], previous_force[..., None]]
+    for extra in (messages_mm, pressures_mpa):
+        if extra is not None:
+            columns.append(extra)
+    return np.concatenate(columns, axis=2)
 
 
 class RigCore:
-    """One rig through the protocol, stepped by trajectory corrections.
+    """B rigs through the protocol in one :class:`~hydromj.runner.Episode`, stepped by trajectory corrections.
+
+    The single-rig front ends use B = 1 and the rig-0 views (``reset``,
+    ``step``, ``observations``, ``info``, ``chamber_pressures_mpa``); the vector
+    environments use the batched methods (``reset_all``, ``step_all``, ...).
+    All B rigs run the same protocol in lockstep, so their episodes end together.
 
     Args:
-      cfg: run config with ``trials=1`` and learning enabled.
+      cfg: run config with learning enabled; ``cfg.trials`` is B.
       observers: watchers of every control period (video, recordings).
       observe_pressures: append each agent's cylinders' chamber pressures P1, P2
         [MPa] to its observation (a ram: its one cylinder; an arm: its three).
+      threads: step the rigs in this many parallel shards (same results; for large B).
     """
 
     def __init__(self, cfg: DictConfig, observers: list[Observer] | None = None, *,
-                 observe_pressures: bool = False) -> None:
-        if int(cfg.trials) != 1:
-            raise ValueError(f"trials={cfg.trials}: an environment drives one rig")
+                 observe_pressures: bool = False, threads: int = 1) -> None:
         if not cfg.learn.enabled:
             raise ValueError("learn=false: an environment needs the correction phases (learning/exploit)")
         self.cfg = cfg
         self.comm = bool(cfg.comm.enabled)
-        self.episode = Episode(cfg, observers=observers)
+        self.episode = Episode(cfg, observers=observers, trace_rigs=(0,) if int(cfg.trials) == 1 else (),
+                               threads=threads)
+        self.n_rigs = self.episode.n_rigs
         self.n_rams = self.episode.n_rams
         self.seed = int(cfg.seed)
-        self.correction = np.zeros((1, self.n_rams))
+        self.correction = np.zeros((self.n_rigs, self.n_rams))
         self.coordination: Coordination | None = None
         self.last_terms: dict[str, np.ndarray] = {}
         self.observe_pressures = bool(observe_pressures)
@@ -57,6 +87,7 @@ class RigCore:
         if n_cylinders % self.n_rams:
             raise ValueError(f"observe_pressures: {n_cylinders} cylinders do not split evenly over {self.n_rams} agents")
         self.cylinders_per_agent = n_cylinders // self.n_rams
+        self.low, self.high = self._bounds()
 
     @property
     def n_messages(self) -> int:
@@ -69,65 +100,117 @@ class RigCore:
         with ``observe_pressures`` its cylinders' P1, P2 [MPa]."""
         return 2 + self.n_messages + (2 * self.cylinders_per_agent if self.observe_pressures else 0)
 
-    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        """Run the baseline; return per-ram observations ``(N, obs)`` and info."""
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-ram observation bounds ``(obs,)``, from the rig's physics (observations are clipped to them).
+
+        Force: no load cell can read more than every cylinder's stall force
+        A P_s together, doubled for margin. Messages: an actuator error cannot
+        exceed twice the longest stroke. Pressures: -P_s to (1 + A_1 / A_2) P_s
+        (the rod side intensifies when the cap side is at supply), doubled.
+        All are far outside anything a run reaches.
+        """
+        prms = [c.parameters for c in self.episode.rig.cylinders]
+        force = 2.0 * sum(max(p.piston_area, p.annulus_area) * p.supply_pressure for p in prms)
+        error_mm = 2e3 * max(p.stroke for p in prms)
+        ps = max(p.supply_pressure for p in prms)
+        ratio = max(max(p.piston_area / p.annulus_area, p.annulus_area / p.piston_area) for p in prms)
+        pressure_mpa = 2.0 * (1.0 + ratio) * ps / 1e6
+        high = [force, force] + [error_mm] * self.n_messages
+        if self.observe_pressures:
+            high += [pressure_mpa] * (2 * self.cylinders_per_agent)
+        high_arr = np.asarray(high, dtype=np.float64)
+        return -high_arr, high_arr
+
+    # ------------------------------------------------------------ all B rigs
+    def reset_all(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Run the baseline of every rig; return observations ``(B, N, obs)`` and info (arrays ``(B, ...)``).
+
+        Rig b draws its random streams (load-cell noise, message losses) as
+        trial b of ``seed``.
+        """
         if seed is not None:
             self.seed = int(seed)
         cfg = self.cfg if self.seed == int(self.cfg.seed) else OmegaConf.merge(self.cfg, {"seed": self.seed})
-        self.coordination = Coordination(cfg, 1, self.n_rams, max_force=self.episode.max_force)  # losses: (seed, 0)
+        self.coordination = Coordination(cfg, self.n_rigs, self.n_rams, max_force=self.episode.max_force)
         self.episode.reset(seed=self.seed)
-        self.correction = np.zeros((1, self.n_rams))
+        self.correction = np.zeros((self.n_rigs, self.n_rams))
         while not self.episode.phase.corrections:
             self.episode.advance(self.correction)
         # The first learning instant: messages are exchanged; there is no action to judge yet.
         reinforcement, self.last_terms = self._reinforce()
-        return self.observations(), self.info(reinforcement)
+        return self.observations_all(), self.info_all(reinforcement)
 
-    def step(self, correction: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, dict[str, Any]]:
-        """Hold ``correction`` ``(N,)`` [m] for one control period.
+    def step_all(self, correction: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, dict[str, Any]]:
+        """Hold ``correction`` ``(B, N)`` [m] for one control period on every rig.
 
         Returns:
-          ``(observations (N, obs), reinforcement (N,), truncated, info)``.
+          ``(observations (B, N, obs), reinforcement (B, N), truncated, info)``.
         """
         if self.coordination is None:
             raise RuntimeError("reset() first")
         if self.episode.done:
             raise RuntimeError("the protocol is over: reset()")
-        self.correction = np.asarray(correction, dtype=np.float64).reshape(1, self.n_rams)
+        self.correction = np.asarray(correction, dtype=np.float64).reshape(self.n_rigs, self.n_rams)
         self.episode.advance(self.correction)
         reinforcement, self.last_terms = self._reinforce()
-        return self.observations(), reinforcement[0], self.episode.done, self.info(reinforcement)
+        return self.observations_all(), reinforcement, self.episode.done, self.info_all(reinforcement)
 
     def _reinforce(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         now = self.episode.instant
         return self.coordination.reinforcement(now.force, now.trajectory_error, self.correction)
 
-    def observations(self) -> np.ndarray:
-        """``(N, obs)``: what each ram measures now."""
+    def observations_all(self) -> np.ndarray:
+        """``(B, N, obs)``: what each ram of each rig measures now (clipped to the bounds)."""
         now = self.episode.instant
-        columns = [now.force[0][:, None], now.previous_force[0][:, None]]
-        if self.comm:
-            columns.append(self.coordination.last_message_mm()[0])
-        if self.observe_pressures:
-            columns.append(self.chamber_pressures_mpa())
-        return np.concatenate(columns, axis=1)
+        obs = per_ram_observation(now.force, now.previous_force,
+                                  self.coordination.last_message_mm() if self.comm else None,
+                                  self.chamber_pressures_all() if self.observe_pressures else None)
+        return np.clip(obs, self.low, self.high)
 
-    def chamber_pressures_mpa(self) -> np.ndarray:
-        """``(N, 2 C)``: each agent's cylinders' chamber pressures [P1, P2, ...] [MPa] now (C cylinders per agent)."""
-        return self.episode.sim.hydraulics.pressures()[0].reshape(self.n_rams, -1) / 1e6
+    def chamber_pressures_all(self) -> np.ndarray:
+        """``(B, N, 2 C)``: each agent's cylinders' chamber pressures [P1, P2, ...] [MPa] now."""
+        return self.episode.sim.hydraulics.pressures().reshape(self.n_rigs, self.n_rams, -1) / 1e6
 
-    def info(self, reinforcement: np.ndarray) -> dict[str, Any]:
-        """Reward terms and state of the protocol."""
+    def info_all(self, reinforcement: np.ndarray) -> dict[str, Any]:
+        """Reward terms ``(B, N)`` and the protocol's state (shared by the rigs)."""
         return {
             "phase": self.episode.phase.name,
             "time_s": self.episode.period * self.episode.n_sub * self.episode.dt,
-            "force_N": self.episode.instant.force[0].copy(),
-            "force_reward": self.last_terms["force_reward"][0].copy(),
-            "penalty": self.last_terms["penalty"][0].copy(),
-            "reinforcement": reinforcement[0].copy(),
-            "baseline_peak_force_N": self.episode.baseline_peak_force()[0].copy(),
+            "force_N": self.episode.instant.force.copy(),
+            "force_reward": self.last_terms["force_reward"].copy(),
+            "penalty": self.last_terms["penalty"].copy(),
+            "reinforcement": reinforcement.copy(),
+            "baseline_peak_force_N": self.episode.baseline_peak_force().copy(),
         }
+
+    # ------------------------------------------------------- rig 0 (B = 1)
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """:meth:`reset_all`, rig 0: observations ``(N, obs)`` and info."""
+        obs, info = self.reset_all(seed)
+        return obs[0], rig_info(info, 0)
+
+    def step(self, correction: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, dict[str, Any]]:
+        """:meth:`step_all` with rig 0's ``correction`` ``(N,)``: ``(observations (N, obs), reinforcement (N,), truncated, info)``."""
+        obs, reinforcement, truncated, info = self.step_all(np.asarray(correction, dtype=np.float64).reshape(1, -1))
+        return obs[0], reinforcement[0], truncated, rig_info(info, 0)
+
+    def observations(self) -> np.ndarray:
+        """``(N, obs)``: what each ram of rig 0 measures now."""
+        return self.observations_all()[0]
+
+    def chamber_pressures_mpa(self) -> np.ndarray:
+        """``(N, 2 C)``: rig 0's chamber pressures [MPa] now."""
+        return self.chamber_pressures_all()[0]
+
+    def info(self, reinforcement: np.ndarray) -> dict[str, Any]:
+        """Reward terms and state of the protocol for rig 0 (``reinforcement`` ``(N,)``)."""
+        return rig_info(self.info_all(np.asarray(reinforcement).reshape(1, -1)), 0)
 
     def metrics(self) -> dict[str, Any]:
         """Per-phase metrics of the episode so far (same keys as ``metrics.json``)."""
         return {"phases": self.episode.summaries(), "runaway": self.episode.runaway.copy()}
+
+
+def rig_info(info: dict[str, Any], rig: int) -> dict[str, Any]:
+    """Rig ``rig``'s part of a batched info dict (per-rig arrays indexed, shared values kept)."""
+    return {k: (v[rig].copy() if isinstance(v, np.ndarray) else v) for k, v in info.items()}

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hydromj.envs.rendering import RenderMixin
-from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
+from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config, flat_observation
 
 
 class DualRamEnv(RenderMixin, gym.Env):
@@ -34,6 +34,10 @@ class DualRamEnv(RenderMixin, gym.Env):
     | ... | (``observe_pressures=True`` only) after each ram's messages: its cylinder's chamber pressures P1, P2 (an arm: its three cylinders') | MPa |
 
     For two rams: [F1, F1', F2, F2'] and with communication [..., msg to ram 1, msg to ram 2].
+    The bounds are finite and physical (``RigCore._bounds``): forces within twice
+    the stall force of all cylinders together, messages within twice the longest
+    stroke, pressures within twice the rod side's intensified pressure;
+    observations are clipped to them (a normal run stays far inside).
 
     ## Reward
     The mean over the rams of r(|F|) (Fig. 4) minus each ram's communication
@@ -59,16 +63,14 @@ class DualRamEnv(RenderMixin, gym.Env):
         self.cfg = compose_env_config(overrides)
         self.core = RigCore(self.cfg, observe_pressures=observe_pressures)
         n = self.core.n_rams
-        per_ram = self.core.observation_size
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n * per_ram,), dtype=np.float64)
+        low = flat_observation(np.broadcast_to(self.core.low, (1, n, self.core.observation_size)))[0]
+        self.observation_space = spaces.Box(low, -low, dtype=np.float64)
         self.action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64)
         self.render_mode = render_mode
 
     @staticmethod
     def _flatten(obs: np.ndarray) -> np.ndarray:
-        # (N, obs) -> [F1, F1', F2, F2', ..., messages of ram 1, of ram 2, ...].
-        history = obs[:, :2].reshape(-1)
-        return np.concatenate([history, obs[:, 2:].reshape(-1)]) if obs.shape[1] > 2 else history
+        return flat_observation(obs[None])[0]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)

@@ -37,6 +37,8 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
     | 2 .. N | (``comm=true`` only) last messages received: the other rams' actuator position errors, in ram order | mm |
     | next 2 C | (``observe_pressures=True`` only) its cylinders' chamber pressures P1, P2 (C = 1 for a ram, 3 for an arm) | MPa |
 
+    Finite physical bounds, as for ``hydromj/DualRam-v0`` (observations clipped to them).
+
     ## Rewards
     Each agent gets r(|F|) (Fig. 4, ``reward.shape``) minus its communication
     penalty (Eqs. 16-17, with ``comm=true``) for its previous action; ``infos``
@@ -61,7 +63,7 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
         self.possible_agents = list(self.core.episode.rig.agent_names)
         self.agents: list[str] = []
         n_obs = self.core.observation_size
-        self._observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
+        self._observation_space = spaces.Box(self.core.low, self.core.high, shape=(n_obs,), dtype=np.float64)
         self._action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(1,), dtype=np.float64)
         self.render_mode = render_mode
 

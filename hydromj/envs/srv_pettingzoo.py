@@ -1,7 +1,7 @@
 """The SRV learners driven through the PettingZoo interface (same learner, same physics).
 
 ``run_srv(env)`` plays one episode of :class:`DualRamParallelEnv` with
-:class:`hydromj.learning.SRVAgent` acting on the agents' observations and
+:class:`hydromj.learning.GuardedAgent` (SRV agents and their safety rule) acting on the agents' observations and
 learning from their rewards; its metrics equal the native trainer's
 (``python -m hydromj.train ... trials=1``) for the same config and seed.
 """
@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from hydromj.envs.pettingzoo_env import DualRamParallelEnv
-from hydromj.learning import SRVAgent
+from hydromj.agents.base import Observation
+from hydromj.learning import GuardedAgent, make_agent
 
 
 def run_srv(env: DualRamParallelEnv, seed: int | None = None) -> dict[str, Any]:
@@ -23,7 +24,8 @@ def run_srv(env: DualRamParallelEnv, seed: int | None = None) -> dict[str, Any]:
     (observation), its reward, the phase and the P-only baseline peak (info).
     """
     agents = env.possible_agents
-    learner = SRVAgent(env.cfg, 1, len(agents), max_force=env.core.episode.max_force)
+    max_force = env.core.episode.max_force
+    learner = GuardedAgent(make_agent(env.cfg, 1, len(agents), max_force=max_force), env.cfg, max_force)
     observations, infos = env.reset(seed=seed)
     learner.start(np.array([[infos[a]["baseline_peak_force_N"] for a in agents]]))
     rewards = {a: 0.0 for a in agents}  # nothing to learn from at the first instant
@@ -31,7 +33,10 @@ def run_srv(env: DualRamParallelEnv, seed: int | None = None) -> dict[str, Any]:
         force = np.array([[observations[a][0] for a in agents]])
         previous = np.array([[observations[a][1] for a in agents]])
         reinforcement = np.array([[rewards[a] for a in agents]])
-        dx = learner.step(update=infos[agents[0]]["phase"] == "learning", force=force, previous_force=previous,
+        # Only F(t) and F(t - dt) reach the SRV networks; the other fields stay unused.
+        observation = Observation(force=force, previous_force=previous, trajectory_error=np.zeros_like(force),
+                                  correction=np.zeros_like(force))
+        dx = learner.step(update=infos[agents[0]]["phase"] == "learning", observation=observation,
                           reinforcement=reinforcement)
         observations, rewards, _, _, infos = env.step({a: dx[0, i : i + 1] for i, a in enumerate(agents)})
     metrics = env.core.metrics()

@@ -1,0 +1,72 @@
+"""A trained deep-RL policy (Stable-Baselines3) as an agent on the native run loop.
+
+``agent=ppo init_from=policy.zip`` (or ``sac``) evaluates a policy trained on
+the Gymnasium environment (``hydromj/DualRam-v0``, one central policy over all
+rams) with exactly the observation that environment gives
+(:func:`hydromj.envs.core.flat_observation`; the clip to the
+observation bounds never acts in a normal run), deterministically, frozen: it
+does not learn online. The units the policy was trained in (observation
+divisors, action unit) are read from ``<policy>.units.json`` beside it. Training is ``python -m hydromj.compare`` (or any SB3
+script on the env).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hydromj.agents.base import AgentContext, FixedAgent, Observation
+
+SB3_ALGORITHMS = ("ppo", "sac")
+
+
+def load_sb3(kind: str, path: str | Path):
+    """The SB3 model of algorithm ``kind`` saved at ``path`` (a ``.zip``)."""
+    import stable_baselines3
+
+    if kind not in SB3_ALGORITHMS:
+        raise ValueError(f"agent={kind}: allowed deep-RL agents: {', '.join(SB3_ALGORITHMS)}")
+    return getattr(stable_baselines3, kind.upper()).load(str(path), device="cpu")
+
+
+class PolicyAgent(FixedAgent):
+    """A frozen central policy: every ram's force history (and messages) in, every ram's correction out.
+
+    Args:
+      context: the run (``agent``: ``ppo`` or ``sac``; ``init_from``: the saved policy).
+      model: an SB3 model (default: loaded from ``init_from``).
+    """
+
+    def __init__(self, context: AgentContext, model=None) -> None:
+        super().__init__(context)
+        if model is None:
+            if not context.cfg.init_from:
+                raise ValueError(f"agent={context.cfg.agent}: give the trained policy with init_from=PATH.zip")
+            model = load_sb3(str(context.cfg.agent), context.cfg.init_from)
+        self.model = model
+        self.units = None
+        if context.cfg.init_from:
+            from hydromj.envs.sb3_vec_env import PolicyUnits
+
+            units = units_path(context.cfg.init_from)
+            self.units = PolicyUnits.load(units) if units.is_file() else None
+
+    def act(self, observation: Observation, *, explore: bool) -> np.ndarray:  # noqa: ARG002
+        """``(B, N)`` corrections [m]: the policy's deterministic action for each trial."""
+        from hydromj.envs.core import flat_observation, per_ram_observation
+
+        obs = flat_observation(per_ram_observation(observation.force, observation.previous_force,
+                                                   observation.messages_mm))
+        if self.units is not None:
+            obs = self.units.observation(obs)
+        action, _ = self.model.predict(obs, deterministic=True)
+        if self.units is not None:
+            action = self.units.action(action)
+        return np.asarray(action, dtype=np.float64).reshape(self.n_trials, self.n_rams)
+
+
+def units_path(policy: str | Path) -> Path:
+    """Where the units a policy was trained in are saved: ``<policy>.units.json`` beside it."""
+    p = Path(policy)
+    return p.with_name(p.name.removesuffix(".zip") + ".units.json")

@@ -1,0 +1,151 @@
+"""The vectorised RL interface: same physics, same rewards, Gymnasium's and SB3's conventions.
+
+* ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")`` builds
+  :class:`DualRamVectorEnv`; its sub-env 0 equals the single env bit for bit
+  under the same seed and actions, and sub-env b gets trial b's streams.
+* Same-step autoreset: the last observation is in ``final_obs``, the returned
+  one starts the next episode (seed + 1).
+* Physics shards in threads change nothing.
+* Finite observation bounds, no checker warnings.
+* The SB3 adapter hands terminal observations over and PPO runs on it; a
+  saved policy evaluated through ``agent=ppo`` acts as on the env.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hydromj.envs
+from hydromj import config
+from hydromj.envs.vector_env import DualRamVectorEnv
+from hydromj.runner import Episode
+
+SHORT = ["task.baseline_s=0.3", "task.learn_s=0.5", "task.exploit_s=0.2"]
+NOISY = [*SHORT, "comm=true", "comm.drop_prob=0.3", "sensors.load_cell_noise=0.2"]
+
+
+def _actions(steps, b, seed=0):
+    return np.random.default_rng(seed).uniform(-1e-3, 1e-3, size=(steps, b, 2))
+
+
+def test_make_vec_builds_the_batched_env_and_matches_the_single_env():
+    vec = gymnasium.make_vec(hydromj.envs.ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", overrides=NOISY)
+    assert isinstance(vec, DualRamVectorEnv)
+    single = gymnasium.make(hydromj.envs.ENV_ID, overrides=NOISY)
+    obs, _ = vec.reset(seed=4)
+    one, _ = single.reset(seed=4)
+    assert np.array_equal(obs[0], one)
+    assert not np.array_equal(obs[1], one)  # another trial's noise
+    for a in _actions(40, 3):
+        obs, reward, _, _, info = vec.step(a)
+        one, r, _, _, one_info = single.step(a[0])
+        assert np.array_equal(obs[0], one) and reward[0] == r
+        assert np.array_equal(info["penalty"][0], one_info["penalty"])
+
+
+def test_sub_env_b_is_trial_b_of_the_seed():
+    vec = DualRamVectorEnv(3, NOISY)
+    obs, _ = vec.reset(seed=4)
+    episode = Episode(config.compose(["trials=1", "record.mcap=false", *NOISY, "seed=4"]), trial_offset=2)
+    while not episode.phase.corrections:
+        episode.advance(np.zeros((1, 2)))
+    assert obs[2, 0] == episode.instant.force[0, 0]
+
+
+def test_same_step_autoreset():
+    vec = DualRamVectorEnv(2, NOISY)
+    vec.reset(seed=1)
+    steps = 0
+    while True:
+        obs, reward, terminated, truncated, info = vec.step(np.zeros((2, 2)))
+        steps += 1
+        if truncated.any():
+            break
+    assert steps == 70  # learning 0.5 s + exploit 0.2 s at 100 Hz
+    assert truncated.all() and not terminated.any()
+    assert "final_obs" in info and info["_final_obs"].all()
+    fresh = DualRamVectorEnv(2, NOISY)
+    first, _ = fresh.reset(seed=2)  # the next episode's seed: new noise
+    assert np.array_equal(obs, first)
+    again, _ = fresh.reset(seed=1)
+    assert not np.array_equal(obs, again)
+    assert not np.array_equal(info["final_obs"], first)
+
+
+def test_physics_shards_change_nothing():
+    a = DualRamVectorEnv(5, NOISY, threads=1)
+    b = DualRamVectorEnv(5, NOISY, threads=2)
+    oa, _ = a.reset(seed=0)
+    ob, _ = b.reset(seed=0)
+    assert np.array_equal(oa, ob)
+    for act in _actions(30, 5):
+        oa, ra, *_ = a.step(act)
+        ob, rb, *_ = b.step(act)
+    assert np.array_equal(oa, ob) and np.array_equal(ra, rb)
+    assert np.array_equal(a.metrics()["phases"]["learning"]["rms_force_N"], b.metrics()["phases"]["learning"]["rms_force_N"])
+
+
+@pytest.mark.parametrize("overrides", [SHORT, [*SHORT, "comm=true"], [*SHORT, "rig=chain", "rig.n_rams=3"]])
+def test_observation_bounds_are_finite_and_hold(overrides):
+    env = gymnasium.make(hydromj.envs.ENV_ID, overrides=overrides)
+    space = env.observation_space
+    assert np.isfinite(space.low).all() and np.isfinite(space.high).all()
+    # Forces within twice the stall force of the rams together: 2 x 2 x A1 P_s for the paper's rig.
+    assert space.high[0] == pytest.approx(2 * 2 * 1.14e-3 * 6.9e6) if "rig=chain" not in overrides else True
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_sb3_vec_env_hands_over_terminal_observations_and_trains():
+    sb3 = pytest.importorskip("stable_baselines3")
+    from hydromj.envs.sb3_vec_env import PolicyUnits
+    from hydromj.envs.vector_env import make_sb3_vec_env
+
+    units = PolicyUnits(np.full(4, 10.0), 0.002)
+    env = make_sb3_vec_env(2, SHORT, units=units)
+    obs = env.reset()
+    assert obs.dtype == np.float32 and obs.shape == (2, 4)
+    for step in range(70):
+        env.step_async(np.full((2, 2), 3.0))  # 1 policy unit = 2 mm, clipped to +/- 1
+        obs, rewards, dones, infos = env.step_wait()
+        if step == 68:
+            assert np.array_equal(env.env.core.correction, np.full((2, 2), 0.002))
+            assert not dones.any()
+    assert dones.all() and "terminal_observation" in infos[0] and infos[0]["TimeLimit.truncated"]
+    model = sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=128)
+
+
+def test_policy_agent_acts_as_on_the_env(tmp_path):
+    sb3 = pytest.importorskip("stable_baselines3")
+    from hydromj.agents.policy import units_path
+    from hydromj.envs.sb3_vec_env import PolicyUnits
+    from hydromj.envs.vector_env import make_sb3_vec_env
+    from hydromj.runner import run
+
+    units = PolicyUnits(np.full(4, 10.0), 0.002)
+    env = make_sb3_vec_env(1, SHORT, units=units)
+    model = sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=64, seed=0, device="cpu")
+    path = tmp_path / "policy.zip"
+    model.save(path)
+    units.save(units_path(path))
+    # The env driven by the policy, and the native loop with agent=ppo: the same corrections.
+    obs = env.reset()
+    expected = []
+    for _ in range(20):
+        action, _ = model.predict(obs, deterministic=True)
+        expected.append(units.action(action)[0])
+        obs, *_ = env.step(action)
+    result = run(config.compose(["trials=1", "record.mcap=false", *SHORT, "agent=ppo", f"init_from={path}"]),
+                 progress=False)
+    corrections = result.trace["correction"][:, 0, :]
+    t = result.trace["t"]
+    start = int(np.searchsorted(t, 0.3 - 1e-9))
+    got = corrections[start::10][:20]
+    np.testing.assert_allclose(got, np.array(expected), rtol=1e-6, atol=1e-9)
