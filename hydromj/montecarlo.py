@@ -178,6 +178,11 @@ def _write_atomic(path: Path, text: str) -> None:
 def _worker_init() -> None:
     # The parent decides about interruptions; workers share the cores evenly.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _worker_threads()
+
+
+def _worker_threads() -> None:
+    """torch on one thread where blocks are computed (tiny networks; see hydromj.train)."""
     import torch
 
     torch.set_num_threads(1)
@@ -272,6 +277,7 @@ def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
     tty = sys.stderr.isatty()
     try:
         if workers <= 1 or len(jobs) <= 1:
+            _worker_threads()  # the blocks run in this process
             for job in jobs:
                 result = run_block(job)
                 bar.update(1)

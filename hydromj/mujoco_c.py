@@ -5,6 +5,13 @@ calling MuJoCo's C functions from there removes the interpreter from the
 1 kHz physics loop. The library and the ``MjModel``/``MjData`` pointers are the
 ones the ``mujoco`` Python package itself uses, so the result is bit-identical
 to ``mujoco.mj_step`` (checked in ``tests/test_rig.py``).
+
+Two forms: ctypes function objects (``mj_step``, ``mj_step1``, ``mj_step2``;
+numba bakes their address into the compiled code, so a function using them
+cannot be cached across processes), and numba external functions called by
+symbol name (``mj_step1_symbol``, ``mj_step2_symbol``; the library is loaded
+into LLVM's symbol table here, so the compiled code links by name and numba's
+on-disk cache can hold it).
 """
 
 from __future__ import annotations
@@ -13,7 +20,9 @@ import ctypes
 import glob
 import os
 
+import llvmlite.binding as llvm
 import mujoco
+from numba.core import types
 
 
 def _library() -> ctypes.CDLL:
@@ -25,6 +34,7 @@ def _library() -> ctypes.CDLL:
 
 
 _LIB = _library()
+llvm.load_library_permanently(_LIB._name)
 
 
 def _bind(name: str):
@@ -39,3 +49,8 @@ mj_step1 = _bind("mj_step1")
 """Position and velocity stages (actuator lengths and velocities are then current)."""
 mj_step2 = _bind("mj_step2")
 """Actuation, acceleration and integration (after the controls are written)."""
+
+mj_step1_symbol = types.ExternalFunction("mj_step1", types.void(types.intp, types.intp))
+"""``mj_step1(model_ptr, data_ptr)`` by symbol, for cached numba code."""
+mj_step2_symbol = types.ExternalFunction("mj_step2", types.void(types.intp, types.intp))
+"""``mj_step2(model_ptr, data_ptr)`` by symbol, for cached numba code."""

@@ -37,11 +37,9 @@ def default_outdir(name: str) -> Path:
 
 
 def _single(args: list[str]) -> int:
-    import torch
-
+    # torch is imported where blocks are computed (the workers, or here with one worker), not in a parent
+    # that only hands out blocks and merges them: ~0.3 GiB less at the peak.
     from hydromj import montecarlo
-
-    torch.set_num_threads(1)  # tiny networks; see hydromj.train
 
     try:
         cfg = config_mod.compose(args, "study_app")

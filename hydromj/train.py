@@ -31,7 +31,9 @@ if TYPE_CHECKING:
     from hydromj.runner import RunResult
 
 # The simulator, torch and matplotlib are imported only once the config is
-# valid, so a typo costs a fraction of a second.
+# valid, so a typo costs a fraction of a second; torch only for the agents
+# built on it.
+TORCH_AGENTS = ("srv", "ppo", "sac")
 
 
 def default_outdir(cfg: DictConfig) -> Path:
@@ -114,15 +116,16 @@ def main(argv: list[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    import torch
-
     from hydromj.recording import McapRecorder
     from hydromj.runner import run
     from hydromj.simulator import SimulationDiverged
 
-    # The networks are tiny: intra-op threads only add overhead (and suffer
-    # most when the cores are shared), so an entry point runs torch on one.
-    torch.set_num_threads(1)
+    if cfg.learn.enabled and cfg.agent in TORCH_AGENTS:
+        import torch  # ~1 s to import: only for the agents that use it
+
+        # The networks are tiny: intra-op threads only add overhead (and suffer
+        # most when the cores are shared), so an entry point runs torch on one.
+        torch.set_num_threads(1)
 
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
     rig = config_mod.rig_description(cfg)

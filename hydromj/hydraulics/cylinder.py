@@ -49,8 +49,8 @@ from hydromj.hydraulics.parameters import RamParameters, pack
 from hydromj.hydraulics.supply import SupplyParameters
 from hydromj.sensors import encoder_reading
 
-_mj_step1 = mujoco_c.mj_step1
-_mj_step2 = mujoco_c.mj_step2
+_mj_step1 = mujoco_c.mj_step1_symbol  # by symbol name: run_steps can be cached on disk
+_mj_step2 = mujoco_c.mj_step2_symbol
 
 DIVERGED_FORCE_N = 1e9
 """A cylinder force beyond this [N] means the integration has blown up (MuJoCo
@@ -183,7 +183,7 @@ def _actuator_id(model: mujoco.MjModel, name: str) -> int:
     return aid
 
 
-@numba.njit(nogil=True, cache=False)
+@numba.njit(nogil=True, cache=True)
 def run_steps(
     model_ptr: int,
     data_ptr: int,
@@ -308,6 +308,42 @@ def run_steps(
                     if pressure_adr[b, c, j] >= 0:
                         sensordata[pressure_adr[b, c, j]] = states[b, c, j]
     return -1, -1
+
+
+def _drop_stale_kernel_cache() -> None:
+    """Forget ``run_steps``' on-disk cache when a module it compiles in has changed.
+
+    numba invalidates a cached function only when its own file changes; the
+    kernel inlines the valve, supply and sensor functions and MuJoCo's
+    bindings from other files, so their sources are hashed into a stamp
+    beside the cache, and a mismatch deletes the cached kernel (it is then
+    compiled afresh, once).
+    """
+    import hashlib
+    import sys
+    from pathlib import Path
+
+    try:
+        folder = Path(run_steps._cache._cache_path)
+    except AttributeError:  # another numba: nothing cached where we look
+        return
+    sources = [__file__] + [sys.modules[m].__file__ for m in
+                            ("hydromj.hydraulics.servo", "hydromj.hydraulics.supply", "hydromj.hydraulics.parameters",
+                             "hydromj.sensors", "hydromj.mujoco_c")]
+    digest = hashlib.sha256(b"".join(Path(f).read_bytes() for f in sources)).hexdigest()
+    stamp = folder / "cylinder.run_steps.sources"
+    try:
+        if stamp.is_file() and stamp.read_text() == digest:
+            return
+        for cached in folder.glob("cylinder.run_steps-*.nb[ic]"):
+            cached.unlink()
+        folder.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # a read-only install: numba then caches elsewhere or not at all
+        return
+
+
+_drop_stale_kernel_cache()
 
 
 class HydraulicCylinders:
