@@ -625,6 +625,8 @@ def validate(cfg: DictConfig) -> None:
             raise ConfigError(f"{key}={value}: must be a number >= 0")
     if cfg.trials < 1:
         raise ConfigError(f"trials={cfg.trials}: must be an integer >= 1")
+    if cfg.seed < 0:
+        raise ConfigError(f"seed={cfg.seed}: must be an integer >= 0")
     if cfg.task.profile not in PROFILES:
         raise ConfigError(f"task.profile={cfg.task.profile}: allowed: {', '.join(sorted(PROFILES))}")
     try:
@@ -646,6 +648,15 @@ def validate(cfg: DictConfig) -> None:
     for key in ("rig.base_distance", "rig.grasp_height"):
         _positive(cfg, key)
     rig = rig_description(cfg)
+    from hydromj.simulator import check_batch
+
+    try:  # a study batches its blocks, a run all its trials
+        if "study" in cfg:
+            check_batch(rig, int(cfg.study.block_trials), key="study.block_trials")
+        else:
+            check_batch(rig, int(cfg.trials))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     limit = _stable_timestep(rig)
     period = learning_period(cfg)
     ratio = period / cfg.sim.dt
@@ -657,6 +668,14 @@ def validate(cfg: DictConfig) -> None:
         )
     if cfg.sim.dt > limit:
         raise ConfigError(f"sim.dt={cfg.sim.dt}: past the stability limit {limit:.3g} s of the stiffest hydraulic mode")
+    from hydromj.rig import spring_timestep_limit
+
+    spring_limit, which = spring_timestep_limit(rig)
+    if cfg.sim.dt > 0.5 * spring_limit:  # half the bare limit: the servo loops add their own dynamics
+        key = ("object.tension_stiffness" if "tension_bank" in which and cfg.object.tension_stiffness is not None
+               else "object.stiffness")
+        raise ConfigError(f"{key}={OmegaConf.select(cfg, key)}: the object's springs need sim.dt <= "
+                          f"{0.5 * spring_limit:.3g} s ({which}); soften the object or shorten sim.dt")
     for cylinder in rig.cylinders:
         t_c = cylinder.parameters.control_period
         if t_c > 0 and (round(t_c / cfg.sim.dt) < 1 or abs(round(t_c / cfg.sim.dt) * cfg.sim.dt - t_c) > 1e-9 * t_c):
@@ -748,9 +767,13 @@ def check_reference_in_stroke(cfg: DictConfig, rig) -> None:
     """Reject a plan that leaves any cylinder's stroke [0, L] (or an arm's reach)."""
     import numpy as np
 
-    from hydromj.reference import get_profile
+    from hydromj.reference import check_task_arguments, get_profile
 
     profile = get_profile(cfg.task.profile)
+    try:
+        check_task_arguments(OmegaConf.to_container(cfg.task))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     duration = float(cfg.task.baseline_s + cfg.task.learn_s + cfg.task.exploit_s)
     times = np.arange(0.0, duration + cfg.sim.dt, 1e-3 if duration < 600 else duration / 6e5)
     try:

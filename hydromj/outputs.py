@@ -11,6 +11,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
@@ -48,6 +49,30 @@ def per_trial(value: Any, n_trials: int) -> Any:
 def write_json(path: Path, payload: Any) -> None:
     """Write JSON (numpy-aware, NaN as null)."""
     path.write_text(json.dumps(to_jsonable(payload), indent=2) + "\n")
+
+
+def raise_on_file_size_limit() -> None:
+    """Make a file-size limit (``ulimit -f``) an ``OSError`` (EFBIG) at the write instead of a killed process.
+
+    The default action of SIGXFSZ terminates the process mid-write; ignored,
+    the write fails and the entry point reports one line while the staged
+    results are discarded and earlier ones survive.
+    """
+    if hasattr(signal, "SIGXFSZ"):
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+
+def check_outdir(outdir: Path, key: str = "outdir") -> None:
+    """Raise ``ValueError`` (one line naming ``key``) unless results can be staged next to ``outdir``."""
+    parent = Path(outdir).expanduser().resolve().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        probe = Path(tempfile.mkdtemp(prefix=f".{Path(outdir).name}.probe-", dir=parent))
+        probe.rmdir()
+    except OSError as exc:
+        raise ValueError(f"{key}={outdir}: cannot write there ({exc.strerror or exc})") from None
+    if Path(outdir).exists() and not Path(outdir).is_dir():
+        raise ValueError(f"{key}={outdir}: exists and is not a folder")
 
 
 @contextlib.contextmanager

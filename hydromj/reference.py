@@ -6,6 +6,7 @@ ram; tasks choose a profile by name in their config (``task.profile``).
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -127,6 +128,31 @@ def carry_stopstart(times: np.ndarray, *, centre: list[float], waypoints: list[l
 
 
 PROFILES: dict[str, Profile] = {"sine": sine, "stopstart": stopstart, "carry": carry, "carry_stopstart": carry_stopstart}
+
+
+def check_task_arguments(args: dict) -> None:
+    """Raise ``ValueError`` naming the first ``task.*`` value no profile can use (non-finite, or of the wrong sign).
+
+    Amplitudes are >= 0 [m] (their sign is the phase, given by the profile),
+    frequencies > 0 [Hz], move times > 0 [s], dwell times >= 0 [s].
+    """
+    for key in ("lift", "tilt"):
+        if args.get(key) is not None and not math.isfinite(float(args[key])):
+            raise ValueError(f"task.{key}={args[key]}: must be a finite number")
+    rules = {"amplitude": (0.0, True), "frequency_hz": (0.0, False)}
+    for key, (low, inclusive) in rules.items():
+        value = args.get(key)
+        if value is None:
+            continue
+        if not (math.isfinite(float(value)) and (value >= low if inclusive else value > low)):
+            raise ValueError(f"task.{key}={value}: must be a finite number {'>=' if inclusive else '>'} {low:g}")
+    for key, inclusive in (("move_s", False), ("dwell_s", True)):
+        values = args.get(key)
+        if values is None:
+            continue
+        if not all(math.isfinite(float(v)) and (v >= 0 if inclusive else v > 0) for v in values):
+            raise ValueError(f"task.{key}={list(values)}: every value must be a finite number "
+                             f"{'>= 0' if inclusive else '> 0'} [s]")
 
 
 def get_profile(name: str) -> Profile:

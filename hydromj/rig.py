@@ -29,6 +29,7 @@ regression fixture holds it to the bit). Naming inside one rig: ``ram<i>_stroke`
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -388,3 +389,46 @@ def rig_qpos_addresses(model: mujoco.MjModel, n_rigs: int) -> np.ndarray:
 def spring_force(model: mujoco.MjModel, data: mujoco.MjData, spring: ForceProbe, prefix: str = "") -> float:
     """The force [N] of one spring (or any probe) in ``data``, from its actuators' forces."""
     return float(sum(coef * data.actuator_force[model.actuator(prefix + name).id] for name, coef in spring.terms))
+
+
+def spring_timestep_limit(rig: RigDescription) -> tuple[float, str]:
+    """Largest physics step [s] for which the object's springs stay stable, and which spring sets it.
+
+    The springs are explicit forces (bias actuators on tendons, force = b0 -
+    k L), integrated by MuJoCo's semi-implicit Euler: an undamped spring of
+    stiffness k on the effective mass m = 1 / (J M^-1 J^T) of its tendon is
+    stable for dt < 2 / omega, omega = sqrt(k / m). Evaluated at rest.
+    """
+    model = rig.spec.copy().compile()
+    data = mujoco.MjData(model)
+    data.qpos[:] = rig.initial_qpos(rig.home)
+    mujoco.mj_forward(model, data)
+    limit, which = math.inf, ""
+    names = {name for probe in rig.springs for name, _ in probe.terms}
+    for name in sorted(names):
+        aid = model.actuator(name).id
+        k = -float(model.actuator_biasprm[aid, 1])
+        if model.actuator_trntype[aid] != mujoco.mjtTrn.mjTRN_TENDON or k <= 0:
+            continue
+        tendon = int(model.actuator_trnid[aid, 0])
+        jac = _tendon_jacobian(model, data, tendon)
+        solved = np.zeros(model.nv)
+        mujoco.mj_solveM(model, data, solved[None, :], jac[None, :])
+        inverse_mass = float(jac @ solved)
+        if inverse_mass <= 0:
+            continue
+        omega = math.sqrt(k * inverse_mass)
+        if 2.0 / omega < limit:
+            limit, which = 2.0 / omega, f"{name}: k = {k:g} N/m on an effective mass of {1.0 / inverse_mass:.3g} kg"
+    return limit, which
+
+
+def _tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData, tendon: int) -> np.ndarray:
+    """``(nv,)`` dL/dq of one tendon (dense, whatever MuJoCo's storage)."""
+    ten_j = np.asarray(data.ten_J).reshape(-1)
+    if not hasattr(model, "ten_J_rowadr"):  # older MuJoCo: dense (ntendon, nv)
+        return ten_j.reshape(model.ntendon, model.nv)[tendon].copy()
+    jac = np.zeros(model.nv)
+    start, count = model.ten_J_rowadr[tendon], model.ten_J_rownnz[tendon]  # sparse rows (MuJoCo >= 3.3)
+    jac[model.ten_J_colind[start:start + count]] = ten_j[start:start + count]
+    return jac

@@ -213,3 +213,37 @@ class ShardedSimulator:
 
         parts = list(self._pool.map(run, range(len(self._shards))))
         return tuple(np.concatenate([p[i] for p in parts], axis=1) for i in range(3))
+
+
+MAX_BATCH_RIGS = 5000
+"""Most rigs one run batches into one model: building it grows quadratically with B (about a minute at 1000)."""
+
+
+def check_batch(rig: RigDescription, n_rigs: int, key: str = "trials") -> None:
+    """Raise ``ValueError`` (one line naming ``key``) if ``n_rigs`` rigs cannot be batched in one model here.
+
+    The memory of a batch is estimated from a two-rig model (MuJoCo's model
+    and data buffers and arena per rig) against the memory available now.
+    """
+    import os
+
+    if n_rigs <= 64:
+        return
+    spec = rig.spec.copy()
+    one = build_batched_model(spec, 1)
+    two = build_batched_model(rig.spec.copy(), 2)
+    per_rig = (two.nbuffer + two.narena + mujoco.MjData(two).nbuffer
+               - one.nbuffer - one.narena - mujoco.MjData(one).nbuffer)
+    per_rig = max(per_rig, 1) + 4096  # the hydraulic states, probes and metrics of a rig
+    need = per_rig * n_rigs
+    try:
+        available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        available = None
+    advice = "run it as a study (python -m hydromj.study), which batches trials in blocks"
+    if n_rigs > MAX_BATCH_RIGS:
+        raise ValueError(f"{key}={n_rigs}: at most {MAX_BATCH_RIGS} rigs in one run (about {need / 2**30:.1f} GiB, "
+                         f"and the model build grows quadratically); {advice}")
+    if available is not None and need > 0.5 * available:
+        raise ValueError(f"{key}={n_rigs}: needs about {need / 2**30:.1f} GiB ({per_rig / 2**10:.0f} KiB per rig), "
+                         f"{available / 2**30:.1f} GiB available; {advice}")

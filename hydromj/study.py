@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from hydromj import config as config_mod
+from hydromj.outputs import check_outdir, raise_on_file_size_limit
 
 config_mod._register()
 
@@ -48,11 +49,20 @@ def _single(args: list[str]) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg.study.name)
+    raise_on_file_size_limit()
+    try:
+        check_outdir(outdir)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     try:
         summary = montecarlo.run_study(cfg, outdir)
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. a full disk: finished blocks stay, the summary is written atomically
+        print(f"error: writing to {outdir}: {exc.strerror or exc}; finished blocks are kept", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"interrupted: finished blocks are kept in {outdir.resolve() / 'blocks'}; "
               f"run the same command again to resume", file=sys.stderr)

@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from hydromj import config as config_mod
 from hydromj.checkpoint import CHECKPOINT_NAME, save_checkpoint
 from hydromj.metrics import distribution
-from hydromj.outputs import per_trial, staged_directory, write_json
+from hydromj.outputs import check_outdir, per_trial, raise_on_file_size_limit, staged_directory, write_json
 
 if TYPE_CHECKING:
     from hydromj.runner import RunResult
@@ -128,6 +128,12 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(1)
 
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
+    raise_on_file_size_limit()
+    try:
+        check_outdir(outdir)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     rig = config_mod.rig_description(cfg)
     try:
         with staged_directory(outdir) as stage:
@@ -155,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
             write_results(cfg, result, stage)
     except SimulationDiverged as exc:
         print(f"error: simulation diverged: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # e.g. a full disk: the staged folder is gone, earlier results are untouched
+        print(f"error: writing results to {outdir}: {exc.strerror or exc}; nothing written", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("interrupted; nothing written", file=sys.stderr)

@@ -390,6 +390,13 @@ MUTANTS: list[Mutant] = [
     Mutant("vector env ignores the trial index of its rigs", "hydromj/envs/core.py",
            "self.coordination = Coordination(cfg, self.n_rigs, self.n_rams, max_force=self.episode.max_force)",
            "self.coordination = Coordination(cfg, 1, self.n_rams, max_force=self.episode.max_force)", (VEC,)),
+    # ---------------------------------------------------------- bad input owned by the physics
+    Mutant("spring stability limit without the 2 of semi-implicit Euler", "hydromj/rig.py",
+           "if 2.0 / omega < limit:\n            limit, which = 2.0 / omega,", "if 1.0 / omega < limit:\n            limit, which = 1.0 / omega,",
+           ("tests/test_rig.py",)),
+    Mutant("negative frequencies accepted", "hydromj/reference.py",
+           'rules = {"amplitude": (0.0, True), "frequency_hz": (0.0, False)}', 'rules = {"amplitude": (0.0, True)}',
+           ("tests/test_cli.py",)),
 ]
 
 

@@ -117,6 +117,14 @@ BAD_INPUTS = {
     "task.amplitude=0.5": "task.amplitude",
     "control.kp=0": "control.kp",
     "control.kp=-3": "control.kp",
+    # Found in review (each used to give a traceback, or to run):
+    "seed=-5": "seed=-5",
+    "task.frequency_hz=-1": "task.frequency_hz",
+    "task.amplitude=nan": "task.amplitude",
+    "object.stiffness=1e12": "object.stiffness",  # the springs' stability limit at sim.dt (rig.spring_timestep_limit)
+    "trials=1000000": "trials=1000000",
+    "outdir=/proc/hydromj/out": "outdir=/proc/hydromj/out",
+    "agent=pid": "agent=pid",
 }
 
 
@@ -133,7 +141,7 @@ def bad_runs(tmp_path_factory):
             cwd = root / f"case{i}"
             cwd.mkdir()
             outdir = cwd / "out"
-            args = ["learn=false", "task.baseline_s=1", arg, f"outdir={outdir}"]
+            args = ["learn=false", "task.baseline_s=1", f"outdir={outdir}", arg]  # the arg's outdir wins
             running[arg] = (cwd, outdir, _train(args, cwd, wait=False))
         arg = next(iter(running))
         cwd, outdir, proc = running.pop(arg)
@@ -237,3 +245,48 @@ def test_render_true_writes_a_video(tmp_path, rig):
     reader = iio.get_reader(out / "video.mp4")
     frames = [f for f in reader]
     assert len(frames) == 20 and frames[0].shape == (120, 160, 3)
+
+
+def test_a_full_disk_is_one_error_and_earlier_results_survive(tmp_path):
+    """A file-size limit (as a full disk) mid-write: exit 1, one line, the previous results untouched."""
+    import resource
+
+    outdir = tmp_path / "out"
+    args = ["task=sine", "learn=false", "task.baseline_s=1", f"outdir={outdir}"]
+    first = _train(args, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    before = (outdir / "metrics.json").read_bytes()
+
+    def small_files():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))  # run.png and the MCAP need more
+
+    proc = subprocess.run([sys.executable, "-m", "hydromj.train", *args, "task.baseline_s=2"], cwd=tmp_path,
+                          capture_output=True, text=True, preexec_fn=small_files,
+                          env={**_env(str(REPO)), "PYTHONDONTWRITEBYTECODE": "1"})
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: writing results to {outdir}") and "nothing written" in lines[0]
+    assert (outdir / "metrics.json").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staged leftovers
+
+
+def test_kill_9_at_any_moment_never_leaves_partial_results(tmp_path):
+    """SIGKILL at fixed moments of a run: its outdir either does not exist or holds complete results."""
+    import json
+    import signal
+    import time
+
+    outdir = tmp_path / "out"
+    args = ["task=sine", "learn=false", "task.baseline_s=3", f"outdir={outdir}"]
+    for delay in (0.3, 1.0, 1.8, 2.6, 3.4):
+        proc = _train(args, cwd=tmp_path, wait=False)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=60)
+        if outdir.exists():
+            metrics = json.loads((outdir / "metrics.json").read_text())
+            assert {"phases", "config", "wall_s"} <= set(metrics)
+            assert (outdir / "run.png").stat().st_size > 0 and (outdir / "config.yaml").is_file()
+        visible = [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")]
+        assert visible in ([], ["out"])  # staged folders are hidden and never renamed into place half-done

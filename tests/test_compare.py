@@ -57,3 +57,11 @@ def test_learning_time_is_the_first_window_at_twice_the_final_rms():
     got = curve.time_to(np.array([2.5, 1.0]))
     assert got[0] == 4.0
     assert np.isnan(got[1])  # never reaches 1 N
+
+
+@pytest.mark.parametrize("command", [["hydromj.compare"], ["hydromj.study", "study=fig6"]])
+def test_an_outdir_that_cannot_be_written_is_one_line_and_exit_2(command):
+    proc = subprocess.run([sys.executable, "-m", *command, "outdir=/proc/hydromj/out"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().startswith("error: outdir=/proc/hydromj/out: cannot write there")
+    assert "Traceback" not in proc.stderr

@@ -120,3 +120,26 @@ def test_reset_seed_sets_the_message_losses():
     assert_array_equal(a[:, 2], b[:, 2])  # the physics saw the same actions
     assert_array_equal(a, messages(1))
     assert_array_equal(b, messages(None, cfg_seed=2))
+
+
+def test_bad_actions_and_seeds_are_value_errors_naming_them():
+    import gymnasium
+
+    import hydromj.envs
+    from hydromj.envs.pettingzoo_env import DualRamParallelEnv
+
+    # The env itself (Gymnasium's passive checker wrapper has its own handling of a first step that raises).
+    env = gymnasium.make(hydromj.envs.ENV_ID, overrides=["task.baseline_s=0.2", "task.learn_s=0.2",
+                                                         "task.exploit_s=0.1"]).unwrapped
+    with pytest.raises(ValueError, match=r"seed=-1: must be an integer >= 0"):
+        env.reset(seed=-1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action: expected 2 corrections \[m\] per rig for 1 rig\(s\), got shape \(3,\)"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match=r"action: every correction must be a finite number"):
+        env.step(np.array([0.0, np.nan]))
+    env.step(np.zeros(2))  # still usable after a refused action
+    par = DualRamParallelEnv(["task.baseline_s=0.2", "task.learn_s=0.2", "task.exploit_s=0.1"])
+    par.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions: no action for ram2 \(agents: ram1, ram2\)"):
+        par.step({"ram1": np.zeros(1)})

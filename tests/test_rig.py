@@ -8,13 +8,15 @@ from earlier runs of the code under test.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numba
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hydromj import mujoco_c, paths
+from hydromj import config, mujoco_c, paths
 from hydromj.hydraulics import servo
 from hydromj.hydraulics.cylinder import HydraulicCylinders
 from hydromj.hydraulics.parameters import RamParameters
@@ -372,3 +374,25 @@ def test_built_chain_steps_without_warnings():
         ref = sim.rig.kinematics.to_cylinder(0.2 * np.sin(OMEGA * t)[:, None] + sim.rig.home)
         sim.step(np.broadcast_to(ref[:, None, :], (1000, 2, n)))
         assert_allclose(sim.data.warning.number, 0, atol=0)
+
+
+def test_spring_stability_limit_is_the_two_mass_closed_form():
+    """The object's spring between two 10 kg rams: m_eff = m1 m2 / (m1 + m2) = 5 kg, dt < 2 / sqrt(k / m_eff)."""
+    from hydromj.rig import spring_timestep_limit
+
+    for k in (3000.0, 5300.0):
+        limit, which = spring_timestep_limit(config.rig_description(config.compose(["task=sine", f"object.stiffness={k}"])))
+        assert limit == pytest.approx(2.0 / math.sqrt(k / 5.0), rel=1e-9)
+        assert "5 kg" in which
+    # An inner node of a chain carries two springs but each spring still sees its two end masses.
+    limit, _ = spring_timestep_limit(config.rig_description(config.compose(["rig=chain", "rig.n_rams=3", "task=sine"])))
+    assert limit == pytest.approx(2.0 / math.sqrt(3000.0 / 5.0), rel=1e-9)
+
+
+def test_a_batch_too_large_for_one_model_is_refused_with_its_size():
+    from hydromj.simulator import MAX_BATCH_RIGS, check_batch
+
+    rig = config.rig_description(config.compose(["task=sine"]))
+    check_batch(rig, 100)
+    with pytest.raises(ValueError, match=rf"trials={MAX_BATCH_RIGS + 1}: at most {MAX_BATCH_RIGS} rigs .* GiB"):
+        check_batch(rig, MAX_BATCH_RIGS + 1)

@@ -129,6 +129,7 @@ class RigCore:
         trial b of ``seed``.
         """
         if seed is not None:
+            check_seed(seed)
             self.seed = int(seed)
         cfg = self.cfg if self.seed == int(self.cfg.seed) else OmegaConf.merge(self.cfg, {"seed": self.seed})
         self.coordination = Coordination(cfg, self.n_rigs, self.n_rams, max_force=self.episode.max_force)
@@ -150,10 +151,23 @@ class RigCore:
             raise RuntimeError("reset() first")
         if self.episode.done:
             raise RuntimeError("the protocol is over: reset()")
-        self.correction = np.asarray(correction, dtype=np.float64).reshape(self.n_rigs, self.n_rams)
+        self.correction = self._corrections(correction)
         self.episode.advance(self.correction)
         reinforcement, self.last_terms = self._reinforce()
         return self.observations_all(), reinforcement, self.episode.done, self.info_all(reinforcement)
+
+    def _corrections(self, correction: Any) -> np.ndarray:
+        """``(B, N)`` corrections [m] from an action, or ``ValueError`` naming what is wrong."""
+        try:
+            values = np.asarray(correction, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action: expected numbers (corrections [m]), got {type(correction).__name__}") from None
+        if values.size != self.n_rigs * self.n_rams:
+            raise ValueError(f"action: expected {self.n_rams} corrections [m] per rig for {self.n_rigs} rig(s), "
+                             f"got shape {values.shape}")
+        if not np.isfinite(values).all():
+            raise ValueError("action: every correction must be a finite number [m]")
+        return values.reshape(self.n_rigs, self.n_rams)
 
     def _reinforce(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         now = self.episode.instant
@@ -191,7 +205,7 @@ class RigCore:
 
     def step(self, correction: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, dict[str, Any]]:
         """:meth:`step_all` with rig 0's ``correction`` ``(N,)``: ``(observations (N, obs), reinforcement (N,), truncated, info)``."""
-        obs, reinforcement, truncated, info = self.step_all(np.asarray(correction, dtype=np.float64).reshape(1, -1))
+        obs, reinforcement, truncated, info = self.step_all(correction)
         return obs[0], reinforcement[0], truncated, rig_info(info, 0)
 
     def observations(self) -> np.ndarray:
@@ -209,6 +223,12 @@ class RigCore:
     def metrics(self) -> dict[str, Any]:
         """Per-phase metrics of the episode so far (same keys as ``metrics.json``)."""
         return {"phases": self.episode.summaries(), "runaway": self.episode.runaway.copy()}
+
+
+def check_seed(seed: Any) -> None:
+    """``ValueError`` unless ``seed`` is None or an integer >= 0."""
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise ValueError(f"seed={seed!r}: must be an integer >= 0 (or None)")
 
 
 def rig_info(info: dict[str, Any], rig: int) -> dict[str, Any]:

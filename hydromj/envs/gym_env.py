@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hydromj.envs.rendering import RenderMixin
-from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config, flat_observation
+from hydromj.envs.core import MAX_CORRECTION_M, RigCore, check_seed, compose_env_config, flat_observation
 
 
 class DualRamEnv(RenderMixin, gym.Env):
@@ -73,6 +73,7 @@ class DualRamEnv(RenderMixin, gym.Env):
         return flat_observation(obs[None])[0]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        check_seed(seed)
         super().reset(seed=seed)
         obs, info = self.core.reset(seed)
         return self._flatten(obs), info

@@ -86,7 +86,10 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
         return self._split(obs, info)
 
     def step(self, actions: dict[str, np.ndarray]) -> tuple[dict, dict, dict, dict, dict]:
-        correction = np.array([float(np.asarray(actions[a]).reshape(-1)[0]) for a in self.possible_agents])
+        missing = [a for a in self.possible_agents if a not in actions]
+        if missing:
+            raise ValueError(f"actions: no action for {', '.join(missing)} (agents: {', '.join(self.possible_agents)})")
+        correction = np.array([np.asarray(actions[a], dtype=np.float64).reshape(-1)[0] for a in self.possible_agents])
         obs, reward, truncated, info = self.core.step(correction)
         observations, infos = self._split(obs, info)
         rewards = {a: float(reward[i]) for i, a in enumerate(self.possible_agents)}
