@@ -18,7 +18,7 @@ import time
 from typing import Any, Protocol
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from hydromj import config as config_mod
 from hydromj.learning import LearningLoop
