@@ -354,7 +354,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
-    from hydromj.outputs import check_outdir, raise_on_file_size_limit, staged_directory, write_json
+    from hydromj.outputs import prepare_outdir, staged_directory, write_json
 
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a in ("-h", "--help") for a in args):
@@ -373,11 +373,7 @@ def main(argv: list[str] | None = None) -> int:
                   "(or leave them out with methods=p_only,admittance,oracle,srv,srv_comm)", file=sys.stderr)
             return 2
     outdir = Path(opts["outdir"] or f"outputs/compare-{time.strftime('%Y%m%d-%H%M%S')}")
-    raise_on_file_size_limit()
-    try:
-        check_outdir(outdir)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    if not prepare_outdir(outdir):
         return 2
     start = time.perf_counter()
     try:

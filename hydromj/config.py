@@ -657,7 +657,8 @@ def validate(cfg: DictConfig) -> None:
             check_batch(rig, int(cfg.trials))
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    limit = _stable_timestep(rig)
+    at_rest = rig.at_rest()
+    limit = _stable_timestep(rig, at_rest)
     period = learning_period(cfg)
     ratio = period / cfg.sim.dt
     if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
@@ -670,7 +671,7 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"sim.dt={cfg.sim.dt}: past the stability limit {limit:.3g} s of the stiffest hydraulic mode")
     from hydromj.rig import spring_timestep_limit
 
-    spring_limit, which = spring_timestep_limit(rig)
+    spring_limit, which = spring_timestep_limit(rig, at_rest)
     if cfg.sim.dt > 0.5 * spring_limit:  # half the bare limit: the servo loops add their own dynamics
         key = ("object.tension_stiffness" if "tension_bank" in which and cfg.object.tension_stiffness is not None
                else "object.stiffness")
@@ -751,15 +752,11 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
             raise ConfigError(str(exc)) from None
 
 
-def _stable_timestep(rig) -> float:
-    """Stability limit of the physics step [s] from each cylinder's effective mass at rest."""
-    import mujoco
-
+def _stable_timestep(rig, at_rest) -> float:
+    """Stability limit of the physics step [s] from each cylinder's effective mass at rest (``rig.at_rest()``)."""
     from hydromj.hydraulics.cylinder import HydraulicCylinders
 
-    model = rig.spec.copy().compile()
-    data = mujoco.MjData(model)
-    data.qpos[:] = rig.initial_qpos(rig.home)
+    model, data = at_rest
     return HydraulicCylinders(model, rig.cylinders).max_stable_timestep(data)
 
 

@@ -75,6 +75,23 @@ def check_outdir(outdir: Path, key: str = "outdir") -> None:
         raise ValueError(f"{key}={outdir}: exists and is not a folder")
 
 
+def prepare_outdir(outdir: Path) -> bool:
+    """An entry point's start of writing: file-size limits as errors, ``outdir`` checked (one line on failure).
+
+    Returns False (after printing ``error: ...`` on stderr) if results cannot
+    be written there; the caller then exits with status 2.
+    """
+    import sys
+
+    raise_on_file_size_limit()
+    try:
+        check_outdir(outdir)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return False
+    return True
+
+
 @contextlib.contextmanager
 def staged_directory(outdir: Path) -> Iterator[Path]:
     """Yield a temporary folder that replaces ``outdir`` only on success."""

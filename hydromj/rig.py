@@ -185,6 +185,14 @@ class RigDescription:
         """``(N,)`` each ram's allowable load-cell force [N]: ``max_force`` per spring it carries."""
         return float(max_force) * np.asarray(self.cell_springs, dtype=np.float64)
 
+    def at_rest(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """One rig compiled, with its data at rest at ``home`` (positions and derived quantities computed)."""
+        model = self.spec.copy().compile()
+        data = mujoco.MjData(model)
+        data.qpos[:] = self.initial_qpos(self.home)
+        mujoco.mj_forward(model, data)
+        return model, data
+
     def initial_qpos(self, plan_sample: np.ndarray) -> np.ndarray:
         """``(nq,)`` (or ``(B, nq)``) joint positions of one rig at rest at the plan ``plan_sample``."""
         plan = np.asarray(plan_sample, dtype=np.float64)
@@ -391,18 +399,17 @@ def spring_force(model: mujoco.MjModel, data: mujoco.MjData, spring: ForceProbe,
     return float(sum(coef * data.actuator_force[model.actuator(prefix + name).id] for name, coef in spring.terms))
 
 
-def spring_timestep_limit(rig: RigDescription) -> tuple[float, str]:
+def spring_timestep_limit(rig: RigDescription, at_rest: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+                          ) -> tuple[float, str]:
     """Largest physics step [s] for which the object's springs stay stable, and which spring sets it.
 
     The springs are explicit forces (bias actuators on tendons, force = b0 -
     k L), integrated by MuJoCo's semi-implicit Euler: an undamped spring of
     stiffness k on the effective mass m = 1 / (J M^-1 J^T) of its tendon is
-    stable for dt < 2 / omega, omega = sqrt(k / m). Evaluated at rest.
+    stable for dt < 2 / omega, omega = sqrt(k / m). Evaluated at rest
+    (``at_rest``: :meth:`RigDescription.at_rest`, if already built).
     """
-    model = rig.spec.copy().compile()
-    data = mujoco.MjData(model)
-    data.qpos[:] = rig.initial_qpos(rig.home)
-    mujoco.mj_forward(model, data)
+    model, data = at_rest if at_rest is not None else rig.at_rest()
     limit, which = math.inf, ""
     names = {name for probe in rig.springs for name, _ in probe.terms}
     for name in sorted(names):

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from hydromj import config as config_mod
-from hydromj.outputs import check_outdir, raise_on_file_size_limit
+from hydromj.outputs import prepare_outdir
 
 config_mod._register()
 
@@ -49,11 +49,7 @@ def _single(args: list[str]) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg.study.name)
-    raise_on_file_size_limit()
-    try:
-        check_outdir(outdir)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    if not prepare_outdir(outdir):
         return 2
     try:
         summary = montecarlo.run_study(cfg, outdir)

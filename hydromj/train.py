@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from hydromj import config as config_mod
 from hydromj.checkpoint import CHECKPOINT_NAME, save_checkpoint
 from hydromj.metrics import distribution
-from hydromj.outputs import check_outdir, per_trial, raise_on_file_size_limit, staged_directory, write_json
+from hydromj.outputs import per_trial, prepare_outdir, staged_directory, write_json
 
 if TYPE_CHECKING:
     from hydromj.runner import RunResult
@@ -128,11 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(1)
 
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
-    raise_on_file_size_limit()
-    try:
-        check_outdir(outdir)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    if not prepare_outdir(outdir):
         return 2
     rig = config_mod.rig_description(cfg)
     try:

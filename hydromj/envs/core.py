@@ -121,6 +121,11 @@ class RigCore:
         high_arr = np.asarray(high, dtype=np.float64)
         return -high_arr, high_arr
 
+    def flat_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds ``(obs,)`` of the central (Gymnasium) observation, in :func:`flat_observation`'s order."""
+        low = flat_observation(np.broadcast_to(self.low, (1, self.n_rams, self.observation_size)))[0]
+        return low, -low
+
     # ------------------------------------------------------------ all B rigs
     def reset_all(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Run the baseline of every rig; return observations ``(B, N, obs)`` and info (arrays ``(B, ...)``).

@@ -63,8 +63,7 @@ class DualRamEnv(RenderMixin, gym.Env):
         self.cfg = compose_env_config(overrides)
         self.core = RigCore(self.cfg, observe_pressures=observe_pressures)
         n = self.core.n_rams
-        low = flat_observation(np.broadcast_to(self.core.low, (1, n, self.core.observation_size)))[0]
-        self.observation_space = spaces.Box(low, -low, dtype=np.float64)
+        self.observation_space = spaces.Box(*self.core.flat_bounds(), dtype=np.float64)
         self.action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64)
         self.render_mode = render_mode
 

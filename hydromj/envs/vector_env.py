@@ -49,8 +49,7 @@ class DualRamVectorEnv(VectorEnv):
             threads = max(1, min(os.cpu_count() or 1, self.num_envs // 64))
         self.core = RigCore(self.cfg, observe_pressures=observe_pressures, threads=threads)
         n = self.core.n_rams
-        low = flat_observation(np.broadcast_to(self.core.low, (1, n, self.core.observation_size)))[0]
-        self.single_observation_space = spaces.Box(low, -low, dtype=np.float64)
+        self.single_observation_space = spaces.Box(*self.core.flat_bounds(), dtype=np.float64)
         self.single_action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
