@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from hydromj import paths
 from hydromj.agents.settings import SRVSettings
+from hydromj.faults import FaultsConfig
 from hydromj.hydraulics.parameters import RamParameters
 from hydromj.hydraulics.supply import SupplyParameters
 
@@ -227,6 +228,9 @@ class CommConfig:
     """Probability that a message is lost (the receiver keeps the last one)."""
     topology: str = "all"
     """Who hears whom: all (every ram hears every other) | neighbours (the rams on either side of its node)."""
+    timeout_s: float = 0.25
+    """A ram ignores a sender whose newest message is older than this [s] (a silent neighbour), and learns
+    on its own reward meanwhile; must exceed the message period."""
 
 
 @dataclass
@@ -286,6 +290,8 @@ class TrainConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     comm: CommConfig = field(default_factory=CommConfig)
     record: RecordConfig = field(default_factory=RecordConfig)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
+    """Scheduled rig faults (``hydromj.faults``): ``faults.<kind>.enabled=true`` and its window."""
     seed: int = 0
     """Root seed; trial i uses streams derived from (seed, i)."""
     trials: int = 1
@@ -307,12 +313,15 @@ class StudySpec:
     metric_phase: str = "exploit"
     """Phase whose per-trial metrics the figure shows (exploit | learning | baseline)."""
     figure: str = "scatter"
-    """scatter: per-trial rms F and c1 (Figs. 6, 8) | sweep: rms reduction vs the swept value."""
+    """scatter: per-trial rms F and c1 (Figs. 6, 8) | sweep: rms reduction vs the swept value |
+    table: one row per condition (``table.md`` and a bar chart of rms force, peaks, runaways, interventions)."""
     sweep_keys: list[str] = field(default_factory=list)
     """Config keys set together to each of ``sweep_values`` (one condition each)."""
     sweep_values: list[Any] = field(default_factory=list)
     sweep_label: str = ""
     """Axis label of the swept value."""
+    conditions: Dict[str, Any] = field(default_factory=dict)
+    """Named conditions instead of a sweep: ``label -> {config key: value, ...}`` (e.g. one per fault)."""
     block_trials: int = 125
     """Trials run together as one batch: the unit of work, of resume and of chunks.
     Larger blocks spread the learners' per-instant overhead over more trials;
@@ -718,6 +727,9 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
         ratio = cfg.comm.period_s / period
         if cfg.comm.period_s <= 0 or abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
             raise ConfigError(f"comm.period_s={cfg.comm.period_s}: must be a positive multiple of the learning period {period:g} s")
+    message_period = period if cfg.comm.period_s is None else float(cfg.comm.period_s)
+    if not (math.isfinite(cfg.comm.timeout_s) and cfg.comm.timeout_s > message_period):
+        raise ConfigError(f"comm.timeout_s={cfg.comm.timeout_s}: must be a number > the message period {message_period:g} s")
     ratio = (1.0 / cfg.record.rate_hz) / cfg.sim.dt
     if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
         raise ConfigError(f"record.rate_hz={cfg.record.rate_hz}: its period must be a multiple of sim.dt={cfg.sim.dt}")
@@ -732,6 +744,14 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
 
     if cfg.agent not in registry.names():
         raise ConfigError(f"agent={cfg.agent}: allowed: {', '.join(registry.names())}")
+    from hydromj import faults
+
+    duration = float(cfg.task.baseline_s + (cfg.task.learn_s + cfg.task.exploit_s if cfg.learn.enabled else 0.0))
+    try:
+        faults.check(cfg, n_agents=n_rams(cfg), n_cylinders=len(cylinder_names(cfg)), duration_s=duration,
+                     learning_agent=cfg.agent == "srv" and bool(cfg.learn.enabled))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     if cfg.admittance.gain < 0 or not math.isfinite(cfg.admittance.gain):
         raise ConfigError(f"admittance.gain={cfg.admittance.gain}: must be a finite number >= 0 [m/N]")
     if cfg.admittance.time_constant_s < 0 or not math.isfinite(cfg.admittance.time_constant_s):

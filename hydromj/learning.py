@@ -52,9 +52,14 @@ class Coordination:
                  max_force: np.ndarray | None = None) -> None:
         self.reward_shape = str(cfg.reward.shape)
         self.max_force = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
+        from hydromj import faults
+        from hydromj.runner import protocol
+
+        rate_hz = float(cfg.learn.rate_hz)
+        self.period_s = 1.0 / rate_hz
+        self.first_instant_s = next((p.t_start_s for p in protocol(cfg) if p.corrections), 0.0)
         self.comm: CommChannel | None = None
         if cfg.comm.enabled:
-            rate_hz = float(cfg.learn.rate_hz)
             period = 1 if cfg.comm.period_s is None else int(round(cfg.comm.period_s * rate_hz))
             self.comm = CommChannel(
                 n_trials,
@@ -66,8 +71,16 @@ class Coordination:
                 gamma=float(cfg.comm.gamma),
                 cap=float(cfg.comm.penalty_cap),
                 topology=str(cfg.comm.topology),
+                timeout_instants=int(round(float(cfg.comm.timeout_s) * rate_hz)),
+                faults=faults.CommFaults(faults.schedule(cfg), n_trials, n_rams, trial_offset=trial_offset,
+                                         seed=int(cfg.seed), period_s=self.period_s),
             )
         self.instant = 0
+
+    @property
+    def time_s(self) -> float:
+        """The run's time at the next learning instant [s] (corrections start after the baseline)."""
+        return self.first_instant_s + self.instant * self.period_s
 
     def reinforcement(
         self, force: np.ndarray, trajectory_error: np.ndarray, correction: np.ndarray
@@ -87,7 +100,7 @@ class Coordination:
         penalty = np.zeros_like(r)
         if self.comm is not None:
             actuator_error_mm = to_mm * (trajectory_error + correction)
-            self.comm.exchange(self.instant, actuator_error_mm)
+            self.comm.exchange(self.instant, actuator_error_mm, self.time_s)
             penalty = self.comm.penalties(actuator_error_mm, to_mm * correction)
         self.instant += 1
         return r - penalty, {"force_reward": r, "penalty": penalty}
@@ -130,6 +143,10 @@ class GuardedAgent:
         self.exploit_noise = bool(cfg.learn.exploit_noise)
         self.safety: SafetyRule | None = None
         self.started = False
+        shape = (agent.n_trials, agent.n_rams)
+        self.nonfinite_resets = np.zeros(shape, dtype=np.int64)
+        """``(B, N)`` times a ram's correction came out non-finite (its networks re-drawn if the agent can)."""
+        self._nonfinite = np.zeros(shape, dtype=bool)
 
     def start(self, baseline_peak_force: np.ndarray) -> None:
         """Called when corrections begin, with each ram's P-only peak |F| [N] ``(B, N)`` (or ``(B,)``)."""
@@ -146,27 +163,48 @@ class GuardedAgent:
             trigger_fraction=float(self.cfg.learn.rollback_trigger),
         )
 
-    def step(self, *, update: bool, observation: Observation, reinforcement: np.ndarray) -> np.ndarray:
+    def step(self, *, update: bool, observation: Observation, reinforcement: np.ndarray,
+             corrupt: np.ndarray | None = None) -> np.ndarray:
         """Learn from ``reinforcement`` (if ``update``), apply the safety rule, act.
+
+        A ram whose last correction was non-finite (its weights, say) neither
+        learns nor counts towards a good window this instant, gets fresh
+        networks (a :class:`Recoverable` agent) and meanwhile holds dx = 0.
 
         Args:
           update: learn from the last action (false while exploiting).
           observation: what each ram measures now.
           reinforcement: ``(B, N)`` for the last action.
+          corrupt: ``(B, N)`` rams whose weights a fault turns non-finite now (``faults.weights_nonfinite``).
 
         Returns:
-          ``(B, N)`` new corrections [m].
+          ``(B, N)`` new corrections [m], finite.
         """
         assert self.started, "start() first"
         force = observation.force
         trigger = self.safety.triggered(force) if self.safety is not None else None
+        bad = self._nonfinite
         if update:
-            self.agent.learn(reinforcement, mask=None if trigger is None else ~trigger)
+            keep = None if trigger is None else ~trigger
+            if bad.any():
+                keep = ~bad if keep is None else keep & ~bad
+            self.agent.learn(reinforcement, mask=keep)
             if self.safety is not None:
-                self.safety.after_update(np.where(trigger, 0.0, force))
+                self.safety.after_update(np.where(bad, np.inf, np.where(trigger, 0.0, force)))
         if self.safety is not None:
             self.safety.intervene(trigger)
-        return self.agent.act(observation, explore=update or self.exploit_noise)
+        if bad.any():
+            self.nonfinite_resets += bad
+            if isinstance(self.agent, Recoverable):
+                self.agent.reinitialize(bad)
+        if corrupt is not None and corrupt.any():
+            from hydromj.faults import LearnerFaults
+
+            LearnerFaults.corrupt(self.agent, corrupt)
+        dx = self.agent.act(observation, explore=update or self.exploit_noise)
+        finite = np.isfinite(dx)
+        self._nonfinite = ~finite
+        return dx if finite.all() else np.where(finite, dx, 0.0)
 
     @property
     def interventions(self) -> np.ndarray:
@@ -197,6 +235,9 @@ class LearningLoop:
         self.agent = agent
         self.guard = GuardedAgent(agent, cfg, max_force)
         self.signals: dict[str, np.ndarray] = {}
+        from hydromj import faults
+
+        self.faults = faults.LearnerFaults(faults.schedule(cfg), n_trials, n_rams, trial_offset=trial_offset)
 
     @property
     def started(self) -> bool:
@@ -222,11 +263,12 @@ class LearningLoop:
         correction: np.ndarray,
     ) -> np.ndarray:
         """One learning instant (see the module docstring); returns ``(B, N)`` corrections [m]."""
+        corrupt = self.faults.due(self.coordination.time_s) if self.faults.pending else None
         reinforcement, terms = self.coordination.reinforcement(force, trajectory_error, correction)
         messages = self.coordination.last_message_mm() if self.coordination.comm is not None else None
         observation = Observation(force=force, previous_force=previous_force, trajectory_error=trajectory_error,
                                   correction=correction, messages_mm=messages)
-        dx = self.guard.step(update=update, observation=observation, reinforcement=reinforcement)
+        dx = self.guard.step(update=update, observation=observation, reinforcement=reinforcement, corrupt=corrupt)
         self.signals = {"reward": reinforcement, "penalty": terms["penalty"], **self.agent.signals}
         return dx
 
@@ -234,3 +276,9 @@ class LearningLoop:
     def interventions(self) -> np.ndarray:
         """``(B,)`` safety interventions per trial."""
         return self.guard.interventions
+
+    def fault_counts(self) -> dict[str, np.ndarray]:
+        """Per-trial ``(B,)`` counts of what the learners met: non-finite corrections, message timeouts."""
+        comm = self.coordination.comm
+        return {"nonfinite_resets": self.guard.nonfinite_resets.sum(axis=1),
+                "comm_timeouts": comm.timeouts.copy() if comm is not None else np.zeros(self.agent.n_trials, np.int64)}

@@ -62,7 +62,9 @@ class Block:
 
 
 def conditions(cfg: DictConfig) -> list[Condition]:
-    """The study's sweep points (a single ``all`` condition without a sweep)."""
+    """The study's sweep points, or its named ``study.conditions`` (a single ``all`` condition without either)."""
+    if cfg.study.conditions:
+        return [Condition(str(label), dict(values or {})) for label, values in cfg.study.conditions.items()]
     keys = list(cfg.study.sweep_keys)
     if not keys:
         return [Condition("all", {})]
@@ -108,8 +110,14 @@ def validate_study(cfg: DictConfig) -> None:
     """Reject study settings that cannot work (one-line ConfigError)."""
     err = config_mod.ConfigError
     spec = cfg.study
-    if spec.figure not in ("scatter", "sweep"):
-        raise err(f"study.figure={spec.figure}: allowed: scatter, sweep")
+    if spec.figure not in ("scatter", "sweep", "table"):
+        raise err(f"study.figure={spec.figure}: allowed: scatter, sweep, table")
+    if spec.conditions and spec.sweep_keys:
+        raise err("study.conditions and study.sweep_keys: give one or the other")
+    for label, values in spec.conditions.items():
+        for key in values or {}:
+            if OmegaConf.select(cfg, key, default="__missing__") == "__missing__":
+                raise err(f"study.conditions.{label}: {key} is not a config key")
     if spec.metric_phase not in ("baseline", "learning", "exploit"):
         raise err(f"study.metric_phase={spec.metric_phase}: allowed: baseline, learning, exploit")
     from hydromj.runner import protocol
@@ -175,6 +183,14 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def _remove_temporaries(outdir: Path) -> None:
+    """Delete the half-written temporaries of :func:`_write_atomic` left by a killed study (``kill -9``)."""
+    for folder in (outdir, outdir / "blocks", outdir / "traces"):
+        for path in folder.glob(".*.*"):
+            if path.is_file():
+                path.unlink()
+
+
 def _worker_init() -> None:
     # The parent decides about interruptions; workers share the cores evenly.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -218,6 +234,7 @@ def run_study(cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: 
       KeyboardInterrupt: on SIGINT/SIGTERM, after the finished blocks are saved.
     """
     outdir.mkdir(parents=True, exist_ok=True)
+    _remove_temporaries(outdir)
     stamp = fingerprint(cfg)
     manifest = outdir / "study.json"
     if manifest.exists():
@@ -348,12 +365,58 @@ def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
                "config": _without_execution_keys(cfg)}
     _write_atomic(outdir / "summary.json", json.dumps(_clean(summary), indent=1))
     _write_csv(outdir / "trials.csv", out_conditions)
+    if cfg.study.figure == "table":
+        _write_atomic(outdir / "table.md", table_markdown(summary))
     from hydromj.plotting import plot_study
 
     plot_study(summary, outdir, cfg)
     for trace_file in sorted((outdir / "traces").glob("trial*.json")):
         _plot_trace(trace_file, cfg)
     return summary
+
+
+def condition_rows(summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per condition: the metric phase's internal rms force (median, quartiles), the peak internal
+    force over the corrected phases (median, max), c1 or sharing, runaways and the learners' interventions."""
+    phase = summary["metric_phase"]
+    rows = []
+    for cond in summary["conditions"]:
+        pt = cond["per_trial"]
+        rms = np.asarray(pt[f"{phase}.internal_rms_force_N"], dtype=float)
+        peaks = [np.asarray(pt[k], dtype=float) for k in ("learning.internal_peak_force_N", "exploit.internal_peak_force_N")
+                 if k in pt]
+        peak = np.max(peaks, axis=0) if peaks else np.full_like(rms, np.nan)
+        sharing = np.asarray(pt.get(f"{phase}.sharing_ok", [np.nan]), dtype=float)
+        c1 = np.asarray([np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None])], dtype=float)
+        q1, med, q3 = np.percentile(rms, [25, 50, 75])
+        rows.append({
+            "condition": cond["label"], "trials": len(rms), "rms_median_N": med, "rms_q1_N": q1, "rms_q3_N": q3,
+            "peak_median_N": float(np.median(peak)), "peak_max_N": float(np.max(peak)),
+            "c1_median": float(np.nanmedian(c1)) if np.isfinite(c1).any() else None,
+            "sharing_ok_pct": 100.0 * float(np.nanmean(sharing)) if np.isfinite(sharing).any() else None,
+            "runaways": int(cond.get("runaways", 0)), "interventions": int(cond.get("reinits_total", 0)),
+            "nonfinite_resets": int(np.sum(pt.get("nonfinite_resets", [0]))),
+            "comm_timeouts_median": float(np.median(pt.get("comm_timeouts", [0]))),
+        })
+    return rows
+
+
+def table_markdown(summary: dict[str, Any]) -> str:
+    """``table.md``: :func:`condition_rows` as a Markdown table."""
+    phase = summary["metric_phase"]
+    lines = [f"Study `{summary['study']}`: internal rms force over the {phase} phase (median [q1-q3]), peak internal "
+             f"force over learning and exploit (median / max), runaways, safety interventions, non-finite "
+             f"corrections reset, message timeouts (median instants per trial).", "",
+             "| condition | trials | rms F [N] | peak F [N] | c1 | sharing well | runaways | interventions "
+             "| non-finite resets | timeouts |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in condition_rows(summary):
+        c1 = "" if r["c1_median"] is None else f"{r['c1_median']:.2f}"
+        ok = "" if r["sharing_ok_pct"] is None else f"{r['sharing_ok_pct']:.0f} %"
+        lines.append(f"| {r['condition']} | {r['trials']} | {r['rms_median_N']:.3f} [{r['rms_q1_N']:.3f}-{r['rms_q3_N']:.3f}] "
+                     f"| {r['peak_median_N']:.1f} / {r['peak_max_N']:.1f} | {c1} | {ok} | {r['runaways']} "
+                     f"| {r['interventions']} | {r['nonfinite_resets']} | {r['comm_timeouts_median']:.0f} |")
+    return "\n".join(lines) + "\n"
 
 
 def _plot_trace(path: Path, cfg: DictConfig) -> None:

@@ -28,7 +28,8 @@ def _ram_colours(n: int) -> list:
 
 
 def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, float]], path: Path, title: str,
-             *, cylinder_names: Sequence[str] = (), position_label: str = "position") -> None:
+             *, cylinder_names: Sequence[str] = (), position_label: str = "position",
+             events: Sequence[dict] = ()) -> None:
     """Write a PNG of one trial: force, positions, corrections, tracking errors (and chamber pressures) vs time.
 
     Args:
@@ -38,6 +39,7 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
       title: figure title.
       cylinder_names: with names given, a last panel draws each cylinder's chamber pressures.
       position_label: what the agents' coordinate is (an arm's grasp along the bar).
+      events: faults that hit this trial (``hydromj.faults.trace_events``): shaded and named on every panel.
     """
     t = trace["t"]
     learning = len(phases) > 1
@@ -97,6 +99,12 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
     for i, (name, t0, t1) in enumerate(phases):
         axes[0].annotate(f"({i + 1}) {name}", xy=((t0 + t1) / 2, 1.02), xycoords=("data", "axes fraction"),
                          ha="center", va="bottom", fontsize=8)
+    for k, event in enumerate(events):
+        t0, t1 = float(event["start_s"]), max(float(event["end_s"]), float(event["start_s"]) + 0.05)
+        for a in axes:
+            a.axvspan(t0, t1, color="tab:red", alpha=0.15, lw=0)
+        axes[0].annotate(f"fault: {event['kind']} (ram {event['ram']})", xy=(t0, 0.97 - 0.1 * (k % 4)),
+                         xycoords=("data", "axes fraction"), ha="left", va="top", fontsize=7, color="tab:red")
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
 
@@ -175,6 +183,32 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
             path = outdir / (f"{summary['study']}.png" if len(summary["conditions"]) == 1 else f"{summary['study']}_{cond['label']}.png")
             fig.savefig(path, dpi=110)
             written.append(path)
+    elif cfg.study.figure == "table":
+        from hydromj.montecarlo import condition_rows
+
+        rows = condition_rows(summary)
+        y = np.arange(len(rows))[::-1]
+        labels = [r["condition"] for r in rows]
+        fig, axes = _figure(1, 3, figsize=(13, 0.32 * len(rows) + 1.6), sharey=True)
+        med = np.array([r["rms_median_N"] for r in rows])
+        err = np.array([[r["rms_median_N"] - r["rms_q1_N"], r["rms_q3_N"] - r["rms_median_N"]] for r in rows]).T
+        axes[0].barh(y, med, xerr=err, color="tab:blue", alpha=0.7, error_kw={"lw": 0.8})
+        axes[0].set_xscale("log")
+        axes[0].set_xlabel(f"internal rms F, {phase} [N]\n(median, quartiles)")
+        axes[0].set_yticks(y, labels, fontsize=7)
+        axes[1].barh(y, [r["peak_max_N"] for r in rows], color="0.8", label="max")
+        axes[1].barh(y, [r["peak_median_N"] for r in rows], color="tab:orange", label="median")
+        axes[1].set_xscale("log")
+        axes[1].set_xlabel("peak internal F, learning + exploit [N]")
+        axes[1].legend(fontsize=7, loc="lower right")
+        axes[2].barh(y + 0.2, [r["interventions"] for r in rows], height=0.4, color="tab:green", label="interventions")
+        axes[2].barh(y - 0.2, [r["runaways"] for r in rows], height=0.4, color="tab:red", label="runaways")
+        axes[2].set_xlabel(f"count over {rows[0]['trials']} trials")
+        axes[2].legend(fontsize=7, loc="lower right")
+        fig.suptitle(f"study {summary['study']}", fontsize=10)
+        path = outdir / f"{summary['study']}.png"
+        fig.savefig(path, dpi=110)
+        written.append(path)
     else:
         xs, med, q1, q3, lo, hi, mean = [], [], [], [], [], [], []
         for cond in summary["conditions"]:

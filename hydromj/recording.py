@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+
+import numpy as np
 from typing import BinaryIO
 
 from hydromj.runner import PeriodRecord
@@ -59,6 +61,20 @@ CYLINDER_SCHEMA = {
     "properties": {"t_s": _NUMBER, **{name: _NUMBER for name in CYLINDER_FIELDS}},
 }
 
+FAULT_SCHEMA = {
+    "type": "object",
+    "title": "hydromj.Fault",
+    "description": "A scheduled fault starting or ending (hydromj.faults); its settings as further fields.",
+    "properties": {
+        "t_s": {"type": "number", "description": "time [s]"},
+        "kind": {"type": "string"},
+        "state": {"type": "string", "enum": ["start", "end"]},
+        "ram": {"type": "integer", "description": "1-based ram (or cylinder) it hits"},
+        "start_s": {"type": "number"},
+        "end_s": {"type": "number"},
+    },
+}
+
 # Learner signal name in LearningLoop.signals -> MCAP field.
 _AGENT_FIELDS = {"reward": "reward", "r_hat": "reward_estimate", "sigma_mm": "sigma_mm", "mu_mm": "mu_mm", "penalty": "penalty"}
 
@@ -74,11 +90,13 @@ class McapRecorder:
       agent_names: channel names of the agents (default ``ram1`` ... ``ramN``).
       cylinders: ``(actuator name, piston area A1 [m^2], annulus area A2 [m^2])`` of
         each cylinder, for the per-period cylinder channels (none by default).
+      faults: the run's scheduled faults (``hydromj.faults.schedule``): each start and end is a
+        message on ``/trial<b>/events`` of every recorded trial it hits.
     """
 
     def __init__(self, path: Path, *, n_trials: int, n_rams: int, decimation: int,
                  agent_names: tuple[str, ...] | None = None,
-                 cylinders: tuple[tuple[str, float, float], ...] = ()) -> None:
+                 cylinders: tuple[tuple[str, float, float], ...] = (), faults=()) -> None:
         from mcap.writer import Writer
 
         self._file: BinaryIO = open(path, "wb")
@@ -107,10 +125,27 @@ class McapRecorder:
             }
         self._step = 0
         self.messages = 0
+        self._pending = sorted(
+            [(t, state, f) for f in faults for t, state in ((f.start_s, "start"), (f.end_s, "end"))
+             if any(f.hits(len(self.trials)))], key=lambda item: item[0])
+        if self._pending:  # an events channel only where a recorded trial has a fault
+            fault_schema = self._writer.register_schema("hydromj.Fault", "jsonschema", json.dumps(FAULT_SCHEMA).encode())
+            self._events = {b: self._writer.register_channel(f"/trial{b}/events", "json", fault_schema)
+                            for b in self.trials}
+
+    def _write_events(self, until_s: float) -> None:
+        while self._pending and self._pending[0][0] < until_s:
+            t, state, fault = self._pending.pop(0)
+            stamp = int(round(t * 1e9))
+            for b in np.flatnonzero(fault.hits(len(self.trials))):
+                self._write(self._events[int(b)], stamp, {"t_s": t, "state": state, **{k: v for k, v in fault.event().items() if k != "rigs"}})
 
     def on_period(self, record: PeriodRecord) -> None:
         """Write the samples of this period that fall on the recording grid."""
         n = record.t.shape[0]
+        if self._pending:
+            step = float(record.t[-1] - record.t[0]) / (n - 1) if n > 1 else 0.0
+            self._write_events(float(record.t[-1]) + 0.5 * step)
         picks = [i for i in range(n) if (self._step + i) % self.decimation == 0]
         self._step += n
         if self.cylinders and self.trials and record.pressures is not None:

@@ -21,6 +21,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from hydromj import config as config_mod
+from hydromj import faults as faults_mod
 from hydromj.learning import LearningLoop
 from hydromj.metrics import PhaseStatistics
 from hydromj.reference import get_profile
@@ -89,7 +90,7 @@ class PeriodRecord:
     Attributes:
       t: ``(n,)`` sample times [s].
       phase: the phase this period belongs to.
-      force: ``(n, B, N)`` each ram's load cell as measured (after the sensor filter) [N].
+      force: ``(n, B, N)`` each ram's load cell as its computer reads it (sensor chain, then any load-cell fault) [N].
       springs: ``(n, B, S)`` the true force in each of the object's springs [N], tension positive.
       position: ``(n, B, N)`` absolute rod-end positions [m].
       reference: ``(n, N)`` planned absolute references [m] (without corrections).
@@ -242,6 +243,9 @@ class Episode:
             self._load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), self.dt, self.n_rigs * self.n_rams)
         self._cell_noise = float(cfg.sensors.load_cell_noise)
         self._cell_resolution = float(cfg.sensors.load_cell_resolution)
+        self._faults = faults_mod.schedule(cfg)
+        self.valve_faults = faults_mod.ValveFaults(self._faults, self.n_rigs, trial_offset=self.trial_offset)
+        self._strokes = np.array([c.parameters.stroke for c in self.rig.cylinders])
         self._schedule = [p for p in self.phases for _ in range(int(round((p.t_end_s - p.t_start_s) / (self.n_sub * self.dt))))]
         self._trace = TraceRecorder(tuple(trace_rigs))
         self.watchers: list[Observer] = ([self._trace] if trace_rigs else []) + list(observers or [])
@@ -251,6 +255,9 @@ class Episode:
         """Back to t = 0: at rest at the plan, spools closed, metrics cleared (``seed``: new sensor-noise streams)."""
         self.seed = int(self.cfg.seed) if seed is None else int(seed)
         self.sim.reset(self.kinematics.initial_qpos(self.plan(np.zeros(1))[0]))
+        self.valve_faults.reset(self.sim)
+        self.sensor_faults = faults_mod.SensorFaults(self._faults, self.n_rigs, trial_offset=self.trial_offset,
+                                                     seed=self.seed, dt=self.dt)
         if self._load_cell is not None:
             self._load_cell.reset(np.zeros(self.n_rigs * self.n_rams))
         self._noise_rngs = [np.random.default_rng(np.random.SeedSequence((self.seed, self.trial_offset + b, 2)))
@@ -319,10 +326,18 @@ class Episode:
         stroke_ref = self.kinematics.cylinder_references(plan, correction)
         # The encoders' error, held over the period: bias, drift in time, slip per distance travelled.
         offset = self._bias + self._drift * times[0] + self._slip * self._travelled  # (B, N)
+        if self.valve_faults:
+            self.valve_faults.apply(self.sim, times[0])
+            stroke_ref = self.valve_faults.references(times, stroke_ref, self._strokes)
+        if self.sensor_faults:
+            extra = self.sensor_faults.encoder_offset(times[0], self.n_rigs, self.rig.n_cylinders)
+            offset = offset if extra is None else offset + extra
         clips_before = self.sim.hydraulics.pressure_clips.copy()
         raw_force, stroke, springs = self.sim.step(stroke_ref, encoder_offset=offset,
                                                    encoder_resolution=self._resolution)
-        force = self._measure(raw_force)
+        # The true reading (metrics, runaway) and what each ram's computer reads (learners, safety, messages).
+        cell = self._measure(raw_force)
+        force = self.sensor_faults.load_cells(times, cell)
         self._track_travel(stroke)
         position, task_error = self.kinematics.measure(plan, stroke)
         # What each agent's computer believes its position is (for its errors and messages).
@@ -332,12 +347,12 @@ class Episode:
                               reference=reference, correction=correction, agent=agent_signals or {},
                               qpos=self.sim.rig_qpos(), pressures=self.sim.hydraulics.pressures(),
                               strokes=stroke[-1].copy(), supply_pressure=self.sim.hydraulics.supply_pressure.copy())
-        self.stats[phase.name].add(force, correction, springs=springs,
+        self.stats[phase.name].add(cell, correction, springs=springs,
                                    tracking_error=reference[:, None, :] - position, task_error=task_error,
                                    pressure_clips=self.sim.hydraulics.pressure_clips - clips_before,
                                    supply_pressure=record.supply_pressure)
         if phase.corrections:
-            hit = (np.abs(force) >= self.max_force).any(axis=2)
+            hit = (np.abs(cell) >= self.max_force).any(axis=2)
             new = hit.any(axis=0) & ~self.runaway
             if new.any():
                 self.runaway_time_s[new] = times[hit.argmax(axis=0)[new]]
@@ -419,7 +434,7 @@ def run(
     weights = None
     if learner is not None:
         extra = {"runaway": episode.runaway.copy(), "runaway_time_s": episode.runaway_time_s.copy(),
-                 "reinits": learner.interventions}
+                 "reinits": learner.interventions, **learner.fault_counts()}
         weights = learner.agent.state() or None
     return RunResult(phases=episode.summaries(), wall_s=time.perf_counter() - start, trace=episode.trace(),
                      extra=extra, weights=weights)

@@ -85,6 +85,25 @@ class RigSimulator:
         """``(B, nq)`` each rig's joint positions now."""
         return self.data.qpos[self.qpos_adr]
 
+    def parameters(self) -> np.ndarray:
+        """``(B, N, P)`` the packed cylinder parameter rows in use (``servo``'s indices)."""
+        return self.hydraulics.params
+
+    def supply_setting(self) -> np.ndarray:
+        """``(B,)`` each rig's pump setting [Pa]."""
+        return self.hydraulics.supply_setting
+
+    def set_parameters(self, params: np.ndarray, supply_setting: np.ndarray) -> None:
+        """Use these parameter rows ``(B, N, P)`` and pump settings ``(B,)`` from the next step (faults)."""
+        self.hydraulics.params[:] = params
+        self.hydraulics.supply_setting[:] = supply_setting
+
+    def stop_spools(self, mask: np.ndarray) -> None:
+        """Zero the spool velocity of the cylinders in ``mask`` ``(B, N)`` (a spool that sticks)."""
+        from hydromj.hydraulics import servo
+
+        self.hydraulics.states[..., servo.VV][mask] = 0.0
+
     def step(
         self,
         stroke_references: np.ndarray,
@@ -200,6 +219,27 @@ class ShardedSimulator:
     def rig_qpos(self) -> np.ndarray:
         """``(B, nq)`` each rig's joint positions now."""
         return np.concatenate([s.rig_qpos() for s in self._shards])
+
+    def _parts(self):
+        return [(shard, slice(self._bounds[k], self._bounds[k + 1])) for k, shard in enumerate(self._shards)]
+
+    def parameters(self) -> np.ndarray:
+        """``(B, N, P)`` the packed cylinder parameter rows in use (a copy)."""
+        return np.concatenate([s.parameters() for s in self._shards])
+
+    def supply_setting(self) -> np.ndarray:
+        """``(B,)`` each rig's pump setting [Pa] (a copy)."""
+        return np.concatenate([s.supply_setting() for s in self._shards])
+
+    def set_parameters(self, params: np.ndarray, supply_setting: np.ndarray) -> None:
+        """As :meth:`RigSimulator.set_parameters`."""
+        for shard, rows in self._parts():
+            shard.set_parameters(params[rows], supply_setting[rows])
+
+    def stop_spools(self, mask: np.ndarray) -> None:
+        """As :meth:`RigSimulator.stop_spools`."""
+        for shard, rows in self._parts():
+            shard.stop_spools(mask[rows])
 
     def step(self, stroke_references: np.ndarray, *, encoder_offset: np.ndarray | None = None,
              encoder_resolution: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -49,6 +49,9 @@ def metrics_payload(cfg: DictConfig, result: "RunResult") -> dict:
     payload.update({k: per_trial(v, n) for k, v in result.extra.items()})
     if n > 1:
         payload["summary"] = summarize(result)
+    from hydromj import faults
+
+    payload["faults"] = faults.events(cfg)
     payload["config"] = OmegaConf.to_container(cfg, resolve=True)
     payload["wall_s"] = result.wall_s
     return payload
@@ -64,6 +67,8 @@ def summarize(result: "RunResult") -> dict:
     if "runaway" in result.extra:
         runaway = np.asarray(result.extra["runaway"])
         reinits = np.asarray(result.extra["reinits"])
+        out["nonfinite_resets_total"] = int(np.sum(result.extra["nonfinite_resets"]))
+        out["comm_timeouts_total"] = int(np.sum(result.extra["comm_timeouts"]))
         out["runaways"] = int(runaway.sum())
         out["runaway_rate"] = float(runaway.mean())
         out["reinits_total"] = int(reinits.sum())
@@ -73,6 +78,7 @@ def summarize(result: "RunResult") -> dict:
 
 def write_results(cfg: DictConfig, result: "RunResult", stage: Path) -> None:
     """Write metrics, config, figure and checkpoint into the staging folder."""
+    from hydromj import faults
     from hydromj.plotting import plot_run
     from hydromj.runner import protocol
 
@@ -84,7 +90,7 @@ def write_results(cfg: DictConfig, result: "RunResult", stage: Path) -> None:
     plot_run(result.trace, windows, stage / "run.png",
              f"hydromj rig={cfg.rig.name} task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}",
              cylinder_names=config_mod.cylinder_names(cfg) if arms else (),
-             position_label="grasp along the bar" if arms else "position")
+             position_label="grasp along the bar" if arms else "position", events=faults.trace_events(cfg, 0))
     if result.weights is not None:
         meta = {
             "task": str(cfg.task.name),
@@ -116,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    from hydromj import faults
     from hydromj.recording import McapRecorder
     from hydromj.runner import run
     from hydromj.simulator import SimulationDiverged
@@ -142,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
                     stage / "recording.mcap", n_trials=n_record, n_rams=rig.n_rams, decimation=decimation,
                     agent_names=rig.agent_names,
                     cylinders=tuple((c.actuator, c.parameters.piston_area, c.parameters.annulus_area)
-                                    for c in rig.cylinders))
+                                    for c in rig.cylinders), faults=faults.schedule(cfg))
                 observers.append(recorder)
             video = _video_recorder(cfg, rig, stage) if cfg.render else None
             if video is not None:
@@ -198,8 +205,17 @@ def _print_summary(cfg: DictConfig, result: "RunResult") -> None:
             line += f", c1 = {_fmt(values['c1'])}" if n_rams == 2 else ""
             line += f", sharing well: {100 * np.mean(values['sharing_ok']):.0f} %"
         print(line)
+    for event in _fault_events(cfg):
+        print(f"fault: {event['kind']} on ram {event['ram']} from {event['start_s']:g} to {event['end_s']:g} s "
+              f"(trials: {event['rigs']})")
     if "runaway" in result.extra:
         print(f"runaways: {int(np.sum(result.extra['runaway']))} of {cfg.trials}; safety ({cfg.learn.safety}) interventions: {int(np.sum(result.extra['reinits']))}")
+
+
+def _fault_events(cfg: DictConfig) -> list[dict]:
+    from hydromj import faults
+
+    return faults.events(cfg)
 
 
 def _fmt(values) -> str:

@@ -45,6 +45,14 @@ VALUES: dict[str, list[str]] = {
     "task.learn_s": ["-1", "0", "0.2"],
     "comm.drop_prob": ["-0.1", "0.5", "1.5"],
     "learn.exploration_scale": ["-1", "0", "1", "nan"],
+    "faults.end_stop.enabled": ["true", "false"],
+    "faults.end_stop.start_s": ["0.1", "-1", "nan"],
+    "faults.cell_spikes.enabled": ["true", "yes?"],
+    "faults.cell_spikes.start_s": ["0.2", "0.45"],
+    "faults.comm_delay.enabled": ["true"],
+    "faults.weights_nonfinite.enabled": ["true"],
+    "faults.weights_nonfinite.start_s": ["0.25", "0.3"],
+    "comm.timeout_s": ["0", "0.005", "0.25"],
 }
 
 overrides = st.dictionaries(st.sampled_from(sorted(VALUES)), st.just(None), min_size=1, max_size=3).flatmap(

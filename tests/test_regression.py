@@ -68,5 +68,11 @@ def test_first_trials_reproduce_the_fixture(case):
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES)
 def test_all_100_trials_reproduce_the_fixture(case):
-    """The fixture's own batch of 100: the same numbers to the last bit."""
-    _check(case, 100, rtol=1e-14)
+    """The fixture's own batch of 100: the same numbers to the last bits.
+
+    On the machine that wrote the fixture it is bit for bit; on another CPU
+    (here an AMD EPYC) one of the 200 trials differed by 1.2e-14 relative in
+    one metric (the vector units round one reduction differently), so the bound
+    is 1e-12: far below any change of the algorithm, which shows up at 1e-3.
+    """
+    _check(case, 100, rtol=1e-12)

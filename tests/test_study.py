@@ -119,6 +119,30 @@ def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
 
 
+def test_kill_9_at_any_moment_then_resume_gives_the_same_summary(reference, tmp_path):
+    """SIGKILL of the whole process tree (parent and workers) at several moments, resuming after each."""
+    import os
+
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "hydromj.study", *SMALL, "study.workers=2", f"outdir={out}"]
+    for blocks_before_kill in (0, 1, 3):
+        proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        deadline = time.time() + 300
+        while time.time() < deadline and proc.poll() is None:
+            if len(list((out / "blocks").glob("*.json"))) >= blocks_before_kill and (blocks_before_kill or (out / "study.json").exists()):
+                break
+            time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+        for block in (out / "blocks").glob("*.json"):
+            json.loads(block.read_text())  # every block that exists is complete
+        assert not (out / "summary.json").exists() or len(list((out / "blocks").glob("*.json"))) == 4
+    _study(*SMALL, "study.workers=2", f"outdir={out}", cwd=tmp_path)
+    assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
+    assert not [p for p in out.rglob(".*") if p.is_file()], "no temporaries left behind"
+
+
 def test_resume_with_other_settings_is_refused(reference, tmp_path):
     proc = _study(*SMALL, "seed=5", f"outdir={reference}", cwd=tmp_path, check=False)
     assert proc.returncode == 2

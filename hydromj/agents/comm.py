@@ -5,8 +5,14 @@ A message carries only the sender's actuator position error e^_j = x_j^d + dx_j 
 every ram to every ram it is linked to (``topology``: ``all``, or
 ``neighbours``: the rams on either side along the object); each can be lost
 with probability ``drop_prob``, in which case the receiver keeps the last
-message it got from that sender. Each ram computes its penalty locally from its
-own state and the messages it holds (:func:`hydromj.agents.reward.penalty_n`).
+message it got from that sender. Every message carries its sequence number
+(the sending instant, on the clocks synchronised at the start): a receiver keeps
+the newest it has, so a late message never overwrites a newer one, and it
+ignores a sender whose newest message is older than ``timeout_instants`` (a
+silent neighbour leaves it on its own learning, not on stale data). Faults
+(``hydromj.faults.CommFaults``) can block or delay messages. Each ram computes
+its penalty locally from its own state and the messages it holds
+(:func:`hydromj.agents.reward.penalty_n`).
 """
 
 from __future__ import annotations
@@ -44,10 +50,14 @@ class CommChannel:
       gamma: penalty scale [1/mm] (Sec. 4.3: 0.025).
       cap: penalty cap (Eqs. 14-15: 0.5).
       topology: one of :data:`TOPOLOGIES`.
+      timeout_instants: a held message older than this many learning instants is ignored (None: never).
+      faults: scheduled message faults (``hydromj.faults.CommFaults``), or None.
 
     Attributes:
       received: ``(B, N, N)`` ``[b, i, j]`` ram i's last copy of ram j's error [mm] (0 before any).
+      received_seq: ``(B, N, N)`` the sequence number (sending instant) of that copy (-1: none).
       has_message: ``(B, N, N)`` whether ram i has ever heard from ram j.
+      timeouts: ``(B,)`` learning instants at which some ram ignored a timed-out sender.
     """
 
     def __init__(
@@ -62,6 +72,8 @@ class CommChannel:
         gamma: float,
         cap: float,
         topology: str = "all",
+        timeout_instants: int | None = None,
+        faults=None,
     ) -> None:
         self.n_trials = n_trials
         self.n_rams = n_rams
@@ -71,7 +83,13 @@ class CommChannel:
         self.cap = cap
         self.links = links(n_rams, topology)
         self.received = np.zeros((n_trials, n_rams, n_rams))
+        self.received_seq = np.full((n_trials, n_rams, n_rams), -1, dtype=np.int64)
         self.has_message = np.zeros((n_trials, n_rams, n_rams), dtype=bool)
+        self.timeout_instants = timeout_instants
+        self.timeouts = np.zeros(n_trials, dtype=np.int64)
+        self.faults = faults if faults else None
+        self._in_flight: list[tuple[np.ndarray, int, np.ndarray, np.ndarray]] = []  # (arrival, seq, values, mask)
+        self._now = 0
         self.sent = 0
         self.delivered = 0
         # Every ordered pair (receiver i, sender j != i), receiver first: the order of the loss draws.
@@ -94,29 +112,67 @@ class CommChannel:
             self._pos += 1
         return ok & self.links
 
-    def exchange(self, instant: int, actuator_errors_mm: np.ndarray) -> None:
-        """Send every ram's error over its links if ``instant`` is a sending instant.
+    def exchange(self, instant: int, actuator_errors_mm: np.ndarray, time_s: float = 0.0) -> None:
+        """Deliver the messages due by ``instant``, then send every ram's error if it is a sending instant.
 
         Args:
-          instant: learning-instant counter since learning started.
+          instant: learning-instant counter since learning started (the sequence number).
           actuator_errors_mm: ``(B, N)`` e^_i of each ram [mm].
+          time_s: the run's time at this instant [s] (for scheduled faults).
         """
+        self._now = instant
+        if self._in_flight:
+            self._arrive(instant)
         if instant % self.period_instants:
             return
         ok = self._delivered_mask()
-        incoming = np.broadcast_to(actuator_errors_mm[:, None, :], ok.shape)  # [b, i, j] = e^_j
-        self.received = np.where(ok, incoming, self.received)
-        self.has_message |= ok
         self.sent += int(self.links.sum()) * self.n_trials
-        self.delivered += int(ok.sum())
+        incoming = np.broadcast_to(actuator_errors_mm[:, None, :], ok.shape)  # [b, i, j] = e^_j
+        if self.faults is None:
+            self._accept(ok, instant, incoming)
+            return
+        blocked, delay = self.faults.at(time_s)
+        ok &= ~blocked
+        late = ok & (delay > 0)
+        self._accept(ok & ~late, instant, incoming)
+        if late.any():
+            self._in_flight.append((instant + delay, instant, incoming.copy(), late))
+
+    def _accept(self, arriving: np.ndarray, seq: int, values: np.ndarray) -> None:
+        """Keep the arriving messages that are newer than the copies held (sequence numbers)."""
+        newer = arriving & (seq > self.received_seq)
+        self.received = np.where(newer, values, self.received)
+        self.received_seq = np.where(newer, seq, self.received_seq)
+        self.has_message |= newer
+        self.delivered += int(arriving.sum())
+
+    def _arrive(self, instant: int) -> None:
+        still = []
+        for arrival, seq, values, mask in self._in_flight:
+            due = mask & (arrival <= instant)
+            if due.any():
+                self._accept(due, seq, values)
+            mask = mask & ~due
+            if mask.any():
+                still.append((arrival, seq, values, mask))
+        self._in_flight = still
+
+    def heard(self) -> np.ndarray:
+        """``(B, N, N)``: the senders each ram takes into account now (held, and not timed out)."""
+        if self.timeout_instants is None:
+            return self.has_message
+        return self.has_message & (self._now - self.received_seq <= self.timeout_instants)
 
     def penalties(self, actuator_errors_mm: np.ndarray, corrections_mm: np.ndarray) -> np.ndarray:
         """``(B, N)`` penalties p_i, each from local data only (Eqs. 16-17 generalised).
 
-        A ram that has never received a message takes no penalty.
+        A ram takes no penalty from a sender it has not heard from, or whose
+        newest message has timed out (counted in :attr:`timeouts`).
         """
-        return penalty_n(actuator_errors_mm, self.received, self.has_message, corrections_mm,
-                         gamma=self.gamma, cap=self.cap)
+        heard = self.heard()
+        if heard is not self.has_message:
+            self.timeouts += (self.has_message & ~heard).any(axis=(1, 2))
+        return penalty_n(actuator_errors_mm, self.received, heard, corrections_mm, gamma=self.gamma, cap=self.cap)
 
     def from_others(self) -> np.ndarray:
         """``(B, N, N - 1)``: each ram's last copy of every other ram's error [mm], senders in order."""

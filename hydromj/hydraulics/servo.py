@@ -99,7 +99,7 @@ def _step_constants(y: float, v: float, u: float, prm: np.ndarray) -> tuple:
         prm[BETA] / (prm[A2] * (prm[STROKE] - y) + prm[VLINE]),  # rod chamber
         wv * wv,
         2.0 * prm[ZV] * wv,
-        prm[KV] * wv * wv * u,
+        prm[KV] * wv * wv * (u + prm[U0]),  # U0: null shift (0 in the paper's model)
     )
 
 
