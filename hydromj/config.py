@@ -343,6 +343,51 @@ class StudyConfig(TrainConfig):
     study: StudySpec = field(default_factory=StudySpec)
 
 
+@dataclass
+class NetConfig:
+    """Added impairments of the UDP links between learner processes (``python -m hydromj.deploy``)."""
+
+    loss: float = 0.0
+    """Probability that a message between learners is lost, in [0, 1)."""
+    delay_s: float = 0.0
+    """Added delay of every message [s]."""
+    jitter_s: float = 0.0
+    """Extra delay, uniform in [0, jitter_s] per message [s]."""
+
+
+@dataclass
+class DeploySettings:
+    """One physics process and one learner process per ram, over UDP (``hydromj.deploy``)."""
+
+    mode: str = "lockstep"
+    """lockstep: the physics waits for every learner each instant (reproducible, as fast as the slowest
+    learner) | realtime: the physics is paced in real time and uses the newest correction it has."""
+    host: str = "127.0.0.1"
+    """Address of the physics process's socket (loopback by default)."""
+    port: int = 0
+    """Its UDP port (0: any free one)."""
+    learner_host: str = "127.0.0.1"
+    """Address the learner processes bind."""
+    learner_ports: list[int] = field(default_factory=list)
+    """One UDP port per ram (empty: any free ones)."""
+    timeout_s: float = 1.0
+    """A learner silent this long is lost: its ram is held on P control for the rest of the run. The
+    learners stop when the physics process has been silent this long."""
+    act_budget_s: float = 0.005
+    """realtime: how long the physics waits in each control period for the corrections of that instant [s];
+    a correction arriving later is used from the next period."""
+    start_timeout_s: float = 120.0
+    """How long the start handshake may take (the learner processes import torch) [s]."""
+
+
+@dataclass
+class DeployConfig(TrainConfig):
+    """``python -m hydromj.deploy`` configuration: a run config plus the deployment."""
+
+    deploy: DeploySettings = field(default_factory=DeploySettings)
+    net: NetConfig = field(default_factory=NetConfig)
+
+
 # `learn=false` and `comm=true` are shorthands for the `enabled` switch.
 _SWITCHES = ("learn", "comm")
 # Keys under these mappings are the user's (actuator names): an override may add one.
@@ -355,6 +400,7 @@ def _register() -> None:
     store = ConfigStore.instance()
     store.store(name="train", node=TrainConfig)
     store.store(name="study_app", node=StudyConfig)
+    store.store(name="deploy_app", node=DeployConfig)
     # Rigs, tasks and studies may set any key (a task can change the object), so
     # they are global packages; each sets at least its own node.
     for group, folder in (("rig", paths.rigs_dir()), ("task", paths.tasks_dir()), ("study", paths.studies_dir())):
@@ -443,7 +489,7 @@ def compose(overrides: list[str], config_name: str = "train") -> DictConfig:
 
     Args:
       overrides: ``key=value`` strings as on the command line.
-      config_name: ``train`` (a run) or ``study_app`` (a study).
+      config_name: ``train`` (a run), ``study_app`` (a study) or ``deploy_app`` (a deployment).
 
     Raises:
       ConfigError: with a one-line message naming the key and allowed values.

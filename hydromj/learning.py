@@ -209,9 +209,13 @@ class GuardedAgent:
     @property
     def interventions(self) -> np.ndarray:
         """``(B,)`` safety interventions per trial (restores or re-inits, all rams)."""
+        return self.per_ram_interventions().sum(axis=1)
+
+    def per_ram_interventions(self) -> np.ndarray:
+        """``(B, N)`` safety interventions of each ram."""
         if self.safety is None:
-            return np.zeros(self.agent.n_trials, dtype=np.int64)
-        return self.safety.interventions.sum(axis=1)
+            return np.zeros((self.agent.n_trials, self.agent.n_rams), dtype=np.int64)
+        return self.safety.interventions
 
 
 class LearningLoop:
@@ -276,6 +280,10 @@ class LearningLoop:
     def interventions(self) -> np.ndarray:
         """``(B,)`` safety interventions per trial."""
         return self.guard.interventions
+
+    def weights(self) -> dict | None:
+        """The agent's final parameters (``checkpoint.pt``), or None if it has none."""
+        return self.agent.state() or None
 
     def fault_counts(self) -> dict[str, np.ndarray]:
         """Per-trial ``(B,)`` counts of what the learners met: non-finite corrections, message timeouts."""

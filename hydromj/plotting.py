@@ -189,7 +189,9 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
         rows = condition_rows(summary)
         y = np.arange(len(rows))[::-1]
         labels = [r["condition"] for r in rows]
-        fig, axes = _figure(1, 3, figsize=(13, 0.32 * len(rows) + 1.6), sharey=True)
+        from matplotlib.ticker import NullFormatter
+
+        fig, axes = _figure(1, 4, figsize=(15, 0.32 * len(rows) + 1.6), sharey=True)
         med = np.array([r["rms_median_N"] for r in rows])
         err = np.array([[r["rms_median_N"] - r["rms_q1_N"], r["rms_q3_N"] - r["rms_median_N"]] for r in rows]).T
         axes[0].barh(y, med, xerr=err, color="tab:blue", alpha=0.7, error_kw={"lw": 0.8})
@@ -201,10 +203,17 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
         axes[1].set_xscale("log")
         axes[1].set_xlabel("peak internal F, learning + exploit [N]")
         axes[1].legend(fontsize=7, loc="lower right")
-        axes[2].barh(y + 0.2, [r["interventions"] for r in rows], height=0.4, color="tab:green", label="interventions")
-        axes[2].barh(y - 0.2, [r["runaways"] for r in rows], height=0.4, color="tab:red", label="runaways")
-        axes[2].set_xlabel(f"count over {rows[0]['trials']} trials")
-        axes[2].legend(fontsize=7, loc="lower right")
+        for a in axes[:2]:
+            a.xaxis.set_minor_formatter(NullFormatter())
+        axes[2].barh(y, [r["runaways"] for r in rows], color="tab:red")
+        axes[2].set_xlim(0, max(r["trials"] for r in rows))
+        axes[2].set_xlabel("trials with a runaway")
+        axes[3].barh(y, [max(r["interventions"], 0.5) for r in rows], color="tab:green")
+        axes[3].set_xscale("log")
+        axes[3].set_xlabel("safety interventions (all trials)")
+        for k, r in enumerate(rows):
+            axes[3].annotate(f"{r['interventions']}", xy=(max(r["interventions"], 0.5), y[k]), xytext=(2, 0),
+                             textcoords="offset points", va="center", fontsize=6)
         fig.suptitle(f"study {summary['study']}", fontsize=10)
         path = outdir / f"{summary['study']}.png"
         fig.savefig(path, dpi=110)

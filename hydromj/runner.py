@@ -387,6 +387,7 @@ def run(
     trial_offset: int = 0,
     trace_rigs: tuple[int, ...] = (0,),
     rig: RigDescription | None = None,
+    learners=None,
 ) -> RunResult:
     """Run ``cfg.trials`` batched trials of the configured task (the native trainer).
 
@@ -398,15 +399,20 @@ def run(
         its random streams from ``(cfg.seed, i)`` whatever batch it is in.
       trace_rigs: rigs (batch indices) whose every sample is kept in ``trace``.
       rig: the rig, if already built from ``cfg``.
+      learners: ``(episode) -> learners`` with the interface of :class:`hydromj.learning.LearningLoop`
+        (``started``, ``start``, ``step``, ``signals``, ``interventions``, ``fault_counts``, ``weights``);
+        default: the in-process LearningLoop. ``hydromj.deploy`` puts its remote learners here.
 
     Returns:
       Per-phase metrics (arrays of length B), wall time, trial-0 traces.
     """
     start = time.perf_counter()
     episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs, rig=rig, trial_offset=trial_offset)
-    learner = (LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset, max_force=episode.max_force,
-                            rig=episode.rig)
-               if cfg.learn.enabled else None)
+    learner = None
+    if cfg.learn.enabled:
+        learner = (learners(episode) if learners is not None else
+                   LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset,
+                                max_force=episode.max_force, rig=episode.rig))
     correction = np.zeros((episode.n_rigs, episode.n_rams))
     bar = _progress(episode.n_periods, progress)
     while not episode.done:
@@ -435,7 +441,7 @@ def run(
     if learner is not None:
         extra = {"runaway": episode.runaway.copy(), "runaway_time_s": episode.runaway_time_s.copy(),
                  "reinits": learner.interventions, **learner.fault_counts()}
-        weights = learner.agent.state() or None
+        weights = learner.weights()
     return RunResult(phases=episode.summaries(), wall_s=time.perf_counter() - start, trace=episode.trace(),
                      extra=extra, weights=weights)
 

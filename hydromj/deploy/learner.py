@@ -1,0 +1,262 @@
+"""One ram's learner as its own process: ``python -m hydromj.deploy.learner`` (started by ``hydromj.deploy``).
+
+It sees only its own ram's sensor stream from the physics process (the load
+cell F(t), F(t - dt) and the tracking error from its encoder, for each of the
+B trials), exchanges its actuator position errors with the other learners
+over UDP (sequence numbers, timestamps on the clock synchronised at the
+start), and sends its corrections back.
+
+The learning itself is the in-process code, unchanged: a
+:class:`hydromj.learning.LearningLoop` of B trials x N rams, whose column for
+this ram is fed the real readings (the other columns are idle padding, fed
+zeros and never sent: they keep every tensor the shape it has in one
+process, so this ram's arithmetic is the in-process arithmetic, bit for
+bit). Only its communication channel differs: :class:`NetworkChannel` sends
+and receives over the sockets instead of copying arrays.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import deque
+
+import numpy as np
+
+from hydromj.agents.comm import CommChannel
+from hydromj.deploy.wire import LOST, Endpoint, Packet
+
+
+class NetworkChannel(CommChannel):
+    """A :class:`CommChannel` whose messages travel over UDP between learner processes.
+
+    Lock step: at a sending instant the learner sends its error and waits (up
+    to ``wait_s``) for every live peer's message of the same instant; a lost
+    message (``net.loss``) is sent marked lost so that nobody waits for it,
+    and a delayed one is held until its arrival instant. Real time: lost
+    messages are not sent, and the receiver holds a delayed one until its
+    arrival time; nobody waits.
+
+    Args:
+      base: the channel of the run's configuration (links, period, timeout, penalty constants).
+      ram: this learner's ram (0-based).
+      endpoint: its socket.
+      peers: ``{ram: (host, port)}`` of the other learners.
+      mode: lockstep | realtime.
+      net: ``(loss, delay_s, jitter_s)`` added on the links this learner sends on.
+      clock: the synchronised clock [s].
+      period_s: the learning period [s].
+      wait_s: lock step: how long to wait for a peer's message.
+      seed: the stream of this sender's loss and delay draws.
+      inbox: where packets that are not messages go (read by the learner's loop).
+    """
+
+    def __init__(self, base: CommChannel, *, ram: int, endpoint: Endpoint, peers: dict[int, tuple[str, int]],
+                 mode: str, net: tuple[float, float, float], clock, period_s: float, wait_s: float, seed: int,
+                 inbox: deque) -> None:
+        self.__dict__.update(base.__dict__)
+        self.ram, self.endpoint, self.peers, self.mode = ram, endpoint, peers, mode
+        self.loss, self.delay_s, self.jitter_s = net
+        self.clock, self.period_s, self.wait_s, self.inbox = clock, period_s, wait_s, inbox
+        self.alive = np.ones(self.n_rams, dtype=bool)
+        self._rng = np.random.default_rng(np.random.SeedSequence((seed, 7, ram)))
+        self._held: list[tuple[float, int, int, np.ndarray]] = []  # (deliver, seq, sender, values)
+        self._arrived: dict[int, set[int]] = {}  # seq -> senders whose message of that instant came (lost ones too)
+        self.latencies_s: list[float] = []
+        self.lost_sent = 0
+        self.missing = 0
+
+    def exchange(self, instant: int, actuator_errors_mm: np.ndarray, time_s: float = 0.0) -> None:
+        """Send this ram's error (at a sending instant), then take in what has arrived."""
+        self._now = instant
+        sending = instant % self.period_instants == 0
+        if sending:
+            self._send(instant, np.ascontiguousarray(actuator_errors_mm[:, self.ram]))
+        if sending and self.mode == "lockstep":
+            self._wait_for(instant)
+        else:
+            self._drain(0.0)
+        self._deliver(instant)
+
+    def on_packet(self, packet: Packet) -> None:
+        """Hold a message until it is due (a lost one is dropped)."""
+        self._arrived.setdefault(packet.seq, set()).add(packet.sender - 1)
+        if packet.flags & LOST:
+            return
+        self._held.append((packet.deliver, packet.seq, packet.sender - 1, packet.values))
+        self.latencies_s.append(self.clock() - packet.sent_s)
+
+    def _send(self, instant: int, own: np.ndarray) -> None:
+        for j, address in self.peers.items():
+            if not (self.links[j, self.ram] and self.alive[j]):
+                continue
+            lost = self.loss > 0 and self._rng.random() < self.loss
+            late = self.delay_s + (self.jitter_s * self._rng.random() if self.jitter_s > 0 else 0.0)
+            self.sent += self.n_trials
+            if lost:
+                self.lost_sent += 1
+                if self.mode != "lockstep":
+                    continue
+            deliver = instant + round(late / self.period_s) if self.mode == "lockstep" else self.clock() + late
+            self.endpoint.send(Packet("msg", self.ram + 1, seq=instant, sent_s=self.clock(), deliver=deliver,
+                                      flags=LOST if lost else 0, values=own), address)
+
+    def _wait_for(self, instant: int) -> None:
+        expected = {j for j in self.peers if self.links[self.ram, j] and self.alive[j]}
+        for old in [s for s in self._arrived if s < instant]:
+            del self._arrived[old]
+        seen = self._arrived.setdefault(instant, set())
+        deadline = time.monotonic() + self.wait_s
+        while expected - seen:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                self.missing += len(expected - seen)
+                return
+            packet, _ = self.endpoint.receive(left)
+            if packet is None:
+                continue
+            if packet.kind == "msg":
+                self.on_packet(packet)
+            else:
+                self.inbox.append(packet)
+
+    def _drain(self, timeout_s: float) -> None:
+        while True:
+            packet, _ = self.endpoint.receive(timeout_s)
+            if packet is None:
+                return
+            if packet.kind == "msg":
+                self.on_packet(packet)
+            else:
+                self.inbox.append(packet)
+
+    def _deliver(self, instant: int) -> None:
+        now = instant if self.mode == "lockstep" else self.clock()
+        due = [m for m in self._held if m[0] <= now]
+        if not due:
+            return
+        self._held = [m for m in self._held if m[0] > now]
+        for _, seq, sender, values in sorted(due, key=lambda m: m[1]):
+            incoming = np.zeros((self.n_trials, self.n_rams, self.n_rams))
+            incoming[:, self.ram, sender] = values
+            mask = np.zeros(incoming.shape, dtype=bool)
+            mask[:, self.ram, sender] = True
+            self._accept(mask, seq, incoming)
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of one learner process; returns its exit status."""
+    parser = argparse.ArgumentParser(description="one ram's learner (started by python -m hydromj.deploy)")
+    parser.add_argument("--config", required=True, help="the resolved run config (YAML)")
+    parser.add_argument("--ram", type=int, required=True, help="0-based ram index")
+    parser.add_argument("--physics", required=True, help="host:port of the physics process")
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=0)
+    args = parser.parse_args(argv)
+    from omegaconf import OmegaConf
+
+    import torch
+
+    torch.set_num_threads(1)
+    from hydromj.learning import LearningLoop
+
+    cfg = OmegaConf.load(args.config)
+    OmegaConf.set_readonly(cfg, True)
+    host, port = args.physics.rsplit(":", 1)
+    physics = (host, int(port))
+    ram = args.ram
+    endpoint = Endpoint(args.host, args.port)
+    start = time.monotonic()
+    timeout = float(cfg.deploy.timeout_s)
+
+    # Handshake: hello -> start (peers, F_max); then pings until the clock offset is known.
+    endpoint.send(Packet("hello", ram + 1, info={"ram": ram, "address": list(endpoint.address)}), physics)
+    info = None
+    while info is None:
+        packet, _ = endpoint.receive(float(cfg.deploy.start_timeout_s))
+        if packet is None:
+            print(f"learner {ram + 1}: no start from the physics process at {args.physics}; stopping", file=sys.stderr)
+            return 1
+        if packet.kind == "start":
+            info = packet.info
+    offsets = []
+    for k in range(8):
+        t0 = time.monotonic()
+        endpoint.send(Packet("ping", ram + 1, seq=k, sent_s=t0), physics)
+        packet, _ = endpoint.receive(1.0)
+        t1 = time.monotonic()
+        if packet is not None and packet.kind == "pong" and packet.seq == k:
+            offsets.append((t1 - t0, packet.deliver - 0.5 * (t0 + t1)))
+    offset = min(offsets)[1] if offsets else 0.0
+
+    def clock() -> float:
+        """Time on the physics process's clock [s]."""
+        return time.monotonic() + offset
+
+    n_trials, n_rams = int(info["trials"]), int(info["rams"])
+    loop = LearningLoop(cfg, n_trials, n_rams, max_force=np.asarray(info["max_force"], dtype=np.float64))
+    inbox: deque = deque()
+    channel = None
+    if loop.coordination.comm is not None:
+        peers = {int(j): (a[0], int(a[1])) for j, a in info["peers"].items() if int(j) != ram}
+        net = (float(cfg.net.loss), float(cfg.net.delay_s), float(cfg.net.jitter_s))
+        channel = NetworkChannel(loop.coordination.comm, ram=ram, endpoint=endpoint, peers=peers,
+                                 mode=str(cfg.deploy.mode), net=net, clock=clock, period_s=loop.coordination.period_s,
+                                 wait_s=0.5 * timeout, seed=int(cfg.seed), inbox=inbox)
+        loop.coordination.comm = channel
+    endpoint.send(Packet("hello", ram + 1, info={"ram": ram, "ready": True, "clock_offset_s": offset,
+                                                 "startup_s": time.monotonic() - start}), physics)
+    correction = np.zeros((n_trials, n_rams))
+    zeros = np.zeros((n_trials, n_rams))
+    step_times: list[float] = []
+    while True:
+        packet = inbox.popleft() if inbox else endpoint.receive(timeout)[0]
+        if packet is None:
+            print(f"learner {ram + 1}: the physics process has been silent for {timeout:g} s; stopping", file=sys.stderr)
+            return 0
+        if packet.kind == "msg" and channel is not None:
+            channel.on_packet(packet)
+        elif packet.kind == "sense":
+            received = time.monotonic()
+            v = packet.values
+            update, alive = bool(v[0]), v[1:1 + n_rams] > 0.5
+            force, previous, error, baseline = (v[1 + n_rams + k * n_trials: 1 + n_rams + (k + 1) * n_trials]
+                                                for k in range(4))
+            if channel is not None:
+                channel.alive = alive
+            columns = []
+            for own in (force, previous, error, baseline):
+                full = zeros.copy()
+                full[:, ram] = own
+                columns.append(full)
+            if not loop.started:
+                loop.start(columns[3])
+            correction = loop.step(update=update, force=columns[0], previous_force=columns[1],
+                                   trajectory_error=columns[2], correction=correction)
+            endpoint.send(Packet("act", ram + 1, seq=packet.seq, sent_s=clock(),
+                                 values=np.concatenate([correction[:, ram], loop.guard.per_ram_interventions()[:, ram].astype(np.float64),
+                                                        loop.guard.nonfinite_resets[:, ram].astype(np.float64)])),
+                          physics)
+            step_times.append(time.monotonic() - received)
+        elif packet.kind == "stop":
+            comm = loop.coordination.comm
+            stats = {"ram": ram + 1, "instants": len(step_times),
+                     "step_p50_s": _percentile(step_times, 50), "step_p99_s": _percentile(step_times, 99),
+                     "step_max_s": max(step_times) if step_times else None,
+                     "comm_timeouts": comm.timeouts.tolist() if comm is not None else [0] * n_trials}
+            if channel is not None:
+                stats.update({"latency_p50_s": _percentile(channel.latencies_s, 50),
+                              "latency_p99_s": _percentile(channel.latencies_s, 99),
+                              "messages_received": len(channel.latencies_s), "messages_lost_by_net": channel.lost_sent,
+                              "messages_missing_in_lockstep": channel.missing})
+            endpoint.send(Packet("bye", ram + 1, info=stats), physics)
+            return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

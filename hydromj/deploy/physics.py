@@ -1,0 +1,382 @@
+"""``python -m hydromj.deploy [key=value ...]``: the physics process and one learner process per ram, over UDP.
+
+Examples::
+
+    python -m hydromj.deploy task=sine comm=true seed=3 deploy.mode=lockstep outdir=runs/deploy
+    python -m hydromj.deploy task=sine comm=true trials=20 deploy.mode=realtime net.loss=0.1 net.delay_s=0.01
+
+This process runs MuJoCo and the hydraulics (the same :func:`hydromj.runner.run`
+loop as ``hydromj.train``) and starts one learner process per ram
+(``hydromj.deploy.learner``); each learner handles its ram in all ``trials``
+rigs. Start: every learner says hello, gets its peers' addresses, synchronises
+its clock with pings, and says ready. Each learning instant the physics sends
+learner i only ram i's readings and gets back its corrections.
+
+``deploy.mode=lockstep`` waits for every learner each instant (and the learners
+for each other's messages): the metrics equal those of ``python -m hydromj.train``
+with the same overrides. ``deploy.mode=realtime`` paces the physics at the
+control period in wall time; a correction is used as soon as it arrives (within
+``deploy.act_budget_s`` of the instant, else from the next period). A learner
+that stops answering for ``deploy.timeout_s`` is lost: its ram is held on P
+control (dx = 0) for the rest of the run, the event goes into ``metrics.json``,
+and the other learners' message timeout (``comm.timeout_s``) leaves them on
+their own reward. If this process dies, the learners stop after
+``deploy.timeout_s`` of silence.
+
+Writes ``metrics.json`` (the train metrics plus ``deploy``: events, learner step
+times, message latencies), ``config.yaml``, ``run.png`` and ``recording.mcap``
+to ``outdir``; no checkpoint (the weights live in the learners). Bad input: one
+line, exit 2.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from hydromj import config as config_mod
+from hydromj.deploy.wire import Endpoint, Packet, data_bytes
+
+MODES = ("lockstep", "realtime")
+
+
+def check(cfg: DictConfig) -> None:
+    """Deployment settings that cannot work: one-line ConfigError."""
+    err = config_mod.ConfigError
+    d, net = cfg.deploy, cfg.net
+    if d.mode not in MODES:
+        raise err(f"deploy.mode={d.mode}: allowed: {', '.join(MODES)}")
+    if not cfg.learn.enabled or cfg.agent != "srv":
+        raise err(f"agent={cfg.agent}, learn.enabled={cfg.learn.enabled}: deploy runs the SRV learners "
+                  f"(agent=srv, learn=true)")
+    if cfg.comm.drop_prob != 0:
+        raise err(f"comm.drop_prob={cfg.comm.drop_prob}: deploy loses real messages; use net.loss")
+    from hydromj import faults
+
+    comm_faults = [k for k in faults.COMM_KINDS if cfg.faults[k].enabled]
+    if comm_faults:
+        raise err(f"faults.{comm_faults[0]}.enabled=true: deploy's links are real; use net.loss / net.delay_s / net.jitter_s")
+    if not 0.0 <= net.loss < 1.0:
+        raise err(f"net.loss={net.loss}: must be in [0, 1)")
+    for key in ("delay_s", "jitter_s"):
+        if not (np.isfinite(net[key]) and net[key] >= 0):
+            raise err(f"net.{key}={net[key]}: must be a number >= 0 [s]")
+    for key in ("timeout_s", "start_timeout_s", "act_budget_s"):
+        if not (np.isfinite(d[key]) and d[key] > 0):
+            raise err(f"deploy.{key}={d[key]}: must be a number > 0 [s]")
+    n = config_mod.n_rams(cfg)
+    if d.learner_ports and len(d.learner_ports) != n:
+        raise err(f"deploy.learner_ports={list(d.learner_ports)}: give {n} ports, one per ram (or none)")
+    for key, port in [("deploy.port", d.port), *((f"deploy.learner_ports[{i}]", p) for i, p in enumerate(d.learner_ports))]:
+        if not 0 <= int(port) <= 65535:
+            raise err(f"{key}={port}: must be a UDP port in [0, 65535] (0: any free one)")
+    if data_bytes(1 + n + 4 * int(cfg.trials)) > 65000:
+        raise err(f"trials={cfg.trials}: one instant's readings must fit a UDP datagram; at most "
+                  f"{(65000 - data_bytes(1 + n)) // 32} trials per deployment")
+    if cfg.render:
+        raise err("render=true: not with deploy (render a train run of the same seed)")
+
+
+class RemoteLearners:
+    """The learners of a run, in their own processes: the interface of :class:`hydromj.learning.LearningLoop`.
+
+    Args:
+      cfg: the run config.
+      episode: the physics' episode (B, N, F_max).
+      endpoint: the physics process's socket.
+      processes: the learner processes, ram order.
+      addresses: their sockets, ram order.
+      clock: the physics clock [s].
+    """
+
+    def __init__(self, cfg: DictConfig, episode, endpoint: Endpoint, processes: list[subprocess.Popen],
+                 addresses: list[tuple[str, int]], clock) -> None:
+        self.cfg, self.endpoint, self.processes, self.addresses, self.clock = cfg, endpoint, processes, addresses, clock
+        self.n_trials, self.n_rams = episode.n_rigs, episode.n_rams
+        self.realtime = cfg.deploy.mode == "realtime"
+        self.timeout_s = float(cfg.deploy.timeout_s)
+        self.budget_s = float(cfg.deploy.act_budget_s)
+        self.alive = np.ones(self.n_rams, dtype=bool)
+        self.dx = np.zeros((self.n_trials, self.n_rams))
+        self._interventions = np.zeros((self.n_trials, self.n_rams))
+        self._nonfinite = np.zeros((self.n_trials, self.n_rams))
+        self._last_heard = np.full(self.n_rams, np.inf)
+        self._baseline: np.ndarray | None = None
+        self.instant = 0
+        self.events: list[dict] = []
+        self.late_acts = 0
+        self.round_trips_s: list[float] = []
+        self.signals: dict[str, np.ndarray] = {}
+        self.started = False
+        self.first_instant_s = 0.0
+
+    def start(self, baseline_peak_force: np.ndarray) -> None:
+        """Corrections begin: each learner gets its ram's P-only peak with its first readings."""
+        self.started = True
+        self._baseline = np.asarray(baseline_peak_force, dtype=np.float64).reshape(self.n_trials, -1)
+        self._last_heard[:] = time.monotonic()
+
+    def step(self, *, update: bool, force: np.ndarray, previous_force: np.ndarray, trajectory_error: np.ndarray,
+             correction: np.ndarray) -> np.ndarray:  # noqa: ARG002 (each learner keeps its own dx)
+        """Send each live learner its readings of this instant; return the newest corrections ``(B, N)`` [m]."""
+        k = self.instant
+        self.instant += 1
+        sent = time.monotonic()
+        head = np.concatenate([[1.0 if update else 0.0], self.alive.astype(np.float64)])
+        for r in np.flatnonzero(self.alive):
+            values = np.concatenate([head, force[:, r], previous_force[:, r], trajectory_error[:, r],
+                                     self._baseline[:, r]])
+            self.endpoint.send(Packet("sense", 0, seq=k, sent_s=self.clock(), values=values), self.addresses[r])
+        waiting = set(np.flatnonzero(self.alive).tolist())
+        deadline = sent + (self.budget_s if self.realtime else self.timeout_s)
+        while waiting:
+            packet, _ = self.endpoint.receive(max(0.0, deadline - time.monotonic()))
+            if packet is None:
+                break
+            r = packet.sender - 1
+            if packet.kind != "act" or not 0 <= r < self.n_rams or not self.alive[r]:
+                continue
+            self._take(packet, r)
+            if packet.seq == k:
+                waiting.discard(r)
+                self.round_trips_s.append(time.monotonic() - sent)
+            else:
+                self.late_acts += 1
+        now = time.monotonic()
+        for r in range(self.n_rams):
+            exited = self.processes[r].poll() is not None
+            if self.alive[r] and (exited or now - self._last_heard[r] > self.timeout_s):
+                self.alive[r] = False
+                self.dx[:, r] = 0.0  # held on P control from now on
+                t = self.first_instant_s + k / float(self.cfg.learn.rate_hz)
+                why = f"exited with status {self.processes[r].returncode}" if exited else f"silent for {self.timeout_s:g} s"
+                self.events.append({"kind": "learner_lost", "ram": r + 1, "t_s": t, "why": why})
+                print(f"learner {r + 1} lost at t = {t:.2f} s ({why}); its ram holds on P control", file=sys.stderr)
+        return self.dx.copy()
+
+    def _take(self, packet: Packet, r: int) -> None:
+        v = packet.values
+        b = self.n_trials
+        self.dx[:, r] = v[:b]
+        self._interventions[:, r] = v[b:2 * b]
+        self._nonfinite[:, r] = v[2 * b:3 * b]
+        self._last_heard[r] = time.monotonic()
+
+    @property
+    def interventions(self) -> np.ndarray:
+        """``(B,)`` safety interventions per trial, all rams (as each learner last reported)."""
+        return self._interventions.sum(axis=1).astype(np.int64)
+
+    def fault_counts(self) -> dict[str, np.ndarray]:
+        """Per-trial counts; ``comm_timeouts`` summed over the rams' own counts (filled in by :meth:`finish`)."""
+        return {"nonfinite_resets": self._nonfinite.sum(axis=1).astype(np.int64),
+                "comm_timeouts": getattr(self, "_timeouts", np.zeros(self.n_trials, dtype=np.int64))}
+
+    def weights(self) -> None:
+        """The weights stay in the learner processes."""
+        return None
+
+    def finish(self) -> list[dict]:
+        """Tell every learner to stop; collect their statistics."""
+        stats: dict[int, dict] = {}
+        deadline = time.monotonic() + 5.0
+        for r in np.flatnonzero(self.alive):
+            self.endpoint.send(Packet("stop", 0), self.addresses[r])
+        while len(stats) < int(self.alive.sum()) and time.monotonic() < deadline:
+            packet, _ = self.endpoint.receive(max(0.0, deadline - time.monotonic()))
+            if packet is not None and packet.kind == "bye":
+                stats[packet.sender - 1] = packet.info
+            elif packet is not None and packet.kind == "act":
+                continue
+        self._timeouts = np.sum([s["comm_timeouts"] for s in stats.values()], axis=0).astype(np.int64) if stats \
+            else np.zeros(self.n_trials, dtype=np.int64)
+        return [stats[r] for r in sorted(stats)]
+
+
+class Heartbeat:
+    """Observer that tells the learners the physics is alive while they have nothing to do (the baseline)."""
+
+    def __init__(self, endpoint: Endpoint, addresses: list[tuple[str, int]], every_s: float) -> None:
+        self.endpoint, self.addresses, self.every_s, self._last = endpoint, addresses, every_s, time.monotonic()
+
+    def on_period(self, record) -> None:  # noqa: ARG002
+        if time.monotonic() - self._last >= self.every_s:
+            self._last = time.monotonic()
+            for a in self.addresses:
+                self.endpoint.send(Packet("beat", 0), a)
+
+
+class Pacer:
+    """Observer that holds each control period to its wall-clock slot (``deploy.mode=realtime``)."""
+
+    def __init__(self, period_s: float, start: float) -> None:
+        self.period_s, self.start, self.periods, self.overruns = period_s, start, 0, 0
+
+    def on_period(self, record) -> None:  # noqa: ARG002
+        self.periods += 1
+        wait = self.start + self.periods * self.period_s - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        else:
+            self.overruns += 1
+
+
+def _spawn(cfg: DictConfig, endpoint: Endpoint, config_path: Path, n_rams: int) -> list[subprocess.Popen]:
+    ports = list(cfg.deploy.learner_ports) or [0] * n_rams
+    env = dict(os.environ)
+    env.setdefault("PYTHONPATH", "")
+    here = str(Path(__file__).resolve().parents[2])
+    env["PYTHONPATH"] = os.pathsep.join([p for p in (here, env["PYTHONPATH"]) if p])
+    host, port = endpoint.address
+    return [subprocess.Popen([sys.executable, "-m", "hydromj.deploy.learner", "--config", str(config_path),
+                              "--ram", str(r), "--physics", f"{host}:{port}", "--host", str(cfg.deploy.learner_host),
+                              "--port", str(ports[r])], env=env)
+            for r in range(n_rams)]
+
+
+def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.Popen], max_force, clock) -> tuple:
+    """hello -> start -> pings -> ready, for every learner; returns (addresses, handshake info)."""
+    n = len(processes)
+    addresses: dict[int, tuple[str, int]] = {}
+    ready: dict[int, dict] = {}
+    deadline = time.monotonic() + float(cfg.deploy.start_timeout_s)
+    started = False
+    while len(ready) < n:
+        exited = [f"{r + 1} (status {p.returncode})" for r, p in enumerate(processes) if p.poll() is not None]
+        if exited:
+            raise RuntimeError(f"learner(s) {', '.join(exited)} exited during start-up")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the learners did not start within deploy.start_timeout_s={cfg.deploy.start_timeout_s:g} s")
+        packet, address = endpoint.receive(0.2)
+        if packet is None:
+            continue
+        r = packet.sender - 1
+        if packet.kind == "hello" and packet.info.get("ready"):
+            ready[r] = packet.info
+        elif packet.kind == "hello":
+            addresses[r] = address
+        elif packet.kind == "ping":
+            endpoint.send(Packet("pong", 0, seq=packet.seq, sent_s=packet.sent_s, deliver=clock()), address)
+        if len(addresses) == n and not started:
+            started = True
+            info = {"trials": int(cfg.trials), "rams": n, "max_force": [float(f) for f in max_force],
+                    "peers": {str(j): list(a) for j, a in addresses.items()}, "mode": str(cfg.deploy.mode)}
+            for a in addresses.values():
+                endpoint.send(Packet("start", 0, info=info), a)
+    return [addresses[r] for r in range(n)], ready
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit status."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("-h", "--help") for a in args):
+        print(__doc__)
+        return 0
+    try:
+        cfg = config_mod.compose(args, "deploy_app")
+        check(cfg)
+    except config_mod.ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    from hydromj import faults
+    from hydromj.outputs import prepare_outdir, staged_directory, write_json
+    from hydromj.recording import McapRecorder
+    from hydromj.runner import run
+    from hydromj.simulator import SimulationDiverged
+    from hydromj.train import _print_summary, default_outdir, metrics_payload, write_results
+
+    outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
+    if not prepare_outdir(outdir):
+        return 2
+    rig = config_mod.rig_description(cfg)
+    n_rams = rig.n_rams
+    try:
+        endpoint = Endpoint(str(cfg.deploy.host), int(cfg.deploy.port))
+    except OSError as exc:
+        print(f"error: deploy.host={cfg.deploy.host}, deploy.port={cfg.deploy.port}: cannot bind ({exc.strerror})",
+              file=sys.stderr)
+        return 2
+    origin = time.monotonic()
+
+    def clock() -> float:
+        return time.monotonic() - origin
+
+    with tempfile.TemporaryDirectory(prefix="hydromj-deploy-") as tmp:
+        config_path = Path(tmp) / "config.yaml"
+        config_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        processes = _spawn(cfg, endpoint, config_path, n_rams)
+        remote: RemoteLearners | None = None
+        try:
+            from hydromj.runner import Episode  # noqa: F401  (the loop below builds it)
+
+            max_force = rig.allowable_force(float(cfg.reward.max_force))
+            addresses, ready = _handshake(cfg, endpoint, processes, max_force, clock)
+            offsets = ", ".join(f"{1e3 * ready[r]['clock_offset_s']:.3f}" for r in range(n_rams))
+            print(f"{n_rams} learners ready (clock offsets {offsets} ms); mode {cfg.deploy.mode}", file=sys.stderr)
+
+            def learners(episode):
+                nonlocal remote
+                remote = RemoteLearners(cfg, episode, endpoint, processes, addresses, clock)
+                remote.first_instant_s = next((p.t_start_s for p in episode.phases if p.corrections), 0.0)
+                return remote
+
+            with staged_directory(outdir) as stage:
+                observers = [Heartbeat(endpoint, addresses, 0.2 * float(cfg.deploy.timeout_s))]
+                recorder = None
+                n_record = min(int(cfg.record.trials), int(cfg.trials))
+                if cfg.record.mcap and n_record > 0:
+                    decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
+                    recorder = McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=n_rams,
+                                            decimation=decimation, agent_names=rig.agent_names,
+                                            faults=faults.schedule(cfg))
+                    observers.append(recorder)
+                pacer = Pacer(config_mod.learning_period(cfg), time.monotonic()) if cfg.deploy.mode == "realtime" else None
+                if pacer is not None:
+                    observers.append(pacer)
+                try:
+                    result = run(cfg, observers=observers, rig=rig, learners=learners, progress=pacer is None)
+                finally:
+                    if recorder is not None:
+                        recorder.close()
+                stats = remote.finish()
+                result.extra.update(remote.fault_counts())
+                result.extra["reinits"] = remote.interventions
+                write_results(cfg, result, stage)
+                payload = metrics_payload(cfg, result)
+                payload["deploy"] = {
+                    "mode": str(cfg.deploy.mode), "events": remote.events, "learners": stats,
+                    "round_trip_p50_s": float(np.percentile(remote.round_trips_s, 50)) if remote.round_trips_s else None,
+                    "round_trip_p99_s": float(np.percentile(remote.round_trips_s, 99)) if remote.round_trips_s else None,
+                    "late_corrections": remote.late_acts,
+                    "realtime_overruns": pacer.overruns if pacer is not None else None,
+                    "handshake": [ready[r] for r in range(n_rams)],
+                }
+                write_json(stage / "metrics.json", payload)
+        except SimulationDiverged as exc:
+            print(f"error: simulation diverged: {exc}", file=sys.stderr)
+            return 1
+        except RuntimeError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("interrupted; nothing written", file=sys.stderr)
+            return 130
+        finally:
+            for p in processes:
+                try:
+                    p.wait(timeout=float(cfg.deploy.timeout_s) + 5.0)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+            endpoint.close()
+    _print_summary(cfg, result)
+    for event in remote.events:
+        print(f"event: {event['kind']} ram {event['ram']} at {event['t_s']:.2f} s ({event['why']})")
+    print(f"results written to {outdir.resolve()}")
+    return 0
