@@ -372,7 +372,8 @@ class DeploySettings:
     """One UDP port per ram (empty: any free ones)."""
     timeout_s: float = 1.0
     """A learner silent this long is lost: its ram is held on P control for the rest of the run. The
-    learners stop when the physics process has been silent this long."""
+    learners stop when the physics process has been silent this long (``start_timeout_s`` before its
+    first heartbeat)."""
     act_budget_s: float = 0.005
     """realtime: how long the physics waits in each control period for the corrections of that instant [s];
     a correction arriving later is used from the next period."""

@@ -59,6 +59,7 @@ REC = "tests/test_recording.py"
 STUDY = "tests/test_study.py"
 ENVS = "tests/test_envs.py"
 FLT = "tests/test_faults.py"
+DEP = "tests/test_deploy.py"
 FID = "tests/test_fidelity.py"
 CFG = "tests/test_config.py"
 EXP = "tests/test_experimental.py"
@@ -426,10 +427,23 @@ MUTANTS: list[Mutant] = [
     Mutant("runaway test on the faulty reading", "hydromj/runner.py",
            "hit = (np.abs(cell) >= self.max_force).any(axis=2)", "hit = (np.abs(force) >= self.max_force).any(axis=2)", (FLT,)),
     Mutant("non-finite ram not re-drawn", "hydromj/learning.py",
-           "                self.agent.reinitialize(bad)\n", "", (FLT,)),
+           "                self.agent.reinitialize(bad)\n", "                pass\n", (FLT,)),
     Mutant("fault hits every trial", "hydromj/faults.py",
            "        return np.isin(np.arange(trial_offset, trial_offset + n_trials), self.rigs)",
            "        return np.ones(n_trials, dtype=bool)", (FLT,)),
+    # ---------------------------------------------------------- deployment over UDP
+    Mutant("a message marked lost is taken", "hydromj/deploy/learner.py",
+           "        if packet.flags & LOST:\n            return\n", "", (DEP + "::test_lockstep_loss_is_never_taken_and_delay_arrives_on_its_instant",)),
+    Mutant("lock-step delay ignored", "hydromj/deploy/learner.py",
+           "deliver = instant + round(late / self.period_s) if", "deliver = instant if", (DEP + "::test_lockstep_loss_is_never_taken_and_delay_arrives_on_its_instant",)),
+    Mutant("a learner sends ram 1's error", "hydromj/deploy/learner.py",
+           "self._send(instant, np.ascontiguousarray(actuator_errors_mm[:, self.ram]))",
+           "self._send(instant, np.ascontiguousarray(actuator_errors_mm[:, 0]))", (DEP + "::test_lockstep_metrics_equal_the_in_process_run",)),
+    Mutant("a lost learner's ram keeps its last correction", "hydromj/deploy/physics.py",
+           "                self.dx[:, r] = 0.0  # held on P control from now on\n", "", (DEP + "::test_killing_a_learner_holds_its_ram_and_the_run_finishes",)),
+    Mutant("learners read F(t) as F(t - dt)", "hydromj/deploy/learner.py",
+           "correction = loop.step(update=update, force=columns[0], previous_force=columns[1],",
+           "correction = loop.step(update=update, force=columns[0], previous_force=columns[0],", (DEP + "::test_lockstep_metrics_equal_the_in_process_run",)),
     Mutant("encoder fault on the wrong cylinder count", "hydromj/faults.py",
            "            offset[hit, f.ram] += value", "            offset[hit, 0] += value", (FLT,)),
 ]

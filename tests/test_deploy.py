@@ -141,11 +141,11 @@ def _wait_for_learning(proc: subprocess.Popen, lines: list[str]) -> list[int]:
 
     threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, "")), daemon=True).start()
     deadline = time.time() + 180
-    while time.time() < deadline and not any("learners ready" in line for line in lines):
-        time.sleep(0.1)
+    while time.time() < deadline and not any("corrections start" in line for line in lines):
+        time.sleep(0.05)
     learners = _children(proc.pid)
     assert len(learners) == 2, lines
-    time.sleep(5.0)  # the 10 s baseline (about 1 s in lock step), then some learning
+    time.sleep(3.0)  # some learning
     return learners
 
 
@@ -164,6 +164,14 @@ def test_killing_a_learner_holds_its_ram_and_the_run_finishes(tmp_path):
     assert metrics["comm_timeouts"] > 0  # ram 1 noticed its neighbour's silence
     assert "learner_lost ram 2" in out
     assert [s["ram"] for s in metrics["deploy"]["learners"]] == [1]
+    from mcap.reader import make_reader
+
+    with open(tmp_path / "d" / "recording.mcap", "rb") as f:
+        ram2 = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages() if c.topic == "/trial0/ram2"]
+    after = [m["correction_m"] for m in ram2 if m["t_s"] > events[0]["t_s"] + 0.02]
+    before = [m["correction_m"] for m in ram2 if 10.0 < m["t_s"] < events[0]["t_s"] - 0.02]
+    assert after and all(dx == 0.0 for dx in after)  # held on P control
+    assert any(dx != 0.0 for dx in before)
 
 
 def test_killing_the_physics_ends_the_learners(tmp_path):

@@ -127,8 +127,12 @@ def test_lost_counts_stay_lost():
                         "faults.encoder_count_loss.duration_s=0.5", "faults.encoder_count_loss.value_m=0.002",
                         "faults.encoder_count_loss.ram=2")
     # Ram 2 extends along -x: x2 rises by e, F = k (x2 - x1 - l) = +k e as well; kept after the window.
+    t = tr["t"]
     for window in ((2.0, 2.5), (3.5, 4.0)):
         assert _settled_force(tr, *window) == pytest.approx(K * 0.002, rel=0.02)
+        inside = (t >= window[0]) & (t < window[1])
+        moved = (tr["position"] - tr["reference"])[inside, 0].mean(axis=0)  # (N,) true offset from the plan
+        assert moved[1] == pytest.approx(0.002, rel=0.02) and abs(moved[0]) < 1e-4  # ram 2 moved, ram 1 did not
 
 
 def test_a_null_shift_offsets_the_ram_by_u0_over_kp():

@@ -214,11 +214,15 @@ def main(argv: list[str] | None = None) -> int:
     correction = np.zeros((n_trials, n_rams))
     zeros = np.zeros((n_trials, n_rams))
     step_times: list[float] = []
+    # Until the physics' first heartbeat (it may still be compiling its loop) the start-up limit applies.
+    silence = float(cfg.deploy.start_timeout_s)
     while True:
-        packet = inbox.popleft() if inbox else endpoint.receive(timeout)[0]
+        packet = inbox.popleft() if inbox else endpoint.receive(silence)[0]
         if packet is None:
-            print(f"learner {ram + 1}: the physics process has been silent for {timeout:g} s; stopping", file=sys.stderr)
+            print(f"learner {ram + 1}: the physics process has been silent for {silence:g} s; stopping", file=sys.stderr)
             return 0
+        if packet.kind in ("beat", "sense"):
+            silence = timeout
         if packet.kind == "msg" and channel is not None:
             channel.on_packet(packet)
         elif packet.kind == "sense":

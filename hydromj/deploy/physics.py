@@ -122,6 +122,7 @@ class RemoteLearners:
         self.started = True
         self._baseline = np.asarray(baseline_peak_force, dtype=np.float64).reshape(self.n_trials, -1)
         self._last_heard[:] = time.monotonic()
+        print(f"corrections start at t = {self.first_instant_s:g} s: the learners take over", file=sys.stderr, flush=True)
 
     def step(self, *, update: bool, force: np.ndarray, previous_force: np.ndarray, trajectory_error: np.ndarray,
              correction: np.ndarray) -> np.ndarray:  # noqa: ARG002 (each learner keeps its own dx)
