@@ -374,9 +374,12 @@ class DeploySettings:
     """A learner silent this long is lost: its ram is held on P control for the rest of the run. The
     learners stop when the physics process has been silent this long (``start_timeout_s`` before its
     first heartbeat)."""
-    act_budget_s: float = 0.005
+    act_budget_s: float = 0.008
     """realtime: how long the physics waits in each control period for the corrections of that instant [s];
     a correction arriving later is used from the next period."""
+    message_wait_s: float = 0.003
+    """realtime: how long a learner waits for its peers' messages of the same instant before it computes
+    its penalty from what it holds [s] (lock step waits for them, up to half of ``timeout_s``)."""
     start_timeout_s: float = 120.0
     """How long the start handshake may take (the learner processes import torch) [s]."""
 

@@ -25,7 +25,7 @@ FIXTURE = json.loads((Path(__file__).parent / "fixtures" / "paper_rig_100_trials
 CASES = sorted(FIXTURE["cases"])
 
 
-def _check(case: str, n_trials: int, rtol: float) -> None:
+def _check(case: str, n_trials: int, rtol: float, atol: float = 1e-15) -> None:
     expected = FIXTURE["cases"][case]
     overrides = [o for o in expected["overrides"] if not o.startswith("trials=")]
     result = run(config.compose([*overrides, f"trials={n_trials}", "record.mcap=false"]), progress=False)
@@ -33,7 +33,7 @@ def _check(case: str, n_trials: int, rtol: float) -> None:
         for key, value in values.items():
             got = result.phases[phase][key]
             if isinstance(value, list):
-                assert_allclose(np.asarray(got), np.asarray(value[:n_trials], dtype=float), rtol=rtol, atol=1e-15,
+                assert_allclose(np.asarray(got), np.asarray(value[:n_trials], dtype=float), rtol=rtol, atol=atol,
                                 err_msg=f"{case} {phase}.{key}")
             else:
                 assert got == value, f"{case} {phase}.{key}"
@@ -71,8 +71,10 @@ def test_all_100_trials_reproduce_the_fixture(case):
     """The fixture's own batch of 100: the same numbers to the last bits.
 
     On the machine that wrote the fixture it is bit for bit; on another CPU
-    (here an AMD EPYC) one of the 200 trials differed by 1.2e-14 relative in
-    one metric (the vector units round one reduction differently), so the bound
-    is 1e-12: far below any change of the algorithm, which shows up at 1e-3.
+    (here an AMD EPYC) one of the 200 trials differed in its last bits (1.2e-14
+    relative in a peak force; 1.6e-13 N in a mean force of -0.0097 N): the
+    vector units round one reduction differently. So the bound is 1e-12
+    relative or 1e-10 N: far below any change of the algorithm, which shows up
+    at 1e-3.
     """
-    _check(case, 100, rtol=1e-12)
+    _check(case, 100, rtol=1e-12, atol=1e-10)

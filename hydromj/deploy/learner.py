@@ -47,7 +47,8 @@ class NetworkChannel(CommChannel):
       net: ``(loss, delay_s, jitter_s)`` added on the links this learner sends on.
       clock: the synchronised clock [s].
       period_s: the learning period [s].
-      wait_s: lock step: how long to wait for a peer's message.
+      wait_s: how long to wait for the peers' messages of an instant (lock step: a safety net; real time:
+        ``deploy.message_wait_s``, a bounded wait).
       seed: the stream of this sender's loss and delay draws.
       inbox: where packets that are not messages go (read by the learner's loop).
     """
@@ -66,6 +67,8 @@ class NetworkChannel(CommChannel):
         self.latencies_s: list[float] = []
         self.lost_sent = 0
         self.missing = 0
+        self.waited_s = 0.0
+        """Time spent waiting for peers' messages so far [s]."""
 
     def exchange(self, instant: int, actuator_errors_mm: np.ndarray, time_s: float = 0.0) -> None:
         """Send this ram's error (at a sending instant), then take in what has arrived."""
@@ -73,10 +76,12 @@ class NetworkChannel(CommChannel):
         sending = instant % self.period_instants == 0
         if sending:
             self._send(instant, np.ascontiguousarray(actuator_errors_mm[:, self.ram]))
-        if sending and self.mode == "lockstep":
-            self._wait_for(instant)
+        started = time.monotonic()
+        if sending:
+            self._wait_for(instant)  # lock step: until they came (or timed out); real time: a bounded wait
         else:
             self._drain(0.0)
+        self.waited_s += time.monotonic() - started
         self._deliver(instant)
 
     def on_packet(self, packet: Packet) -> None:
@@ -111,7 +116,9 @@ class NetworkChannel(CommChannel):
         while expected - seen:
             left = deadline - time.monotonic()
             if left <= 0:
-                self.missing += len(expected - seen)
+                if self.mode == "lockstep":
+                    self.missing += len(expected - seen)
+                self._drain(0.0)
                 return
             packet, _ = self.endpoint.receive(left)
             if packet is None:
@@ -207,13 +214,16 @@ def main(argv: list[str] | None = None) -> int:
         net = (float(cfg.net.loss), float(cfg.net.delay_s), float(cfg.net.jitter_s))
         channel = NetworkChannel(loop.coordination.comm, ram=ram, endpoint=endpoint, peers=peers,
                                  mode=str(cfg.deploy.mode), net=net, clock=clock, period_s=loop.coordination.period_s,
-                                 wait_s=0.5 * timeout, seed=int(cfg.seed), inbox=inbox)
+                                 wait_s=0.5 * timeout if cfg.deploy.mode == "lockstep" else float(cfg.deploy.message_wait_s),
+                                 seed=int(cfg.seed), inbox=inbox)
         loop.coordination.comm = channel
     endpoint.send(Packet("hello", ram + 1, info={"ram": ram, "ready": True, "clock_offset_s": offset,
                                                  "startup_s": time.monotonic() - start}), physics)
     correction = np.zeros((n_trials, n_rams))
     zeros = np.zeros((n_trials, n_rams))
     step_times: list[float] = []
+    compute_times: list[float] = []  # the step less its wait for peers' messages
+    waited = 0.0
     # Until the physics' first heartbeat (it may still be compiling its loop) the start-up limit applies.
     silence = float(cfg.deploy.start_timeout_s)
     while True:
@@ -247,11 +257,14 @@ def main(argv: list[str] | None = None) -> int:
                                                         loop.guard.nonfinite_resets[:, ram].astype(np.float64)])),
                           physics)
             step_times.append(time.monotonic() - received)
+            compute_times.append(step_times[-1] - (channel.waited_s - waited if channel is not None else 0.0))
+            waited = channel.waited_s if channel is not None else 0.0
         elif packet.kind == "stop":
             comm = loop.coordination.comm
             stats = {"ram": ram + 1, "instants": len(step_times),
                      "step_p50_s": _percentile(step_times, 50), "step_p99_s": _percentile(step_times, 99),
                      "step_max_s": max(step_times) if step_times else None,
+                     "compute_p99_s": _percentile(compute_times, 99),
                      "comm_timeouts": comm.timeouts.tolist() if comm is not None else [0] * n_trials}
             if channel is not None:
                 stats.update({"latency_p50_s": _percentile(channel.latencies_s, 50),

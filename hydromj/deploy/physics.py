@@ -16,7 +16,8 @@ learner i only ram i's readings and gets back its corrections.
 for each other's messages): the metrics equal those of ``python -m hydromj.train``
 with the same overrides. ``deploy.mode=realtime`` paces the physics at the
 control period in wall time; a correction is used as soon as it arrives (within
-``deploy.act_budget_s`` of the instant, else from the next period). A learner
+``deploy.act_budget_s`` of the instant, else from the next period), and a learner
+waits at most ``deploy.message_wait_s`` for its peers' messages of the instant. A learner
 that stops answering for ``deploy.timeout_s`` is lost: its ram is held on P
 control (dx = 0) for the rest of the run, the event goes into ``metrics.json``,
 and the other learners' message timeout (``comm.timeout_s``) leaves them on
@@ -68,7 +69,7 @@ def check(cfg: DictConfig) -> None:
     for key in ("delay_s", "jitter_s"):
         if not (np.isfinite(net[key]) and net[key] >= 0):
             raise err(f"net.{key}={net[key]}: must be a number >= 0 [s]")
-    for key in ("timeout_s", "start_timeout_s", "act_budget_s"):
+    for key in ("timeout_s", "start_timeout_s", "act_budget_s", "message_wait_s"):
         if not (np.isfinite(d[key]) and d[key] > 0):
             raise err(f"deploy.{key}={d[key]}: must be a number > 0 [s]")
     n = config_mod.n_rams(cfg)
@@ -77,6 +78,10 @@ def check(cfg: DictConfig) -> None:
     for key, port in [("deploy.port", d.port), *((f"deploy.learner_ports[{i}]", p) for i, p in enumerate(d.learner_ports))]:
         if not 0 <= int(port) <= 65535:
             raise err(f"{key}={port}: must be a UDP port in [0, 65535] (0: any free one)")
+    period = config_mod.learning_period(cfg)
+    if d.mode == "realtime" and not d.message_wait_s < d.act_budget_s < period:
+        raise err(f"deploy.act_budget_s={d.act_budget_s}: must lie between deploy.message_wait_s={d.message_wait_s} "
+                  f"(the learners wait that long within it) and the control period {period:g} s")
     if data_bytes(1 + n + 4 * int(cfg.trials)) > 65000:
         raise err(f"trials={cfg.trials}: one instant's readings must fit a UDP datagram; at most "
                   f"{(65000 - data_bytes(1 + n)) // 32} trials per deployment")
