@@ -20,10 +20,8 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 import mujoco
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))

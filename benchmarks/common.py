@@ -46,7 +46,7 @@ from typing import Any, Callable, Iterable, Iterator
 import mujoco
 import numba
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 # Run as a script from a source checkout (the package need not be installed).
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))

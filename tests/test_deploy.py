@@ -55,6 +55,7 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("overrides", [
     ["task=sine", "comm=true", "seed=5"],  # the acceptance command: the whole protocol
     ["rig=chain", "rig.n_rams=3", "task=sine", "comm=true", "seed=2", "task.learn_s=5", "task.exploit_s=2",

@@ -119,6 +119,7 @@ def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
 
 
+@pytest.mark.slow
 def test_kill_9_at_any_moment_then_resume_gives_the_same_summary(reference, tmp_path):
     """SIGKILL of the whole process tree (parent and workers) at several moments, resuming after each."""
     import os

@@ -99,11 +99,13 @@ class RemoteLearners:
       processes: the learner processes, ram order.
       addresses: their sockets, ram order.
       clock: the physics clock [s].
+      heartbeat: keeps the learners told that the physics lives while it waits for a lost one.
     """
 
     def __init__(self, cfg: DictConfig, episode, endpoint: Endpoint, processes: list[subprocess.Popen],
-                 addresses: list[tuple[str, int]], clock) -> None:
+                 addresses: list[tuple[str, int]], clock, heartbeat: "Heartbeat") -> None:
         self.cfg, self.endpoint, self.processes, self.addresses, self.clock = cfg, endpoint, processes, addresses, clock
+        self.heartbeat = heartbeat
         self.n_trials, self.n_rams = episode.n_rigs, episode.n_rams
         self.realtime = cfg.deploy.mode == "realtime"
         self.timeout_s = float(cfg.deploy.timeout_s)
@@ -143,9 +145,13 @@ class RemoteLearners:
         waiting = set(np.flatnonzero(self.alive).tolist())
         deadline = sent + (self.budget_s if self.realtime else self.timeout_s)
         while waiting:
-            packet, _ = self.endpoint.receive(max(0.0, deadline - time.monotonic()))
-            if packet is None:
+            left = deadline - time.monotonic()
+            if left <= 0:
                 break
+            packet, _ = self.endpoint.receive(min(left, self.heartbeat.every_s))
+            self.heartbeat.maybe()
+            if packet is None:
+                continue
             r = packet.sender - 1
             if packet.kind != "act" or not 0 <= r < self.n_rams or not self.alive[r]:
                 continue
@@ -213,6 +219,10 @@ class Heartbeat:
         self.endpoint, self.addresses, self.every_s, self._last = endpoint, addresses, every_s, time.monotonic()
 
     def on_period(self, record) -> None:  # noqa: ARG002
+        self.maybe()
+
+    def maybe(self) -> None:
+        """Send a heartbeat if the last one is ``every_s`` old (also while waiting for a lost learner)."""
         if time.monotonic() - self._last >= self.every_s:
             self._last = time.monotonic()
             for a in self.addresses:
@@ -320,21 +330,21 @@ def main(argv: list[str] | None = None) -> int:
         processes = _spawn(cfg, endpoint, config_path, n_rams)
         remote: RemoteLearners | None = None
         try:
-            from hydromj.runner import Episode  # noqa: F401  (the loop below builds it)
-
             max_force = rig.allowable_force(float(cfg.reward.max_force))
             addresses, ready = _handshake(cfg, endpoint, processes, max_force, clock)
             offsets = ", ".join(f"{1e3 * ready[r]['clock_offset_s']:.3f}" for r in range(n_rams))
             print(f"{n_rams} learners ready (clock offsets {offsets} ms); mode {cfg.deploy.mode}", file=sys.stderr)
 
+            heartbeat = Heartbeat(endpoint, addresses, 0.2 * float(cfg.deploy.timeout_s))
+
             def learners(episode):
                 nonlocal remote
-                remote = RemoteLearners(cfg, episode, endpoint, processes, addresses, clock)
+                remote = RemoteLearners(cfg, episode, endpoint, processes, addresses, clock, heartbeat)
                 remote.first_instant_s = next((p.t_start_s for p in episode.phases if p.corrections), 0.0)
                 return remote
 
             with staged_directory(outdir) as stage:
-                observers = [Heartbeat(endpoint, addresses, 0.2 * float(cfg.deploy.timeout_s))]
+                observers = [heartbeat]
                 recorder = None
                 n_record = min(int(cfg.record.trials), int(cfg.trials))
                 if cfg.record.mcap and n_record > 0:
