@@ -76,13 +76,28 @@ def summarize(result: "RunResult") -> dict:
     return out
 
 
-def write_results(cfg: DictConfig, result: "RunResult", stage: Path) -> None:
-    """Write metrics, config, figure and checkpoint into the staging folder."""
+def mcap_recorder(cfg: DictConfig, rig, stage: Path):
+    """The ``recording.mcap`` observer of a run (None with ``record.mcap=false`` or ``record.trials=0``)."""
+    from hydromj import faults
+    from hydromj.recording import McapRecorder
+
+    n_record = min(int(cfg.record.trials), int(cfg.trials))
+    if not cfg.record.mcap or n_record <= 0:
+        return None
+    decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
+    return McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=rig.n_rams, decimation=decimation,
+                        agent_names=rig.agent_names,
+                        cylinders=tuple((c.actuator, c.parameters.piston_area, c.parameters.annulus_area)
+                                        for c in rig.cylinders), faults=faults.schedule(cfg))
+
+
+def write_results(cfg: DictConfig, result: "RunResult", stage: Path, extra_metrics: dict | None = None) -> None:
+    """Write metrics (with ``extra_metrics`` added at the top level), config, figure and checkpoint into the staging folder."""
     from hydromj import faults
     from hydromj.plotting import plot_run
     from hydromj.runner import protocol
 
-    write_json(stage / "metrics.json", metrics_payload(cfg, result))
+    write_json(stage / "metrics.json", {**metrics_payload(cfg, result), **(extra_metrics or {})})
     (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     windows = [(p.name, p.t_start_s, p.t_end_s) for p in protocol(cfg)]
     mode = "learning" + (" with communication" if cfg.comm.enabled else "") if cfg.learn.enabled else "P control only"
@@ -122,8 +137,6 @@ def main(argv: list[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    from hydromj import faults
-    from hydromj.recording import McapRecorder
     from hydromj.runner import run
     from hydromj.simulator import SimulationDiverged
 
@@ -141,15 +154,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with staged_directory(outdir) as stage:
             observers = []
-            recorder = None
-            n_record = min(int(cfg.record.trials), int(cfg.trials))
-            if cfg.record.mcap and n_record > 0:
-                decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
-                recorder = McapRecorder(
-                    stage / "recording.mcap", n_trials=n_record, n_rams=rig.n_rams, decimation=decimation,
-                    agent_names=rig.agent_names,
-                    cylinders=tuple((c.actuator, c.parameters.piston_area, c.parameters.annulus_area)
-                                    for c in rig.cylinders), faults=faults.schedule(cfg))
+            recorder = mcap_recorder(cfg, rig, stage)
+            if recorder is not None:
                 observers.append(recorder)
             video = _video_recorder(cfg, rig, stage) if cfg.render else None
             if video is not None:

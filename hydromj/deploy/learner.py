@@ -121,22 +121,22 @@ class NetworkChannel(CommChannel):
                 self._drain(0.0)
                 return
             packet, _ = self.endpoint.receive(left)
-            if packet is None:
-                continue
-            if packet.kind == "msg":
-                self.on_packet(packet)
-            else:
-                self.inbox.append(packet)
+            if packet is not None:
+                self._dispatch(packet)
 
     def _drain(self, timeout_s: float) -> None:
         while True:
             packet, _ = self.endpoint.receive(timeout_s)
             if packet is None:
                 return
-            if packet.kind == "msg":
-                self.on_packet(packet)
-            else:
-                self.inbox.append(packet)
+            self._dispatch(packet)
+
+    def _dispatch(self, packet: Packet) -> None:
+        """A message is held for delivery; anything else goes to the learner's loop."""
+        if packet.kind == "msg":
+            self.on_packet(packet)
+        else:
+            self.inbox.append(packet)
 
     def _deliver(self, instant: int) -> None:
         now = instant if self.mode == "lockstep" else self.clock()

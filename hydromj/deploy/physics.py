@@ -301,12 +301,10 @@ def main(argv: list[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    from hydromj import faults
-    from hydromj.outputs import prepare_outdir, staged_directory, write_json
-    from hydromj.recording import McapRecorder
+    from hydromj.outputs import prepare_outdir, staged_directory
     from hydromj.runner import run
     from hydromj.simulator import SimulationDiverged
-    from hydromj.train import _print_summary, default_outdir, metrics_payload, write_results
+    from hydromj.train import _print_summary, default_outdir, mcap_recorder, write_results
 
     outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
     if not prepare_outdir(outdir):
@@ -345,13 +343,8 @@ def main(argv: list[str] | None = None) -> int:
 
             with staged_directory(outdir) as stage:
                 observers = [heartbeat]
-                recorder = None
-                n_record = min(int(cfg.record.trials), int(cfg.trials))
-                if cfg.record.mcap and n_record > 0:
-                    decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
-                    recorder = McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=n_rams,
-                                            decimation=decimation, agent_names=rig.agent_names,
-                                            faults=faults.schedule(cfg))
+                recorder = mcap_recorder(cfg, rig, stage)
+                if recorder is not None:
                     observers.append(recorder)
                 pacer = Pacer(config_mod.learning_period(cfg), time.monotonic()) if cfg.deploy.mode == "realtime" else None
                 if pacer is not None:
@@ -362,11 +355,8 @@ def main(argv: list[str] | None = None) -> int:
                     if recorder is not None:
                         recorder.close()
                 stats = remote.finish()
-                result.extra.update(remote.fault_counts())
-                result.extra["reinits"] = remote.interventions
-                write_results(cfg, result, stage)
-                payload = metrics_payload(cfg, result)
-                payload["deploy"] = {
+                result.extra.update(remote.fault_counts())  # the message timeouts come with the learners' goodbyes
+                deploy = {
                     "mode": str(cfg.deploy.mode), "events": remote.events, "learners": stats,
                     "round_trip_p50_s": float(np.percentile(remote.round_trips_s, 50)) if remote.round_trips_s else None,
                     "round_trip_p99_s": float(np.percentile(remote.round_trips_s, 99)) if remote.round_trips_s else None,
@@ -374,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
                     "realtime_overruns": pacer.overruns if pacer is not None else None,
                     "handshake": [ready[r] for r in range(n_rams)],
                 }
-                write_json(stage / "metrics.json", payload)
+                write_results(cfg, result, stage, extra_metrics={"deploy": deploy})
         except SimulationDiverged as exc:
             print(f"error: simulation diverged: {exc}", file=sys.stderr)
             return 1
