@@ -398,18 +398,26 @@ _SWITCHES = ("learn", "comm")
 _OPEN_MAPPINGS = ("rig.cylinders.",)
 
 
-def _register() -> None:
+_APPS = {"train": "TrainConfig", "study_app": "StudyConfig", "deploy_app": "DeployConfig"}
+_registered: set[str] = set()
+
+
+def _register(config_name: str) -> None:
+    """Put the app schema ``config_name`` and every shipped rig, task and study into Hydra's store (once per process)."""
     from hydra.core.config_store import ConfigStore
 
     store = ConfigStore.instance()
-    store.store(name="train", node=TrainConfig)
-    store.store(name="study_app", node=StudyConfig)
-    store.store(name="deploy_app", node=DeployConfig)
+    if config_name in _APPS and config_name not in _registered:
+        store.store(name=config_name, node=globals()[_APPS[config_name]])
+        _registered.add(config_name)
+    if "groups" in _registered:
+        return
     # Rigs, tasks and studies may set any key (a task can change the object), so
     # they are global packages; each sets at least its own node.
     for group, folder in (("rig", paths.rigs_dir()), ("task", paths.tasks_dir()), ("study", paths.studies_dir())):
         for path in sorted(folder.glob("*.yaml")):
             store.store(group=group, name=path.stem, node=OmegaConf.load(path), package="_global_")
+    _registered.add("groups")
 
 
 def available_tasks() -> list[str]:
@@ -502,7 +510,7 @@ def compose(overrides: list[str], config_name: str = "train") -> DictConfig:
     from hydra import initialize
     from hydra.core.global_hydra import GlobalHydra
 
-    _register()
+    _register(config_name)
     GlobalHydra.instance().clear()
     try:
         with initialize(version_base=None, config_path=None):

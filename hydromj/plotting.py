@@ -6,16 +6,20 @@ the library neither picks a backend nor touches global plotting state.
 
 from __future__ import annotations
 
+import os
+import pickle
+import subprocess
+import sys
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 
-def _figure(rows: int, cols: int, **kwargs):
+def _figure(rows: int, cols: int, *, constrained: bool = True, **kwargs):
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=kwargs.pop("figsize"), constrained_layout=True)
+    fig = Figure(figsize=kwargs.pop("figsize"), constrained_layout=constrained)
     return fig, fig.subplots(rows, cols, **kwargs)
 
 
@@ -45,7 +49,10 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
     learning = len(phases) > 1
     pressures = trace.get("pressures") if cylinder_names else None
     rows = (4 if learning else 3) + (pressures is not None)
-    fig, axes = _figure(rows, 1, figsize=(9, 2.3 * rows), sharex=True)
+    height_in = 2.3 * rows
+    # Fixed margins (inches) instead of a layout engine: a layout engine draws the figure twice more.
+    fig, axes = _figure(rows, 1, constrained=False, figsize=(9, height_in), sharex=True)
+    fig.subplots_adjust(left=0.95 / 9, right=1 - 0.15 / 9, bottom=0.5 / height_in, top=1 - 0.6 / height_in, hspace=0.18)
     ax = iter(axes)
     n_rams = trace["position"].shape[-1]
     colours = _ram_colours(n_rams)
@@ -246,3 +253,72 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
         fig.savefig(path, dpi=110)
         written.append(path)
     return written
+
+
+class PlotProcess:
+    """:func:`plot_run` in a helper process started early, so that matplotlib's import overlaps the run.
+
+    The helper (``python -m hydromj.plotting``) imports matplotlib and draws a
+    throw-away figure while this process composes the config and simulates;
+    :meth:`plot_run` then hands it the trace through a pipe and waits for the
+    PNG. If the helper cannot start, fails or is gone, the figure is drawn in
+    this process instead, so the result is the same file either way. Use as a
+    context manager: an unused helper is stopped on exit.
+    """
+
+    def __init__(self) -> None:
+        env = dict(os.environ)
+        package_root = str(Path(__file__).resolve().parents[1])
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH")) if p)
+        try:
+            self._proc: subprocess.Popen | None = subprocess.Popen(
+                [sys.executable, "-m", "hydromj.plotting"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE, env=env)
+        except OSError:
+            self._proc = None
+
+    def plot_run(self, *args, **kwargs) -> None:
+        """Same arguments as :func:`plot_run`; returns once the PNG is written."""
+        proc, self._proc = self._proc, None
+        if proc is not None:
+            try:
+                proc.communicate(pickle.dumps((args, kwargs), protocol=pickle.HIGHEST_PROTOCOL), timeout=600)
+                if proc.returncode == 0:
+                    return
+            except (OSError, subprocess.TimeoutExpired):
+                proc.kill()
+                proc.wait()
+        plot_run(*args, **kwargs)
+
+    def close(self) -> None:
+        """Stop the helper if it was not used."""
+        proc, self._proc = self._proc, None
+        if proc is not None:
+            proc.kill()
+            proc.communicate()
+
+    def __enter__(self) -> "PlotProcess":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _serve() -> int:
+    """The helper of :class:`PlotProcess`: warm matplotlib up, then draw the one figure read from stdin."""
+    import io
+
+    figure, axes = _figure(1, 1, figsize=(2, 1))  # imports matplotlib, its fonts and the PNG writer now
+    axes.plot([0, 1], [0, 1], label="warm-up")
+    axes.legend()
+    figure.savefig(io.BytesIO(), format="png", dpi=20)
+    data = sys.stdin.buffer.read()
+    if not data:
+        return 0
+    args, kwargs = pickle.loads(data)
+    plot_run(*args, **kwargs)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_serve())

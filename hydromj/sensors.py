@@ -15,12 +15,15 @@ import numba
 import numpy as np
 
 
-@numba.vectorize(["float64(float64, float64, float64)"], nopython=True, cache=True)
-def encoder_reading(position: float, offset: float, resolution: float) -> float:
-    """Encoder reading [m] of a true position [m]: offset added, then quantised (0: exact)."""
+def encoder_reading(position, offset, resolution: float):
+    """Encoder reading [m] of a true position [m]: offset added, then quantised (0: exact).
+
+    Plain numpy on scalars or arrays; the coupled physics loop calls the same
+    function compiled by numba (``hydromj.hydraulics.cylinder``).
+    """
     value = position + offset
     if resolution > 0.0:
-        return math.floor(value / resolution + 0.5) * resolution
+        return np.floor(value / resolution + 0.5) * resolution
     return value
 
 

@@ -29,7 +29,7 @@ import numpy as np
 from hydromj import config as config_mod
 from hydromj.outputs import prepare_outdir
 
-config_mod._register()
+config_mod._register("study_app")  # for the Hydra multirun entry point
 
 
 def default_outdir(name: str) -> Path:

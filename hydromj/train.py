@@ -91,18 +91,24 @@ def mcap_recorder(cfg: DictConfig, rig, stage: Path):
                                         for c in rig.cylinders), faults=faults.schedule(cfg))
 
 
-def write_results(cfg: DictConfig, result: "RunResult", stage: Path, extra_metrics: dict | None = None) -> None:
-    """Write metrics (with ``extra_metrics`` added at the top level), config, figure and checkpoint into the staging folder."""
+def write_results(cfg: DictConfig, result: "RunResult", stage: Path, extra_metrics: dict | None = None,
+                  plotter=None) -> None:
+    """Write metrics (with ``extra_metrics`` added at the top level), config, figure and checkpoint into the staging folder.
+
+    ``plotter``: draws ``run.png`` (a :class:`hydromj.plotting.PlotProcess`; default: in this process).
+    """
     from hydromj import faults
-    from hydromj.plotting import plot_run
     from hydromj.runner import protocol
+
+    if plotter is None:
+        from hydromj import plotting as plotter
 
     write_json(stage / "metrics.json", {**metrics_payload(cfg, result), **(extra_metrics or {})})
     (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     windows = [(p.name, p.t_start_s, p.t_end_s) for p in protocol(cfg)]
     mode = "learning" + (" with communication" if cfg.comm.enabled else "") if cfg.learn.enabled else "P control only"
     arms = cfg.rig.kind == "arms"
-    plot_run(result.trace, windows, stage / "run.png",
+    plotter.plot_run(result.trace, windows, stage / "run.png",
              f"hydromj rig={cfg.rig.name} task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}",
              cylinder_names=config_mod.cylinder_names(cfg) if arms else (),
              position_label="grasp along the bar" if arms else "position", events=faults.trace_events(cfg, 0))
@@ -123,6 +129,14 @@ def main(argv: list[str] | None = None) -> int:
     if any(a in ("-h", "--help") for a in args):
         print(__doc__)
         return 0
+    from hydromj.plotting import PlotProcess
+
+    # run.png's helper starts now: matplotlib's import overlaps composing and simulating.
+    with PlotProcess() as plotter:
+        return _train(args, plotter)
+
+
+def _train(args: list[str], plotter) -> int:
     if _wants_video(args):
         # MuJoCo picks its GL backend at import, and validating the config imports it.
         from hydromj.glbackend import select_gl_backend
@@ -167,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
                     recorder.close()
                 if video is not None:
                     video.close()
-            write_results(cfg, result, stage)
+            write_results(cfg, result, stage, plotter=plotter)
     except SimulationDiverged as exc:
         print(f"error: simulation diverged: {exc}", file=sys.stderr)
         return 1

@@ -183,6 +183,9 @@ def _actuator_id(model: mujoco.MjModel, name: str) -> int:
     return aid
 
 
+_encoder_reading = numba.njit(nogil=True, cache=True)(encoder_reading)  # the sensors' model, compiled for the loop
+
+
 @numba.njit(nogil=True, cache=True)
 def run_steps(
     model_ptr: int,
@@ -276,7 +279,7 @@ def run_steps(
                 out_stroke[k, b, c] = y
                 wire = wiring[b, c]
                 if wire[3] == 0:  # the controller samples, computes and holds its command
-                    measured = encoder_reading(y, encoder_offset[b, c], encoder_resolution)
+                    measured = _encoder_reading(y, encoder_offset[b, c], encoder_resolution)
                     held_command[b, c] = servo.quantise(
                         servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC])
                 wire[3] += 1
