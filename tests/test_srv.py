@@ -181,3 +181,17 @@ def test_input_scale_is_the_same_as_scaling_the_input_weights():
     assert_allclose(scaled.act(force, previous, explore=False), plain.act(force, previous, explore=False), rtol=1e-12)
     unscaled = SRVTeam(1, 1, SRVSettings(), seed=3).act(force, previous, explore=False)
     assert np.abs(unscaled - plain.act(force, previous, explore=False)).max() > 1e-6
+
+
+def test_masked_rams_keep_every_weight():
+    """learn(mask=...): a ram where the mask is false changes none of its four weight arrays; the others all do."""
+    team = SRVTeam(2, 2, SRVSettings(), seed=4)
+    team.act(np.array([[30.0, -30.0], [12.0, 5.0]]), np.array([[20.0, -25.0], [10.0, 4.0]]))
+    before = team.snapshot()
+    mask = np.array([[True, False], [False, True]])
+    team.learn(np.array([[0.2, 0.9], [0.7, 0.1]]), mask=mask)
+    for k in team.weights:
+        after = team.weights[k].detach()
+        for b, r in np.ndindex(mask.shape):
+            changed = not torch.equal(after[b, r], before[k][b, r])
+            assert changed == mask[b, r], (k, b, r)

@@ -129,17 +129,20 @@ class SRVTeam:
         Returns:
           ``(B, N)`` trajectory corrections dx [m].
         """
-        w = {k: v.requires_grad_(True) for k, v in self.weights.items()}
-        inputs = np.empty(np.shape(force) + (3, 1))
+        w = self.weights
+        if not w["w0"].requires_grad:  # leaves of every step's graph from the first action on
+            for v in w.values():
+                v.requires_grad_(True)
+        inputs = np.empty(np.shape(force) + (1, 3))
         inputs[..., 0, 0] = 1.0
         scale = self.settings.input_scale
-        inputs[..., 1, 0] = force if scale == 1.0 else scale * np.asarray(force)
-        inputs[..., 2, 0] = previous_force if scale == 1.0 else scale * np.asarray(previous_force)
-        x = torch.from_numpy(inputs)  # (B, N, 3, 1)
+        inputs[..., 0, 1] = force if scale == 1.0 else scale * np.asarray(force)
+        inputs[..., 0, 2] = previous_force if scale == 1.0 else scale * np.asarray(previous_force)
+        x = torch.from_numpy(inputs)  # (B, N, 1, 3): one row against each hidden unit's weights
         m, n = self.settings.hidden_control, self.settings.hidden_estimator
-        z = torch.sigmoid(torch.matmul(w["w0"], x).squeeze(-1))  # (B, N, m), Eq. 5 hidden layer
+        z = torch.sigmoid((w["w0"] * x).sum(-1))  # (B, N, m), Eq. 5 hidden layer
         mu = (w["w1"][..., :m] * z).sum(-1) + w["w1"][..., m]
-        h = torch.sigmoid(torch.matmul(w["v0"], x).squeeze(-1))  # Eq. 6 hidden layer
+        h = torch.sigmoid((w["v0"] * x).sum(-1))  # Eq. 6 hidden layer
         r_hat = torch.sigmoid((w["v1"][..., :n] * h).sum(-1) + w["v1"][..., n])
         with torch.no_grad():
             sigma = self.settings.exploration_scale * (1.0 - r_hat)
@@ -166,13 +169,18 @@ class SRVTeam:
         p = self._pending
         self._pending = None
         r = torch.from_numpy(np.asarray(reinforcement, dtype=np.float64))
-        keep = torch.ones_like(r) if mask is None else torch.from_numpy(mask.astype(np.float64))
         with torch.no_grad():
-            srv_error = torch.sign(r - p["r_hat"]) * (p["action_mm"] - p["mu"]) * keep  # Eq. 8 sign, (dx - mu)
-        # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator.
-        objective = (srv_error * p["mu"]).sum() - 0.5 * (keep * (r - p["r_hat"]) ** 2).sum()
+            error = r - p["r_hat"]
+            srv_error = torch.sign(error) * (p["action_mm"] - p["mu"])  # Eq. 8 sign, (dx - mu)
+            if mask is not None:
+                keep = torch.from_numpy(mask.astype(np.float64))
+                srv_error, error = srv_error * keep, keep * error
+        # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator: the
+        # objective's gradients with respect to mu and r_hat are srv_error and (r - r_hat), which
+        # autograd backpropagates through each network.
         names = ("w0", "w1", "v0", "v1")
-        grads = dict(zip(names, torch.autograd.grad(objective, [self.weights[k] for k in names])))
+        grads = dict(zip(names, torch.autograd.grad([p["mu"], p["r_hat"]], [self.weights[k] for k in names],
+                                                    grad_outputs=[srv_error, error])))
         s = self.settings
         with torch.no_grad():
             self.weights["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])  # Eq. 7
