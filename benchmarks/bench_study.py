@@ -5,11 +5,19 @@ process, default two workers) for each T in ``--trials``, and reports:
 
 * wall time of the whole command (imports, JIT compilation and model builds
   included), and per trial;
-* peak resident memory of the process tree (main + workers, summed over the
-  processes alive at each poll, every 0.1 s) and of its largest process;
-* for T = ``--floor-trials`` (500), the ratio to the bare-MuJoCo floor: one
-  batched model of T rigs stepped for the same simulated time (50 s) with no
-  controller, by MuJoCo's C ``mj_step`` in a numba loop, on one core.
+* peak memory of the process tree (main + workers, summed over the processes
+  alive at each poll, every 0.1 s): proportional set size (PSS: each shared
+  page, such as the libraries both workers map, counted once in all) and
+  resident set size (RSS: shared pages counted in every process that maps
+  them, an overestimate), and the RSS of its largest process;
+* for T = ``--floor-trials`` (500), the ratio to the bare-MuJoCo floors of the
+  same blocks: each block's batched model (``study.block_trials`` rigs)
+  stepped for the same simulated time (50 s) with no controller, by MuJoCo's
+  C ``mj_step`` in a numba loop, (a) by as many processes as the study has
+  workers (``study.workers``, 2), each stepping its share of the blocks at the
+  same moment as the others (models built first, untimed; the floor is the
+  slowest process's stepping time), and (b) all blocks one after another on
+  one core.
 
 Linear growth past the fixed costs shows as a constant per-trial time for
 large T. Numbers on a loaded machine are noisy: compare within one run.
@@ -31,12 +39,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import environment, floor_numba  # noqa: E402
 
 from hydromj import config  # noqa: E402
-from hydromj.montecarlo import condition_config, conditions  # noqa: E402
+from hydromj.montecarlo import blocks, condition_config, conditions  # noqa: E402
 from hydromj.simulator import RigSimulator  # noqa: E402
 
 
-def _tree_rss_kib(root: int) -> tuple[int, int]:
-    """(sum, max) VmRSS [KiB] over ``root`` and its descendants."""
+def _pss_kib(pid: int) -> int:
+    """Proportional set size [KiB] of one process (0 if it is gone)."""
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def _tree_memory_kib(root: int) -> tuple[int, int, int]:
+    """(sum of VmRSS, max VmRSS, sum of PSS) [KiB] over ``root`` and its descendants."""
     children: dict[int, list[int]] = {}
     rss: dict[int, int] = {}
     for entry in os.listdir("/proc"):
@@ -50,13 +69,14 @@ def _tree_rss_kib(root: int) -> tuple[int, int]:
         pid, ppid = int(entry), int(fields.get("PPid", "0").strip())
         children.setdefault(ppid, []).append(pid)
         rss[pid] = int(fields.get("VmRSS", "0 kB").split()[0])
-    total, biggest, stack = 0, 0, [root]
+    total, biggest, pss, stack = 0, 0, 0, [root]
     while stack:
         pid = stack.pop()
         total += rss.get(pid, 0)
         biggest = max(biggest, rss.get(pid, 0))
+        pss += _pss_kib(pid)
         stack.extend(children.get(pid, []))
-    return total, biggest
+    return total, biggest, pss
 
 
 STUDY = ["fig6"]
@@ -69,10 +89,10 @@ def run_study(trials: int, workdir: Path, extra: list[str]) -> dict:
     cmd = [sys.executable, "-m", "hydromj.study", f"study={STUDY[0]}", f"trials={trials}", f"outdir={out}", *extra]
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    peak_total = peak_single = 0
+    peak_total = peak_single = peak_pss = 0
     while proc.poll() is None:
-        total, single = _tree_rss_kib(proc.pid)
-        peak_total, peak_single = max(peak_total, total), max(peak_single, single)
+        total, single, pss = _tree_memory_kib(proc.pid)
+        peak_total, peak_single, peak_pss = max(peak_total, total), max(peak_single, single), max(peak_pss, pss)
         time.sleep(0.1)
     wall = time.perf_counter() - start
     stdout, stderr = proc.communicate()
@@ -81,18 +101,54 @@ def run_study(trials: int, workdir: Path, extra: list[str]) -> dict:
     summary = json.loads((out / "summary.json").read_text())
     rms = summary["conditions"][0]["statistics"]["exploit.rms_force_N"]["median"]
     return {"trials": trials, "wall_s": wall, "per_trial_s": wall / trials, "peak_rss_total_MiB": peak_total / 1024,
-            "peak_rss_process_MiB": peak_single / 1024, "median_exploit_rms_N": rms}
+            "peak_rss_process_MiB": peak_single / 1024, "peak_pss_total_MiB": peak_pss / 1024,
+            "median_exploit_rms_N": rms}
 
 
-def floor_seconds(trials: int) -> float:
-    """Bare stepping of one T-rig model for the study's simulated time (numba loop, one core)."""
-    cfg = config.compose([f"study={STUDY[0]}", f"trials={trials}"], "study_app")
-    run_cfg = condition_config(cfg, conditions(cfg)[0], trials=trials)
-    sim = RigSimulator(config.rig_description(run_cfg), trials, timestep=float(run_cfg.sim.dt))
-    duration = run_cfg.task.baseline_s + run_cfg.task.learn_s + run_cfg.task.exploit_s
-    n = int(round(duration / run_cfg.sim.dt))
-    floor_numba(sim, run_cfg, 100)  # compile
-    return floor_numba(sim, run_cfg, n)
+def _study_config(study: str, trials: int, extra: list[str]):
+    return config.compose([f"study={study}", f"trials={trials}", *extra], "study_app")
+
+
+def _block_models(study: str, trials: int, extra: list[str], block_indices: list[int]) -> tuple[list, int]:
+    """The study's blocks ``block_indices`` as built simulators (reset like a run), and the steps of one run."""
+    cfg = _study_config(study, trials, extra)
+    conds, all_blocks = conditions(cfg), blocks(cfg)
+    sims = []
+    for i in block_indices:
+        block = all_blocks[i]
+        run_cfg = condition_config(cfg, conds[block.condition], trials=block.count)
+        sim = RigSimulator(config.rig_description(run_cfg), block.count, timestep=float(run_cfg.sim.dt))
+        floor_numba(sim, run_cfg, 100)  # compiles the floor loop once per process
+        sims.append((sim, run_cfg))
+    duration = cfg.task.baseline_s + cfg.task.learn_s + cfg.task.exploit_s
+    return sims, int(round(duration / cfg.sim.dt))
+
+
+def _floor_worker(study: str, trials: int, extra: list[str], block_indices: list[int], barrier, results) -> None:
+    """One floor process: build its blocks' models, wait for the others, then time stepping them all."""
+    sims, n = _block_models(study, trials, extra, block_indices)
+    barrier.wait()
+    results.put(sum(floor_numba(sim, run_cfg, n) for sim, run_cfg in sims))
+
+
+def floor_seconds(trials: int, extra: list[str]) -> dict[str, float]:
+    """Bare stepping of the study's blocks: in ``study.workers`` parallel processes, and on one core."""
+    import multiprocessing as mp
+
+    cfg = _study_config(STUDY[0], trials, extra)
+    n_blocks, workers = len(blocks(cfg)), int(cfg.study.workers)
+    shares = [list(range(w, n_blocks, workers)) for w in range(min(workers, n_blocks))]
+    ctx = mp.get_context("spawn")
+    barrier, results = ctx.Barrier(len(shares)), ctx.Queue()
+    procs = [ctx.Process(target=_floor_worker, args=(STUDY[0], trials, extra, share, barrier, results)) for share in shares]
+    for p in procs:
+        p.start()
+    parallel = max(results.get() for _ in procs)
+    for p in procs:
+        p.join()
+    sims, n = _block_models(STUDY[0], trials, extra, list(range(n_blocks)))
+    serial = sum(floor_numba(sim, run_cfg, n) for sim, run_cfg in sims)
+    return {"parallel_s": parallel, "one_core_s": serial, "processes": len(shares), "blocks": n_blocks}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,15 +168,22 @@ def main(argv: list[str] | None = None) -> int:
             row = run_study(t, Path(tmp), args.extra)
             rows.append(row)
             print(f"trials={t:5d}: wall {row['wall_s']:7.2f} s ({1e3 * row['per_trial_s']:7.1f} ms/trial), peak RSS "
-                  f"{row['peak_rss_total_MiB']:7.1f} MiB total, {row['peak_rss_process_MiB']:6.1f} MiB largest process, "
+                  f"{row['peak_rss_total_MiB']:7.1f} MiB total (PSS {row['peak_pss_total_MiB']:7.1f} MiB), "
+                  f"{row['peak_rss_process_MiB']:6.1f} MiB largest process, "
                   f"median exploit rms {row['median_exploit_rms_N']:.3f} N", flush=True)
-    floor = floor_seconds(args.floor_trials)
+    floor = floor_seconds(args.floor_trials, args.extra)
     study = next((r for r in rows if r["trials"] == args.floor_trials), None)
-    print(f"\nfloor: bare mj_step of one {args.floor_trials}-rig model for the study's simulated time, one core: {floor:.2f} s")
+    print(f"\nfloor: bare mj_step of the study's {floor['blocks']} blocks ({args.floor_trials} trials) for its simulated "
+          f"time: {floor['parallel_s']:.2f} s in {floor['processes']} processes at once, {floor['one_core_s']:.2f} s on one core")
     if study:
-        ratio = study["wall_s"] / floor
-        print(f"{args.study} study with {args.floor_trials} trials: {study['wall_s']:.2f} s = {ratio:.2f} x floor "
-              f"(target <= 2x: {'met' if ratio <= 2 else 'MISSED'})")
+        ratio = study["wall_s"] / floor["parallel_s"]
+        print(f"{args.study} study with {args.floor_trials} trials: {study['wall_s']:.2f} s = {ratio:.2f} x the "
+              f"{floor['processes']}-process floor (target <= 1.4x: {'met' if ratio <= 1.4 else 'MISSED'}), "
+              f"{study['wall_s'] / floor['one_core_s']:.2f} x the one-core floor")
+    big_memory = [r for r in rows if r["trials"] >= 1000]
+    for r in big_memory:
+        print(f"{r['trials']} trials: peak PSS {r['peak_pss_total_MiB']:.0f} MiB (target <= 1024 MiB: "
+              f"{'met' if r['peak_pss_total_MiB'] <= 1024 else 'MISSED'}), peak RSS summed {r['peak_rss_total_MiB']:.0f} MiB")
     big = [r for r in rows if r["trials"] >= 100]
     if len(big) >= 2:
         a, b = big[0], big[-1]
