@@ -110,8 +110,12 @@ def _phase_overrides(seconds: float, period: float) -> list[str]:
     return out
 
 
+RIG: list[str] = []
+"""Overrides choosing the rig (``--rig``), appended to every composed config."""
+
+
 def _compose(seconds: float, n_trials: int, *, phases: list[str] | None = None):
-    base = ["task=sine", "record.mcap=false", f"trials={n_trials}"]
+    base = ["task=sine", "record.mcap=false", f"trials={n_trials}", *RIG]
     if phases is None:
         period = config_mod.learning_period(config_mod.compose(base))
         phases = _phase_overrides(seconds, period)
@@ -303,9 +307,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="time run and floors this many times each and keep the best (default: 1)")
     parser.add_argument("--no-breakdown", dest="breakdown", action="store_false",
                         help="skip the instrumented run that splits the wall time")
+    parser.add_argument("--rig", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="overrides choosing the rig (e.g. rig=chain rig.n_rams=3; rig=two_arms task=carry)")
     parser.add_argument("--cprofile", type=int, default=0, metavar="TOP",
                         help="also run each B under cProfile and print its TOP functions by own time (default: off)")
     args = parser.parse_args(argv)
+    RIG[:] = args.rig
     if any(b < 1 for b in args.trials):
         parser.error("--trials: every B must be >= 1")
     if args.repeat < 1:

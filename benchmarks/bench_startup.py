@@ -40,10 +40,11 @@ ROOT = Path(__file__).resolve().parents[1]
 COMMAND = ["-m", "hydromj.train", "task=sine", "learn=false", "task.baseline_s=0.01", "record.mcap=false"]
 
 
-def time_command(source: Path, outdir: Path) -> float:
+def time_command(source: Path, outdir: Path, extra: list[str]) -> float:
     """Wall time [s] of one whole P-only command run from ``source`` (its ``hydromj`` first on the path)."""
     start = time.perf_counter()
-    proc = subprocess.run([sys.executable, *COMMAND, f"outdir={outdir}"], cwd=source, capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, *COMMAND, *extra, f"outdir={outdir}"], cwd=source, capture_output=True,
+                          text=True)
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise RuntimeError(f"{source}: the command failed:\n{proc.stderr}")
@@ -54,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="timed runs per version (default 5)")
     parser.add_argument("--against", nargs="*", default=[], help="git revisions to time too; the first is the reference")
+    parser.add_argument("--rig", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="overrides added to the command (e.g. rig=chain rig.n_rams=3; rig=two_arms task=carry)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
@@ -67,17 +70,17 @@ def main(argv: list[str] | None = None) -> int:
         try:
             times: dict[str, list[float]] = {name: [] for name in versions}
             for name, source in versions.items():  # fills each version's numba cache
-                time_command(source, tmp_path / "warm-up")
+                time_command(source, tmp_path / "warm-up", args.rig)
             for i in range(args.runs):
                 for name, source in versions.items():
-                    times[name].append(time_command(source, tmp_path / f"run-{i}"))
+                    times[name].append(time_command(source, tmp_path / f"run-{i}", args.rig))
                 print(f"run {i + 1}/{args.runs}: " + ", ".join(f"{n} {t[-1]:.2f} s" for n, t in times.items()), flush=True)
         finally:
             for rev, tree in versions.items():
                 if tree != ROOT:
                     subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
     reference = statistics.median(times[args.against[0]]) if args.against else None
-    print(f"\n{' '.join(['python', *COMMAND])}, whole command, {args.runs} runs each")
+    print(f"\n{' '.join(['python', *COMMAND, *args.rig])}, whole command, {args.runs} runs each")
     rows = []
     for name, values in times.items():
         median = statistics.median(values)
@@ -85,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {name:>14}: median {median:.2f} s [{min(values):.2f}-{max(values):.2f}]{ratio}")
         rows.append({"version": name, "median_s": median, "min_s": min(values), "max_s": max(values), "runs_s": values})
     if args.json:
-        args.json.write_text(json.dumps({"command": COMMAND, "rows": rows}, indent=2))
+        args.json.write_text(json.dumps({"command": COMMAND + args.rig, "rows": rows}, indent=2))
     return 0
 
 
