@@ -29,6 +29,7 @@ Metrics of a phase (arrays over the B rigs; ``(B, N)`` where per ram):
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 SHARING_BAND = (0.6, 1.4)
@@ -82,26 +83,17 @@ class PhaseStatistics:
           pressure_clips: ``(B,)`` cavitation clips during the period.
           supply_pressure: ``(B,)`` supply pressure at the period's end [Pa].
         """
-        force = force[..., None] if force.ndim == 2 else force
-        first = np.ascontiguousarray(force[..., 0])  # (n, B), laid out as a lone cell's samples
-        n = first.shape[0]
+        force = np.ascontiguousarray(force[..., None] if force.ndim == 2 else force, dtype=np.float64)
+        n, n_rigs, n_rams = force.shape
         self.count += n
-        self.force_sum += first.sum(axis=0)
-        self.force_sumsq += np.einsum("kb,kb->b", first, first)
-        np.minimum(self.force_min, first.min(axis=0), out=self.force_min)
-        np.maximum(self.force_max, first.max(axis=0), out=self.force_max)
-        self.cell_sumsq += np.einsum("kbn,kbn->bn", force, force)
-        np.maximum(self.cell_max_abs, np.abs(force).max(axis=0), out=self.cell_max_abs)
-        springs = force[..., :1] if springs is None else springs
-        self.spring_sumsq += np.einsum("kbs,kbs->bs", springs, springs)
-        np.minimum(self.spring_min, springs.min(axis=0), out=self.spring_min)
-        np.maximum(self.spring_max, springs.max(axis=0), out=self.spring_max)
-        self.correction_sumsq += n * correction * correction
-        if tracking_error is not None:
-            ideal = tracking_error - tracking_error.mean(axis=-1, keepdims=True)
-            self.ideal_sumsq += np.einsum("kbn,kbn->bn", ideal, ideal)
-        if task_error is not None:
-            self.task_sumsq += np.einsum("kbn,kbn->bn", task_error, task_error)
+        springs = np.ascontiguousarray(force[..., :1] if springs is None else springs, dtype=np.float64)
+        no_error = np.zeros((0, n_rigs, 1))  # no samples: that sum is not updated
+        _accumulate(force, springs, no_error if tracking_error is None else np.ascontiguousarray(tracking_error),
+                    no_error if task_error is None else np.ascontiguousarray(task_error),
+                    np.ascontiguousarray(correction, dtype=np.float64),
+                    self.force_sum, self.force_sumsq, self.force_min, self.force_max, self.cell_sumsq,
+                    self.cell_max_abs, self.spring_sumsq, self.spring_min, self.spring_max, self.correction_sumsq,
+                    self.ideal_sumsq, self.task_sumsq)
         if pressure_clips is not None:
             self.pressure_clips += pressure_clips
         if supply_pressure is not None:
@@ -157,6 +149,70 @@ class PhaseStatistics:
             for r in range(rms_dx.shape[1]):
                 out[f"rms_correction_{r + 1}_m"] = rms_dx[:, r]
         return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _accumulate(force, springs, tracking_error, task_error, correction, force_sum, force_sumsq, force_min,
+                force_max, cell_sumsq, cell_max_abs, spring_sumsq, spring_min, spring_max, correction_sumsq,
+                ideal_sumsq, task_sumsq) -> None:  # pragma: no cover - compiled
+    """One period's samples into the running sums and extremes of :meth:`PhaseStatistics.add` (all rigs).
+
+    Each sum over the period's samples is formed first (sample 0 + sample 1 +
+    ...) and then added to its running total, as numpy's reductions along the
+    sample axis do.
+    """
+    n, n_rigs, n_rams = force.shape
+    n_springs = springs.shape[2]
+    for b in range(n_rigs):
+        f0 = force[0, b, 0]
+        total, sumsq, lo, hi = f0, f0 * f0, f0, f0
+        for k in range(1, n):
+            f = force[k, b, 0]
+            total += f
+            sumsq += f * f
+            lo = min(lo, f)
+            hi = max(hi, f)
+        force_sum[b] += total
+        force_sumsq[b] += sumsq
+        force_min[b] = min(force_min[b], lo)
+        force_max[b] = max(force_max[b], hi)
+        for r in range(n_rams):
+            sumsq, peak = 0.0, 0.0
+            for k in range(n):
+                f = force[k, b, r]
+                sumsq += f * f
+                peak = max(peak, abs(f))
+            cell_sumsq[b, r] += sumsq
+            cell_max_abs[b, r] = max(cell_max_abs[b, r], peak)
+        for r in range(correction.shape[1]):
+            correction_sumsq[b, r] += n * correction[b, r] * correction[b, r]
+        for r in range(task_error.shape[2] if task_error.shape[0] else 0):
+            sumsq = 0.0
+            for k in range(n):
+                sumsq += task_error[k, b, r] * task_error[k, b, r]
+            task_sumsq[b, r] += sumsq
+        for j in range(n_springs):
+            f0 = springs[0, b, j]
+            sumsq, lo, hi = f0 * f0, f0, f0
+            for k in range(1, n):
+                f = springs[k, b, j]
+                sumsq += f * f
+                lo = min(lo, f)
+                hi = max(hi, f)
+            spring_sumsq[b, j] += sumsq
+            spring_min[b, j] = min(spring_min[b, j], lo)
+            spring_max[b, j] = max(spring_max[b, j], hi)
+        n_errors = tracking_error.shape[2] if tracking_error.shape[0] else 0
+        # The minimum-norm correction's share: each sample's errors about their mean over the rams.
+        for r in range(n_errors):
+            sumsq = 0.0
+            for k in range(n):
+                mean = tracking_error[k, b, 0]
+                for q in range(1, n_errors):
+                    mean += tracking_error[k, b, q]
+                ideal = tracking_error[k, b, r] - mean / n_errors
+                sumsq += ideal * ideal
+            ideal_sumsq[b, r] += sumsq
 
 
 def _shares(rms: np.ndarray) -> np.ndarray:

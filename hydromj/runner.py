@@ -131,19 +131,24 @@ class TraceRecorder:
 
     def __init__(self, rigs: tuple[int, ...] = (0,)) -> None:
         self.rigs = list(rigs)
+        first = self.rigs[0] if self.rigs else 0
+        # Consecutive rigs (the usual trial 0) are a slice: cheaper to copy out than a fancy index.
+        self._index = slice(first, first + len(self.rigs)) if self.rigs == list(range(first, first + len(self.rigs))) \
+            else self.rigs
         self._chunks: dict[str, list[np.ndarray]] = {}
         self._lengths: list[int] = []
 
     def on_period(self, record: PeriodRecord) -> None:
-        """Append this period's samples."""
+        """Append this period's samples (copies: the record's arrays hold every rig)."""
+        rigs = self._index
         rows = {
             "t": record.t,
-            "force": record.force[:, self.rigs],
-            "springs": record.springs[:, self.rigs],
-            "position": record.position[:, self.rigs],
+            "force": record.force[:, rigs].copy(),
+            "springs": record.springs[:, rigs].copy(),
+            "position": record.position[:, rigs].copy(),
             "reference": record.reference,
-            "correction": record.correction[None, self.rigs],  # one row per period
-            "pressures": record.pressures[None, self.rigs],  # (1, R, C, 2), at the period's end
+            "correction": record.correction[None, rigs].copy(),  # one row per period
+            "pressures": record.pressures[None, rigs].copy(),  # (1, R, C, 2), at the period's end
         }
         for key, value in rows.items():
             self._chunks.setdefault(key, []).append(value)

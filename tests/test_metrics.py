@@ -84,3 +84,30 @@ def test_ideal_sharing_of_a_three_ram_baseline():
     e = np.sin(np.linspace(0, 6, 50))[:, None, None] * np.array([1.0, -1.0, 1.0])
     stats.add(np.zeros((50, 1, 3)), np.zeros((1, 3)), springs=np.zeros((50, 1, 2)), tracking_error=e)
     assert_allclose(stats.ideal_sharing()[0], [0.25, 0.5, 0.25], rtol=1e-12)
+
+
+def test_n_ram_statistics_equal_numpy_on_the_samples():
+    """Per-ram cells, springs, grasp and tracking errors: every running statistic equals numpy on all samples."""
+    rng = np.random.default_rng(9)
+    n_rigs, n_rams, n_springs, n_sub, periods = 3, 3, 2, 10, 20
+    stats = PhaseStatistics("exploit", 0.0, 1.0, n_rigs, n_rams, n_springs)
+    cells, springs, tracking, task = [], [], [], []
+    for p in range(periods):
+        c = rng.normal(0.0, 5.0, size=(n_sub, n_rigs, n_rams))
+        c[0] += 40.0 * (p == 7)  # a peak at a period's first sample
+        s = rng.normal(1.0, 3.0, size=(n_sub, n_rigs, n_springs))
+        s[0] -= 30.0 * (p == 3)  # a spring's minimum early, never matched later
+        e = rng.normal(0.0, 1e-3, size=(n_sub, n_rigs, n_rams))
+        g = rng.normal(0.0, 2e-3, size=(n_sub, n_rigs, n_rams))
+        stats.add(c, np.zeros((n_rigs, n_rams)), springs=s, tracking_error=e, task_error=g)
+        cells.append(c), springs.append(s), tracking.append(e), task.append(g)
+    c, s, e, g = (np.concatenate(x) for x in (cells, springs, tracking, task))
+    out = stats.summary(with_corrections=False)
+    assert_allclose(out["cell_rms_force_N"], np.sqrt(np.mean(c**2, axis=0)), rtol=1e-12)
+    assert_allclose(stats.cell_peak(), np.abs(c).max(axis=0), rtol=0)
+    assert_allclose(out["internal_rms_force_N"], np.sqrt(np.mean(s**2, axis=(0, 2))), rtol=1e-12)
+    assert_allclose(out["internal_peak_force_N"], np.abs(s).max(axis=(0, 2)), rtol=0)
+    assert_allclose(out["internal_p2p_force_N"], (s.max(axis=0) - s.min(axis=0)).max(axis=1), rtol=0)
+    assert_allclose(out["tracking_rms_m"], np.sqrt(np.mean(g**2, axis=0)), rtol=1e-12)
+    ideal = np.sqrt(np.mean((e - e.mean(axis=2, keepdims=True)) ** 2, axis=0))
+    assert_allclose(out["sharing_target"], ideal / ideal.sum(axis=1, keepdims=True), rtol=1e-12)
