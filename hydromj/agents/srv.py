@@ -169,18 +169,13 @@ class SRVTeam:
         p = self._pending
         self._pending = None
         r = torch.from_numpy(np.asarray(reinforcement, dtype=np.float64))
+        keep = torch.ones_like(r) if mask is None else torch.from_numpy(mask.astype(np.float64))
         with torch.no_grad():
-            error = r - p["r_hat"]
-            srv_error = torch.sign(error) * (p["action_mm"] - p["mu"])  # Eq. 8 sign, (dx - mu)
-            if mask is not None:
-                keep = torch.from_numpy(mask.astype(np.float64))
-                srv_error, error = srv_error * keep, keep * error
-        # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator: the
-        # objective's gradients with respect to mu and r_hat are srv_error and (r - r_hat), which
-        # autograd backpropagates through each network.
+            srv_error = torch.sign(r - p["r_hat"]) * (p["action_mm"] - p["mu"]) * keep  # Eq. 8 sign, (dx - mu)
+        # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator.
+        objective = (srv_error * p["mu"]).sum() - 0.5 * (keep * (r - p["r_hat"]) ** 2).sum()
         names = ("w0", "w1", "v0", "v1")
-        grads = dict(zip(names, torch.autograd.grad([p["mu"], p["r_hat"]], [self.weights[k] for k in names],
-                                                    grad_outputs=[srv_error, error])))
+        grads = dict(zip(names, torch.autograd.grad(objective, [self.weights[k] for k in names])))
         s = self.settings
         with torch.no_grad():
             self.weights["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])  # Eq. 7
