@@ -164,26 +164,22 @@ def _accumulate(force, springs, tracking_error, task_error, correction, force_su
     n, n_rigs, n_rams = force.shape
     n_springs = springs.shape[2]
     for b in range(n_rigs):
-        f0 = force[0, b, 0]
-        total, sumsq, lo, hi = f0, f0 * f0, f0, f0
-        for k in range(1, n):
-            f = force[k, b, 0]
-            total += f
-            sumsq += f * f
-            lo = min(lo, f)
-            hi = max(hi, f)
-        force_sum[b] += total
-        force_sumsq[b] += sumsq
-        force_min[b] = min(force_min[b], lo)
-        force_max[b] = max(force_max[b], hi)
         for r in range(n_rams):
-            sumsq, peak = 0.0, 0.0
-            for k in range(n):
+            f0 = force[0, b, r]
+            total, sumsq, lo, hi = f0, f0 * f0, f0, f0
+            for k in range(1, n):
                 f = force[k, b, r]
+                total += f
                 sumsq += f * f
-                peak = max(peak, abs(f))
+                lo = min(lo, f)
+                hi = max(hi, f)
             cell_sumsq[b, r] += sumsq
-            cell_max_abs[b, r] = max(cell_max_abs[b, r], peak)
+            cell_max_abs[b, r] = max(cell_max_abs[b, r], max(hi, -lo))
+            if r == 0:  # ram 1's cell is also the object force of the two-ram metrics
+                force_sum[b] += total
+                force_sumsq[b] += sumsq
+                force_min[b] = min(force_min[b], lo)
+                force_max[b] = max(force_max[b], hi)
         for r in range(correction.shape[1]):
             correction_sumsq[b, r] += n * correction[b, r] * correction[b, r]
         for r in range(task_error.shape[2] if task_error.shape[0] else 0):

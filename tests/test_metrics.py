@@ -95,6 +95,7 @@ def test_n_ram_statistics_equal_numpy_on_the_samples():
     for p in range(periods):
         c = rng.normal(0.0, 5.0, size=(n_sub, n_rigs, n_rams))
         c[0] += 40.0 * (p == 7)  # a peak at a period's first sample
+        c[1, :, 1] -= 60.0 * (p == 9)  # ram 2's peak in compression
         s = rng.normal(1.0, 3.0, size=(n_sub, n_rigs, n_springs))
         s[0] -= 30.0 * (p == 3)  # a spring's minimum early, never matched later
         e = rng.normal(0.0, 1e-3, size=(n_sub, n_rigs, n_rams))
