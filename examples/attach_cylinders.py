@@ -26,9 +26,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a source checkout too
-
-import hydromj  # noqa: E402
+import hydromj
 
 ARM_XML = """
 <mujoco model="two_link_arm">

@@ -30,6 +30,11 @@ class ConfigError(ValueError):
 
 MAX_RAMS = 16
 """Most rams a rig may have (a chain of 15 springs)."""
+MAX_SUBSTEPS = 10_000
+"""Most physics steps per control period (sim.dt >= 1 us at the paper's 100 Hz)."""
+MAX_HIDDEN = 1000
+"""Most neurons in a hidden layer of the SRV networks (the paper's sweep goes to 24)."""
+PHASES = ("baseline", "learning", "exploit")
 
 
 @dataclass
@@ -382,6 +387,14 @@ class DeploySettings:
     its penalty from what it holds [s] (lock step waits for them, up to half of ``timeout_s``)."""
     start_timeout_s: float = 120.0
     """How long the start handshake may take (the learner processes import torch) [s]."""
+    max_correction_m: float = 0.1
+    """Largest |correction| the physics applies [m]; a learner's correction beyond it (or non-finite) is
+    refused: that ram holds its last valid correction (counted, ``deploy.refused_corrections``). SRV runs
+    of task=sine reach rms 3 mm, per-trial peaks of 8 mm (median) and at most 59 mm in 1,840 trials."""
+    key: Optional[str] = None
+    """Shared secret: every datagram carries an HMAC-SHA256 tag under it, and an untagged or wrongly tagged
+    one is dropped. None: the ``HYDROMJ_DEPLOY_KEY`` environment variable, else no tags. Written to the
+    outputs as ``***``."""
 
 
 @dataclass
@@ -390,6 +403,40 @@ class DeployConfig(TrainConfig):
 
     deploy: DeploySettings = field(default_factory=DeploySettings)
     net: NetConfig = field(default_factory=NetConfig)
+
+
+@dataclass(frozen=True)
+class Leaf:
+    """One key a user can set: its dotted name, declared type and default."""
+
+    key: str
+    type: Any
+    """The declared type (``float``, ``Optional[list[int]]``, ...)."""
+    default: Any
+
+
+def schema_leaves(config_name: str = "train") -> list[Leaf]:
+    """Every leaf key of an app's schema (``train``, ``study_app``, ``deploy_app``), in declaration order.
+
+    Open mappings (``rig.cylinders``, ``study.conditions``) are leaves of type
+    ``Dict[str, Any]``: their keys are the user's.
+    """
+    import typing
+
+    def walk(cls: type, prefix: str) -> list[Leaf]:
+        hints = typing.get_type_hints(cls)
+        out: list[Leaf] = []
+        for f in dataclasses.fields(cls):
+            if f.name == "defaults":
+                continue
+            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+            if dataclasses.is_dataclass(default):
+                out += walk(type(default), f"{prefix}{f.name}.")
+            else:
+                out.append(Leaf(prefix + f.name, hints[f.name], default))
+        return out
+
+    return walk(globals()[_APPS[config_name]], "")
 
 
 # `learn=false` and `comm=true` are shorthands for the `enabled` switch.
@@ -565,8 +612,32 @@ def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
         for key in sorted((k for k in overrides if name.endswith("_" + k)), key=len):  # kinds first
             values.update(overrides[key] or {})
         values.update(overrides.get(name) or {})
-        out.append(dataclasses.replace(shared, **{k: float(v) for k, v in values.items()}))
+        out.append(dataclasses.replace(shared, **{k: _number(parameter_key(cfg, name, k), v) for k, v in values.items()}))
     return out
+
+
+def _number(key: str, value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{key}={value}: not a valid float") from None
+
+
+def parameter_key(cfg: DictConfig, cylinder: str, field_name: str) -> str:
+    """The key that sets ``field_name`` of cylinder ``cylinder``: its most specific ``rig.cylinders`` entry,
+    else ``control.kp`` (the loop gain) or ``hydraulics.<field>``."""
+    overrides = OmegaConf.to_container(cfg.rig.cylinders) or {}
+    entries = [k for k in overrides if (k == cylinder or cylinder.endswith("_" + k)) and field_name in (overrides[k] or {})]
+    if entries:
+        return f"rig.cylinders.{max(entries, key=lambda k: (k == cylinder, len(k)))}.{field_name}"
+    return "control.kp" if field_name == "proportional_gain" else f"hydraulics.{field_name}"
+
+
+def _set_by(cfg: DictConfig, cylinder: str, fields: tuple[str, ...], prm: RamParameters) -> str:
+    """The keys (with values) among ``fields`` that differ from Table 1 for ``cylinder``, else all of them."""
+    table1 = RamParameters()
+    changed = [f for f in fields if getattr(prm, f) != getattr(table1, f)]
+    return ", ".join(f"{parameter_key(cfg, cylinder, f)}={getattr(prm, f):g}" for f in (changed or fields))
 
 
 def supply_parameters(cfg: DictConfig) -> SupplyParameters:
@@ -696,6 +767,7 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"seed={cfg.seed}: must be an integer >= 0")
     if cfg.task.profile not in PROFILES:
         raise ConfigError(f"task.profile={cfg.task.profile}: allowed: {', '.join(sorted(PROFILES))}")
+    period = _validate_timing(cfg)
     try:
         shared_parameters(cfg).validate()
         cylinders = ram_parameters(cfg)
@@ -712,6 +784,14 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(str(exc)) from None
     if not math.isfinite(cfg.rig.first_node_x):
         raise ConfigError(f"rig.first_node_x={cfg.rig.first_node_x}: must be a finite number")
+    strokes = [float(v) for v in cfg.rig.node_stroke]
+    if cfg.rig.kind == "rams":
+        if len(strokes) not in (1, n):
+            raise ConfigError(f"rig.node_stroke={strokes}: give 1 or {n} strokes at rest [m]")
+        for name, s, prm in zip(cylinder_names(cfg), strokes * n if len(strokes) == 1 else strokes, cylinders):
+            if not (math.isfinite(s) and 0 <= s <= prm.stroke):
+                raise ConfigError(f"rig.node_stroke={strokes}: {name} rests at {s:g} m, outside its stroke "
+                                  f"[0, {parameter_key(cfg, name, 'stroke')}={prm.stroke:g}] m")
     for key in ("rig.base_distance", "rig.grasp_height"):
         _positive(cfg, key)
     rig = rig_description(cfg)
@@ -725,17 +805,7 @@ def validate(cfg: DictConfig) -> None:
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     at_rest = rig.at_rest()
-    limit = _stable_timestep(rig, at_rest)
-    period = learning_period(cfg)
-    ratio = period / cfg.sim.dt
-    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
-        suggestion = period / math.ceil(period / limit - 1e-9)
-        raise ConfigError(
-            f"sim.dt={cfg.sim.dt}: must divide the learning period 1/learn.rate_hz = {period:g} s "
-            f"(e.g. {suggestion:g})"
-        )
-    if cfg.sim.dt > limit:
-        raise ConfigError(f"sim.dt={cfg.sim.dt}: past the stability limit {limit:.3g} s of the stiffest hydraulic mode")
+    _check_stable_timestep(cfg, rig, at_rest, period)
     from hydromj.rig import spring_timestep_limit
 
     spring_limit, which = spring_timestep_limit(rig, at_rest)
@@ -749,12 +819,84 @@ def validate(cfg: DictConfig) -> None:
         if t_c > 0 and (round(t_c / cfg.sim.dt) < 1 or abs(round(t_c / cfg.sim.dt) * cfg.sim.dt - t_c) > 1e-9 * t_c):
             raise ConfigError(f"hydraulics.control_period={t_c}: must be a whole number of physics steps "
                               f"sim.dt={cfg.sim.dt} (0: every step)")
-    for phase in ("baseline_s", "learn_s", "exploit_s"):
-        value = cfg.task[phase] / period
-        if abs(value - round(value)) > 1e-6 * max(1.0, value):
-            raise ConfigError(f"task.{phase}={cfg.task[phase]}: must be a multiple of the learning period {period:g} s")
     check_reference_in_stroke(cfg, rig)
+    _check_trace_memory(cfg, rig)
     _validate_learning(cfg, period)
+
+
+def _validate_timing(cfg: DictConfig) -> float:
+    """The learning period, the physics step and the phases fit together; returns the period [s]."""
+    period = learning_period(cfg)
+    ratio = period / cfg.sim.dt
+    if not (round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-6 * ratio):
+        raise ConfigError(f"sim.dt={cfg.sim.dt}: must divide the learning period 1/learn.rate_hz = {period:g} s "
+                          f"(e.g. {period / max(1, math.ceil(period / 1e-3 - 1e-9)):g})")
+    for key, least in (("baseline_s", 1), ("learn_s", 0), ("exploit_s", 0)):
+        value = cfg.task[key] / period
+        if (round(value) < least or abs(value - round(value)) > 1e-6 * max(1.0, value)
+                or (round(value) == 0 and cfg.task[key] != 0)):
+            whole = "a whole number (>= 1)" if least else "a whole number"
+            raise ConfigError(f"task.{key}={cfg.task[key]}: must be {whole} of learning periods "
+                              f"1/learn.rate_hz = {period:g} s")
+    if round(ratio) > MAX_SUBSTEPS:
+        raise ConfigError(f"sim.dt={cfg.sim.dt}: at most {MAX_SUBSTEPS} physics steps per learning period "
+                          f"1/learn.rate_hz = {period:g} s, so sim.dt >= {period / MAX_SUBSTEPS:g} s")
+    order = list(cfg.task.phase_order)
+    if not (order[:1] == ["baseline"] and sorted(order) == sorted(PHASES)):
+        raise ConfigError(f"task.phase_order={order}: allowed: baseline first, then learning and exploit in either "
+                          f"order (e.g. [baseline, learning, exploit])")
+    return period
+
+
+def _check_stable_timestep(cfg: DictConfig, rig, at_rest, period: float) -> None:
+    """sim.dt within every cylinder's stable limit; the error names the cylinder, its mode and the keys that set it."""
+    from hydromj.hydraulics.cylinder import HydraulicCylinders
+    from hydromj.hydraulics.parameters import MAX_HYDRAULIC_SUBSTEPS, MODE_FIELDS, STABILITY_LIMIT
+
+    for cylinder in rig.cylinders:
+        substeps = cylinder.parameters.hydraulic_substeps(float(cfg.sim.dt))
+        if substeps > MAX_HYDRAULIC_SUBSTEPS:
+            key = parameter_key(cfg, cylinder.actuator, "laminar_pressure")
+            raise ConfigError(f"{key}={cylinder.parameters.laminar_pressure:g}: needs {substeps} chamber sub-steps per "
+                              f"physics step of sim.dt={cfg.sim.dt} s, more than {MAX_HYDRAULIC_SUBSTEPS}; widen the "
+                              f"laminar region (0: off)")
+    model, data = at_rest
+    masses = HydraulicCylinders(model, rig.cylinders, check_timestep=False).effective_mass(data)[0]
+    worst = None
+    for cylinder, mass in zip(rig.cylinders, masses):
+        for mode, rate in cylinder.parameters.stiff_modes(float(mass)).items():
+            if rate > 0 and (worst is None or STABILITY_LIMIT / rate < worst[0]):
+                worst = (STABILITY_LIMIT / rate, cylinder, mode, float(mass))
+    limit, cylinder, mode, mass = worst
+    if cfg.sim.dt > limit:
+        keys = _set_by(cfg, cylinder.actuator, MODE_FIELDS[mode], cylinder.parameters)
+        mass_note = f" on its {mass:.3g} kg moving mass" if mode == "oil column" else ""
+        steps = math.ceil(period / limit - 1e-9)
+        raise ConfigError(f"sim.dt={cfg.sim.dt}: past the stability limit {limit:.3g} s of {cylinder.actuator}'s "
+                          f"{mode}{mass_note} (set by {keys}); shorten sim.dt (e.g. {period / steps:g}) or change those")
+
+
+def _check_trace_memory(cfg: DictConfig, rig) -> None:
+    """The run keeps every physics step of trial 0 (its figure): refuse a protocol whose trace cannot fit."""
+    import os
+
+    from hydromj.runner import TraceRecorder
+
+    phases = {"task.baseline_s": float(cfg.task.baseline_s)}
+    if cfg.learn.enabled:
+        phases.update({"task.learn_s": float(cfg.task.learn_s), "task.exploit_s": float(cfg.task.exploit_s)})
+    per_step = TraceRecorder.bytes_per_sample(rig.n_rams, len(rig.springs), rig.n_cylinders)
+    need = sum(phases.values()) / float(cfg.sim.dt) * per_step
+    try:
+        available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return
+    if need > 0.25 * available:
+        key = max(phases, key=phases.get)
+        longest = 0.25 * available / per_step * float(cfg.sim.dt)
+        raise ConfigError(f"{key}={phases[key]:g}: the run keeps every physics step of trial 0 for its figure, about "
+                          f"{need / 2**30:.3g} GiB of {available / 2**30:.1f} GiB available; at most {longest:.3g} s "
+                          f"of protocol at sim.dt={cfg.sim.dt}")
 
 
 def _validate_learning(cfg: DictConfig, period: float) -> None:
@@ -766,8 +908,8 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
     if cfg.reward.shape not in REWARD_SHAPES:
         raise ConfigError(f"reward.shape={cfg.reward.shape}: allowed: {', '.join(REWARD_SHAPES)}")
     for key in ("learn.hidden_control", "learn.hidden_estimator"):
-        if OmegaConf.select(cfg, key) < 1:
-            raise ConfigError(f"{key}={OmegaConf.select(cfg, key)}: must be an integer >= 1")
+        if not 1 <= OmegaConf.select(cfg, key) <= MAX_HIDDEN:
+            raise ConfigError(f"{key}={OmegaConf.select(cfg, key)}: must be an integer in [1, {MAX_HIDDEN}]")
     for key in ("learn.exploration_scale", "learn.correction_gain", "learn.input_scale", "reward.max_force", "learn.rollback_window_s",
                 "learn.rollback_trigger", "comm.gamma", "comm.penalty_cap", "record.rate_hz"):
         _positive(cfg, key)
@@ -783,19 +925,22 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
         raise ConfigError(f"comm.topology={cfg.comm.topology}: allowed: {', '.join(TOPOLOGIES)}")
     if cfg.comm.period_s is not None:
         ratio = cfg.comm.period_s / period
-        if cfg.comm.period_s <= 0 or abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
-            raise ConfigError(f"comm.period_s={cfg.comm.period_s}: must be a positive multiple of the learning period {period:g} s")
+        if not (math.isfinite(ratio) and round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-6 * ratio):
+            raise ConfigError(f"comm.period_s={cfg.comm.period_s}: must be a whole multiple (1, 2, ...) of the learning "
+                              f"period 1/learn.rate_hz = {period:g} s, e.g. {period:g} or {2 * period:g}")
     message_period = period if cfg.comm.period_s is None else float(cfg.comm.period_s)
     if not (math.isfinite(cfg.comm.timeout_s) and cfg.comm.timeout_s > message_period):
-        raise ConfigError(f"comm.timeout_s={cfg.comm.timeout_s}: must be a number > the message period {message_period:g} s")
+        which = "1/learn.rate_hz" if cfg.comm.period_s is None else "comm.period_s"
+        raise ConfigError(f"comm.timeout_s={cfg.comm.timeout_s}: must be a number > the message period "
+                          f"{which} = {message_period:g} s")
     ratio = (1.0 / cfg.record.rate_hz) / cfg.sim.dt
     if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
         raise ConfigError(f"record.rate_hz={cfg.record.rate_hz}: its period must be a multiple of sim.dt={cfg.sim.dt}")
-    if cfg.render:
-        if cfg.video.width % 2 or cfg.video.height % 2 or cfg.video.width < 16 or cfg.video.height < 16:
-            raise ConfigError(f"video.width={cfg.video.width}, video.height={cfg.video.height}: even numbers >= 16")
-        for key in ("video.fps", "video.playback_speed"):
-            _positive(cfg, key)
+    # Checked with render=false too: a bad value is reported where it is typed, not on a later run.
+    if cfg.video.width % 2 or cfg.video.height % 2 or not 16 <= cfg.video.width <= 8192 or not 16 <= cfg.video.height <= 8192:
+        raise ConfigError(f"video.width={cfg.video.width}, video.height={cfg.video.height}: even numbers in [16, 8192]")
+    for key in ("video.fps", "video.playback_speed"):
+        _positive(cfg, key)
     if cfg.record.trials < 0:
         raise ConfigError(f"record.trials={cfg.record.trials}: must be >= 0")
     from hydromj.agents import registry
@@ -807,7 +952,8 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
     duration = float(cfg.task.baseline_s + (cfg.task.learn_s + cfg.task.exploit_s if cfg.learn.enabled else 0.0))
     try:
         faults.check(cfg, n_agents=n_rams(cfg), n_cylinders=len(cylinder_names(cfg)), duration_s=duration,
-                     learning_agent=cfg.agent == "srv" and bool(cfg.learn.enabled))
+                     learning_agent=cfg.agent == "srv" and bool(cfg.learn.enabled),
+                     null_margin_V=min(p.max_command - abs(p.null_bias) for p in ram_parameters(cfg)))
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     if cfg.admittance.gain < 0 or not math.isfinite(cfg.admittance.gain):
@@ -828,14 +974,6 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
                              hidden_estimator=int(cfg.learn.hidden_estimator))
         except (FileNotFoundError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
-
-
-def _stable_timestep(rig, at_rest) -> float:
-    """Stability limit of the physics step [s] from each cylinder's effective mass at rest (``rig.at_rest()``)."""
-    from hydromj.hydraulics.cylinder import HydraulicCylinders
-
-    model, data = at_rest
-    return HydraulicCylinders(model, rig.cylinders).max_stable_timestep(data)
 
 
 def check_reference_in_stroke(cfg: DictConfig, rig) -> None:
@@ -860,7 +998,9 @@ def check_reference_in_stroke(cfg: DictConfig, rig) -> None:
         lo, hi = stroke[:, r].min(), stroke[:, r].max()
         if lo < 0 or hi > cylinder.parameters.stroke:
             who = f"ram {r + 1}" if rig.kind == "rams" else cylinder.actuator
+            where = "task.offsets / rig.node_stroke" if rig.kind == "rams" else "task.centre / task.lift / task.tilt"
             raise ConfigError(
                 f"task: {who} reference spans stroke [{lo:.3f}, {hi:.3f}] m, outside its stroke "
-                f"[0, {cylinder.parameters.stroke:g}] m (check task.amplitude / task.offsets / rig.node_stroke)"
+                f"{parameter_key(cfg, cylinder.actuator, 'stroke')}={cylinder.parameters.stroke:g} m "
+                f"(check task.amplitude / {where})"
             )

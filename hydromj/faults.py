@@ -245,8 +245,13 @@ def _plain(value: Any) -> Any:
     return value if isinstance(value, (str, type(None))) else float(value)
 
 
-def check(cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_agent: bool) -> None:
-    """Raise ``ValueError`` (one line naming the key) for a fault that cannot be scheduled."""
+def check(cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_agent: bool,
+          null_margin_V: float = math.inf) -> None:
+    """Raise ``ValueError`` (one line naming the key) for a fault that cannot be scheduled.
+
+    ``null_margin_V``: how far the valves' null may shift before it reaches their amplifier's limit
+    (the least ``max_command - |null_bias|`` of the cylinders) [V].
+    """
     for kind in FAULT_KINDS:
         node = cfg.faults[kind]
         if not node.enabled:
@@ -273,10 +278,13 @@ def check(cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_a
             if not node[name] > 0:
                 raise ValueError(f"{key}.{name}={node[name]}: must be a number > 0")
         if kind == "comm_delay" and (node.delay_s < 0 or node.jitter_s < 0 or node.delay_s + node.jitter_s <= 0):
-            raise ValueError(f"{key}.delay_s={node.delay_s}, jitter_s={node.jitter_s}: both >= 0, not both 0 [s]")
+            raise ValueError(f"{key}.delay_s={node.delay_s}, {key}.jitter_s={node.jitter_s}: both >= 0, not both 0 [s]")
         for name in ("flow_fraction", "pressure_fraction"):
             if name in node and not 0 < node[name] <= 1:
                 raise ValueError(f"{key}.{name}={node[name]}: must be in (0, 1]")
+        if kind == "valve_null_shift" and not abs(node.command_V) < null_margin_V:
+            raise ValueError(f"{key}.command_V={node.command_V}: must be within +/-{null_margin_V:g} V (the valves' "
+                             f"max_command less their null_bias)")
         if kind == "end_stop" and node.end not in ("extend", "retract"):
             raise ValueError(f"{key}.end={node.end}: allowed: extend, retract")
         if kind in COMM_KINDS and not cfg.comm.enabled:

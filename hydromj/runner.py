@@ -154,6 +154,12 @@ class TraceRecorder:
             self._chunks.setdefault(key, []).append(value)
         self._lengths.append(record.t.shape[0])
 
+    @staticmethod
+    def bytes_per_sample(n_rams: int, n_springs: int, n_cylinders: int) -> int:
+        """Memory one traced rig needs per physics step at its peak, in :meth:`arrays` [bytes] (float64)."""
+        kept = 1 + 3 * n_rams + n_springs  # t, force, position, reference; springs
+        return 8 * (2 * kept + 3 * n_rams + 2 * n_cylinders)  # concatenated copies; corrections, errors, pressures
+
     def arrays(self) -> dict[str, np.ndarray]:
         """Concatenated traces: ``t (T,)``, ``force``/``position``/... ``(T, R, N)``, ``springs (T, R, S)``,
         ``pressures (T, R, C, 2)`` (held over each period from its end)."""

@@ -133,12 +133,9 @@ class RigSimulator:
         try:
             stroke, probes = self.hydraulics.step(self.data, stroke_references, encoder_offset=encoder_offset,
                                                   encoder_resolution=encoder_resolution)
-        except SimulationDiverged as exc:
+        except SimulationDiverged as exc:  # it names the cylinder, rig and time (data.time is self.time)
             self.time = t0 + exc.step * self.timestep
-            raise SimulationDiverged(
-                f"state became non-finite (or |cylinder force| > {DIVERGED_FORCE_N:g} N) at t={self.time:.3f} s "
-                f"in rig {exc.rig}", step=exc.step, rig=exc.rig,
-            ) from None
+            raise
         self.time = t0 + stroke.shape[0] * self.timestep
         cells, springs = probes[..., : self.n_cells], probes[..., self.n_cells :]
         self._check_finite(cells, t0)

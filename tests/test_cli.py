@@ -1,38 +1,38 @@
 """``python -m hydromj.train`` as a user runs it: subprocesses, outputs, errors.
 
-Each command runs with a temporary directory as cwd, so nothing depends on
-being started from the repository root; the source tree is put on PYTHONPATH
-(except for the installed-package test, which must not see it).
+Each command runs with a temporary directory as cwd and the caller's
+environment, so it imports the hydromj that the suite imports (the installed
+package in CI; see tests/test_installed.py) and nothing depends on being
+started from the repository root.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
 PHASE_KEYS = {"t_start_s", "t_end_s", "rms_force_N", "peak_abs_force_N", "p2p_force_N", "mean_force_N",
               "internal_rms_force_N", "internal_peak_force_N", "internal_p2p_force_N", "cell_rms_force_N",
               "sharing_target", "tracking_rms_m"}
 PER_RAM_KEYS = {"cell_rms_force_N", "sharing_target", "sharing", "tracking_rms_m"}
 
 
-def _env(pythonpath: str) -> dict[str, str]:
+def _env(pythonpath: str | None = None) -> dict[str, str]:
+    """The caller's environment (``pythonpath``: put just that on PYTHONPATH)."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = pythonpath
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
     env["MPLBACKEND"] = "Agg"
     env.pop("PYTHONSTARTUP", None)
     return env
 
 
-def _train(args, cwd, pythonpath=str(REPO), timeout=120, wait=True):
+def _train(args, cwd, pythonpath=None, timeout=120, wait=True):
     cmd = [sys.executable, "-m", "hydromj.train", *args]
     proc = subprocess.Popen(
         cmd, cwd=cwd, env=_env(pythonpath), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
@@ -125,6 +125,7 @@ BAD_INPUTS = {
     "trials=1000000": "trials=1000000",
     "outdir=/proc/hydromj/out": "outdir=/proc/hydromj/out",
     "agent=pid": "agent=pid",
+    "comm.period_s=1e-9": "comm.period_s=1e-09: must be a whole multiple",  # shorter than the learning period
 }
 
 
@@ -161,67 +162,6 @@ def test_cli_bad_input_one_line_error(bad_runs, arg):
     assert key in lines[0]
     assert not outdir.exists()
     assert list(cwd.iterdir()) == []  # no partial/staged folder either
-
-
-# ------------------------------------------------------------ installed package
-
-
-def _copy_source(dest: Path) -> Path:
-    ignore = shutil.ignore_patterns(
-        ".venv", "build", "dist", "*.egg-info", "__pycache__", ".git", "tests", "outputs", "runs",
-        ".pytest_cache", "MUJOCO_LOG.TXT", "*.pyc",
-    )
-    shutil.copytree(REPO, dest, ignore=ignore)
-    return dest
-
-
-@pytest.fixture(scope="session")
-def installed_site(tmp_path_factory):
-    """``pip install --no-deps --no-build-isolation <copy of repo> --target site``.
-
-    The repo is copied first so the build writes no build/ or egg-info into
-    the working tree. Without setuptools in this interpreter (a Python >= 3.12
-    venv has none) pip builds in an isolated environment instead, which needs
-    the package index; only if that fails too is the test skipped.
-    """
-    if importlib.util.find_spec("pip") is None:
-        pytest.skip("pip is not available in this interpreter")
-    root = tmp_path_factory.mktemp("install")
-    src = _copy_source(root / "src")
-    site = root / "site"
-    isolated = importlib.util.find_spec("setuptools") is None
-    cmd = [sys.executable, "-m", "pip", "install", "--no-deps", "--disable-pip-version-check", "--quiet"]
-    cmd += [] if isolated else ["--no-build-isolation", "--no-index"]
-    res = subprocess.run(
-        cmd + ["--target", str(site), str(src)],
-        cwd=root, capture_output=True, text=True, timeout=300, env=_env(""),
-    )
-    if res.returncode != 0 and isolated:
-        last = (res.stderr.strip().splitlines() or ["?"])[-1]
-        pytest.skip(f"no setuptools here and the isolated build failed (offline?): {last}")
-    assert res.returncode == 0, res.stdout + res.stderr
-    return site
-
-
-def test_installed_package_runs_from_another_cwd(installed_site, tmp_path):
-    site = installed_site.resolve()
-    cwd = tmp_path / "elsewhere"
-    cwd.mkdir()
-    probe = subprocess.run(
-        [sys.executable, "-c",
-         "import hydromj, hydromj.paths as p; print(hydromj.__file__); print(p.rig_xml()); print(p.tasks_dir())"],
-        cwd=cwd, env=_env(str(site)), capture_output=True, text=True, timeout=60,
-    )
-    assert probe.returncode == 0, probe.stderr
-    for line in probe.stdout.split():
-        path = Path(line).resolve()
-        assert path.exists() and site in path.parents, line
-        assert REPO not in path.parents, line
-    outdir = tmp_path / "out"
-    res = _train(["task=sine", "learn=false", "task.baseline_s=1", f"outdir={outdir}"], cwd=cwd, pythonpath=str(site))
-    assert res.returncode == 0, res.stderr
-    _check_outputs(outdir, res.stdout, 1, 1.0)
-    assert not (cwd / "outputs").exists()
 
 
 @pytest.mark.parametrize("rig", [["task=sine"], ["rig=two_arms", "task=carry"]], ids=["rams", "arms"])
@@ -262,7 +202,7 @@ def test_a_full_disk_is_one_error_and_earlier_results_survive(tmp_path):
 
     proc = subprocess.run([sys.executable, "-m", "hydromj.train", *args, "task.baseline_s=2"], cwd=tmp_path,
                           capture_output=True, text=True, preexec_fn=small_files,
-                          env={**_env(str(REPO)), "PYTHONDONTWRITEBYTECODE": "1"})
+                          env={**_env(), "PYTHONDONTWRITEBYTECODE": "1"})
     assert proc.returncode == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()

@@ -206,3 +206,178 @@ def test_the_example_runs(tmp_path):
     assert (tmp_path / "arm.png").stat().st_size > 20_000
     drift = float(proc.stdout.split("tip moved ")[1].split(" mm")[0])
     assert drift < 0.1
+
+
+# ------------------------------------------------------------- the component guards itself
+
+
+def _slide(mass: float, timestep: float, stops: bool = True) -> mujoco.MjModel:
+    """A horizontal rod of ``mass`` on a slide joint, with stiff end stops at [0, 0.61] m or none at all."""
+    limits = 'range="0 0.61" solreflimit="0.002 1" solimplimit="0.99 0.999 0.001"' if stops else 'limited="false"'
+    spec = mujoco.MjSpec.from_string(f"""
+<mujoco>
+  <option timestep="{timestep}"><flag contact="disable" gravity="disable"/></option>
+  <worldbody>
+    <body name="rod">
+      <joint name="slide" type="slide" axis="1 0 0" damping="350" {limits}/>
+      <geom type="box" size="0.05 0.05 0.05" mass="{mass}"/>
+    </body>
+  </worldbody>
+  <actuator><general name="ram" joint="slide"/></actuator>
+</mujoco>""")
+    hydromj.make_force_actuators(spec, ["ram"])
+    return spec.compile()
+
+
+def _stable_limit(mass: float) -> float:
+    """Closed form: omega_max dt <= 2, omega_max the faster of the oil column at the cap end and the spool."""
+    v1, v2 = PRM.line_volume, PRM.annulus_area * PRM.stroke + PRM.line_volume
+    oil = math.sqrt(PRM.bulk_modulus * (A1**2 / v1 + A2**2 / v2) / mass)
+    return 2.0 / max(oil, PRM.spool_natural_frequency)
+
+
+def test_a_timestep_past_the_stable_limit_is_refused_when_built_reset_or_changed():
+    limit = _stable_limit(20.0)
+    assert 1.85e-3 < limit < 1.95e-3  # 20 kg: 1.897 ms
+    with pytest.raises(ValueError, match=rf"cylinder 'ram': timestep 0.002 s is past its stable limit {limit:.4g} s"):
+        hydromj.HydraulicCylinders(_slide(20.0, 0.002), [hydromj.Cylinder("ram", PRM)])
+    model = _slide(20.0, 0.0018)  # just inside: accepted, and the limit reported is the closed form's
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)])
+    data = mujoco.MjData(model)
+    data.qpos[0] = 0.3
+    cylinders.reset(data)
+    assert_allclose(cylinders.max_stable_timestep(data), limit, rtol=1e-9)
+    cylinders.step(data, [[0.3]], n_steps=10)
+    model.opt.timestep = 0.002  # changed after the build: the next step refuses it
+    with pytest.raises(ValueError, match="past its stable limit"):
+        cylinders.step(data, [[0.3]])
+    with pytest.raises(ValueError, match="past its stable limit"):
+        cylinders.reset(data)
+    # The explicit opt-out builds, resets and steps at the unstable step.
+    unchecked = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)], check_timestep=False)
+    unchecked.reset(data)
+    unchecked.step(data, [[0.3]], n_steps=10)
+
+
+def test_a_blow_up_stops_with_the_cylinder_and_time_instead_of_garbage():
+    """At 3 ms (1.6x the limit, checks off) the oil column diverges: step raises before MuJoCo gets the force."""
+    model = _slide(20.0, 0.003, stops=False)
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)], check_timestep=False)
+    data = mujoco.MjData(model)
+    data.qpos[0] = 0.24
+    cylinders.reset(data)
+    t = np.arange(3000) * 0.003
+    with pytest.raises(hydromj.SimulationDiverged, match=r"cylinder 'ram' of rig 0 at t=0\.\d+ s: ") as err:
+        cylinders.step(data, (0.24 + 0.2 * np.sin(0.5 * np.pi * t))[:, None, None])
+    assert err.value.cylinder == "ram" and err.value.rig == 0 and 0 < err.value.step < 3000
+    assert "\n" not in str(err.value)
+    # The same model at 1 ms runs the 9 s sine through without a complaint.
+    stable = _slide(20.0, 0.001, stops=False)
+    cylinders = hydromj.HydraulicCylinders(stable, [hydromj.Cylinder("ram", PRM)])
+    data = mujoco.MjData(stable)
+    data.qpos[0] = 0.24
+    cylinders.reset(data)
+    t = np.arange(9000) * 0.001
+    stroke, _ = cylinders.step(data, (0.24 + 0.2 * np.sin(0.5 * np.pi * t))[:, None, None])
+    assert np.isfinite(cylinders.states).all() and 0.0 < stroke.min() < stroke.max() < 0.61
+
+
+def test_a_rod_past_its_end_stop_stops_the_step_but_a_stop_that_holds_does_not():
+    """A reference far past the stroke: stiff stops hold the rod; with no stop it runs out and step says so."""
+    for stops, overtravel, reason in ((False, 0.02, "the stroke left \\[0, L\\]"),
+                                      (False, 1.0, "a chamber volume became non-positive")):
+        model = _slide(10.0, 0.001, stops=stops)
+        cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)], overtravel=overtravel)
+        data = mujoco.MjData(model)
+        data.qpos[0] = 0.3
+        cylinders.reset(data)
+        with pytest.raises(hydromj.SimulationDiverged, match=f"cylinder 'ram' of rig 0 at t=0.\\d+ s: {reason}") as err:
+            cylinders.step(data, [[1.0]], n_steps=3000)
+        y = float(data.actuator_length[0])
+        if overtravel < 1.0:
+            assert PRM.stroke + overtravel < y < PRM.stroke + overtravel + 0.01  # caught on the step it crossed
+        else:  # the rod chamber's volume A2 (L - y) + V_line reaches 0 at y = L + V_line / A2
+            assert y >= PRM.stroke + PRM.line_volume / A2 - 0.01
+        assert err.value.step > 0
+    model = _slide(10.0, 0.001, stops=True)
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)])
+    data = mujoco.MjData(model)
+    data.qpos[0] = 0.3
+    cylinders.reset(data)
+    stroke, _ = cylinders.step(data, [[1.0]], n_steps=3000)
+    assert PRM.stroke - 1e-3 < stroke[-1, 0, 0] < PRM.stroke + 1e-3  # held at the stop
+    with pytest.raises(ValueError, match="overtravel"):
+        hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)], overtravel=-1.0)
+
+
+def _two_link_arm() -> mujoco.MjSpec:
+    """A boom and a stick in a vertical plane; the stick's cylinder runs from the ground to the stick.
+
+    The boom cylinder (ground -> boom) turns the shoulder only; the stick
+    cylinder (ground -> stick) spans both joints, so the moment matrix is
+    triangular, not diagonal, and the static balance must solve with its
+    transpose.
+    """
+    return mujoco.MjSpec.from_string(f"""
+<mujoco>
+  <option timestep="0.0005" gravity="0 0 -{G}"><flag contact="disable"/></option>
+  <default><joint type="hinge" axis="0 -1 0" damping="50" armature="0.05"/></default>
+  <worldbody>
+    <site name="boom_barrel" pos="0.25 0 -0.35"/>
+    <site name="stick_barrel" pos="-0.2 0 0.3"/>
+    <body name="boom">
+      <joint name="shoulder"/>
+      <inertial pos="0.5 0 0" mass="60" diaginertia="0.1 5 5"/>
+      <site name="boom_rod" pos="0.4 0 0"/>
+      <body name="stick" pos="1 0 0">
+        <joint name="elbow"/>
+        <inertial pos="0.4 0 0" mass="30" diaginertia="0.05 1.6 1.6"/>
+        <site name="stick_rod" pos="0.15 0 0.1"/>
+        <site name="tip" pos="0.8 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="boom_line"><site site="boom_barrel"/><site site="boom_rod"/></spatial>
+    <spatial name="stick_line"><site site="stick_barrel"/><site site="stick_rod"/></spatial>
+  </tendon>
+  <actuator><general name="boom" tendon="boom_line"/><general name="stick" tendon="stick_line"/></actuator>
+</mujoco>""")
+
+
+def test_a_cylinder_that_moves_two_joints_holds_the_arm_still():
+    """Static balance through a triangular moment matrix: J^T f = gravity torques, J = dL/dq by finite differences."""
+    prm = hydromj.CylinderParameters(supply_pressure=10e6, piston_area=3.1e-3, annulus_area=2.1e-3, stroke=0.5,
+                                     line_volume=2e-5, proportional_gain=100.0)
+    spec = _two_link_arm()
+    hydromj.make_force_actuators(spec, ["boom", "stick"])
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    q = np.array([0.3, -1.2])  # shoulder up 17 degrees, elbow down 69 degrees (axis -y: positive lifts)
+    data.qpos[:] = q
+    mujoco.mj_forward(model, data)
+    lengths = data.actuator_length.copy()
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder(name, prm, stroke_offset=float(length) - 0.25)
+                                                   for name, length in zip(("boom", "stick"), lengths)])
+    force = cylinders.reset(data)[0]
+    # Independent statics: moment arms dL_i/dq_j by central differences of the pin distances ...
+    jac = np.empty((2, 2))
+    probe = mujoco.MjData(model)
+    for j in range(2):
+        lengths_at = []
+        for h in (1e-6, -1e-6):
+            probe.qpos[:] = q + h * np.eye(2)[j]
+            mujoco.mj_forward(model, probe)
+            lengths_at.append(probe.ten_length.copy())
+        jac[:, j] = (lengths_at[0] - lengths_at[1]) / 2e-6
+    assert abs(jac[0, 1]) < 1e-9 and abs(jac[1, 0]) > 0.1 and abs(jac[1, 1]) > 0.03  # triangular
+    # ... and the gravity torques of the two centres of mass about each joint (axis -y: torque = g x-lever * m).
+    c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
+    tau = np.array([G * (60 * 0.5 * c1 + 30 * (1.0 * c1 + 0.4 * c12)), G * 30 * 0.4 * c12])
+    assert_allclose(jac.T @ force, tau, rtol=1e-6)  # the cylinders carry the weight exactly
+    tip = data.site("tip").xpos.copy()
+    y0 = cylinders.strokes(data)[0].copy()
+    cylinders.step(data, y0, n_steps=4000)  # 2 s held
+    assert np.linalg.norm(data.site("tip").xpos - tip) < 1e-4
+    # Without the transpose the stick would push the boom: the same forces do not hold it.
+    assert np.abs(jac @ force - tau).max() > 10.0

@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,7 +34,6 @@ from hydromj.runner import Episode, run
 
 K = 3000.0  # N/m, the object
 KP = 250.0  # V/m, Table 1
-REPO = Path(__file__).resolve().parents[1]
 
 
 def _p_only(*overrides: str, seconds: float = 4.0, trials: int = 1):
@@ -309,8 +307,7 @@ def test_faults_are_events_in_metrics_mcap_and_the_figure(tmp_path):
 def _env():
     import os
 
-    return {k: v for k, v in os.environ.items() if k != "PYTHONSTARTUP"} | {"MPLBACKEND": "Agg",
-                                                                            "PYTHONPATH": str(REPO)}
+    return {k: v for k, v in os.environ.items() if k != "PYTHONSTARTUP"} | {"MPLBACKEND": "Agg"}
 
 
 @pytest.mark.parametrize("overrides, key", [

@@ -167,6 +167,7 @@ def rendered(tmp_path_factory):
     proc = subprocess.run(
         [sys.executable, str(Path(__file__).resolve()), str(out)],
         cwd=out,
+        env={k: v for k, v in os.environ.items() if k != "PYTHONSAFEPATH"},  # the worker imports tests/support.py
         capture_output=True,
         text=True,
         timeout=600,

@@ -119,6 +119,46 @@ def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
 
 
+SWEEP = ["study=hidden_sweep", "study.sweep_values=[2,4]", "trials=4", "study.block_trials=2",
+         "task.baseline_s=1", "task.learn_s=1.5", "task.exploit_s=0"]
+
+
+def test_a_sweep_interrupted_in_its_first_condition_resumes_to_the_uninterrupted_summary(tmp_path):
+    """Two conditions x two blocks: stopped after the first block, resumed, it equals one uninterrupted run.
+
+    Each condition's trials are also checked against a direct run of that
+    condition's config, so blocks of one condition can never stand in for
+    another's (on resume or otherwise).
+    """
+    from hydromj import config
+    from hydromj.runner import run
+
+    reference = tmp_path / "reference"
+    _study(*SWEEP, "study.workers=1", f"outdir={reference}", cwd=tmp_path)
+    out = tmp_path / "interrupted"
+    proc = subprocess.Popen([sys.executable, "-m", "hydromj.study", *SWEEP, "study.workers=1", f"outdir={out}"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and not list((out / "blocks").glob("*.json")):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "resume" in err
+    done = sorted(p.name for p in (out / "blocks").glob("*.json"))
+    assert 1 <= len(done) < 4 and not (out / "summary.json").exists()
+    resumed = _study(*SWEEP, "study.workers=1", f"outdir={out}", cwd=tmp_path)
+    assert f"{len(done)} of this invocation's 4 already done" in resumed.stderr
+    assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
+    summary = json.loads((out / "summary.json").read_text())
+    assert [c["trials"] for c in summary["conditions"]] == [4, 4]
+    for condition, hidden in zip(summary["conditions"], (2, 4)):
+        cfg = config.compose([f"learn.hidden_control={hidden}", f"learn.hidden_estimator={hidden}", "trials=2",
+                              "task.baseline_s=1", "task.learn_s=1.5", "task.exploit_s=0", "record.mcap=false"])
+        direct = run(cfg, progress=False, trace_rigs=())
+        assert np.allclose(condition["per_trial"]["learning.rms_force_N"][:2], direct.phases["learning"]["rms_force_N"],
+                           rtol=1e-9, atol=0), hidden
+
+
 @pytest.mark.slow
 def test_kill_9_at_any_moment_then_resume_gives_the_same_summary(reference, tmp_path):
     """SIGKILL of the whole process tree (parent and workers) at several moments, resuming after each."""

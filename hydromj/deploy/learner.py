@@ -13,19 +13,33 @@ zeros and never sent: they keep every tensor the shape it has in one
 process, so this ram's arithmetic is the in-process arithmetic, bit for
 bit). Only its communication channel differs: :class:`NetworkChannel` sends
 and receives over the sockets instead of copying arrays.
+
+It admits only the start that carries its run's token (``HYDROMJ_DEPLOY_TOKEN``
+in its environment, with the key, if any, in ``HYDROMJ_DEPLOY_KEY``), then only
+datagrams from the physics and peer addresses that start fixed
+(:class:`hydromj.deploy.wire.Gate`); it reports what it dropped in its bye.
+
+Test hook: ``HYDROMJ_DEPLOY_TEST_ACT_DELAY_S``, comma-separated seconds, one per
+ram (missing: 0): the learner of ram i sleeps that long before it sends each
+correction (to make its corrections late in real time).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections import deque
+from typing import Callable
 
 import numpy as np
 
 from hydromj.agents.comm import CommChannel
-from hydromj.deploy.wire import LOST, Endpoint, Packet
+from hydromj.deploy.wire import KEY_ENV, LOST, TOKEN_ENV, Address, Endpoint, Gate, Packet, learner_expects, run_key
+
+ACT_DELAY_ENV = "HYDROMJ_DEPLOY_TEST_ACT_DELAY_S"
+"""Test hook: comma-separated delays [s], one per ram, slept before each correction is sent."""
 
 
 class NetworkChannel(CommChannel):
@@ -156,6 +170,37 @@ def _percentile(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
+def clock_offset(endpoint: Endpoint, physics: Address, ram: int, rounds: int = 8, wait_s: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic) -> tuple[float, float | None]:
+    """The physics clock minus this process's ``clock`` [s], from ``rounds`` ping/pong round trips.
+
+    Each pong carries the physics' time at its reply; the estimate of the round trip that took least
+    time assumes that time fell at the round trip's midpoint, so it errs by at most half that round trip.
+
+    Returns:
+      (offset_s, round_trip_s) of that round trip; (0.0, None) if no pong came within ``wait_s`` of its ping.
+    """
+    best: tuple[float, float] | None = None
+    for k in range(rounds):
+        t0 = clock()
+        endpoint.send(Packet("ping", ram + 1, seq=k, sent_s=t0), physics)
+        deadline = t0 + wait_s
+        while (left := deadline - clock()) > 0:
+            packet, _ = endpoint.receive(left)
+            if packet is not None and packet.kind == "pong" and packet.seq == k:
+                t1 = clock()
+                sample = (t1 - t0, packet.deliver - 0.5 * (t0 + t1))
+                best = sample if best is None or sample[0] < best[0] else best
+                break
+    return (best[1], best[0]) if best is not None else (0.0, None)
+
+
+def _act_delay_s(ram: int) -> float:
+    """The test hook's delay for ``ram`` [s] (0 without it)."""
+    delays = [d for d in os.environ.get(ACT_DELAY_ENV, "").split(",") if d.strip()]
+    return float(delays[ram]) if ram < len(delays) else 0.0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of one learner process; returns its exit status."""
     parser = argparse.ArgumentParser(description="one ram's learner (started by python -m hydromj.deploy)")
@@ -177,35 +222,34 @@ def main(argv: list[str] | None = None) -> int:
     host, port = args.physics.rsplit(":", 1)
     physics = (host, int(port))
     ram = args.ram
-    endpoint = Endpoint(args.host, args.port)
+    token = os.environ.get(TOKEN_ENV, "")
+    if not token:
+        print(f"learner {ram + 1}: no {TOKEN_ENV} in the environment (python -m hydromj.deploy starts learners)",
+              file=sys.stderr)
+        return 2
+    gate = Gate(token, run_key(os.environ.get(KEY_ENV) or None, token), learner_expects(ram, running=False))
+    endpoint = Endpoint(args.host, args.port, key=gate.key, gate=gate)
     start = time.monotonic()
     timeout = float(cfg.deploy.timeout_s)
+    act_delay_s = _act_delay_s(ram)
 
-    # Handshake: hello -> start (peers, F_max); then pings until the clock offset is known.
-    endpoint.send(Packet("hello", ram + 1, info={"ram": ram, "address": list(endpoint.address)}), physics)
-    info = None
-    while info is None:
-        packet, _ = endpoint.receive(float(cfg.deploy.start_timeout_s))
-        if packet is None:
-            print(f"learner {ram + 1}: no start from the physics process at {args.physics}; stopping", file=sys.stderr)
-            return 1
-        if packet.kind == "start":
-            info = packet.info
-    offsets = []
-    for k in range(8):
-        t0 = time.monotonic()
-        endpoint.send(Packet("ping", ram + 1, seq=k, sent_s=t0), physics)
-        packet, _ = endpoint.receive(1.0)
-        t1 = time.monotonic()
-        if packet is not None and packet.kind == "pong" and packet.seq == k:
-            offsets.append((t1 - t0, packet.deliver - 0.5 * (t0 + t1)))
-    offset = min(offsets)[1] if offsets else 0.0
+    # Handshake: hello -> start (peers, F_max; it pins the physics' address); then pings for the clock offset.
+    endpoint.send(Packet("hello", ram + 1, info={"ram": ram, "address": list(endpoint.address), "token": token}),
+                  physics)
+    packet, physics = endpoint.receive(float(cfg.deploy.start_timeout_s))
+    if packet is None:
+        print(f"learner {ram + 1}: no start from the physics process at {args.physics}; stopping", file=sys.stderr)
+        return 1
+    info = packet.info
+    offset, round_trip_s = clock_offset(endpoint, physics, ram)
 
     def clock() -> float:
         """Time on the physics process's clock [s]."""
         return time.monotonic() + offset
 
     n_trials, n_rams = int(info["trials"]), int(info["rams"])
+    gate.peers.update({int(j) + 1: (str(a[0]), int(a[1])) for j, a in info["peers"].items() if int(j) != ram})
+    gate.expect = learner_expects(ram, n_rams, n_trials, running=True)
     loop = LearningLoop(cfg, n_trials, n_rams, max_force=np.asarray(info["max_force"], dtype=np.float64))
     inbox: deque = deque()
     channel = None
@@ -217,7 +261,8 @@ def main(argv: list[str] | None = None) -> int:
                                  wait_s=0.5 * timeout if cfg.deploy.mode == "lockstep" else float(cfg.deploy.message_wait_s),
                                  seed=int(cfg.seed), inbox=inbox)
         loop.coordination.comm = channel
-    endpoint.send(Packet("hello", ram + 1, info={"ram": ram, "ready": True, "clock_offset_s": offset,
+    endpoint.send(Packet("ready", ram + 1, info={"ram": ram, "clock_offset_s": offset,
+                                                 "clock_round_trip_s": round_trip_s,
                                                  "startup_s": time.monotonic() - start}), physics)
     correction = np.zeros((n_trials, n_rams))
     zeros = np.zeros((n_trials, n_rams))
@@ -252,6 +297,8 @@ def main(argv: list[str] | None = None) -> int:
                 loop.start(columns[3])
             correction = loop.step(update=update, force=columns[0], previous_force=columns[1],
                                    trajectory_error=columns[2], correction=correction)
+            if act_delay_s:
+                time.sleep(act_delay_s)
             endpoint.send(Packet("act", ram + 1, seq=packet.seq, sent_s=clock(),
                                  values=np.concatenate([correction[:, ram], loop.guard.per_ram_interventions()[:, ram].astype(np.float64),
                                                         loop.guard.nonfinite_resets[:, ram].astype(np.float64)])),
@@ -265,7 +312,8 @@ def main(argv: list[str] | None = None) -> int:
                      "step_p50_s": _percentile(step_times, 50), "step_p99_s": _percentile(step_times, 99),
                      "step_max_s": max(step_times) if step_times else None,
                      "compute_p99_s": _percentile(compute_times, 99),
-                     "comm_timeouts": comm.timeouts.tolist() if comm is not None else [0] * n_trials}
+                     "comm_timeouts": comm.timeouts.tolist() if comm is not None else [0] * n_trials,
+                     "rejected_datagrams": gate.rejected}
             if channel is not None:
                 stats.update({"latency_p50_s": _percentile(channel.latencies_s, 50),
                               "latency_p99_s": _percentile(channel.latencies_s, 99),

@@ -24,15 +24,26 @@ and the other learners' message timeout (``comm.timeout_s``) leaves them on
 their own reward. If this process dies, the learners stop after
 ``deploy.timeout_s`` of silence.
 
+The physics takes datagrams only from the learners it started: each gets a
+random token in its environment and echoes it in its hello; from then on every
+datagram must come from the address pinned at the handshake, be of the kind,
+size and sequence number expected (:class:`hydromj.deploy.wire.Gate`), and
+with ``deploy.key`` (or ``HYDROMJ_DEPLOY_KEY``) carry a valid HMAC-SHA256 tag;
+anything else is dropped and counted (``deploy.rejected_datagrams``). A
+correction beyond ``deploy.max_correction_m`` or non-finite is refused (the
+ram holds its last valid one; ``deploy.refused_corrections``).
+
 Writes ``metrics.json`` (the train metrics plus ``deploy``: events, learner step
-times, message latencies), ``config.yaml``, ``run.png`` and ``recording.mcap``
-to ``outdir``; no checkpoint (the weights live in the learners). Bad input: one
-line, exit 2.
+times, message latencies, rejected datagrams), ``config.yaml`` (``deploy.key``
+as ``***``), ``run.png`` and ``recording.mcap`` to ``outdir``; no checkpoint (the
+weights live in the learners). Bad input: one line, exit 2.
 """
 
 from __future__ import annotations
 
+import copy
 import os
+import secrets
 import subprocess
 import sys
 import tempfile
@@ -43,9 +54,12 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
-from hydromj.deploy.wire import Endpoint, Packet, data_bytes
+from hydromj.deploy.wire import (KEY_ENV, MAX_DATAGRAM, TOKEN_ENV, Endpoint, Gate, Packet, data_bytes, physics_expects,
+                                 run_key)
 
 MODES = ("lockstep", "realtime")
+REDACTED = "***"
+"""What the outputs show for a ``deploy.key`` that is set."""
 
 
 def check(cfg: DictConfig) -> None:
@@ -82,9 +96,13 @@ def check(cfg: DictConfig) -> None:
     if d.mode == "realtime" and not d.message_wait_s < d.act_budget_s < period:
         raise err(f"deploy.act_budget_s={d.act_budget_s}: must lie between deploy.message_wait_s={d.message_wait_s} "
                   f"(the learners wait that long within it) and the control period {period:g} s")
-    if data_bytes(1 + n + 4 * int(cfg.trials)) > 65000:
+    if data_bytes(1 + n + 4 * int(cfg.trials)) > MAX_DATAGRAM:
         raise err(f"trials={cfg.trials}: one instant's readings must fit a UDP datagram; at most "
-                  f"{(65000 - data_bytes(1 + n)) // 32} trials per deployment")
+                  f"{(MAX_DATAGRAM - data_bytes(1 + n)) // 32} trials per deployment")
+    if not (np.isfinite(d.max_correction_m) and d.max_correction_m > 0):
+        raise err(f"deploy.max_correction_m={d.max_correction_m}: must be a number > 0 [m]")
+    if d.key is not None and not str(d.key):
+        raise err("deploy.key is empty: give a non-empty string, or null (then HYDROMJ_DEPLOY_KEY, else no key)")
     if cfg.render:
         raise err("render=true: not with deploy (render a train run of the same seed)")
 
@@ -110,6 +128,9 @@ class RemoteLearners:
         self.realtime = cfg.deploy.mode == "realtime"
         self.timeout_s = float(cfg.deploy.timeout_s)
         self.budget_s = float(cfg.deploy.act_budget_s)
+        self.max_correction_m = float(cfg.deploy.max_correction_m)
+        self.refused = np.zeros(self.n_rams, dtype=np.int64)
+        """Corrections refused per ram (non-finite or beyond ``deploy.max_correction_m``)."""
         self.alive = np.ones(self.n_rams, dtype=bool)
         self.dx = np.zeros((self.n_trials, self.n_rams))
         self._interventions = np.zeros((self.n_trials, self.n_rams))
@@ -144,6 +165,7 @@ class RemoteLearners:
             self.endpoint.send(Packet("sense", 0, seq=k, sent_s=self.clock(), values=values), self.addresses[r])
         waiting = set(np.flatnonzero(self.alive).tolist())
         deadline = sent + (self.budget_s if self.realtime else self.timeout_s)
+        self.endpoint.gate.ceiling = k  # no correction for an instant not yet sent
         while waiting:
             left = deadline - time.monotonic()
             if left <= 0:
@@ -152,8 +174,8 @@ class RemoteLearners:
             self.heartbeat.maybe()
             if packet is None:
                 continue
-            r = packet.sender - 1
-            if packet.kind != "act" or not 0 <= r < self.n_rams or not self.alive[r]:
+            r = packet.sender - 1  # the gate admits acts (and byes) of learners 1..N only
+            if packet.kind != "act" or not self.alive[r]:
                 continue
             self._take(packet, r)
             if packet.seq == k:
@@ -174,9 +196,13 @@ class RemoteLearners:
         return self.dx.copy()
 
     def _take(self, packet: Packet, r: int) -> None:
+        """Take ram ``r``'s corrections [m] and counts; a correction that is non-finite or beyond the bound
+        is refused (the trial keeps its last valid one)."""
         v = packet.values
         b = self.n_trials
-        self.dx[:, r] = v[:b]
+        valid = np.abs(v[:b]) <= self.max_correction_m  # False for NaN
+        self.refused[r] += int(np.count_nonzero(~valid))
+        self.dx[:, r] = np.where(valid, v[:b], self.dx[:, r])
         self._interventions[:, r] = v[b:2 * b]
         self._nonfinite[:, r] = v[2 * b:3 * b]
         self._last_heard[r] = time.monotonic()
@@ -244,9 +270,32 @@ class Pacer:
             self.overruns += 1
 
 
-def _spawn(cfg: DictConfig, endpoint: Endpoint, config_path: Path, n_rams: int) -> list[subprocess.Popen]:
+def deploy_key(cfg: DictConfig) -> str | None:
+    """The key that authenticates the run's datagrams: ``deploy.key`` if set, else ``HYDROMJ_DEPLOY_KEY``
+    (empty: none), else None."""
+    return str(cfg.deploy.key) if cfg.deploy.key is not None else (os.environ.get(KEY_ENV) or None)
+
+
+def redacted(cfg: DictConfig) -> DictConfig:
+    """``cfg`` as the outputs show it: a ``deploy.key`` that is set reads ``***``."""
+    if cfg.deploy.key is None:
+        return cfg
+    shown = copy.deepcopy(cfg)
+    OmegaConf.set_readonly(shown, False)
+    shown.deploy.key = REDACTED
+    OmegaConf.set_readonly(shown, True)
+    return shown
+
+
+def _spawn(cfg: DictConfig, endpoint: Endpoint, config_path: Path, n_rams: int, token: str,
+           key: str | None) -> list[subprocess.Popen]:
+    """Start the learners; each gets the run's token and key in its environment (not on its command line)."""
     ports = list(cfg.deploy.learner_ports) or [0] * n_rams
     env = dict(os.environ)
+    env[TOKEN_ENV] = token
+    env.pop(KEY_ENV, None)
+    if key is not None:
+        env[KEY_ENV] = key
     env.setdefault("PYTHONPATH", "")
     here = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join([p for p in (here, env["PYTHONPATH"]) if p])
@@ -258,7 +307,10 @@ def _spawn(cfg: DictConfig, endpoint: Endpoint, config_path: Path, n_rams: int) 
 
 
 def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.Popen], max_force, clock) -> tuple:
-    """hello -> start -> pings -> ready, for every learner; returns (addresses, handshake info)."""
+    """hello -> start -> pings -> ready, for every learner; returns (addresses, handshake info).
+
+    The endpoint's gate admits a hello only with the run's token and pins its sender to its address.
+    """
     n = len(processes)
     addresses: dict[int, tuple[str, int]] = {}
     ready: dict[int, dict] = {}
@@ -274,7 +326,7 @@ def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.P
         if packet is None:
             continue
         r = packet.sender - 1
-        if packet.kind == "hello" and packet.info.get("ready"):
+        if packet.kind == "ready":
             ready[r] = packet.info
         elif packet.kind == "hello":
             addresses[r] = address
@@ -283,7 +335,8 @@ def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.P
         if len(addresses) == n and not started:
             started = True
             info = {"trials": int(cfg.trials), "rams": n, "max_force": [float(f) for f in max_force],
-                    "peers": {str(j): list(a) for j, a in addresses.items()}, "mode": str(cfg.deploy.mode)}
+                    "peers": {str(j): list(a) for j, a in addresses.items()}, "mode": str(cfg.deploy.mode),
+                    "token": endpoint.gate.token}
             for a in addresses.values():
                 endpoint.send(Packet("start", 0, info=info), a)
     return [addresses[r] for r in range(n)], ready
@@ -311,8 +364,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     rig = config_mod.rig_description(cfg)
     n_rams = rig.n_rams
+    key = deploy_key(cfg)
+    token = secrets.token_hex(16)
+    gate = Gate(token, run_key(key, token), physics_expects(n_rams, int(cfg.trials), running=False))
     try:
-        endpoint = Endpoint(str(cfg.deploy.host), int(cfg.deploy.port))
+        endpoint = Endpoint(str(cfg.deploy.host), int(cfg.deploy.port), key=gate.key, gate=gate)
     except OSError as exc:
         print(f"error: deploy.host={cfg.deploy.host}, deploy.port={cfg.deploy.port}: cannot bind ({exc.strerror})",
               file=sys.stderr)
@@ -324,14 +380,15 @@ def main(argv: list[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory(prefix="hydromj-deploy-") as tmp:
         config_path = Path(tmp) / "config.yaml"
-        config_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))
-        processes = _spawn(cfg, endpoint, config_path, n_rams)
+        config_path.write_text(OmegaConf.to_yaml(redacted(cfg), resolve=True))  # the key goes in the environment
+        processes = _spawn(cfg, endpoint, config_path, n_rams, token, key)
         remote: RemoteLearners | None = None
         try:
             max_force = rig.allowable_force(float(cfg.reward.max_force))
             addresses, ready = _handshake(cfg, endpoint, processes, max_force, clock)
             offsets = ", ".join(f"{1e3 * ready[r]['clock_offset_s']:.3f}" for r in range(n_rams))
             print(f"{n_rams} learners ready (clock offsets {offsets} ms); mode {cfg.deploy.mode}", file=sys.stderr)
+            gate.expect = physics_expects(n_rams, int(cfg.trials), running=True)
 
             heartbeat = Heartbeat(endpoint, addresses, 0.2 * float(cfg.deploy.timeout_s))
 
@@ -363,8 +420,13 @@ def main(argv: list[str] | None = None) -> int:
                     "late_corrections": remote.late_acts,
                     "realtime_overruns": pacer.overruns if pacer is not None else None,
                     "handshake": [ready[r] for r in range(n_rams)],
+                    "refused_corrections": {f"learner{r + 1}": int(n) for r, n in enumerate(remote.refused)},
+                    "rejected_datagrams": {"physics": gate.rejected,
+                                           **{f"learner{r + 1}": next((s["rejected_datagrams"] for s in stats
+                                                                       if s["ram"] == r + 1), None)
+                                              for r in range(n_rams)}},
                 }
-                write_results(cfg, result, stage, extra_metrics={"deploy": deploy})
+                write_results(redacted(cfg), result, stage, extra_metrics={"deploy": deploy})
         except SimulationDiverged as exc:
             print(f"error: simulation diverged: {exc}", file=sys.stderr)
             return 1

@@ -45,7 +45,7 @@ import numpy as np
 
 from hydromj import mujoco_c
 from hydromj.hydraulics import servo, supply
-from hydromj.hydraulics.parameters import RamParameters, pack
+from hydromj.hydraulics.parameters import MAX_HYDRAULIC_SUBSTEPS, RamParameters, pack
 from hydromj.hydraulics.supply import SupplyParameters
 from hydromj.sensors import encoder_reading
 
@@ -55,6 +55,16 @@ _mj_step2 = mujoco_c.mj_step2_symbol
 DIVERGED_FORCE_N = 1e9
 """A cylinder force beyond this [N] means the integration has blown up (MuJoCo
 itself silently resets the data on controls beyond 1e10)."""
+
+OVERTRAVEL_M = 0.02
+"""Default of how far past either end of its stroke [m] a rod may go before
+:meth:`HydraulicCylinders.step` stops: the give of an end stop. Stiff stops
+(``solreflimit`` 2 ms) hold a stalled rod within 0.5 mm; MuJoCo's default soft
+joint limit lets it sink 9-16 mm; a model with no stop lets it run away."""
+
+FAULTS = ("", "a state became non-finite (or |force| > 1e9 N)", "a chamber volume became non-positive",
+          "the stroke left [0, L] by more than the end stop allows")
+"""Why :func:`run_steps` stopped, by its returned code (0: it did not)."""
 
 
 FRICTION_SOLREF = (0.002, 1.0)
@@ -71,12 +81,15 @@ class SimulationDiverged(RuntimeError):
     Attributes:
       step: index of the physics step (within the call) where it happened, if known.
       rig: index of the rig, if known.
+      cylinder: the cylinder's actuator name, if known.
     """
 
-    def __init__(self, message: str, *, step: int | None = None, rig: int | None = None) -> None:
+    def __init__(self, message: str, *, step: int | None = None, rig: int | None = None,
+                 cylinder: str | None = None) -> None:
         super().__init__(message)
         self.step = step
         self.rig = rig
+        self.cylinder = cylinder
 
 
 @dataclasses.dataclass(frozen=True)
@@ -187,6 +200,23 @@ _encoder_reading = numba.njit(nogil=True, cache=True)(encoder_reading)  # the se
 
 
 @numba.njit(nogil=True, cache=True)
+def _fault(y: float, force: float, prm: np.ndarray, overtravel: float) -> int:
+    """0 if the cylinder is physical after its step, else the :data:`FAULTS` code.
+
+    A non-finite spool or pressure state makes the force non-finite within
+    the same RK4 step (every stage's flows depend on them), so the force
+    stands for the whole state.
+    """
+    if not abs(force) < DIVERGED_FORCE_N:  # also true for NaN
+        return 1
+    if prm[servo.A1] * y + prm[servo.VLINE] <= 0.0 or prm[servo.A2] * (prm[servo.STROKE] - y) + prm[servo.VLINE] <= 0.0:
+        return 2
+    if not -overtravel <= y <= prm[servo.STROKE] + overtravel:
+        return 3
+    return 0
+
+
+@numba.njit(nogil=True, cache=True)
 def run_steps(
     model_ptr: int,
     data_ptr: int,
@@ -218,6 +248,7 @@ def run_steps(
     tendon_frictionloss: np.ndarray,
     pressure_adr: np.ndarray,
     sensordata: np.ndarray,
+    overtravel: float,
 ) -> tuple:
     """Advance ``n`` physics steps of every cylinder of every rig, and MuJoCo with them.
 
@@ -249,10 +280,12 @@ def run_steps(
         own friction loss, |gear|]; dof_frictionloss, tendon_frictionloss: MjModel's arrays.
       pressure_adr: ``(B, N, 2)`` sensordata address of each chamber's pressure
         sensor (-1: none); sensordata: MjData's array.
+      overtravel: how far past [0, L] a stroke may go [m] (the end stops' give).
 
     Returns:
-      ``(-1, -1)``, or ``(step, rig)`` of the first non-finite or absurd
-      cylinder force, before it reaches MuJoCo.
+      ``(-1, -1, -1, 0)``, or ``(step, rig, cylinder, code)`` of the first
+      cylinder that is no longer physical (:data:`FAULTS`), before its force
+      reaches MuJoCo.
     """
     n_steps, n_rigs, n_cyl = stroke_references.shape
     n_probes, n_terms = probe_id.shape[1], probe_id.shape[2]
@@ -294,8 +327,9 @@ def run_steps(
                     clips[b] += clipped
                     demand += drawn
                 f = servo.piston_force(states[b, c], prm)
-                if not abs(f) < DIVERGED_FORCE_N:  # also true for NaN
-                    return k, b
+                code = _fault(y, f, prm, overtravel)
+                if code:
+                    return k, b, c, code
                 ctrl[a] = f
             if not ideal_supply:
                 supply_pressure[b] = supply.advance(ps, demand, supply_setting[b], supply_params, dt)
@@ -310,7 +344,7 @@ def run_steps(
                 for j in range(2):
                     if pressure_adr[b, c, j] >= 0:
                         sensordata[pressure_adr[b, c, j]] = states[b, c, j]
-    return -1, -1
+    return -1, -1, -1, 0
 
 
 def _drop_stale_kernel_cache() -> None:
@@ -364,6 +398,20 @@ class HydraulicCylinders:
       probes: forces to sample every step (load cells, spring forces).
       supply: each rig's power unit, shared by its cylinders (default: the
         paper's ideal supply at each cylinder's ``supply_pressure``).
+      check_timestep: refuse a ``model.opt.timestep`` past the explicit
+        coupling's stable limit (:meth:`max_stable_timestep`), here (at the
+        model's ``qpos0``), at :meth:`reset` (at the configuration reset to)
+        and whenever :meth:`step` finds the timestep changed; False skips the
+        check, for users who know better (the run may then blow up, which
+        :meth:`step` still reports).
+      overtravel: how far past either end of its stroke [m] a rod may go
+        before :meth:`step` stops with :class:`SimulationDiverged` (the give
+        of the model's end stops; default :data:`OVERTRAVEL_M`).
+
+    Raises:
+      ValueError: an actuator is missing or not a plain force input, the
+        supply does not fit, or the timestep is past the stable limit (names
+        the cylinder, the timestep and the limit).
 
     Seal friction (``coulomb_friction``, ``static_friction``) is applied by
     MuJoCo as the friction loss of the cylinder's joint or tendon, and
@@ -387,9 +435,15 @@ class HydraulicCylinders:
         prefixes: Sequence[str] = ("",),
         probes: Sequence[ForceProbe] = (),
         supply: SupplyParameters | None = None,
+        check_timestep: bool = True,
+        overtravel: float = OVERTRAVEL_M,
     ) -> None:
         if not cylinders:
             raise ValueError("no cylinders given")
+        if not (math.isfinite(overtravel) and overtravel >= 0):
+            raise ValueError(f"overtravel={overtravel!r}: must be a finite distance >= 0 [m]")
+        self.check_timestep = bool(check_timestep)
+        self.overtravel = float(overtravel)
         self.model = model
         self.cylinders = tuple(cylinders)
         self.prefixes = tuple(prefixes)
@@ -420,6 +474,9 @@ class HydraulicCylinders:
         self._timestep = None
         self.friction_wiring, self.friction_base = self._bind_friction()
         self.pressure_adr = self._pressure_sensors()
+        self._checked_timestep: float | None = None
+        if self.check_timestep:
+            self._check_timestep(mujoco.MjData(model))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -478,6 +535,8 @@ class HydraulicCylinders:
         self.pressure_clips[:] = 0
         self.held_command[:] = 0.0
         self.wiring[..., 3] = 0
+        if self.check_timestep:
+            self._check_timestep(data)
         return force
 
     def _bind_friction(self) -> tuple[np.ndarray, np.ndarray]:
@@ -536,8 +595,13 @@ class HydraulicCylinders:
                 if steps < 1 or abs(steps * timestep - prm.control_period) > 1e-9 * prm.control_period:
                     raise ValueError(f"{cyl.actuator}.control_period={prm.control_period!r}: must be a whole number "
                                      f"of physics steps of {timestep:g} s")
+            substeps = prm.hydraulic_substeps(timestep)
+            if substeps > MAX_HYDRAULIC_SUBSTEPS:
+                raise ValueError(f"{cyl.actuator}.laminar_pressure={prm.laminar_pressure!r}: needs {substeps} chamber "
+                                 f"sub-steps per physics step of {timestep:g} s, more than {MAX_HYDRAULIC_SUBSTEPS}; "
+                                 f"widen the laminar region or shorten the step")
             self.wiring[:, c, 0] = int(prm.extended or not self.supply.ideal)
-            self.wiring[:, c, 1] = prm.hydraulic_substeps(timestep)
+            self.wiring[:, c, 1] = substeps
             self.wiring[:, c, 2] = steps
         self._timestep = timestep
 
@@ -550,21 +614,43 @@ class HydraulicCylinders:
         """
         model = self.model
         mujoco.mj_forward(model, data)
-        moment = np.zeros((model.nu, model.nv))
-        mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
         out = np.empty(self.shape)
+        j = np.zeros((1, model.nv))
+        x = np.zeros((1, model.nv))
         for idx, aid in np.ndenumerate(self.actuator_id):
-            j = moment[aid].copy()
-            x = np.zeros(model.nv)
-            mujoco.mj_solveM(model, data, x.reshape(1, -1), j.reshape(1, -1))
-            out[idx] = 1.0 / float(j @ x)
+            j[:] = 0.0  # the actuator's moment row, from MuJoCo's sparse storage
+            start, count = data.moment_rowadr[aid], data.moment_rownnz[aid]
+            j[0, data.moment_colind[start:start + count]] = data.actuator_moment[start:start + count]
+            mujoco.mj_solveM(model, data, x, j)
+            out[idx] = 1.0 / float(j[0] @ x[0])
         return out
+
+    def stable_timesteps(self, data: mujoco.MjData) -> np.ndarray:
+        """``(B, N)`` largest physics step [s] of each cylinder at ``data``'s configuration.
+
+        The explicit coupling keeps omega_max dt <= 2 for the fastest of the
+        cylinder's oil column (on its effective mass, see :meth:`effective_mass`)
+        and its spool (``CylinderParameters.max_stable_timestep``).
+        """
+        mass = self.effective_mass(data)
+        return np.array([[c.parameters.max_stable_timestep(float(m)) for c, m in zip(self.cylinders, row)]
+                         for row in mass])
 
     def max_stable_timestep(self, data: mujoco.MjData) -> float:
         """Largest physics step [s] for the explicit coupling, from each cylinder's effective mass."""
-        mass = self.effective_mass(data)
-        limits = [c.parameters.max_stable_timestep(float(m)) for row in mass for c, m in zip(self.cylinders, row)]
-        return min(limits)
+        return float(self.stable_timesteps(data).min())
+
+    def _check_timestep(self, data: mujoco.MjData) -> None:
+        """Raise ``ValueError`` naming the cylinder if ``model.opt.timestep`` is past its stable limit at ``data``."""
+        dt = float(self.model.opt.timestep)
+        limits = self.stable_timesteps(data)
+        b, c = np.unravel_index(np.argmin(limits), limits.shape)
+        if dt > limits[b, c]:
+            raise ValueError(
+                f"cylinder {self.prefixes[b] + self.cylinders[c].actuator!r}: timestep {dt:g} s is past its stable "
+                f"limit {limits[b, c]:.4g} s (max_stable_timestep); shorten model.opt.timestep, or pass "
+                f"check_timestep=False to HydraulicCylinders to run anyway")
+        self._checked_timestep = dt
 
     def step(
         self,
@@ -589,7 +675,12 @@ class HydraulicCylinders:
           ``(stroke (n, B, N) [m], probes (n, B, M) [N])``, sampled at the start of each step.
 
         Raises:
-          SimulationDiverged: a cylinder force became non-finite (names the step and rig).
+          SimulationDiverged: a cylinder is no longer physical: a state or its
+            force became non-finite (or absurd), a chamber volume non-positive,
+            or its stroke left [0, L] by more than ``overtravel``. The message
+            names the cylinder, its rig and the time; MuJoCo has not been given
+            that step's force.
+          ValueError: the timestep changed to one past the stable limit (see ``check_timestep``).
         """
         refs = np.asarray(references, dtype=np.float64)
         if refs.ndim < 3:
@@ -605,20 +696,29 @@ class HydraulicCylinders:
         offset = self._no_offset if encoder_offset is None else np.ascontiguousarray(
             np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
         timestep = float(self.model.opt.timestep)
+        if self.check_timestep and timestep != self._checked_timestep:  # set or changed since the last check
+            scratch = mujoco.MjData(self.model)
+            scratch.qpos[:] = data.qpos
+            self._check_timestep(scratch)
         self._configure(timestep)
         model = self.model
-        bad_step, bad_rig = run_steps(
+        t0 = float(data.time)
+        bad_step, bad_rig, bad_cylinder, code = run_steps(
             model._address, data._address, data.actuator_length, data.actuator_velocity, data.actuator_force,
             data.ctrl, self.actuator_id, self.stroke_offset, refs, offset, float(encoder_resolution), self.states,
             self.params, timestep, self.probe_id, self.probe_coef, stroke, probe,
             self.wiring, self.held_command, self.supply_pressure, self.supply_setting, self.supply_params,
             self.pressure_clips, self.friction_wiring, self.friction_base, model.dof_frictionloss,
-            model.tendon_frictionloss, self.pressure_adr, data.sensordata,
+            model.tendon_frictionloss, self.pressure_adr, data.sensordata, self.overtravel,
         )
         if bad_step >= 0:
+            name = self.prefixes[bad_rig] + self.cylinders[bad_cylinder].actuator
+            y = float(stroke[bad_step, bad_rig, bad_cylinder])
             raise SimulationDiverged(
-                f"state became non-finite (or |cylinder force| > {DIVERGED_FORCE_N:g} N) at step {bad_step} in rig {bad_rig}",
-                step=int(bad_step), rig=int(bad_rig),
+                f"cylinder {name!r} of rig {bad_rig} at t={t0 + bad_step * timestep:.4f} s: {FAULTS[code]} "
+                f"(stroke {y:.4g} m of [0, {self.cylinders[bad_cylinder].parameters.stroke:g}] m, pressures "
+                f"{self.states[bad_rig, bad_cylinder, servo.P1]:.4g} / {self.states[bad_rig, bad_cylinder, servo.P2]:.4g} Pa)",
+                step=int(bad_step), rig=int(bad_rig), cylinder=name,
             )
         return stroke, probe
 

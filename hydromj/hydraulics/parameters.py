@@ -166,6 +166,12 @@ class RamParameters:
             if not (math.isfinite(value) and value > 0):
                 key = "control.kp" if name == "proportional_gain" else f"{prefix}.{name}"
                 raise ValueError(f"{key}={value!r}: must be a finite number > 0")
+        if self.supply_pressure > MAX_PRESSURE:
+            raise ValueError(f"{prefix}.supply_pressure={self.supply_pressure!r}: must be at most {MAX_PRESSURE:g} Pa "
+                             f"(no hydraulic component is rated for more)")
+        if self.discharge_coefficient > 1.0:
+            raise ValueError(f"{prefix}.discharge_coefficient={self.discharge_coefficient!r}: must be in (0, 1] "
+                             f"(an orifice passes at most its ideal flow)")
         if not (0 <= self.return_pressure < self.supply_pressure):
             raise ValueError(
                 f"{prefix}.return_pressure={self.return_pressure!r}: must be in "
@@ -238,34 +244,76 @@ class RamParameters:
         Args:
           ram_mass: moving mass of piston and rod [kg] (from the MJCF model).
 
-        The stiffest mode is the oil column with the piston at the cap end
-        (smallest cap volume, the line volume alone) or the spool, whichever
-        is faster; the step must keep ``omega_max * dt <= STABILITY_LIMIT``.
+        The step must keep ``rate * dt <= STABILITY_LIMIT`` for the fastest of
+        the modes of :meth:`stiff_modes`.
         """
         return STABILITY_LIMIT / self.fastest_mode(ram_mass)
 
     def fastest_mode(self, ram_mass: float) -> float:
-        """Highest natural frequency [rad/s] of the servo loop over the stroke.
+        """Highest rate [rad/s or 1/s] among :meth:`stiff_modes`.
+
+        Args:
+          ram_mass: moving mass of piston and rod [kg].
+        """
+        return max(self.stiff_modes(ram_mass).values())
+
+    def stiff_modes(self, ram_mass: float) -> dict[str, float]:
+        """The fast modes the explicit step must resolve, ``{name: rate}`` (see :data:`MODE_FIELDS`).
+
+        * ``oil column``: the hydraulic spring of both chambers on the moving
+          mass with the piston at the cap end (the smallest cap volume, the
+          line volume alone), sqrt(beta (A_1^2 / V_1 + A_2^2 / V_2) / m) [rad/s];
+        * ``spool``: its natural frequency, or for an overdamped spool
+          (zeta > 1) its fast real pole omega_v (zeta + sqrt(zeta^2 - 1)) [rad/s];
+        * ``position loop``: the P loop's velocity gain through a fully
+          pressurised orifice into the smaller area,
+          K_p k_v C_v w sqrt(2 P_s / rho) / A_2 [1/s] (a stroke error is closed
+          at this rate; its discrete loop is unstable past the limit, and a
+          saturated command then overshoots each step);
+        * ``leakage``: the pressure relaxation through the seals,
+          beta (C_i + C_e) / V_line [1/s].
 
         Args:
           ram_mass: moving mass of piston and rod [kg].
         """
         v1 = self.line_volume
         v2 = self.annulus_area * self.stroke + self.line_volume
-        oil = math.sqrt(
-            self.bulk_modulus
-            * (self.piston_area**2 / v1 + self.annulus_area**2 / v2)
-            / ram_mass
-        )
-        return max(oil, self.spool_natural_frequency)
+        zeta, omega_v = self.spool_damping_ratio, self.spool_natural_frequency
+        flow_gain = self.discharge_coefficient * self.orifice_area_gradient * math.sqrt(2.0 * self.supply_pressure
+                                                                                        / self.fluid_density)
+        return {
+            "oil column": math.sqrt(self.bulk_modulus * (self.piston_area**2 / v1 + self.annulus_area**2 / v2) / ram_mass),
+            "spool": omega_v * (zeta + math.sqrt(zeta * zeta - 1.0)) if zeta > 1.0 else omega_v,
+            "position loop": self.proportional_gain * self.spool_gain * flow_gain / self.annulus_area,
+            "leakage": self.bulk_modulus * (self.internal_leakage + self.external_leakage) / self.line_volume,
+        }
 
+
+MODE_FIELDS: dict[str, tuple[str, ...]] = {
+    "oil column": ("bulk_modulus", "piston_area", "annulus_area", "line_volume", "stroke"),
+    "spool": ("spool_natural_frequency", "spool_damping_ratio"),
+    "position loop": ("proportional_gain", "spool_gain", "discharge_coefficient", "orifice_area_gradient",
+                      "supply_pressure", "fluid_density", "annulus_area"),
+    "leakage": ("bulk_modulus", "internal_leakage", "external_leakage", "line_volume"),
+}
+"""The parameters that set each of :meth:`RamParameters.stiff_modes` (the oil column also the moving mass)."""
+
+
+MAX_HYDRAULIC_SUBSTEPS = 1000
+"""Most chamber sub-steps per physics step (``RamParameters.hydraulic_substeps``): a laminar region so
+narrow that it needs more is refused (at 1 ms and Table 1: laminar_pressure >= 11 Pa)."""
+
+MAX_PRESSURE = 1e9
+"""Highest supply pressure accepted [Pa] (1000 MPa: ultra-high-pressure pumps reach about 700 MPa)."""
 
 CylinderParameters = RamParameters
 """The public name: parameters of one servovalve-controlled cylinder (Table 1 by default)."""
 
-# omega_max * dt allowed; see RamParameters.max_stable_timestep. Measured on the
-# sine task at Table 1 values: 1 ms (omega_max dt = 1.5) and 1.25 ms are clean,
-# 2 ms leaves a visible ripple, 2.5 ms diverges.
+# rate * dt allowed; see RamParameters.max_stable_timestep. Measured on the
+# sine task at Table 1 values: 1 ms (oil column omega dt = 1.5) and 1.25 ms are
+# clean, 2 ms leaves a visible ripple, 2.5 ms diverges. On a 10 kg ram at 1 ms,
+# the position loop (25.5 1/s at Table 1) diverged past 64 x the spool gain
+# (rate dt 1.6 stable, 3.3 not), an overdamped spool past zeta = 2 (rate dt 3.5).
 STABILITY_LIMIT = 2.0
 
 

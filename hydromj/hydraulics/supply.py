@@ -54,6 +54,11 @@ SUPPLY_FIELDS: tuple[str, ...] = (
 N_SUPPLY = len(SUPPLY_FIELDS)
 
 
+MAX_PUMP_FLOW = 1.0
+"""Largest finite pump flow accepted [m^3/s] (60 000 L/min, some fifty times the largest industrial pumps;
+a larger one is the ideal supply, ``inf``)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class SupplyParameters:
     """One rig's power unit. Defaults: the paper's ideal supply (infinite pump flow)."""
@@ -86,8 +91,9 @@ class SupplyParameters:
 
     def validate(self, supply_pressure: float, prefix: str = "supply") -> None:
         """Raise ``ValueError`` naming the first non-physical value (``supply_pressure``: the pump setting [Pa])."""
-        if not self.pump_flow >= 0:
-            raise ValueError(f"{prefix}.pump_flow={self.pump_flow!r}: must be >= 0 [m^3/s] (inf: ideal supply)")
+        if not (0 <= self.pump_flow <= MAX_PUMP_FLOW or self.pump_flow == math.inf):
+            raise ValueError(f"{prefix}.pump_flow={self.pump_flow!r}: must be in [0, {MAX_PUMP_FLOW:g}] m^3/s, or inf "
+                             f"(the ideal supply)")
         for name in ("compensator_band", "relief_override", "line_volume", "bulk_modulus", "gas_polytropic",
                      "atmospheric_pressure"):
             value = getattr(self, name)
