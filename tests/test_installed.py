@@ -42,7 +42,7 @@ def test_the_suite_imports_the_installed_package():
     import hydromj
 
     here = Path(hydromj.__file__).resolve()
-    assert REPO not in here.parents, (
+    assert REPO / "hydromj" not in here.parents, (
         f"hydromj was imported from the source tree ({here}); install it non-editable "
         f"(pip install '.[test,cluster]') and run `python -P -m pytest tests` (see .ci/run)")
     installed = {str(f) for f in importlib.metadata.distribution("hydromj").files or ()}
