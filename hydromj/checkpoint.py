@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
+from hydromj.errors import ConfigError
 
 CHECKPOINT_NAME = "checkpoint.pt"
 
@@ -33,7 +34,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
 
 
 def check_compatible(path: str | Path, *, n_trials: int, n_rams: int, hidden_control: int, hidden_estimator: int) -> None:
-    """Raise ``ValueError`` (one line, naming ``init_from``) unless ``path`` holds weights a run can start from.
+    """Raise :class:`~hydromj.errors.ConfigError` (one line, naming ``init_from``) unless ``path`` holds weights a run can start from.
 
     The weights must be ``(B, N, ...)`` for this run's N rams and hidden sizes,
     with B = 1 (broadcast to every trial) or B = ``n_trials``.
@@ -45,15 +46,15 @@ def check_compatible(path: str | Path, *, n_trials: int, n_rams: int, hidden_con
     except FileNotFoundError:
         raise
     except Exception as exc:  # torch raises many kinds for a file that is not a checkpoint
-        raise ValueError(f"init_from={path}: not a hydromj checkpoint ({type(exc).__name__})") from None
+        raise ConfigError(f"init_from={path}: not a hydromj checkpoint ({type(exc).__name__})") from None
     expected = {"w0": (n_rams, hidden_control, 3), "w1": (n_rams, hidden_control + 1),
                 "v0": (n_rams, hidden_estimator, 3), "v1": (n_rams, hidden_estimator + 1)}
     for key, shape in expected.items():
         if shapes[key][1:] != shape:
-            raise ValueError(
+            raise ConfigError(
                 f"init_from={path}: weights {key} are {shapes[key][1:]} per trial, this run needs {shape} "
                 f"({n_rams} rams, learn.hidden_control={hidden_control}, learn.hidden_estimator={hidden_estimator})"
             )
     held = shapes["w0"][0]
     if held not in (1, n_trials):
-        raise ValueError(f"init_from={path}: holds {held} trials; use trials={held} or a one-trial checkpoint")
+        raise ConfigError(f"init_from={path}: holds {held} trials; use trials={held} or a one-trial checkpoint")

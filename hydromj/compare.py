@@ -36,7 +36,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
@@ -73,8 +73,34 @@ CASES: dict[str, Case] = {
     "chain3": Case("chain3", "chain", "sine", ("rig=chain", "rig.n_rams=3", "task=sine"), "chain3"),
     "two_arms": Case("two_arms", "two_arms", "carry", ("rig=two_arms", "task=carry"), "two_arms"),
 }
-DEFAULTS: dict[str, Any] = {"trials": 100, "rl_seeds": 5, "ppo_steps": 200_000, "sac_steps": 32_000,
-                            "methods": ",".join(METHODS), "cases": ",".join(CASES), "jobs": 2, "outdir": None}
+
+
+@dataclass
+class CompareConfig:
+    """``python -m hydromj.compare`` configuration (its schema: ``--help`` lists these keys)."""
+
+    trials: int = 100
+    """Evaluation trials (seed 0) per method and case."""
+    rl_seeds: int = 5
+    """Deep-RL training seeds per algorithm and rig."""
+    ppo_steps: int = 200_000
+    """PPO budget per training seed [control periods]."""
+    sac_steps: int = 32_000
+    """SAC budget per training seed [control periods]."""
+    methods: str = ",".join(METHODS)
+    """Comma-separated subset of the methods: p_only, admittance, oracle, srv, srv_comm, ppo, sac."""
+    cases: str = ",".join(CASES)
+    """Comma-separated subset of the cases: sine, stiffness, stopstart, chain3, two_arms."""
+    jobs: int = 2
+    """Worker processes."""
+    outdir: Optional[str] = None
+    """Results folder; ``outputs/compare-<time>`` in the cwd by default."""
+
+
+LISTS = ("methods", "cases")
+"""Keys whose value is a comma-separated list (quoted for Hydra, which reads a bare comma as a sweep)."""
+
+
 RL_ENVS = 16
 """Rigs per deep-RL training vector env."""
 FORCE_UNIT_N = 10.0
@@ -84,32 +110,32 @@ WINDOW_S = 1.0
 """Window of the learning curve [s]."""
 
 
-class ArgumentError(ValueError):
-    """A bad ``key=value``."""
-
-
-def parse(argv: list[str]) -> dict[str, Any]:
-    """The options from ``key=value`` arguments (see the module docstring)."""
-    opts = dict(DEFAULTS)
-    for arg in argv:
+def quote_lists(args: list[str]) -> list[str]:
+    """``methods=a,b`` -> ``methods='a,b'``: one string for the schema, not a Hydra sweep."""
+    out = []
+    for arg in args:
         key, sep, value = arg.partition("=")
-        if not sep or key not in DEFAULTS:
-            raise ArgumentError(f"{arg}: unknown key; allowed: {', '.join(DEFAULTS)} (as key=value)")
-        if key in ("trials", "rl_seeds", "ppo_steps", "sac_steps", "jobs"):
-            try:
-                opts[key] = int(value)
-            except ValueError:
-                raise ArgumentError(f"{key}={value}: must be an integer") from None
-            if opts[key] < 1:
-                raise ArgumentError(f"{key}={value}: must be >= 1")
-        else:
-            opts[key] = value
+        out.append(f"{key}='{value}'" if sep and key in LISTS and not value.startswith(("'", '"')) else arg)
+    return out
+
+
+def check(cfg) -> None:
+    """Counts >= 1 and known method and case names; one-line :class:`~hydromj.errors.ConfigError` otherwise."""
+    from hydromj.errors import ConfigError
+
+    for key in ("trials", "rl_seeds", "ppo_steps", "sac_steps", "jobs"):
+        if cfg[key] < 1:
+            raise ConfigError(f"{key}={cfg[key]}: must be >= 1")
     for key, allowed in (("methods", METHODS), ("cases", tuple(CASES))):
-        chosen = [v for v in str(opts[key]).split(",") if v]
-        bad = [v for v in chosen if v not in allowed]
-        if bad or not chosen:
-            raise ArgumentError(f"{key}={opts[key]}: allowed: {', '.join(allowed)} (comma-separated)")
-        opts[key] = chosen
+        chosen = [v for v in str(cfg[key]).split(",") if v]
+        if not chosen or any(v not in allowed for v in chosen):
+            raise ConfigError(f"{key}={cfg[key]}: allowed: {', '.join(allowed)} (comma-separated)")
+
+
+def options(cfg) -> dict[str, Any]:
+    """The comparison's options from its checked config (lists split)."""
+    opts = {k: cfg[k] for k in ("trials", "rl_seeds", "ppo_steps", "sac_steps", "jobs", "outdir")}
+    opts.update({k: [v for v in str(cfg[k]).split(",") if v] for k in LISTS})
     return opts
 
 
@@ -191,7 +217,7 @@ def train_policy(algorithm: str, case: Case, seed: int, steps: int, path: str) -
     import stable_baselines3
 
     from hydromj.envs.sb3_vec_env import PolicyUnits
-    from hydromj.envs.vector_env import make_sb3_vec_env
+    from hydromj.envs.sb3_vec_env import make_sb3_vec_env
     from hydromj.agents.policy import units_path
 
     torch.set_num_threads(1)
@@ -354,37 +380,36 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
-    from hydromj.outputs import prepare_outdir, staged_directory, write_json
+    from hydromj import cli, config
 
-    args = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help") for a in args):
-        print(__doc__)
-        return 0
-    try:
-        opts = parse(args)
-    except ArgumentError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    if any(m in DEEP_RL for m in opts["methods"]):
+    config.register("compare_app", CompareConfig)
+    app = cli.App("compare_app", __doc__, _compare, lambda cfg: Path(f"outputs/compare-{time.strftime('%Y%m%d-%H%M%S')}"),
+                  check=_check_with_extras, prepare_args=quote_lists, interrupted=lambda outdir: "interrupted: nothing written")
+    return cli.main(app, argv)
+
+
+def _check_with_extras(cfg) -> None:
+    from hydromj.errors import ConfigError
+
+    check(cfg)
+    if any(m in DEEP_RL for m in options(cfg)["methods"]):
         try:
             import stable_baselines3  # noqa: F401
         except ImportError:
-            print("error: methods=ppo,sac need stable-baselines3: pip install '.[examples]' "
-                  "(or leave them out with methods=p_only,admittance,oracle,srv,srv_comm)", file=sys.stderr)
-            return 2
-    outdir = Path(opts["outdir"] or f"outputs/compare-{time.strftime('%Y%m%d-%H%M%S')}")
-    if not prepare_outdir(outdir):
-        return 2
+            raise ConfigError("methods=ppo,sac need stable-baselines3: pip install '.[examples]' (or leave them out "
+                              "with methods=p_only,admittance,oracle,srv,srv_comm)") from None
+
+
+def _compare(cfg, rig, outdir: Path) -> int:  # noqa: ARG001 (each case builds its own rigs)
+    from hydromj.outputs import staged_directory, write_json
+
+    opts = options(cfg)
     start = time.perf_counter()
-    try:
-        with staged_directory(outdir) as stage:
-            rows = run_comparison(opts, stage, log=lambda line: print(line, file=sys.stderr, flush=True))
-            wall = time.perf_counter() - start
-            write_outputs(rows, stage, opts, wall)
-            write_json(stage / "compare.json", {"options": opts, "rows": rows, "wall_s": wall})
-    except KeyboardInterrupt:
-        print("interrupted: nothing written", file=sys.stderr)
-        return 130
+    with staged_directory(outdir) as stage:
+        rows = run_comparison(opts, stage, log=lambda line: print(line, file=sys.stderr, flush=True))
+        wall = time.perf_counter() - start
+        write_outputs(rows, stage, opts, wall)
+        write_json(stage / "compare.json", {"options": opts, "rows": rows, "wall_s": wall})
     print((outdir / "compare.md").read_text())
     print(f"results written to {outdir.resolve()}")
     return 0

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 import numpy as np
+from hydromj.errors import ConfigError
 
 
 # ----------------------------------------------------------------- configuration
@@ -54,9 +55,13 @@ class FaultEvent:
     """An instantaneous fault: at ``start_s`` [s], on ram ``ram`` (1-based) of trials ``rigs`` (null: all)."""
 
     enabled: bool = False
+    """Schedule this fault in the run."""
     start_s: float = 25.0
+    """When it strikes [s] (within the run)."""
     ram: int = 1
+    """Which ram (1-based; for valve, encoder and end-stop faults on an arm rig, which of its cylinders)."""
     rigs: Optional[list[int]] = None
+    """The trials it hits (global indices); null: every trial."""
 
 
 @dataclass
@@ -64,6 +69,7 @@ class FaultWindow(FaultEvent):
     """A fault that lasts ``duration_s`` [s] from ``start_s``."""
 
     duration_s: float = 2.0
+    """How long it lasts [s]."""
 
 
 @dataclass
@@ -247,7 +253,7 @@ def _plain(value: Any) -> Any:
 
 def check(cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_agent: bool,
           null_margin_V: float = math.inf) -> None:
-    """Raise ``ValueError`` (one line naming the key) for a fault that cannot be scheduled.
+    """Raise :class:`~hydromj.errors.ConfigError` (one line naming the key) for a fault that cannot be scheduled.
 
     ``null_margin_V``: how far the valves' null may shift before it reaches their amplifier's limit
     (the least ``max_command - |null_bias|`` of the cylinders) [V].
@@ -259,38 +265,38 @@ def check(cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_a
         key = f"faults.{kind}"
         n = n_cylinders if kind in CYLINDER_KINDS else n_agents
         if not 1 <= int(node.ram) <= n:
-            raise ValueError(f"{key}.ram={node.ram}: must be in [1, {n}]")
+            raise ConfigError(f"{key}.ram={node.ram}: must be in [1, {n}]")
         if not (math.isfinite(node.start_s) and 0 <= node.start_s < duration_s):
-            raise ValueError(f"{key}.start_s={node.start_s}: must be in [0, {duration_s:g}) s (the run's length)")
+            raise ConfigError(f"{key}.start_s={node.start_s}: must be in [0, {duration_s:g}) s (the run's length)")
         if "duration_s" in node and not (math.isfinite(node.duration_s) and node.duration_s > 0):
-            raise ValueError(f"{key}.duration_s={node.duration_s}: must be a number > 0 [s]")
+            raise ConfigError(f"{key}.duration_s={node.duration_s}: must be a number > 0 [s]")
         if node.rigs is not None and (not node.rigs or any(int(r) < 0 for r in node.rigs)):
-            raise ValueError(f"{key}.rigs={list(node.rigs)}: give trial indices >= 0 (or null: every trial)")
+            raise ConfigError(f"{key}.rigs={list(node.rigs)}: give trial indices >= 0 (or null: every trial)")
         for name in node:
             value = node[name]
             if name in ("enabled", "start_s", "duration_s", "ram", "rigs") or value is None or isinstance(value, str):
                 continue
             if not math.isfinite(value):
-                raise ValueError(f"{key}.{name}={value}: must be a finite number")
+                raise ConfigError(f"{key}.{name}={value}: must be a finite number")
         positive = {"cell_spikes": ("amplitude_N", "rate_hz"), "cell_noise_burst": ("std_N",),
                     "comm_reorder": ("spread_s",)}.get(kind, ())
         for name in positive:
             if not node[name] > 0:
-                raise ValueError(f"{key}.{name}={node[name]}: must be a number > 0")
+                raise ConfigError(f"{key}.{name}={node[name]}: must be a number > 0")
         if kind == "comm_delay" and (node.delay_s < 0 or node.jitter_s < 0 or node.delay_s + node.jitter_s <= 0):
-            raise ValueError(f"{key}.delay_s={node.delay_s}, {key}.jitter_s={node.jitter_s}: both >= 0, not both 0 [s]")
+            raise ConfigError(f"{key}.delay_s={node.delay_s}, {key}.jitter_s={node.jitter_s}: both >= 0, not both 0 [s]")
         for name in ("flow_fraction", "pressure_fraction"):
             if name in node and not 0 < node[name] <= 1:
-                raise ValueError(f"{key}.{name}={node[name]}: must be in (0, 1]")
+                raise ConfigError(f"{key}.{name}={node[name]}: must be in (0, 1]")
         if kind == "valve_null_shift" and not abs(node.command_V) < null_margin_V:
-            raise ValueError(f"{key}.command_V={node.command_V}: must be within +/-{null_margin_V:g} V (the valves' "
+            raise ConfigError(f"{key}.command_V={node.command_V}: must be within +/-{null_margin_V:g} V (the valves' "
                              f"max_command less their null_bias)")
         if kind == "end_stop" and node.end not in ("extend", "retract"):
-            raise ValueError(f"{key}.end={node.end}: allowed: extend, retract")
+            raise ConfigError(f"{key}.end={node.end}: allowed: extend, retract")
         if kind in COMM_KINDS and not cfg.comm.enabled:
-            raise ValueError(f"{key}.enabled=true: needs comm=true (there are no messages to disturb)")
+            raise ConfigError(f"{key}.enabled=true: needs comm=true (there are no messages to disturb)")
         if kind == "weights_nonfinite" and not learning_agent:
-            raise ValueError(f"{key}.enabled=true: agent={cfg.agent} has no weights to corrupt; allowed with agent=srv")
+            raise ConfigError(f"{key}.enabled=true: agent={cfg.agent} has no weights to corrupt; allowed with agent=srv")
 
 
 def events(cfg) -> list[dict[str, Any]]:

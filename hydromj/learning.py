@@ -18,22 +18,17 @@ At every learning instant of the learning and exploit phases, for B trials:
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from omegaconf import DictConfig
 
+from hydromj import config as config_mod
+from hydromj import faults
 from hydromj.agents import registry
-from hydromj.agents.base import Agent, AgentContext, Observation, Recoverable
+from hydromj.agents.base import Agent, AgentContext, Observation, Recoverable, Respond
 from hydromj.agents.comm import CommChannel
 from hydromj.agents.reward import reward
 from hydromj.agents.safety import SafetyRule
-from hydromj.agents.settings import SRVSettings
-
-
-def srv_settings(cfg: DictConfig) -> SRVSettings:
-    """SRV constants of a run config (``learn.*`` mirrors :class:`SRVSettings`)."""
-    return SRVSettings(**{f.name: type(f.default)(cfg.learn[f.name]) for f in dataclasses.fields(SRVSettings)})
+from hydromj.protocol import first_correction_s
 
 
 class Coordination:
@@ -52,12 +47,9 @@ class Coordination:
                  max_force: np.ndarray | None = None) -> None:
         self.reward_shape = str(cfg.reward.shape)
         self.max_force = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
-        from hydromj import faults
-        from hydromj.runner import protocol
-
         rate_hz = float(cfg.learn.rate_hz)
         self.period_s = 1.0 / rate_hz
-        self.first_instant_s = next((p.t_start_s for p in protocol(cfg) if p.corrections), 0.0)
+        self.first_instant_s = first_correction_s(config_mod.protocol(cfg))
         self.comm: CommChannel | None = None
         if cfg.comm.enabled:
             period = 1 if cfg.comm.period_s is None else int(round(cfg.comm.period_s * rate_hz))
@@ -113,15 +105,20 @@ class Coordination:
 
 
 def make_agent(cfg: DictConfig, n_trials: int, n_rams: int, *, rig=None, trial_offset: int = 0,
-               max_force: np.ndarray | None = None) -> Agent:
-    """The agent ``cfg.agent`` for B = ``n_trials`` trials x ``n_rams`` rams (``rig``: built from ``cfg`` if needed)."""
-    from hydromj import config as config_mod
+               max_force: np.ndarray | None = None, respond: Respond | None = None) -> Agent:
+    """The agent ``cfg.agent`` for B = ``n_trials`` trials x ``n_rams`` rams, from its typed settings.
 
-    if rig is None and str(cfg.agent) == "admittance":
-        rig = config_mod.rig_description(cfg)
+    Args:
+      rig: the rig description (agents that identify the plant use ``respond`` on it).
+      respond: how the rig's load cells answer held corrections (:data:`hydromj.agents.base.Respond`);
+        the run loop gives :func:`hydromj.runner.cell_response`.
+    """
     forces = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
-    context = AgentContext(cfg=cfg, rig=rig, n_trials=n_trials, n_rams=n_rams, trial_offset=trial_offset,
-                           max_force=forces, period_s=1.0 / float(cfg.learn.rate_hz))
+    context = AgentContext(rig=rig, n_trials=n_trials, n_rams=n_rams, trial_offset=trial_offset, max_force=forces,
+                           period_s=config_mod.learning_period(cfg), seed=int(cfg.seed), name=str(cfg.agent),
+                           init_from=None if cfg.init_from is None else str(cfg.init_from),
+                           srv=config_mod.srv_settings(cfg), admittance=config_mod.admittance_settings(cfg),
+                           respond=respond)
     return registry.load(str(cfg.agent), context)
 
 
@@ -198,9 +195,7 @@ class GuardedAgent:
             if isinstance(self.agent, Recoverable):
                 self.agent.reinitialize(bad)
         if corrupt is not None and corrupt.any():
-            from hydromj.faults import LearnerFaults
-
-            LearnerFaults.corrupt(self.agent, corrupt)
+            faults.LearnerFaults.corrupt(self.agent, corrupt)
         dx = self.agent.act(observation, explore=update or self.exploit_noise)
         finite = np.isfinite(dx)
         self._nonfinite = ~finite
@@ -227,20 +222,21 @@ class LearningLoop:
       n_rams: N.
       trial_offset: global index of the first trial (chunked studies).
       max_force: ``(N,)`` each ram's F_max [N] (default ``reward.max_force`` for all).
-      rig: the rig description (some agents identify it; built from ``cfg`` if needed).
+      rig: the rig description.
       agent: use this agent instead of building ``cfg.agent``.
+      respond: how the rig's load cells answer held corrections (for agents that identify the plant).
     """
 
     def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0,
-                 max_force: np.ndarray | None = None, rig=None, agent: Agent | None = None) -> None:
+                 max_force: np.ndarray | None = None, rig=None, agent: Agent | None = None,
+                 respond: Respond | None = None) -> None:
         self.coordination = Coordination(cfg, n_trials, n_rams, trial_offset=trial_offset, max_force=max_force)
         if agent is None:
-            agent = make_agent(cfg, n_trials, n_rams, rig=rig, trial_offset=trial_offset, max_force=max_force)
+            agent = make_agent(cfg, n_trials, n_rams, rig=rig, trial_offset=trial_offset, max_force=max_force,
+                               respond=respond)
         self.agent = agent
         self.guard = GuardedAgent(agent, cfg, max_force)
         self.signals: dict[str, np.ndarray] = {}
-        from hydromj import faults
-
         self.faults = faults.LearnerFaults(faults.schedule(cfg), n_trials, n_rams, trial_offset=trial_offset)
 
     @property

@@ -120,9 +120,7 @@ def validate_study(cfg: DictConfig) -> None:
                 raise err(f"study.conditions.{label}: {key} is not a config key")
     if spec.metric_phase not in ("baseline", "learning", "exploit"):
         raise err(f"study.metric_phase={spec.metric_phase}: allowed: baseline, learning, exploit")
-    from hydromj.runner import protocol
-
-    present = {p.name for p in protocol(cfg)}
+    present = {p.name for p in config_mod.protocol(cfg)}
     if spec.metric_phase not in present:
         raise err(f"study.metric_phase={spec.metric_phase}: this protocol has only {', '.join(sorted(present))}")
     for key in ("block_trials", "workers", "n_chunks"):
@@ -369,7 +367,7 @@ def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
         _write_atomic(outdir / "table.md", table_markdown(summary))
     from hydromj.plotting import plot_study
 
-    plot_study(summary, outdir, cfg)
+    plot_study(summary, outdir, cfg, rows=condition_rows(summary) if cfg.study.figure == "table" else None)
     for trace_file in sorted((outdir / "traces").glob("trial*.json")):
         _plot_trace(trace_file, cfg)
     return summary
@@ -421,14 +419,13 @@ def table_markdown(summary: dict[str, Any]) -> str:
 
 def _plot_trace(path: Path, cfg: DictConfig) -> None:
     from hydromj.plotting import plot_run
-    from hydromj.runner import protocol
 
     png = path.with_suffix(".png")
     if png.exists():
         return
     data = json.loads(path.read_text())
     trace = {k: np.asarray(v)[:, None] if k != "t" else np.asarray(v) for k, v in data.items()}
-    windows = [(p.name, p.t_start_s, p.t_end_s) for p in protocol(cfg)]
+    windows = [(p.name, p.t_start_s, p.t_end_s) for p in config_mod.protocol(cfg)]
     plot_run(trace, windows, png, f"study {cfg.study.name}, {path.stem}")
 
 

@@ -139,12 +139,13 @@ def plot_reward_shapes(path: Path, max_force: float = 100.0) -> None:
     fig.savefig(path, dpi=110)
 
 
-def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
+def plot_study(summary: dict, outdir: Path, cfg, rows: list[dict] | None = None) -> list[Path]:
     """Write a study's figure(s) in the paper's form; returns the PNG paths.
 
     ``scatter`` (Figs. 6 and 8): per-trial rms F and c1 of the metric phase,
     trials in sequence. ``sweep`` (Sec. 4.1): rms-force reduction vs the swept
-    value, median with quartiles and extremes.
+    value, median with quartiles and extremes. ``table``: a bar chart of
+    ``rows`` (:func:`hydromj.montecarlo.condition_rows`).
     """
     phase = summary["metric_phase"]
     written = []
@@ -191,9 +192,7 @@ def plot_study(summary: dict, outdir: Path, cfg) -> list[Path]:
             fig.savefig(path, dpi=110)
             written.append(path)
     elif cfg.study.figure == "table":
-        from hydromj.montecarlo import condition_rows
-
-        rows = condition_rows(summary)
+        assert rows is not None, "a table figure needs the condition rows"
         y = np.arange(len(rows))[::-1]
         labels = [r["condition"] for r in rows]
         from matplotlib.ticker import NullFormatter

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from typing import BinaryIO
 
-from hydromj.runner import PeriodRecord
+from hydromj.records import PeriodRecord
 
 _NUMBER = {"type": "number"}
 

@@ -10,6 +10,7 @@ import math
 from typing import Callable
 
 import numpy as np
+from hydromj.errors import ConfigError
 
 Profile = Callable[..., np.ndarray]
 
@@ -131,27 +132,27 @@ PROFILES: dict[str, Profile] = {"sine": sine, "stopstart": stopstart, "carry": c
 
 
 def check_task_arguments(args: dict) -> None:
-    """Raise ``ValueError`` naming the first ``task.*`` value no profile can use (non-finite, or of the wrong sign).
+    """Raise :class:`~hydromj.errors.ConfigError` naming the first ``task.*`` value no profile can use (non-finite, or of the wrong sign).
 
     Amplitudes are >= 0 [m] (their sign is the phase, given by the profile),
     frequencies > 0 [Hz], move times > 0 [s], dwell times >= 0 [s].
     """
     for key in ("lift", "tilt"):
         if args.get(key) is not None and not math.isfinite(float(args[key])):
-            raise ValueError(f"task.{key}={args[key]}: must be a finite number")
+            raise ConfigError(f"task.{key}={args[key]}: must be a finite number")
     rules = {"amplitude": (0.0, True), "frequency_hz": (0.0, False)}
     for key, (low, inclusive) in rules.items():
         value = args.get(key)
         if value is None:
             continue
         if not (math.isfinite(float(value)) and (value >= low if inclusive else value > low)):
-            raise ValueError(f"task.{key}={value}: must be a finite number {'>=' if inclusive else '>'} {low:g}")
+            raise ConfigError(f"task.{key}={value}: must be a finite number {'>=' if inclusive else '>'} {low:g}")
     for key, inclusive in (("move_s", False), ("dwell_s", True)):
         values = args.get(key)
         if values is None:
             continue
         if not all(math.isfinite(float(v)) and (v >= 0 if inclusive else v > 0) for v in values):
-            raise ValueError(f"task.{key}={list(values)}: every value must be a finite number "
+            raise ConfigError(f"task.{key}={list(values)}: every value must be a finite number "
                              f"{'>= 0' if inclusive else '> 0'} [s]")
 
 

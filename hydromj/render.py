@@ -32,7 +32,7 @@ import numpy as np
 from hydromj.rig import prefixed_qpos_addresses, rig_prefix
 
 if TYPE_CHECKING:
-    from hydromj.runner import PeriodRecord
+    from hydromj.records import PeriodRecord
 
 FORCE_SCALE_N = 25.0
 """Default |F| [N] at which the object's colour saturates (the paper's baseline peak, Sec. 4.2)."""

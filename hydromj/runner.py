@@ -15,47 +15,27 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig
 
 from hydromj import config as config_mod
 from hydromj import faults as faults_mod
+from hydromj.agents.base import Respond
 from hydromj.learning import LearningLoop
 from hydromj.metrics import PhaseStatistics
+from hydromj.protocol import Phase
+from hydromj.records import Observer, PeriodRecord, TraceRecorder
 from hydromj.reference import get_profile
 from hydromj.rig import RigDescription
 from hydromj.sensors import LoadCellFilter, encoder_reading
 from hydromj.simulator import RigSimulator, ShardedSimulator
 
 
-@dataclasses.dataclass(frozen=True)
-class Phase:
-    """One protocol window [t_start, t_end) [s]."""
-
-    name: str
-    t_start_s: float
-    t_end_s: float
-    corrections: bool
-    """Agents add their corrections to the references."""
-    updates: bool
-    """Agents update their weights."""
-
-
 def protocol(cfg: DictConfig) -> list[Phase]:
-    """Phases of a run in ``task.phase_order`` (Sec. 4.2: baseline, learning, exploit).
-
-    Without learning only the baseline runs; phases of zero length are skipped.
-    """
-    durations = {"baseline": float(cfg.task.baseline_s), "learning": float(cfg.task.learn_s), "exploit": float(cfg.task.exploit_s)}
-    order = list(cfg.task.phase_order) if cfg.learn.enabled else ["baseline"]
-    phases, t = [], 0.0
-    for name in order:
-        if durations[name] > 0:
-            phases.append(Phase(name, t, t + durations[name], corrections=name != "baseline", updates=name == "learning"))
-            t += durations[name]
-    return phases
+    """Phases of a run config in ``task.phase_order`` (:func:`hydromj.protocol.phases`)."""
+    return config_mod.protocol(cfg)
 
 
 class Plan:
@@ -81,97 +61,6 @@ class Plan:
         return np.stack(
             [self._profile(np.maximum(times - s, 0.0), **self._args)[:, r] for r, s in enumerate(self._skew)], axis=1
         )
-
-
-@dataclasses.dataclass
-class PeriodRecord:
-    """What observers see of one control period (all rigs).
-
-    Attributes:
-      t: ``(n,)`` sample times [s].
-      phase: the phase this period belongs to.
-      force: ``(n, B, N)`` each ram's load cell as its computer reads it (sensor chain, then any load-cell fault) [N].
-      springs: ``(n, B, S)`` the true force in each of the object's springs [N], tension positive.
-      position: ``(n, B, N)`` absolute rod-end positions [m].
-      reference: ``(n, N)`` planned absolute references [m] (without corrections).
-      correction: ``(B, N)`` corrections [m] held over the period.
-      agent: per-ram learner signals ``name -> (B, N)`` (empty without learning).
-      qpos: ``(B, nq)`` each rig's joint positions at the end of the period.
-      pressures: ``(B, C, 2)`` each cylinder's chamber pressures P1, P2 [Pa] at the end of the period.
-      strokes: ``(B, C)`` each cylinder's stroke [m] at the period's last sample.
-      supply_pressure: ``(B,)`` each rig's supply pressure [Pa] at the end of the period.
-    """
-
-    t: np.ndarray
-    phase: Phase
-    force: np.ndarray
-    springs: np.ndarray
-    position: np.ndarray
-    reference: np.ndarray
-    correction: np.ndarray
-    agent: dict[str, np.ndarray]
-    qpos: np.ndarray
-    pressures: np.ndarray | None = None
-    strokes: np.ndarray | None = None
-    supply_pressure: np.ndarray | None = None
-
-
-class Observer(Protocol):
-    """Something that watches the run loop (metrics, trace, MCAP, video)."""
-
-    def on_period(self, record: PeriodRecord) -> None: ...
-
-
-class TraceRecorder:
-    """Keeps every physics-step sample of a few chosen rigs (for figures).
-
-    Args:
-      rigs: indices of the rigs to keep.
-    """
-
-    def __init__(self, rigs: tuple[int, ...] = (0,)) -> None:
-        self.rigs = list(rigs)
-        first = self.rigs[0] if self.rigs else 0
-        # Consecutive rigs (the usual trial 0) are a slice: cheaper to copy out than a fancy index.
-        self._index = slice(first, first + len(self.rigs)) if self.rigs == list(range(first, first + len(self.rigs))) \
-            else self.rigs
-        self._chunks: dict[str, list[np.ndarray]] = {}
-        self._lengths: list[int] = []
-
-    def on_period(self, record: PeriodRecord) -> None:
-        """Append this period's samples (copies: the record's arrays hold every rig)."""
-        rigs = self._index
-        rows = {
-            "t": record.t,
-            "force": record.force[:, rigs].copy(),
-            "springs": record.springs[:, rigs].copy(),
-            "position": record.position[:, rigs].copy(),
-            "reference": record.reference,
-            "correction": record.correction[None, rigs].copy(),  # one row per period
-            "pressures": record.pressures[None, rigs].copy(),  # (1, R, C, 2), at the period's end
-        }
-        for key, value in rows.items():
-            self._chunks.setdefault(key, []).append(value)
-        self._lengths.append(record.t.shape[0])
-
-    @staticmethod
-    def bytes_per_sample(n_rams: int, n_springs: int, n_cylinders: int) -> int:
-        """Memory one traced rig needs per physics step at its peak, in :meth:`arrays` [bytes] (float64)."""
-        kept = 1 + 3 * n_rams + n_springs  # t, force, position, reference; springs
-        return 8 * (2 * kept + 3 * n_rams + 2 * n_cylinders)  # concatenated copies; corrections, errors, pressures
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Concatenated traces: ``t (T,)``, ``force``/``position``/... ``(T, R, N)``, ``springs (T, R, S)``,
-        ``pressures (T, R, C, 2)`` (held over each period from its end)."""
-        if not self._lengths:
-            return {}
-        out = {k: np.concatenate(v) for k, v in self._chunks.items()}
-        out["correction"] = np.repeat(out["correction"], self._lengths, axis=0)
-        out["pressures"] = np.repeat(out["pressures"], self._lengths, axis=0)
-        n_traced = len(self.rigs)
-        out["reference"] = np.repeat(out["reference"][:, None, :], n_traced, axis=1)
-        out["tracking_error"] = out["reference"] - out["position"]
-        return out
 
 
 @dataclasses.dataclass
@@ -423,7 +312,7 @@ def run(
     if cfg.learn.enabled:
         learner = (learners(episode) if learners is not None else
                    LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset,
-                                max_force=episode.max_force, rig=episode.rig))
+                                max_force=episode.max_force, rig=episode.rig, respond=cell_response(cfg, episode.rig)))
     correction = np.zeros((episode.n_rigs, episode.n_rams))
     bar = _progress(episode.n_periods, progress)
     while not episode.done:
@@ -455,6 +344,20 @@ def run(
         weights = learner.weights()
     return RunResult(phases=episode.summaries(), wall_s=time.perf_counter() - start, trace=episode.trace(),
                      extra=extra, weights=weights)
+
+
+def cell_response(cfg: DictConfig, rig: RigDescription) -> Respond:
+    """How the rig's load cells answer held corrections (:data:`hydromj.agents.base.Respond`), for agents that
+    identify the plant: K copies of the rig run the task's P-only start, copy k holding ``corrections[k]``."""
+
+    def respond(corrections: np.ndarray, seconds: float) -> np.ndarray:
+        episode = Episode(cfg, n_rigs=corrections.shape[0], trace_rigs=(), rig=rig)
+        periods = max(1, int(round(seconds / (episode.n_sub * episode.dt))))
+        for _ in range(min(periods, episode.n_periods)):
+            episode.advance(corrections)
+        return episode.instant.force
+
+    return respond
 
 
 def _progress(total: int, enabled: bool):

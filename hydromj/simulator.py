@@ -23,6 +23,7 @@ import numpy as np
 
 from hydromj.hydraulics.cylinder import DIVERGED_FORCE_N, HydraulicCylinders, SimulationDiverged
 from hydromj.rig import RigDescription, build_batched_model, rig_prefix, rig_qpos_addresses
+from hydromj.errors import ConfigError
 
 __all__ = ["DIVERGED_FORCE_N", "RigSimulator", "SimulationDiverged"]
 
@@ -257,7 +258,7 @@ MAX_BATCH_RIGS = 5000
 
 
 def check_batch(rig: RigDescription, n_rigs: int, key: str = "trials") -> None:
-    """Raise ``ValueError`` (one line naming ``key``) if ``n_rigs`` rigs cannot be batched in one model here.
+    """Raise :class:`~hydromj.errors.ConfigError` (one line naming ``key``) if ``n_rigs`` rigs cannot be batched in one model here.
 
     The memory of a batch is estimated from a two-rig model (MuJoCo's model
     and data buffers and arena per rig) against the memory available now.
@@ -279,8 +280,8 @@ def check_batch(rig: RigDescription, n_rigs: int, key: str = "trials") -> None:
         available = None
     advice = "run it as a study (python -m hydromj.study), which batches trials in blocks"
     if n_rigs > MAX_BATCH_RIGS:
-        raise ValueError(f"{key}={n_rigs}: at most {MAX_BATCH_RIGS} rigs in one run (about {need / 2**30:.1f} GiB, "
+        raise ConfigError(f"{key}={n_rigs}: at most {MAX_BATCH_RIGS} rigs in one run (about {need / 2**30:.1f} GiB, "
                          f"and the model build grows quadratically); {advice}")
     if available is not None and need > 0.5 * available:
-        raise ValueError(f"{key}={n_rigs}: needs about {need / 2**30:.1f} GiB ({per_rig / 2**10:.0f} KiB per rig), "
+        raise ConfigError(f"{key}={n_rigs}: needs about {need / 2**30:.1f} GiB ({per_rig / 2**10:.0f} KiB per rig), "
                          f"{available / 2**30:.1f} GiB available; {advice}")

@@ -27,9 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from hydromj import config as config_mod
-from hydromj.outputs import prepare_outdir
 
-config_mod._register("study_app")  # for the Hydra multirun entry point
+config_mod.register("study_app")  # for the Hydra multirun entry point
 
 
 def default_outdir(name: str) -> Path:
@@ -38,31 +37,22 @@ def default_outdir(name: str) -> Path:
 
 
 def _single(args: list[str]) -> int:
+    from hydromj import cli, montecarlo
+
+    app = cli.App(
+        "study_app", __doc__, _run, lambda cfg: default_outdir(cfg.study.name), check=montecarlo.validate_study,
+        interrupted=lambda outdir: (f"interrupted: finished blocks are kept in {outdir.resolve() / 'blocks'}; "
+                                    f"run the same command again to resume"),
+        write_failed=lambda outdir: "finished blocks are kept")
+    return cli.main(app, args)
+
+
+def _run(cfg, rig, outdir: Path) -> int:  # noqa: ARG001 (each block builds its own rigs, in its worker)
     # torch is imported where blocks are computed (the workers, or here with one worker), not in a parent
     # that only hands out blocks and merges them: ~0.3 GiB less at the peak.
     from hydromj import montecarlo
 
-    try:
-        cfg = config_mod.compose(args, "study_app")
-        montecarlo.validate_study(cfg)
-    except config_mod.ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg.study.name)
-    if not prepare_outdir(outdir):
-        return 2
-    try:
-        summary = montecarlo.run_study(cfg, outdir)
-    except config_mod.ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # e.g. a full disk: finished blocks stay, the summary is written atomically
-        print(f"error: writing to {outdir}: {exc.strerror or exc}; finished blocks are kept", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"interrupted: finished blocks are kept in {outdir.resolve() / 'blocks'}; "
-              f"run the same command again to resume", file=sys.stderr)
-        return 130
+    summary = montecarlo.run_study(cfg, outdir)
     if summary is not None:
         report(summary)
     print(f"results written to {outdir.resolve()}")
@@ -121,7 +111,7 @@ def _multirun(args: list[str]) -> int:
         print("error: outdir: a multirun needs an explicit outdir shared by its jobs", file=sys.stderr)
         return 2
     hydra_dir = Path(cfg.outdir).resolve() / ".hydra_multirun"
-    sys.argv = [sys.argv[0]] + config_mod._expand_switches(args) + [f"hydra.sweep.dir={hydra_dir}"]
+    sys.argv = [sys.argv[0]] + config_mod.expand_switches(args) + [f"hydra.sweep.dir={hydra_dir}"]
     _hydra_job()
     return 0
 
@@ -152,10 +142,7 @@ _hydra_job = _make_hydra_job()
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
     args = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help") for a in args):
-        print(__doc__)
-        return 0
-    if "-m" in args or "--multirun" in args:
+    if ("-m" in args or "--multirun" in args) and not any(a in ("-h", "--help", "--cfg", "-c") for a in args):
         return _multirun(args)
     return _single(args)
 

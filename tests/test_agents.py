@@ -33,8 +33,14 @@ K_SIM = 3000.0
 
 
 def _context(cfg, n_trials=1, n_rams=2, rig=None):
-    return AgentContext(cfg=cfg, rig=rig, n_trials=n_trials, n_rams=n_rams, trial_offset=0,
-                        max_force=np.full(n_rams, 100.0), period_s=1.0 / float(cfg.learn.rate_hz))
+    """The typed context the run loop would build (no config inside: settings and callables)."""
+    from hydromj.runner import cell_response
+
+    return AgentContext(rig=rig, n_trials=n_trials, n_rams=n_rams, trial_offset=0,
+                        max_force=np.full(n_rams, 100.0), period_s=1.0 / float(cfg.learn.rate_hz),
+                        seed=int(cfg.seed), name=str(cfg.agent), srv=config.srv_settings(cfg),
+                        admittance=config.admittance_settings(cfg),
+                        respond=cell_response(cfg, rig) if rig is not None else None)
 
 
 def test_registry_refuses_unknown_names_and_lists_the_known():

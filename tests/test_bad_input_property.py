@@ -2,7 +2,7 @@
 
 The keys are not a hand list: they are every leaf of each app's schema
 (:func:`hydromj.config.schema_leaves` for ``train``, ``study_app`` and
-``deploy_app``; :data:`hydromj.compare.DEFAULTS` for ``compare``). Each key
+``deploy_app``, and ``compare_app``, which :mod:`hydromj.compare` brings). Each key
 gets values of every class its type admits: valid (the default and the other
 allowed values), borderline (0, tiny, huge), negative, non-finite (nan, inf),
 the wrong type, and null where it is optional. A key that only matters with
@@ -208,25 +208,24 @@ def test_the_cases_cover_every_leaf_of_every_schema():
         assert keys == {leaf.key for leaf in config.schema_leaves(app)}, app
 
 
-COMPARE_VALUES = {"trials": INTS, "rl_seeds": INTS, "ppo_steps": INTS, "sac_steps": INTS, "jobs": INTS,
-                  "methods": ["p_only", "p_only,oracle", "bogus", "", "p_only,,oracle"],
-                  "cases": ["sine", "sine,chain3", "moon", ""], "outdir": ["out"]}
-
-
 def test_every_compare_key_with_every_class_of_value():
-    """``python -m hydromj.compare`` parses its own keys: one line naming the key, or a valid option."""
+    """``python -m hydromj.compare``'s own schema: one line naming the key, or valid options."""
     from hydromj import compare
 
-    assert set(COMPARE_VALUES) == set(compare.DEFAULTS)
-    for key, values in COMPARE_VALUES.items():
-        for value in values:
-            try:
-                opts = compare.parse([f"{key}={value}"])
-            except compare.ArgumentError as exc:
-                assert "\n" not in str(exc) and str(exc).startswith(f"{key}="), (key, value, str(exc))
-                continue
-            if key in ("trials", "rl_seeds", "ppo_steps", "sac_steps", "jobs"):
-                assert isinstance(opts[key], int) and opts[key] >= 1
+    config.register("compare_app", compare.CompareConfig)
+    drawn = cases("compare_app")
+    assert {k for k, _ in drawn} == {leaf.key for leaf in config.schema_leaves("compare_app")}
+    for key, overrides in drawn:
+        try:
+            cfg = config.compose(compare.quote_lists(list(overrides)), "compare_app")
+            compare.check(cfg)
+        except config.ConfigError as exc:
+            assert "\n" not in str(exc) and _names(str(exc), key), (overrides, str(exc))
+            continue
+        opts = compare.options(cfg)
+        for name in ("trials", "rl_seeds", "ppo_steps", "sac_steps", "jobs"):
+            assert isinstance(opts[name], int) and opts[name] >= 1, (overrides, opts)
+        assert opts["methods"] and set(opts["methods"]) <= set(compare.METHODS), (overrides, opts)
 
 
 def _pairs() -> list[tuple[str, tuple[str, ...]]]:

@@ -14,7 +14,7 @@ from hydromj import compare
 
 
 @pytest.mark.parametrize("arg, message", [
-    ("trails=3", "trails=3: unknown key; allowed: trials, rl_seeds"),
+    ("trails=3", "trails: unknown key; allowed top-level keys: trials, rl_seeds"),
     ("methods=srv,pid", "methods=srv,pid: allowed: p_only, admittance, oracle, srv, srv_comm, ppo, sac"),
     ("cases=moon", "cases=moon: allowed: sine, stiffness, stopstart, chain3, two_arms"),
     ("trials=0", "trials=0: must be >= 1"),

@@ -105,7 +105,7 @@ def test_observation_bounds_are_finite_and_hold(overrides):
 def test_sb3_vec_env_hands_over_terminal_observations_and_trains():
     sb3 = pytest.importorskip("stable_baselines3")
     from hydromj.envs.sb3_vec_env import PolicyUnits
-    from hydromj.envs.vector_env import make_sb3_vec_env
+    from hydromj.envs.sb3_vec_env import make_sb3_vec_env
 
     units = PolicyUnits(np.full(4, 10.0), 0.002)
     env = make_sb3_vec_env(2, SHORT, units=units)
@@ -126,7 +126,7 @@ def test_policy_agent_acts_as_on_the_env(tmp_path):
     sb3 = pytest.importorskip("stable_baselines3")
     from hydromj.agents.policy import units_path
     from hydromj.envs.sb3_vec_env import PolicyUnits
-    from hydromj.envs.vector_env import make_sb3_vec_env
+    from hydromj.envs.sb3_vec_env import make_sb3_vec_env
     from hydromj.runner import run
 
     units = PolicyUnits(np.full(4, 10.0), 0.002)

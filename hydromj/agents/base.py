@@ -17,33 +17,49 @@ Agents are built by name through :mod:`hydromj.agents.registry`.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
-from omegaconf import DictConfig
+
+from hydromj.agents.settings import AdmittanceSettings, SRVSettings
+
+
+Respond = Callable[[np.ndarray, float], np.ndarray]
+"""``respond(corrections, seconds)``: the rig's load cells ``(K, N)`` [N] after K copies of it have held
+``corrections`` ``(K, N)`` [m] for ``seconds`` of the task's P-only start (how an agent may identify the plant)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class AgentContext:
-    """What an agent may know about the run when it is built.
+    """What an agent may know about the run when it is built: typed settings and callables, never the config.
 
     Attributes:
-      cfg: the run config.
       rig: the rig description (``hydromj.rig.RigDescription``).
       n_trials: B.
       n_rams: N (agents per rig).
       trial_offset: global index of the first trial (its random streams).
       max_force: ``(N,)`` each ram's allowable load-cell force F_max [N].
       period_s: the learning period [s] (1 / ``learn.rate_hz``).
+      seed: the run's root seed; trial b's streams derive from ``(seed, trial_offset + b)``.
+      name: the agent's registered name (``agent=``).
+      init_from: a checkpoint or saved policy to start from (``init_from=``), or None.
+      srv: the SRV learners' settings (``learn.*``).
+      admittance: the admittance comparator's settings (``admittance.*``).
+      respond: how the rig's load cells answer held corrections (see :data:`Respond`), or None.
     """
 
-    cfg: DictConfig
     rig: Any
     n_trials: int
     n_rams: int
     trial_offset: int
     max_force: np.ndarray
     period_s: float
+    seed: int = 0
+    name: str = "srv"
+    init_from: str | None = None
+    srv: SRVSettings = dataclasses.field(default_factory=SRVSettings)
+    admittance: AdmittanceSettings = dataclasses.field(default_factory=AdmittanceSettings)
+    respond: Respond | None = None
 
 
 @dataclasses.dataclass(frozen=True)

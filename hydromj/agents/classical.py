@@ -43,23 +43,20 @@ class POnlyAgent(FixedAgent):
 def cell_sensitivity(context: AgentContext) -> np.ndarray:
     """``(N,)`` dF_i / dx_i [N/m]: how each ram's load-cell reading responds to its own correction.
 
-    Measured on the rig itself: N + 1 copies of the rig run the task's P-only
-    start for :data:`IDENTIFICATION_S` with copy i + 1 holding a correction of
-    :data:`IDENTIFICATION_STEP_M` on ram i only; the difference of ram i's
-    reading from copy 0's, over the step, is the sensitivity. Its sign tells
-    the admittance law which way relieves the force; its size is about the
-    object's stiffness (one spring at an end of a chain, two inside).
+    Measured on the rig itself through ``context.respond``: N + 1 copies of the
+    rig run the task's P-only start for :data:`IDENTIFICATION_S` with copy
+    i + 1 holding a correction of :data:`IDENTIFICATION_STEP_M` on ram i only;
+    the difference of ram i's reading from copy 0's, over the step, is the
+    sensitivity. Its sign tells the admittance law which way relieves the
+    force; its size is about the object's stiffness (one spring at an end of a
+    chain, two inside).
     """
-    from hydromj.runner import Episode
-
+    if context.respond is None:
+        raise ValueError("agent=admittance: identifies the rig, so its context needs respond (the run loop gives it)")
     n = context.n_rams
-    episode = Episode(context.cfg, n_rigs=n + 1, trace_rigs=(), rig=context.rig)
     correction = np.zeros((n + 1, n))
     correction[np.arange(1, n + 1), np.arange(n)] = IDENTIFICATION_STEP_M
-    periods = max(1, int(round(IDENTIFICATION_S / (episode.n_sub * episode.dt))))
-    for _ in range(min(periods, episode.n_periods)):
-        episode.advance(correction)
-    force = episode.instant.force
+    force = context.respond(correction, IDENTIFICATION_S)
     return (force[np.arange(1, n + 1), np.arange(n)] - force[0]) / IDENTIFICATION_STEP_M
 
 
@@ -67,15 +64,14 @@ class AdmittanceAgent(FixedAgent):
     """dx_i = -s_i K_f H(s) F_i on each ram's own load cell (no communication, nothing learned).
 
     Args:
-      context: the run (``admittance.gain`` K_f [m/N], ``admittance.time_constant_s`` tau [s]).
+      context: the run (``context.admittance``: K_f [m/N] and tau [s]).
       sensitivity: ``(N,)`` dF_i / dx_i [N/m] (default: :func:`cell_sensitivity` of the rig).
     """
 
     def __init__(self, context: AgentContext, sensitivity: np.ndarray | None = None) -> None:
         super().__init__(context)
-        cfg = context.cfg.admittance
-        self.gain = float(cfg.gain)
-        tau = float(cfg.time_constant_s)
+        self.gain = float(context.admittance.gain)
+        tau = float(context.admittance.time_constant_s)
         self.pole = math.exp(-context.period_s / tau) if tau > 0 else 0.0
         measured = cell_sensitivity(context) if sensitivity is None else np.asarray(sensitivity, dtype=np.float64)
         if not np.all(np.abs(measured) > 0):

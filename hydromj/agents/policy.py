@@ -3,7 +3,7 @@
 ``agent=ppo init_from=policy.zip`` (or ``sac``) evaluates a policy trained on
 the Gymnasium environment (``hydromj/DualRam-v0``, one central policy over all
 rams) with exactly the observation that environment gives
-(:func:`hydromj.envs.core.flat_observation`; the clip to the
+(:func:`hydromj.agents.observation.flat_observation`; the clip to the
 observation bounds never acts in a normal run), deterministically, frozen: it
 does not learn online. The units the policy was trained in (observation
 divisors, action unit) are read from ``<policy>.units.json`` beside it. Training is ``python -m hydromj.compare`` (or any SB3
@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from hydromj.agents.base import AgentContext, FixedAgent, Observation
+from hydromj.agents.observation import PolicyUnits, flat_observation, per_ram_observation
 
 SB3_ALGORITHMS = ("ppo", "sac")
 
@@ -34,28 +35,24 @@ class PolicyAgent(FixedAgent):
     """A frozen central policy: every ram's force history (and messages) in, every ram's correction out.
 
     Args:
-      context: the run (``agent``: ``ppo`` or ``sac``; ``init_from``: the saved policy).
+      context: the run (``name``: ``ppo`` or ``sac``; ``init_from``: the saved policy).
       model: an SB3 model (default: loaded from ``init_from``).
     """
 
     def __init__(self, context: AgentContext, model=None) -> None:
         super().__init__(context)
         if model is None:
-            if not context.cfg.init_from:
-                raise ValueError(f"agent={context.cfg.agent}: give the trained policy with init_from=PATH.zip")
-            model = load_sb3(str(context.cfg.agent), context.cfg.init_from)
+            if not context.init_from:
+                raise ValueError(f"agent={context.name}: give the trained policy with init_from=PATH.zip")
+            model = load_sb3(context.name, context.init_from)
         self.model = model
         self.units = None
-        if context.cfg.init_from:
-            from hydromj.envs.sb3_vec_env import PolicyUnits
-
-            units = units_path(context.cfg.init_from)
+        if context.init_from:
+            units = units_path(context.init_from)
             self.units = PolicyUnits.load(units) if units.is_file() else None
 
     def act(self, observation: Observation, *, explore: bool) -> np.ndarray:  # noqa: ARG002
         """``(B, N)`` corrections [m]: the policy's deterministic action for each trial."""
-        from hydromj.envs.core import flat_observation, per_ram_observation
-
         obs = flat_observation(per_ram_observation(observation.force, observation.previous_force,
                                                    observation.messages_mm))
         if self.units is not None:

@@ -192,18 +192,16 @@ class SRVAgent:
     reinforcement (Eqs. 16-17), not as an input.
 
     Args:
-      context: the run (``learn.*``, ``seed``, ``init_from``).
+      context: the run (``context.srv``, ``seed``, ``init_from``: a checkpoint to start from).
     """
 
     def __init__(self, context) -> None:
         from hydromj.checkpoint import load_checkpoint
-        from hydromj.learning import srv_settings
 
-        cfg = context.cfg
-        self.team = SRVTeam(context.n_trials, context.n_rams, srv_settings(cfg), seed=int(cfg.seed),
+        self.team = SRVTeam(context.n_trials, context.n_rams, context.srv, seed=int(context.seed),
                             trial_offset=context.trial_offset)
-        if cfg.init_from:
-            self.team.load_state_dict(load_checkpoint(cfg.init_from)["weights"])
+        if context.init_from:
+            self.team.load_state_dict(load_checkpoint(context.init_from)["weights"])
         self.n_trials, self.n_rams = context.n_trials, context.n_rams
 
     @property

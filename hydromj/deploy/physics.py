@@ -54,6 +54,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
+from hydromj.protocol import first_correction_s
 from hydromj.deploy.wire import (KEY_ENV, MAX_DATAGRAM, TOKEN_ENV, Endpoint, Gate, Packet, data_bytes, physics_expects,
                                  run_key)
 
@@ -86,7 +87,7 @@ def check(cfg: DictConfig) -> None:
     for key in ("timeout_s", "start_timeout_s", "act_budget_s", "message_wait_s"):
         if not (np.isfinite(d[key]) and d[key] > 0):
             raise err(f"deploy.{key}={d[key]}: must be a number > 0 [s]")
-    n = config_mod.n_rams(cfg)
+    n = config_mod.n_agents(cfg)
     if d.learner_ports and len(d.learner_ports) != n:
         raise err(f"deploy.learner_ports={list(d.learner_ports)}: give {n} ports, one per ram (or none)")
     for key, port in [("deploy.port", d.port), *((f"deploy.learner_ports[{i}]", p) for i, p in enumerate(d.learner_ports))]:
@@ -344,25 +345,18 @@ def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.P
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help") for a in args):
-        print(__doc__)
-        return 0
-    try:
-        cfg = config_mod.compose(args, "deploy_app")
-        check(cfg)
-    except config_mod.ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    from hydromj.outputs import prepare_outdir, staged_directory
-    from hydromj.runner import run
-    from hydromj.simulator import SimulationDiverged
-    from hydromj.train import _print_summary, default_outdir, mcap_recorder, write_results
+    from hydromj import cli
+    from hydromj.results import default_outdir
 
-    outdir = Path(cfg.outdir) if cfg.outdir else default_outdir(cfg)
-    if not prepare_outdir(outdir):
-        return 2
-    rig = config_mod.rig_description(cfg)
+    return cli.main(cli.App("deploy_app", __doc__, _deploy, default_outdir, check=check), argv)
+
+
+def _deploy(cfg: DictConfig, rig, outdir: Path) -> int:
+    """The physics process of one deployment (its learners started, handshaken, stopped) -> exit status."""
+    from hydromj.outputs import staged_directory
+    from hydromj.results import mcap_recorder, print_summary, write_results
+    from hydromj.runner import run
+
     n_rams = rig.n_rams
     key = deploy_key(cfg)
     token = secrets.token_hex(16)
@@ -395,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
             def learners(episode):
                 nonlocal remote
                 remote = RemoteLearners(cfg, episode, endpoint, processes, addresses, clock, heartbeat)
-                remote.first_instant_s = next((p.t_start_s for p in episode.phases if p.corrections), 0.0)
+                remote.first_instant_s = first_correction_s(episode.phases)
                 return remote
 
             with staged_directory(outdir) as stage:
@@ -427,15 +421,9 @@ def main(argv: list[str] | None = None) -> int:
                                               for r in range(n_rams)}},
                 }
                 write_results(redacted(cfg), result, stage, extra_metrics={"deploy": deploy})
-        except SimulationDiverged as exc:
-            print(f"error: simulation diverged: {exc}", file=sys.stderr)
-            return 1
-        except RuntimeError as exc:
+        except RuntimeError as exc:  # a learner that never started, or exited during the start
             print(f"error: {exc}", file=sys.stderr)
             return 1
-        except KeyboardInterrupt:
-            print("interrupted; nothing written", file=sys.stderr)
-            return 130
         finally:
             for p in processes:
                 try:
@@ -443,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
                 except subprocess.TimeoutExpired:
                     p.kill()
             endpoint.close()
-    _print_summary(cfg, result)
+    print_summary(cfg, result)
     for event in remote.events:
         print(f"event: {event['kind']} ram {event['ram']} at {event['t_s']:.2f} s ({event['why']})")
     print(f"results written to {outdir.resolve()}")

@@ -17,6 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
 from hydromj.learning import Coordination
+from hydromj.agents.observation import flat_observation, per_ram_observation  # noqa: F401 (the envs' layout)
 from hydromj.runner import Episode, Observer
 
 MAX_CORRECTION_M = 0.05
@@ -26,30 +27,6 @@ MAX_CORRECTION_M = 0.05
 def compose_env_config(overrides: Sequence[str] = (), n_rigs: int = 1) -> DictConfig:
     """A run config of ``n_rigs`` trials from ``key=value`` overrides (as on the command line)."""
     return config_mod.compose([f"trials={n_rigs}", "record.mcap=false", *overrides])
-
-
-def flat_observation(per_ram: np.ndarray) -> np.ndarray:
-    """``(B, obs)`` the central (Gymnasium) observation of B rigs from the per-ram ones ``(B, N, k)``.
-
-    Order: every ram's force history first, [F1, F1', F2, F2', ...] [N], then
-    each ram's other entries (its messages [mm], then its pressures [MPa]),
-    ram 1's first.
-    """
-    b = per_ram.shape[0]
-    history = per_ram[..., :2].reshape(b, -1)
-    if per_ram.shape[2] == 2:
-        return history
-    return np.concatenate([history, per_ram[..., 2:].reshape(b, -1)], axis=1)
-
-
-def per_ram_observation(force: np.ndarray, previous_force: np.ndarray, messages_mm: np.ndarray | None = None,
-                        pressures_mpa: np.ndarray | None = None) -> np.ndarray:
-    """``(B, N, k)`` each ram's observation: F(t), F(t - dt) [N], its messages [mm], its pressures [MPa]."""
-    columns = [force[..., None], previous_force[..., None]]
-    for extra in (messages_mm, pressures_mpa):
-        if extra is not None:
-            columns.append(extra)
-    return np.concatenate(columns, axis=2)
 
 
 class RigCore:

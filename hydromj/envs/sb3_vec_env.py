@@ -10,47 +10,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from hydromj.agents.observation import PolicyUnits  # noqa: F401 (the units a policy trains in)
 from hydromj.envs.vector_env import DualRamVectorEnv
-
-
-class PolicyUnits:
-    """Fixed units between the env and a network: observation / ``observation_unit``, action * ``action_unit_m``.
-
-    Deep-RL policies start with unit-variance actions and expect inputs of
-    order one; the env's are newtons (tens) and metres (millimetres). The same
-    units must be used when the trained policy is evaluated
-    (:class:`hydromj.agents.policy.PolicyAgent` reads them from the
-    ``.units.json`` saved next to the policy).
-
-    Attributes:
-      observation_unit: ``(obs,)`` divisor of each observation entry (forces [N], messages [mm], pressures [MPa]).
-      action_unit_m: a policy action of 1 is this correction [m]; actions are clipped to [-1, 1].
-    """
-
-    def __init__(self, observation_unit: np.ndarray, action_unit_m: float) -> None:
-        self.observation_unit = np.asarray(observation_unit, dtype=np.float64)
-        self.action_unit_m = float(action_unit_m)
-
-    def observation(self, obs: np.ndarray) -> np.ndarray:
-        return (obs / self.observation_unit).astype(np.float32)
-
-    def action(self, action: np.ndarray) -> np.ndarray:
-        return self.action_unit_m * np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-
-    def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps({"observation_unit": self.observation_unit.tolist(),
-                                          "action_unit_m": self.action_unit_m}))
-
-    @classmethod
-    def load(cls, path: str | Path) -> "PolicyUnits":
-        data = json.loads(Path(path).read_text())
-        return cls(np.asarray(data["observation_unit"]), data["action_unit_m"])
 
 
 class SB3VecEnv(VecEnv):
@@ -115,3 +82,12 @@ class SB3VecEnv(VecEnv):
         if isinstance(indices, int):
             return [indices]
         return list(indices)
+
+
+def make_sb3_vec_env(num_envs: int, overrides: Sequence[str] = (), observe_pressures: bool = False, units=None,
+                     threads: int | None = None) -> SB3VecEnv:
+    """B rigs (:class:`~hydromj.envs.vector_env.DualRamVectorEnv`) as a Stable-Baselines3 ``VecEnv``.
+
+    ``units``: a :class:`~hydromj.agents.observation.PolicyUnits` (default identity); ``threads``: physics shards.
+    """
+    return SB3VecEnv(DualRamVectorEnv(num_envs, overrides, observe_pressures, threads=threads), units)

@@ -96,14 +96,3 @@ class DualRamVectorEnv(VectorEnv):
     def metrics(self) -> dict[str, Any]:
         """Per-phase metrics of the current episodes (arrays of length B, keys as ``metrics.json``)."""
         return self.core.metrics()
-
-
-def make_sb3_vec_env(num_envs: int, overrides: Sequence[str] = (), observe_pressures: bool = False, units=None,
-                     threads: int | None = None):
-    """The same B rigs as a Stable-Baselines3 ``VecEnv`` (``stable_baselines3`` must be installed).
-
-    ``units``: a :class:`hydromj.envs.sb3_vec_env.PolicyUnits` (default identity); ``threads``: physics shards.
-    """
-    from hydromj.envs.sb3_vec_env import SB3VecEnv
-
-    return SB3VecEnv(DualRamVectorEnv(num_envs, overrides, observe_pressures, threads=threads), units)

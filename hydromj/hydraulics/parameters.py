@@ -12,6 +12,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from hydromj.errors import ConfigError
 
 # Column order of the packed parameter array handed to the compiled kernel.
 PACKED_FIELDS: tuple[str, ...] = (
@@ -158,22 +159,22 @@ class RamParameters:
     """[V]: quantisation of the valve command by the controller's DAC (e.g. 20 V / 4096 for 12 bits); 0: exact."""
 
     def validate(self, prefix: str = "hydraulics") -> None:
-        """Raise ``ValueError`` naming the first non-physical value."""
+        """Raise :class:`~hydromj.errors.ConfigError` naming the first non-physical value."""
         positive = [f for f in PACKED_FIELDS[: PACKED_FIELDS.index("laminar_pressure")] if f != "return_pressure"]
         positive += ["air_polytropic", "atmospheric_pressure", "stribeck_velocity"]
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 key = "control.kp" if name == "proportional_gain" else f"{prefix}.{name}"
-                raise ValueError(f"{key}={value!r}: must be a finite number > 0")
+                raise ConfigError(f"{key}={value!r}: must be a finite number > 0")
         if self.supply_pressure > MAX_PRESSURE:
-            raise ValueError(f"{prefix}.supply_pressure={self.supply_pressure!r}: must be at most {MAX_PRESSURE:g} Pa "
+            raise ConfigError(f"{prefix}.supply_pressure={self.supply_pressure!r}: must be at most {MAX_PRESSURE:g} Pa "
                              f"(no hydraulic component is rated for more)")
         if self.discharge_coefficient > 1.0:
-            raise ValueError(f"{prefix}.discharge_coefficient={self.discharge_coefficient!r}: must be in (0, 1] "
+            raise ConfigError(f"{prefix}.discharge_coefficient={self.discharge_coefficient!r}: must be in (0, 1] "
                              f"(an orifice passes at most its ideal flow)")
         if not (0 <= self.return_pressure < self.supply_pressure):
-            raise ValueError(
+            raise ConfigError(
                 f"{prefix}.return_pressure={self.return_pressure!r}: must be in "
                 f"[0, supply_pressure={self.supply_pressure!r})"
             )
@@ -181,23 +182,23 @@ class RamParameters:
                      "static_friction", "viscous_friction", "control_period", "dac_resolution"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{prefix}.{name}={value!r}: must be a finite number >= 0")
+                raise ConfigError(f"{prefix}.{name}={value!r}: must be a finite number >= 0")
         for name in ("spool_limit", "hose_bulk_modulus"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"{prefix}.{name}={getattr(self, name)!r}: must be > 0 (inf: none)")
+                raise ConfigError(f"{prefix}.{name}={getattr(self, name)!r}: must be > 0 (inf: none)")
         if not math.isfinite(self.spool_overlap) or abs(self.spool_overlap) >= self.spool_gain * self.max_command:
-            raise ValueError(f"{prefix}.spool_overlap={self.spool_overlap!r}: must be finite and smaller than the full "
+            raise ConfigError(f"{prefix}.spool_overlap={self.spool_overlap!r}: must be finite and smaller than the full "
                              f"opening spool_gain * max_command = {self.spool_gain * self.max_command:g} m")
         if not (math.isfinite(self.null_bias) and abs(self.null_bias) < self.max_command):
-            raise ValueError(f"{prefix}.null_bias={self.null_bias!r}: must be a finite voltage below max_command")
+            raise ConfigError(f"{prefix}.null_bias={self.null_bias!r}: must be a finite voltage below max_command")
         if not self.cavitation_pressure < self.return_pressure:
-            raise ValueError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be below the return "
+            raise ConfigError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be below the return "
                              f"pressure ({self.return_pressure:g} Pa; -inf: no floor)")
         if self.cavitation_pressure != -math.inf and self.cavitation_pressure <= -self.atmospheric_pressure:
-            raise ValueError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be above absolute zero "
+            raise ConfigError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be above absolute zero "
                              f"(-atmospheric_pressure = {-self.atmospheric_pressure:g} Pa gauge)")
         if self.static_friction and self.static_friction < self.coulomb_friction:
-            raise ValueError(f"{prefix}.static_friction={self.static_friction!r}: must be >= coulomb_friction "
+            raise ConfigError(f"{prefix}.static_friction={self.static_friction!r}: must be >= coulomb_friction "
                              f"({self.coulomb_friction:g} N), or 0")
 
     @property

@@ -1,0 +1,110 @@
+"""The one entry routine of every command (``train``, ``study``, ``compare``, ``deploy``).
+
+Each app describes itself as an :class:`App`; :func:`main` does what every
+command does the same way:
+
+* ``-h`` / ``--help``: the app's usage, then every key with its default and
+  meaning (:func:`hydromj.config.describe.help_text`); exit 0;
+* ``--cfg job`` (Hydra's spelling; ``-c job`` too): print the composed config
+  as YAML without running; exit 0;
+* bad input (a key, a value, an outdir that cannot be written): one line on
+  stderr naming the key and what is allowed; exit 2, nothing written;
+* a diverging simulation or an error writing results: one line; exit 1;
+* Ctrl-C (SIGINT, or SIGTERM where the app turns it into one): one line
+  saying what is kept; exit 130.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Callable, Sequence
+
+from omegaconf import DictConfig, OmegaConf
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+@dataclasses.dataclass(frozen=True)
+class App:
+    """A command and what differs between commands.
+
+    Attributes:
+      config_name: its schema (``hydromj.config.schema.APPS``).
+      usage: what ``--help`` prints before the keys (the app module's docstring).
+      run: does the work on the composed config and its rig, writing to the outdir; returns the exit status.
+      default_outdir: where results go without ``outdir=``.
+      check: the app's own checks of the composed config (raise ``ConfigError``).
+      prepare_args: rewrites the arguments before composing (e.g. comma-separated lists).
+      interrupted: what an interrupt keeps, for the one line printed then (given the outdir).
+      write_failed: the same after an ``OSError`` while writing.
+    """
+
+    config_name: str
+    usage: str
+    run: Callable[[DictConfig, object, Path], int]
+    default_outdir: Callable[[DictConfig], Path]
+    check: Callable[[DictConfig], None] = lambda cfg: None
+    prepare_args: Callable[[list[str]], list[str]] = lambda args: args
+    interrupted: Callable[[Path], str] = lambda outdir: "interrupted; nothing written"
+    write_failed: Callable[[Path], str] = lambda outdir: "nothing written"
+
+
+def _wants_config(args: Sequence[str]) -> bool:
+    return any(a in ("--cfg", "-c") or a.startswith("--cfg=") for a in args)
+
+
+def _without_config_flag(args: list[str]) -> list[str]:
+    out, skip = [], False
+    for a in args:
+        if skip:
+            skip = False
+            continue
+        if a in ("--cfg", "-c"):
+            skip = True  # its value: job / all
+            continue
+        if not a.startswith("--cfg="):
+            out.append(a)
+    return out
+
+
+def main(app: App, argv: Sequence[str] | None = None) -> int:
+    """Run ``app`` on ``argv`` (default ``sys.argv[1:]``); returns the exit status (see the module docstring)."""
+    from hydromj import config as config_mod
+    from hydromj.hydraulics.cylinder import SimulationDiverged
+    from hydromj.outputs import prepare_outdir
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("-h", "--help") for a in args):
+        from hydromj.config.describe import help_text
+
+        print(help_text(app.usage, app.config_name))
+        return EXIT_OK
+    show = _wants_config(args)
+    try:
+        run = config_mod.load(app.prepare_args(_without_config_flag(args)), app.config_name)
+        app.check(run.cfg)
+    except config_mod.ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if show:
+        print(OmegaConf.to_yaml(run.cfg, resolve=True), end="")
+        return EXIT_OK
+    outdir = Path(run.cfg.outdir) if run.cfg.outdir else app.default_outdir(run.cfg)
+    if not prepare_outdir(outdir):
+        return EXIT_BAD_INPUT
+    try:
+        return app.run(run.cfg, run.rig, outdir)
+    except config_mod.ConfigError as exc:  # found only once the work starts (a study resumed with other settings)
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SimulationDiverged as exc:
+        print(f"error: simulation diverged: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:  # e.g. a full disk: what was finished before is untouched
+        print(f"error: writing results to {outdir}: {exc.strerror or exc}; {app.write_failed(outdir)}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print(app.interrupted(outdir), file=sys.stderr)
+        return EXIT_INTERRUPTED

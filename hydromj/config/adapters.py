@@ -1,0 +1,186 @@
+"""Adapters: a run config -> the typed objects of the layers below (never the other way round).
+
+The physics, the agents and the task pieces take these typed objects; only the
+run loop, the front ends and the apps read a config, and they read it here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from hydromj import paths
+from hydromj.agents.settings import AdmittanceSettings, SRVSettings
+from hydromj.errors import ConfigError
+from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.supply import SupplyParameters
+from hydromj.protocol import Phase, phases
+
+def n_agents(cfg: DictConfig) -> int:
+    """Agents of the configured rig: its rams, its arms, or (``rig.agents=cylinders``) an arm rig's six cylinders."""
+    if cfg.rig.kind == "arms" and cfg.rig.agents == "cylinders":
+        return len(cylinder_names(cfg))
+    return int(cfg.rig.n_rams)
+
+
+RIG_KINDS = ("rams", "arms")
+
+
+def cylinder_names(cfg: DictConfig) -> list[str]:
+    """Actuator names of the rig's cylinders, ram 1 (or arm 1's boom) first."""
+    if cfg.rig.kind == "arms":
+        from hydromj.arms import cylinder_names as arm_cylinders
+
+        return arm_cylinders()
+    return [f"ram{i + 1}_cylinder" for i in range(int(cfg.rig.n_rams))]
+
+
+def shared_parameters(cfg: DictConfig) -> RamParameters:
+    """The parameters every cylinder starts from: ``hydraulics.*`` and ``control.kp``."""
+    return RamParameters(**OmegaConf.to_container(cfg.hydraulics), proportional_gain=float(cfg.control.kp))
+
+
+def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
+    """Per-cylinder hydraulic parameters: :func:`shared_parameters`, then ``rig.cylinders.<actuator>``."""
+    shared = shared_parameters(cfg)
+    names = cylinder_names(cfg)
+    overrides = dict(OmegaConf.to_container(cfg.rig.cylinders) or {})
+    unknown = [key for key in overrides if not any(n == key or n.endswith("_" + key) for n in names)]
+    if unknown:
+        raise ConfigError(f"rig.cylinders.{sorted(unknown)[0]}: no such cylinder; allowed: {', '.join(names)}")
+    known = {f.name for f in dataclasses.fields(RamParameters)}
+    for key, extra in overrides.items():
+        bad = set(extra or {}) - known
+        if bad:
+            raise ConfigError(f"rig.cylinders.{key}.{sorted(bad)[0]}: unknown; allowed: {', '.join(sorted(known))}")
+    out = []
+    for name in names:
+        values: dict = {}
+        for key in sorted((k for k in overrides if name.endswith("_" + k)), key=len):  # kinds first
+            values.update(overrides[key] or {})
+        values.update(overrides.get(name) or {})
+        out.append(dataclasses.replace(shared, **{k: _number(parameter_key(cfg, name, k), v) for k, v in values.items()}))
+    return out
+
+
+def _number(key: str, value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{key}={value}: not a valid float") from None
+
+
+def parameter_key(cfg: DictConfig, cylinder: str, field_name: str) -> str:
+    """The key that sets ``field_name`` of cylinder ``cylinder``: its most specific ``rig.cylinders`` entry,
+    else ``control.kp`` (the loop gain) or ``hydraulics.<field>``."""
+    overrides = OmegaConf.to_container(cfg.rig.cylinders) or {}
+    entries = [k for k in overrides if (k == cylinder or cylinder.endswith("_" + k)) and field_name in (overrides[k] or {})]
+    if entries:
+        return f"rig.cylinders.{max(entries, key=lambda k: (k == cylinder, len(k)))}.{field_name}"
+    return "control.kp" if field_name == "proportional_gain" else f"hydraulics.{field_name}"
+
+
+def set_by(cfg: DictConfig, cylinder: str, fields: tuple[str, ...], prm: RamParameters) -> str:
+    """The keys (with values) among ``fields`` that differ from Table 1 for ``cylinder``, else all of them."""
+    table1 = RamParameters()
+    changed = [f for f in fields if getattr(prm, f) != getattr(table1, f)]
+    return ", ".join(f"{parameter_key(cfg, cylinder, f)}={getattr(prm, f):g}" for f in (changed or fields))
+
+
+def supply_parameters(cfg: DictConfig) -> SupplyParameters:
+    """The rig's power unit (``supply.*``)."""
+    return SupplyParameters(**{k: float(v) for k, v in OmegaConf.to_container(cfg.supply).items()})
+
+
+def rig_xml(cfg: DictConfig):
+    """Path of the rig's base MJCF (``rig.xml`` in ``assets/``)."""
+    path = paths.assets_dir() / str(cfg.rig.xml)
+    if not path.is_file():
+        raise ConfigError(f"rig.xml={cfg.rig.xml}: no such model in {paths.assets_dir()}")
+    return path
+
+
+def rig_description(cfg: DictConfig):
+    """The typed rig of a run config (:class:`hydromj.rig.RigDescription`), built once at the edge."""
+    from hydromj.rig import SpringObject, build_ram_rig
+
+    spring = SpringObject(
+        stiffness=float(cfg.object.stiffness),
+        free_length=float(cfg.object.free_length),
+        tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
+    )
+    if cfg.rig.kind not in RIG_KINDS:
+        raise ConfigError(f"rig.kind={cfg.rig.kind}: allowed: {', '.join(RIG_KINDS)}")
+    try:
+        if cfg.rig.kind == "arms":
+            from hydromj.arms import build_two_arms, per_cylinder_agents
+
+            rig = build_two_arms(parameters=ram_parameters(cfg), spring=spring,
+                                 base_distance=float(cfg.rig.base_distance), grasp_height=float(cfg.rig.grasp_height),
+                                 name=str(cfg.rig.name), xml_path=rig_xml(cfg))
+            rig = per_cylinder_agents(rig) if cfg.rig.agents == "cylinders" else rig
+        else:
+            rig = build_ram_rig(parameters=ram_parameters(cfg), spring=spring, first_node_x=float(cfg.rig.first_node_x),
+                                node_stroke=[float(v) for v in cfg.rig.node_stroke], name=str(cfg.rig.name),
+                                xml_path=rig_xml(cfg))
+        return dataclasses.replace(rig, supply=supply_parameters(cfg))
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(str(exc)) from None
+
+
+def per_cylinder(cfg: DictConfig, key: str, rig) -> list[float]:
+    """``imperfections.<key>`` as one value per cylinder (an empty list: zeros)."""
+    values = [float(v) for v in cfg.imperfections[key]]
+    return values or [0.0] * rig.n_cylinders
+
+
+def reference_offsets(cfg: DictConfig, home) -> list[float]:
+    """Each ram's reference centre [m]: ``task.offsets``, or the rig's rest positions."""
+    return [float(v) for v in (cfg.task.offsets if cfg.task.offsets is not None else home)]
+
+
+def profile_arguments(cfg: DictConfig, rig) -> dict:
+    """Keyword arguments of the task's reference profile, with the rig's rest pose where the task leaves it open.
+
+    A ram rig's plan centres on each ram's rest position (``task.offsets``); an
+    arm rig's on the object's rest pose (``task.centre``).
+    """
+    args = OmegaConf.to_container(cfg.task)
+    if rig.kind == "arms":
+        if args.get("centre") is None:
+            args["centre"] = [float(rig.home[0]), float(rig.home[1])]
+    else:
+        args["offsets"] = reference_offsets(cfg, rig.home)
+    return args
+
+
+def learning_period(cfg: DictConfig) -> float:
+    """Control/learning period [s]."""
+    return 1.0 / float(cfg.learn.rate_hz)
+
+
+def substeps(cfg: DictConfig) -> int:
+    """Physics steps per control period (checked to be an integer)."""
+    return int(round(learning_period(cfg) / float(cfg.sim.dt)))
+
+
+
+
+def protocol(cfg: DictConfig) -> list[Phase]:
+    """The phases of a run config (``task.*_s``, ``task.phase_order``; only the baseline with ``learn=false``)."""
+    return phases(float(cfg.task.baseline_s), float(cfg.task.learn_s), float(cfg.task.exploit_s),
+                  list(cfg.task.phase_order), learning=bool(cfg.learn.enabled))
+
+
+def srv_settings(cfg: DictConfig) -> SRVSettings:
+    """SRV constants of a run config (``learn.*`` mirrors :class:`SRVSettings`)."""
+    return SRVSettings(**{f.name: type(f.default)(cfg.learn[f.name]) for f in dataclasses.fields(SRVSettings)})
+
+
+def admittance_settings(cfg: DictConfig) -> AdmittanceSettings:
+    """The admittance comparator's settings (``admittance.*``)."""
+    return AdmittanceSettings(**{f.name: float(cfg.admittance[f.name]) for f in dataclasses.fields(AdmittanceSettings)})
