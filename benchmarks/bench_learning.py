@@ -85,7 +85,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch  # noqa: E402
-from common import best_run, environment, load_average, print_table, print_us_per_step_rig, run_against_floors, write_results_json  # noqa: E402
+from common import (
+    best_run,
+    environment,
+    load_average,
+    print_table,
+    print_us_per_step_rig,
+    run_against_floors,
+    write_results_json,
+)  # noqa: E402
 
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
@@ -225,50 +233,70 @@ def _verdict(r: dict[str, Any], key: str) -> str:
 def _print_tables(rows: list[dict[str, Any]]) -> None:
     r0 = rows[0]
     print()
-    print(f"learning run of {r0['sim_seconds']:g} s simulated ({r0['baseline_s']:g} s P + {r0['learn_s']:g} s learning "
-          f"+ {r0['exploit_s']:g} s exploit) = {r0['steps']} physics steps of {r0['dt'] * 1e3:g} ms "
-          f"({r0['periods']} control periods, {r0['learning_instants']} learning instants, {r0['updates']} updates)")
+    print(
+        f"learning run of {r0['sim_seconds']:g} s simulated ({r0['baseline_s']:g} s P + {r0['learn_s']:g} s learning "
+        f"+ {r0['exploit_s']:g} s exploit) = {r0['steps']} physics steps of {r0['dt'] * 1e3:g} ms "
+        f"({r0['periods']} control periods, {r0['learning_instants']} learning instants, {r0['updates']} updates)"
+    )
     print("run loop = runner.run wall time minus its model build; floors step the same model n times, no controller")
     print()
-    head = (f"{'B':>5} {'build[s]':>9} {'run loop[s]':>11} {'floor py[s]':>11} {'floor nb[s]':>11} "
-            f"{'run/py':>7} {'run/nb':>7} {'target':>7} {'vs nb':>7} {'vs py':>7} {'x realtime':>10}")
+    head = (
+        f"{'B':>5} {'build[s]':>9} {'run loop[s]':>11} {'floor py[s]':>11} {'floor nb[s]':>11} "
+        f"{'run/py':>7} {'run/nb':>7} {'target':>7} {'vs nb':>7} {'vs py':>7} {'x realtime':>10}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
         target = "-" if r["target_ratio"] is None else f"<={r['target_ratio']:g}x"
-        print(f"{r['trials']:>5} {r['model_build_s']:>9.3f} {r['run_loop_s']:>11.3f} {r['floor_python_s']:>11.3f} "
-              f"{r['floor_numba_s']:>11.3f} {r['ratio_run_over_python']:>7.2f} {r['ratio_run_over_numba']:>7.2f} "
-              f"{target:>7} {_verdict(r, 'target_met_numba'):>7} {_verdict(r, 'target_met_python'):>7} "
-              f"{r['realtime_factor']:>10.2f}")
+        print(
+            f"{r['trials']:>5} {r['model_build_s']:>9.3f} {r['run_loop_s']:>11.3f} {r['floor_python_s']:>11.3f} "
+            f"{r['floor_numba_s']:>11.3f} {r['ratio_run_over_python']:>7.2f} {r['ratio_run_over_numba']:>7.2f} "
+            f"{target:>7} {_verdict(r, 'target_met_numba'):>7} {_verdict(r, 'target_met_python'):>7} "
+            f"{r['realtime_factor']:>10.2f}"
+        )
     print()
     print_us_per_step_rig(rows, "trials")
     if any("breakdown" in r for r in rows):
         print()
         print("where the run loop goes (separate, instrumented run; seconds and % of its loop):")
-        cols = [("act", "act_s"), ("backward", "learn_backward_s"), ("learn oth", "learn_other_s"),
-                ("loop oth", "learning_other_s"), ("kernel", "kernel_s"), ("step glue", "step_glue_s"),
-                ("runner glue", "runner_glue_s")]
+        cols = [
+            ("act", "act_s"),
+            ("backward", "learn_backward_s"),
+            ("learn oth", "learn_other_s"),
+            ("loop oth", "learning_other_s"),
+            ("kernel", "kernel_s"),
+            ("step glue", "step_glue_s"),
+            ("runner glue", "runner_glue_s"),
+        ]
         broken = [(r, r["breakdown"]) for r in rows if r.get("breakdown") is not None]
         print_table(
             f"{'B':>5} {'loop[s]':>8} " + " ".join(f"{name:>15}" for name, _ in cols),
-            (f"{r['trials']:>5} {b['run_loop_s']:>8.3f} "
-             + " ".join(f"{b[key]:7.3f} {100 * b[key] / b['run_loop_s']:5.1f}%".rjust(15) for _, key in cols)
-             for r, b in broken),
+            (
+                f"{r['trials']:>5} {b['run_loop_s']:>8.3f} "
+                + " ".join(f"{b[key]:7.3f} {100 * b[key] / b['run_loop_s']:5.1f}%".rjust(15) for _, key in cols)
+                for r, b in broken
+            ),
         )
         print()
         print_table(
             f"{'B':>5} {'LearningLoop.step[s]':>21} {'= act':>8} {'+ learn':>8} {'(bwd)':>8} {'+ other':>8} "
             f"{'us/instant':>11} {'act us':>8} {'learn us':>9} {'bwd us':>8}",
-            (f"{r['trials']:>5} {b['learning_step_s']:>21.3f} {b['act_s']:>8.3f} {b['learn_s']:>8.3f} "
-             f"{b['learn_backward_s']:>8.3f} {b['learning_other_s']:>8.3f} {u['learning_step']:>11.1f} "
-             f"{u['act']:>8.1f} {u['learn']:>9.1f} {u['backward']:>8.1f}"
-             for r, b in broken for u in [b["us_per_learning_instant"]]),
+            (
+                f"{r['trials']:>5} {b['learning_step_s']:>21.3f} {b['act_s']:>8.3f} {b['learn_s']:>8.3f} "
+                f"{b['learn_backward_s']:>8.3f} {b['learning_other_s']:>8.3f} {u['learning_step']:>11.1f} "
+                f"{u['act']:>8.1f} {u['learn']:>9.1f} {u['backward']:>8.1f}"
+                for r, b in broken
+                for u in [b["us_per_learning_instant"]]
+            ),
         )
         print()
         print_table(
             f"{'B':>5} {'kernel us/period':>17} {'step glue us/period':>20} {'runner glue us/period':>22}",
-            (f"{r['trials']:>5} {u['kernel']:>17.1f} {u['step_glue']:>20.1f} {u['runner_glue']:>22.1f}"
-             for r, b in broken for u in [b["us_per_period"]]),
+            (
+                f"{r['trials']:>5} {u['kernel']:>17.1f} {u['step_glue']:>20.1f} {u['runner_glue']:>22.1f}"
+                for r, b in broken
+                for u in [b["us_per_period"]]
+            ),
         )
         print()
         print("act = SRVTeam.act; backward = torch.autograd.grad in SRVTeam.learn; learn oth = rest of SRVTeam.learn;")
@@ -291,8 +319,10 @@ def _print_load(rows: list[dict[str, Any]], cpu_count: int | None) -> None:
     print(f"1-min load average over each B (this benchmark itself adds ~1): {text}")
     worst = max(max(la["before"], la["after"]) for _, la in loads)
     if cpu_count and worst > cpu_count:
-        print(f"note: the machine was busy (load {worst:.1f} > {cpu_count} cpus): other processes slow every "
-              "timing, torch's OpenMP threads most; rerun on a quiet machine for clean numbers")
+        print(
+            f"note: the machine was busy (load {worst:.1f} > {cpu_count} cpus): other processes slow every "
+            "timing, torch's OpenMP threads most; rerun on a quiet machine for clean numbers"
+        )
     print()
 
 
@@ -300,17 +330,36 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)  # as the entry points (hydromj.train, hydromj.study) do
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, nargs="+", default=[1, 500], help="trial counts B (default: 1 500)")
-    parser.add_argument("--seconds", type=float, default=DEFAULT_SECONDS,
-                        help="simulated seconds per run, phases 1 : 3 : 1 (default: 50 = 10 + 30 + 10)")
+    parser.add_argument(
+        "--seconds",
+        type=float,
+        default=DEFAULT_SECONDS,
+        help="simulated seconds per run, phases 1 : 3 : 1 (default: 50 = 10 + 30 + 10)",
+    )
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the numbers as JSON")
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="time run and floors this many times each and keep the best (default: 1)")
-    parser.add_argument("--no-breakdown", dest="breakdown", action="store_false",
-                        help="skip the instrumented run that splits the wall time")
-    parser.add_argument("--rig", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="overrides choosing the rig (e.g. rig=chain rig.n_rams=3; rig=two_arms task=carry)")
-    parser.add_argument("--cprofile", type=int, default=0, metavar="TOP",
-                        help="also run each B under cProfile and print its TOP functions by own time (default: off)")
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="time run and floors this many times each and keep the best (default: 1)"
+    )
+    parser.add_argument(
+        "--no-breakdown",
+        dest="breakdown",
+        action="store_false",
+        help="skip the instrumented run that splits the wall time",
+    )
+    parser.add_argument(
+        "--rig",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="overrides choosing the rig (e.g. rig=chain rig.n_rams=3; rig=two_arms task=carry)",
+    )
+    parser.add_argument(
+        "--cprofile",
+        type=int,
+        default=0,
+        metavar="TOP",
+        help="also run each B under cProfile and print its TOP functions by own time (default: off)",
+    )
     args = parser.parse_args(argv)
     RIG[:] = args.rig
     if any(b < 1 for b in args.trials):
@@ -327,8 +376,10 @@ def main(argv: list[str] | None = None) -> int:
     env = environment()
     env["torch"] = torch.__version__
     env["torch_threads"] = torch.get_num_threads()
-    print(f"mujoco {env['mujoco']}, numba {env['numba']}, numpy {env['numpy']}, torch {env['torch']} "
-          f"({env['torch_threads']} threads), python {env['python']}; {env['cpu']} ({env['cpu_count']} cpus)")
+    print(
+        f"mujoco {env['mujoco']}, numba {env['numba']}, numpy {env['numpy']}, torch {env['torch']} "
+        f"({env['torch_threads']} threads), python {env['python']}; {env['cpu']} ({env['cpu_count']} cpus)"
+    )
 
     # Warm-up: compile the simulator's numba kernel and take torch's first-call
     # costs. B = 1 and B > 1 compile separate kernel signatures, so warm up both;
@@ -349,13 +400,21 @@ def main(argv: list[str] | None = None) -> int:
     _print_tables(rows)
     _print_load(rows, env["cpu_count"])
 
-    write_results_json(args.json, {
-        "environment": env,
-        "args": {"trials": args.trials, "seconds": args.seconds, "repeat": args.repeat,
-                 "breakdown": args.breakdown, "cprofile": args.cprofile},
-        "targets": {str(k): v for k, v in TARGETS.items()},
-        "results": rows,
-    })
+    write_results_json(
+        args.json,
+        {
+            "environment": env,
+            "args": {
+                "trials": args.trials,
+                "seconds": args.seconds,
+                "repeat": args.repeat,
+                "breakdown": args.breakdown,
+                "cprofile": args.cprofile,
+            },
+            "targets": {str(k): v for k, v in TARGETS.items()},
+            "results": rows,
+        },
+    )
     return 0
 
 

@@ -65,13 +65,14 @@ from common import best_run, environment, print_table, print_us_per_step_rig, ru
 from hydromj import config as config_mod  # noqa: E402
 from hydromj import runner  # noqa: E402
 
-
 RIG_OVERRIDES: list[str] = []
 """Extra overrides choosing the rig (``--rig rig=chain rig.n_rams=3``)."""
 
 
 def _compose(seconds: float, n_rigs: int):
-    return config_mod.compose(["task=sine", "learn=false", f"task.baseline_s={seconds}", f"trials={n_rigs}", *RIG_OVERRIDES])
+    return config_mod.compose(
+        ["task=sine", "learn=false", f"task.baseline_s={seconds}", f"trials={n_rigs}", *RIG_OVERRIDES]
+    )
 
 
 def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> dict[str, Any]:
@@ -112,18 +113,24 @@ def bench_one(n_rigs: int, seconds: float, breakdown: bool, repeat: int = 1) -> 
 def _print_tables(rows: list[dict[str, Any]], seconds: float) -> None:
     n = rows[0]["steps"]
     print()
-    print(f"P-control run of {seconds:g} s simulated = {n} physics steps of {rows[0]['dt'] * 1e3:g} ms "
-          f"({rows[0]['periods']} control periods)")
+    print(
+        f"P-control run of {seconds:g} s simulated = {n} physics steps of {rows[0]['dt'] * 1e3:g} ms "
+        f"({rows[0]['periods']} control periods)"
+    )
     print("run loop = runner.run wall time minus its model build; floors step the same model n times")
     print()
-    head = (f"{'B':>5} {'build[s]':>9} {'run loop[s]':>11} {'floor py[s]':>11} {'floor nb[s]':>11} "
-            f"{'run/py':>7} {'run/nb':>7} {'x realtime':>10}")
+    head = (
+        f"{'B':>5} {'build[s]':>9} {'run loop[s]':>11} {'floor py[s]':>11} {'floor nb[s]':>11} "
+        f"{'run/py':>7} {'run/nb':>7} {'x realtime':>10}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['rigs']:>5} {r['model_build_s']:>9.3f} {r['run_loop_s']:>11.3f} {r['floor_python_s']:>11.3f} "
-              f"{r['floor_numba_s']:>11.3f} {r['ratio_run_over_python']:>7.2f} {r['ratio_run_over_numba']:>7.2f} "
-              f"{r['realtime_factor']:>10.2f}")
+        print(
+            f"{r['rigs']:>5} {r['model_build_s']:>9.3f} {r['run_loop_s']:>11.3f} {r['floor_python_s']:>11.3f} "
+            f"{r['floor_numba_s']:>11.3f} {r['ratio_run_over_python']:>7.2f} {r['ratio_run_over_numba']:>7.2f} "
+            f"{r['realtime_factor']:>10.2f}"
+        )
     print()
     print_us_per_step_rig(rows, "rigs")
     if any("breakdown" in r for r in rows):
@@ -132,10 +139,13 @@ def _print_tables(rows: list[dict[str, Any]], seconds: float) -> None:
         print_table(
             f"{'B':>5} {'loop[s]':>8} {'kernel[s]':>10} {'step glue[s]':>13} {'runner glue[s]':>15} "
             f"{'kernel %':>9} {'glue us/period':>15}",
-            (f"{r['rigs']:>5} {b['run_loop_s']:>8.3f} {b['kernel_s']:>10.3f} {b['step_glue_s']:>13.3f} "
-             f"{b['runner_glue_s']:>15.3f} {100 * b['kernel_s'] / b['run_loop_s']:>8.1f}% "
-             f"{b['step_glue_us_per_period'] + b['runner_glue_us_per_period']:>15.1f}"
-             for r in rows if (b := r.get("breakdown")) is not None),
+            (
+                f"{r['rigs']:>5} {b['run_loop_s']:>8.3f} {b['kernel_s']:>10.3f} {b['step_glue_s']:>13.3f} "
+                f"{b['runner_glue_s']:>15.3f} {100 * b['kernel_s'] / b['run_loop_s']:>8.1f}% "
+                f"{b['step_glue_us_per_period'] + b['runner_glue_us_per_period']:>15.1f}"
+                for r in rows
+                if (b := r.get("breakdown")) is not None
+            ),
         )
         print("kernel = numba run_steps (hydraulics RK4 + mj_step1/2); step glue = rest of RigSimulator.step;")
         print("runner glue = rest of runner.run (plan, references, records, metrics, trace)")
@@ -147,10 +157,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rigs", type=int, nargs="+", default=[1, 500], help="batch sizes B (default: 1 500)")
     parser.add_argument("--seconds", type=float, default=50.0, help="simulated seconds per run (default: 50)")
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the numbers as JSON")
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="time run and floors this many times each and keep the best (default: 1)")
-    parser.add_argument("--no-breakdown", dest="breakdown", action="store_false",
-                        help="skip the instrumented run that splits the wall time")
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="time run and floors this many times each and keep the best (default: 1)"
+    )
+    parser.add_argument(
+        "--no-breakdown",
+        dest="breakdown",
+        action="store_false",
+        help="skip the instrumented run that splits the wall time",
+    )
     parser.add_argument("--rig", nargs="*", default=[], metavar="KEY=VALUE", help="overrides choosing the rig")
     args = parser.parse_args(argv)
     RIG_OVERRIDES[:] = args.rig
@@ -164,8 +179,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--seconds {args.seconds:g}: {exc}")
 
     env = environment()
-    print(f"mujoco {env['mujoco']}, numba {env['numba']}, numpy {env['numpy']}, python {env['python']}; "
-          f"{env['cpu']} ({env['cpu_count']} cpus)")
+    print(
+        f"mujoco {env['mujoco']}, numba {env['numba']}, numpy {env['numpy']}, python {env['python']}; "
+        f"{env['cpu']} ({env['cpu_count']} cpus)"
+    )
 
     # Warm-up: compile the simulator's numba kernel (and import/compose paths).
     # B = 1 and B > 1 compile separate kernel signatures (for B = 1 the packed
@@ -182,12 +199,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"B={n_rigs}: done in {time.perf_counter() - t0:.1f} s", flush=True)
     _print_tables(rows, args.seconds)
 
-    write_results_json(args.json, {
-        "environment": env,
-        "args": {"rigs": args.rigs, "seconds": args.seconds, "repeat": args.repeat, "breakdown": args.breakdown,
-                 "rig": args.rig},
-        "results": rows,
-    })
+    write_results_json(
+        args.json,
+        {
+            "environment": env,
+            "args": {
+                "rigs": args.rigs,
+                "seconds": args.seconds,
+                "repeat": args.repeat,
+                "breakdown": args.breakdown,
+                "rig": args.rig,
+            },
+            "results": rows,
+        },
+    )
     return 0
 
 

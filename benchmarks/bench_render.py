@@ -126,7 +126,9 @@ def _size(text: str) -> tuple[int, int]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=_size, nargs="+", default=[(320, 240), (640, 480)], help="WxH (default: 320x240 640x480)")
+    parser.add_argument(
+        "--sizes", type=_size, nargs="+", default=[(320, 240), (640, 480)], help="WxH (default: 320x240 640x480)"
+    )
     parser.add_argument("--rigs", type=int, nargs="+", default=[1, 100], help="batch sizes B (default: 1 100)")
     parser.add_argument("--frames", type=int, default=100, help="timed frames per measurement (default: 100)")
     parser.add_argument("--backends", nargs="+", default=list(glbackend.BACKENDS), help="default: egl osmesa")
@@ -155,7 +157,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         results[backend] = json.loads(proc.stdout.strip().splitlines()[-1])
 
-    head = f"{'backend':>8} {'size':>9} {'B':>4} {'frame() fps':>12} {'no overlay fps':>15} {'overlay us':>11} {'video fps':>10}"
+    head = (
+        f"{'backend':>8} {'size':>9} {'B':>4} {'frame() fps':>12} {'no overlay fps':>15} {'overlay us':>11} "
+        f"{'video fps':>10}"
+    )
     print()
     print(head)
     print("-" * len(head))

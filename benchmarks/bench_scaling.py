@@ -40,8 +40,12 @@ def _sensor_floor(overrides: list[str], n_rigs: int, n_steps: int) -> float:  # 
     cfg = config_mod.compose([*overrides, "learn=false", f"trials={n_rigs}"])
     rig = config_mod.rig_description(cfg)
     spec = rig.spec.copy()
-    spec.add_sensor(name="tendon_load_cell", type=mujoco.mjtSensor.mjSENS_TENDONACTFRC,
-                    objtype=mujoco.mjtObj.mjOBJ_TENDON, objname="spring1_length")
+    spec.add_sensor(
+        name="tendon_load_cell",
+        type=mujoco.mjtSensor.mjSENS_TENDONACTFRC,
+        objtype=mujoco.mjtObj.mjOBJ_TENDON,
+        objname="spring1_length",
+    )
     sim = RigSimulator(rig.__class__(**{**rig.__dict__, "spec": spec}), n_rigs, timestep=float(cfg.sim.dt))
     floor_numba(sim, cfg, 10)
     return floor_numba(sim, cfg, n_steps)
@@ -61,7 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for name, overrides in RIGS.items():
         for n_rigs in args.rigs:
-            cfg = config_mod.compose([*overrides, "learn=false", f"task.baseline_s={args.seconds:g}", f"trials={n_rigs}"])
+            cfg = config_mod.compose(
+                [*overrides, "learn=false", f"task.baseline_s={args.seconds:g}", f"trials={n_rigs}"]
+            )
             n_steps = int(round(args.seconds / float(cfg.sim.dt)))
             t0 = time.perf_counter()
             row = run_against_floors(cfg, n_steps=n_steps, n_rigs=n_rigs, sim_seconds=args.seconds, repeat=args.repeat)
@@ -73,17 +79,23 @@ def main(argv: list[str] | None = None) -> int:
     print_table(
         f"{'rig':<18} {'B':>5} {'run us/step/rig':>16} {'floor us/step/rig':>18} {'run/floor':>10} "
         f"{'floor + tendonactuatorfrc':>26}",
-        (f"{r['rig']:<18} {r['rigs']:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_numba_us_per_step_rig']:>18.3f} "
-         f"{r['ratio_run_over_numba']:>10.2f} {r['sensor_floor_us_per_step_rig']:>26.3f}" for r in rows),
+        (
+            f"{r['rig']:<18} {r['rigs']:>5} {r['run_loop_us_per_step_rig']:>16.3f} "
+            f"{r['floor_numba_us_per_step_rig']:>18.3f} "
+            f"{r['ratio_run_over_numba']:>10.2f} {r['sensor_floor_us_per_step_rig']:>26.3f}"
+            for r in rows
+        ),
     )
     print()
     for name in RIGS:
         small, large = [r for r in rows if r["rig"] == name]
         growth = large["run_loop_us_per_step_rig"] / small["run_loop_us_per_step_rig"]
         sensor_growth = large["sensor_floor_us_per_step_rig"] / small["sensor_floor_us_per_step_rig"]
-        print(f"{name}: per rig-step cost B = {large['rigs']} / B = {small['rigs']}: {growth:.2f}x "
-              f"(target <= 1.2x, {'met' if growth <= 1.2 else 'MISSED'}); with the tendonactuatorfrc sensor the "
-              f"floor alone grows {sensor_growth:.2f}x")
+        print(
+            f"{name}: per rig-step cost B = {large['rigs']} / B = {small['rigs']}: {growth:.2f}x "
+            f"(target <= 1.2x, {'met' if growth <= 1.2 else 'MISSED'}); with the tendonactuatorfrc sensor the "
+            f"floor alone grows {sensor_growth:.2f}x"
+        )
     write_results_json(args.json, {"environment": env, "args": vars(args) | {"json": str(args.json)}, "results": rows})
     return 0
 

@@ -43,8 +43,9 @@ COMMAND = ["-m", "hydromj.train", "task=sine", "learn=false", "task.baseline_s=0
 def time_command(source: Path, outdir: Path, extra: list[str]) -> float:
     """Wall time [s] of one whole P-only command run from ``source`` (its ``hydromj`` first on the path)."""
     start = time.perf_counter()
-    proc = subprocess.run([sys.executable, *COMMAND, *extra, f"outdir={outdir}"], cwd=source, capture_output=True,
-                          text=True)
+    proc = subprocess.run(
+        [sys.executable, *COMMAND, *extra, f"outdir={outdir}"], cwd=source, capture_output=True, text=True
+    )
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise RuntimeError(f"{source}: the command failed:\n{proc.stderr}")
@@ -54,9 +55,16 @@ def time_command(source: Path, outdir: Path, extra: list[str]) -> float:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="timed runs per version (default 5)")
-    parser.add_argument("--against", nargs="*", default=[], help="git revisions to time too; the first is the reference")
-    parser.add_argument("--rig", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="overrides added to the command (e.g. rig=chain rig.n_rams=3; rig=two_arms task=carry)")
+    parser.add_argument(
+        "--against", nargs="*", default=[], help="git revisions to time too; the first is the reference"
+    )
+    parser.add_argument(
+        "--rig",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="overrides added to the command (e.g. rig=chain rig.n_rams=3; rig=two_arms task=carry)",
+    )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
@@ -69,14 +77,16 @@ def main(argv: list[str] | None = None) -> int:
         versions["working tree"] = ROOT
         try:
             times: dict[str, list[float]] = {name: [] for name in versions}
-            for name, source in versions.items():  # fills each version's numba cache
+            for _name, source in versions.items():  # fills each version's numba cache
                 time_command(source, tmp_path / "warm-up", args.rig)
             for i in range(args.runs):
                 for name, source in versions.items():
                     times[name].append(time_command(source, tmp_path / f"run-{i}", args.rig))
-                print(f"run {i + 1}/{args.runs}: " + ", ".join(f"{n} {t[-1]:.2f} s" for n, t in times.items()), flush=True)
+                print(
+                    f"run {i + 1}/{args.runs}: " + ", ".join(f"{n} {t[-1]:.2f} s" for n, t in times.items()), flush=True
+                )
         finally:
-            for rev, tree in versions.items():
+            for _rev, tree in versions.items():
                 if tree != ROOT:
                     subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
     reference = statistics.median(times[args.against[0]]) if args.against else None

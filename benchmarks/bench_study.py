@@ -100,9 +100,15 @@ def run_study(trials: int, workdir: Path, extra: list[str]) -> dict:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{stderr}")
     summary = json.loads((out / "summary.json").read_text())
     rms = summary["conditions"][0]["statistics"]["exploit.rms_force_N"]["median"]
-    return {"trials": trials, "wall_s": wall, "per_trial_s": wall / trials, "peak_rss_total_MiB": peak_total / 1024,
-            "peak_rss_process_MiB": peak_single / 1024, "peak_pss_total_MiB": peak_pss / 1024,
-            "median_exploit_rms_N": rms}
+    return {
+        "trials": trials,
+        "wall_s": wall,
+        "per_trial_s": wall / trials,
+        "peak_rss_total_MiB": peak_total / 1024,
+        "peak_rss_process_MiB": peak_single / 1024,
+        "peak_pss_total_MiB": peak_pss / 1024,
+        "median_exploit_rms_N": rms,
+    }
 
 
 def _study_config(study: str, trials: int, extra: list[str]):
@@ -140,7 +146,9 @@ def floor_seconds(trials: int, extra: list[str]) -> dict[str, float]:
     shares = [list(range(w, n_blocks, workers)) for w in range(min(workers, n_blocks))]
     ctx = mp.get_context("spawn")
     barrier, results = ctx.Barrier(len(shares)), ctx.Queue()
-    procs = [ctx.Process(target=_floor_worker, args=(STUDY[0], trials, extra, share, barrier, results)) for share in shares]
+    procs = [
+        ctx.Process(target=_floor_worker, args=(STUDY[0], trials, extra, share, barrier, results)) for share in shares
+    ]
     for p in procs:
         p.start()
     parallel = max(results.get() for _ in procs)
@@ -167,29 +175,42 @@ def main(argv: list[str] | None = None) -> int:
         for t in args.trials:
             row = run_study(t, Path(tmp), args.extra)
             rows.append(row)
-            print(f"trials={t:5d}: wall {row['wall_s']:7.2f} s ({1e3 * row['per_trial_s']:7.1f} ms/trial), peak RSS "
-                  f"{row['peak_rss_total_MiB']:7.1f} MiB total (PSS {row['peak_pss_total_MiB']:7.1f} MiB), "
-                  f"{row['peak_rss_process_MiB']:6.1f} MiB largest process, "
-                  f"median exploit rms {row['median_exploit_rms_N']:.3f} N", flush=True)
+            print(
+                f"trials={t:5d}: wall {row['wall_s']:7.2f} s ({1e3 * row['per_trial_s']:7.1f} ms/trial), peak RSS "
+                f"{row['peak_rss_total_MiB']:7.1f} MiB total (PSS {row['peak_pss_total_MiB']:7.1f} MiB), "
+                f"{row['peak_rss_process_MiB']:6.1f} MiB largest process, "
+                f"median exploit rms {row['median_exploit_rms_N']:.3f} N",
+                flush=True,
+            )
     floor = floor_seconds(args.floor_trials, args.extra)
     study = next((r for r in rows if r["trials"] == args.floor_trials), None)
-    print(f"\nfloor: bare mj_step of the study's {floor['blocks']} blocks ({args.floor_trials} trials) for its simulated "
-          f"time: {floor['parallel_s']:.2f} s in {floor['processes']} processes at once, {floor['one_core_s']:.2f} s on one core")
+    print(
+        f"\nfloor: bare mj_step of the study's {floor['blocks']} blocks ({args.floor_trials} trials) for its simulated "
+        f"time: {floor['parallel_s']:.2f} s in {floor['processes']} processes at once, "
+        f"{floor['one_core_s']:.2f} s on one core"
+    )
     if study:
         ratio = study["wall_s"] / floor["parallel_s"]
-        print(f"{args.study} study with {args.floor_trials} trials: {study['wall_s']:.2f} s = {ratio:.2f} x the "
-              f"{floor['processes']}-process floor (target <= 1.4x: {'met' if ratio <= 1.4 else 'MISSED'}), "
-              f"{study['wall_s'] / floor['one_core_s']:.2f} x the one-core floor")
+        print(
+            f"{args.study} study with {args.floor_trials} trials: {study['wall_s']:.2f} s = {ratio:.2f} x the "
+            f"{floor['processes']}-process floor (target <= 1.4x: {'met' if ratio <= 1.4 else 'MISSED'}), "
+            f"{study['wall_s'] / floor['one_core_s']:.2f} x the one-core floor"
+        )
     big_memory = [r for r in rows if r["trials"] >= 1000]
     for r in big_memory:
-        print(f"{r['trials']} trials: peak PSS {r['peak_pss_total_MiB']:.0f} MiB (target <= 1024 MiB: "
-              f"{'met' if r['peak_pss_total_MiB'] <= 1024 else 'MISSED'}), peak RSS summed {r['peak_rss_total_MiB']:.0f} MiB")
+        print(
+            f"{r['trials']} trials: peak PSS {r['peak_pss_total_MiB']:.0f} MiB (target <= 1024 MiB: "
+            f"{'met' if r['peak_pss_total_MiB'] <= 1024 else 'MISSED'}), "
+            f"peak RSS summed {r['peak_rss_total_MiB']:.0f} MiB"
+        )
     big = [r for r in rows if r["trials"] >= 100]
     if len(big) >= 2:
         a, b = big[0], big[-1]
         slope = (b["wall_s"] - a["wall_s"]) / (b["trials"] - a["trials"])
-        print(f"marginal cost between {a['trials']} and {b['trials']} trials: {1e3 * slope:.1f} ms/trial; "
-              f"fixed cost ~ {a['wall_s'] - slope * a['trials']:.1f} s")
+        print(
+            f"marginal cost between {a['trials']} and {b['trials']} trials: {1e3 * slope:.1f} ms/trial; "
+            f"fixed cost ~ {a['wall_s'] - slope * a['trials']:.1f} s"
+        )
     if args.json:
         args.json.write_text(json.dumps({"environment": env, "rows": rows, "floor_s": floor}, indent=2))
     return 0

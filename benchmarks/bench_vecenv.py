@@ -62,11 +62,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{os.cpu_count()} cores; rates in control periods per second")
     print(f"{'B':>5} {'vector':>10} {'vector 1 thread':>16} {'sync':>9} {'vector/sync':>12}")
     for b in args.rigs:
-        vector = gymnasium.make_vec(hydromj.envs.ENV_ID, num_envs=b, vectorization_mode="vector_entry_point",
-                                    overrides=SHORT_BASELINE)
+        vector = gymnasium.make_vec(
+            hydromj.envs.ENV_ID, num_envs=b, vectorization_mode="vector_entry_point", overrides=SHORT_BASELINE
+        )
         fast = rate(vector, b, args.steps)
-        single = gymnasium.make_vec(hydromj.envs.ENV_ID, num_envs=b, vectorization_mode="vector_entry_point",
-                                    overrides=SHORT_BASELINE, threads=1)
+        single = gymnasium.make_vec(
+            hydromj.envs.ENV_ID,
+            num_envs=b,
+            vectorization_mode="vector_entry_point",
+            overrides=SHORT_BASELINE,
+            threads=1,
+        )
         one_thread = rate(single, b, args.steps)
         sync = gymnasium.make_vec(hydromj.envs.ENV_ID, num_envs=b, vectorization_mode="sync", overrides=SHORT_BASELINE)
         slow = rate(sync, b, args.sync_steps)

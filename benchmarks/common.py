@@ -40,8 +40,9 @@ import os
 import platform
 import sys
 import time
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any
 
 import mujoco
 import numba
@@ -316,7 +317,9 @@ def environment() -> dict[str, Any]:
     }
 
 
-def run_against_floors(cfg: DictConfig, *, n_steps: int, n_rigs: int, sim_seconds: float, repeat: int) -> dict[str, Any]:
+def run_against_floors(
+    cfg: DictConfig, *, n_steps: int, n_rigs: int, sim_seconds: float, repeat: int
+) -> dict[str, Any]:
     """Time ``runner.run(cfg)`` (best of ``repeat``, build excluded) and both floors of its model.
 
     Returns the row fields shared by the benchmarks: model size, build, run
@@ -356,8 +359,11 @@ def print_us_per_step_rig(rows: list[dict[str, Any]], size_key: str) -> None:
     """Print the run and both floors in microseconds per physics step and rig."""
     print_table(
         f"{'B':>5} {'run us/step/rig':>16} {'floor py us/step/rig':>21} {'floor nb us/step/rig':>21}",
-        (f"{r[size_key]:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
-         f"{r['floor_numba_us_per_step_rig']:>21.3f}" for r in rows),
+        (
+            f"{r[size_key]:>5} {r['run_loop_us_per_step_rig']:>16.3f} {r['floor_python_us_per_step_rig']:>21.3f} "
+            f"{r['floor_numba_us_per_step_rig']:>21.3f}"
+            for r in rows
+        ),
     )
 
 

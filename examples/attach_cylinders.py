@@ -79,22 +79,35 @@ def build() -> tuple[mujoco.MjModel, hydromj.HydraulicCylinders]:
     model = spec.compile()
     # A small machine's cylinders: 63 mm bore / 36 mm rod, 10 MPa (boom); 50 / 28 mm (stick).
     boom = hydromj.CylinderParameters(
-        supply_pressure=10e6, piston_area=np.pi / 4 * 0.063**2, annulus_area=np.pi / 4 * (0.063**2 - 0.036**2),
-        stroke=0.30, line_volume=2e-5, proportional_gain=100.0, spool_gain=6e-5,
+        supply_pressure=10e6,
+        piston_area=np.pi / 4 * 0.063**2,
+        annulus_area=np.pi / 4 * (0.063**2 - 0.036**2),
+        stroke=0.30,
+        line_volume=2e-5,
+        proportional_gain=100.0,
+        spool_gain=6e-5,
     )
     stick = hydromj.CylinderParameters(
-        supply_pressure=10e6, piston_area=np.pi / 4 * 0.050**2, annulus_area=np.pi / 4 * (0.050**2 - 0.028**2),
-        stroke=0.30, line_volume=2e-5, proportional_gain=100.0, spool_gain=6e-5,
+        supply_pressure=10e6,
+        piston_area=np.pi / 4 * 0.050**2,
+        annulus_area=np.pi / 4 * (0.050**2 - 0.028**2),
+        stroke=0.30,
+        line_volume=2e-5,
+        proportional_gain=100.0,
+        spool_gain=6e-5,
     )
     # Fully retracted pin distances (the tendon lengths at y = 0), chosen so the home pose sits mid-stroke.
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     mujoco.mj_forward(model, data)
     lengths = data.actuator_length.copy()
-    cylinders = hydromj.HydraulicCylinders(model, [
-        hydromj.Cylinder("boom_cylinder", boom, stroke_offset=float(lengths[0]) - 0.15),
-        hydromj.Cylinder("stick_cylinder", stick, stroke_offset=float(lengths[1]) - 0.15),
-    ])
+    cylinders = hydromj.HydraulicCylinders(
+        model,
+        [
+            hydromj.Cylinder("boom_cylinder", boom, stroke_offset=float(lengths[0]) - 0.15),
+            hydromj.Cylinder("stick_cylinder", stick, stroke_offset=float(lengths[1]) - 0.15),
+        ],
+    )
     return model, cylinders
 
 
@@ -109,8 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     static = cylinders.reset(data)
     dt = model.opt.timestep
-    print(f"effective masses at the cylinders: {np.round(cylinders.effective_mass(data)[0], 1)} kg; "
-          f"stable step <= {1e3 * cylinders.max_stable_timestep(data):.2f} ms (model: {1e3 * dt:.2f} ms)")
+    print(
+        f"effective masses at the cylinders: {np.round(cylinders.effective_mass(data)[0], 1)} kg; "
+        f"stable step <= {1e3 * cylinders.max_stable_timestep(data):.2f} ms (model: {1e3 * dt:.2f} ms)"
+    )
     print(f"static cylinder forces holding the arm against gravity: {np.round(static[0])} N")
     y0 = cylinders.strokes(data)[0].copy()
     tip0 = data.site("tip").xpos.copy()
@@ -130,8 +145,10 @@ def main(argv: list[str] | None = None) -> int:
         if t[k] < 2.0:
             tip_drift = max(tip_drift, float(np.linalg.norm(data.site("tip").xpos - tip0)))
     pressures, forces, strokes = np.array(pressures), np.array(forces), np.array(strokes)
-    print(f"held still for 2 s: tip moved {1e3 * tip_drift:.4f} mm; final stroke error "
-          f"{np.round(1e3 * (references[-1] - strokes[-1]), 2)} mm")
+    print(
+        f"held still for 2 s: tip moved {1e3 * tip_drift:.4f} mm; final stroke error "
+        f"{np.round(1e3 * (references[-1] - strokes[-1]), 2)} mm"
+    )
 
     from matplotlib.figure import Figure
 

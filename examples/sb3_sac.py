@@ -46,8 +46,10 @@ def main() -> None:
         forces.append(info["force_N"])
         done = terminated or truncated
     last = np.asarray(forces[-1000:])
-    print(f"SAC after {args.steps} steps: rms F over the last 10 s = {np.sqrt(np.mean(last**2)):.2f} N "
-          f"(P-only baseline {baseline_rms:.2f} N)")
+    print(
+        f"SAC after {args.steps} steps: rms F over the last 10 s = {np.sqrt(np.mean(last**2)):.2f} N "
+        f"(P-only baseline {baseline_rms:.2f} N)"
+    )
 
 
 if __name__ == "__main__":

@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import mujoco
 import numba
@@ -65,15 +65,25 @@ class ArmGeometry:
     pins: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
 
     @classmethod
-    def read(cls, model: mujoco.MjModel, prefix: str = "") -> "ArmGeometry":
+    def read(cls, model: mujoco.MjModel, prefix: str = "") -> ArmGeometry:
         """Read an arm (names as in ``hydraulic_arm.xml``, with ``prefix``) off a compiled model."""
+
         def xz(v) -> np.ndarray:
             return np.array([v[0], v[2]], dtype=np.float64)
 
         body = {n: model.body(prefix + n) for n in ("base", "boom", "stick", "gripper")}
-        site = {n: model.site(prefix + n) for n in (
-            "boom_barrel_pin", "boom_rod_pin", "stick_barrel_pin", "stick_rod_pin", "wrist_barrel_pin",
-            "wrist_rod_pin", "grasp")}
+        site = {
+            n: model.site(prefix + n)
+            for n in (
+                "boom_barrel_pin",
+                "boom_rod_pin",
+                "stick_barrel_pin",
+                "stick_rod_pin",
+                "wrist_barrel_pin",
+                "wrist_rod_pin",
+                "grasp",
+            )
+        }
         for name in ("boom", "stick", "gripper"):
             if np.abs(model.body_quat[body[name].id] - [1, 0, 0, 0]).max() > 1e-12:
                 raise ValueError(f"{prefix}{name}: links must not be rotated at rest (angles are joint angles)")
@@ -94,7 +104,8 @@ class ArmGeometry:
 
     # ------------------------------------------------------------ kinematics
     def inverse(self, grasp: np.ndarray, angle: np.ndarray) -> np.ndarray:
-        """Joint angles ``(..., 3)`` [rad] putting the grasp point at ``grasp`` ``(..., 2)`` with the gripper at ``angle``.
+        """Joint angles ``(..., 3)`` [rad] putting the grasp point at ``grasp`` ``(..., 2)`` with the gripper
+        at ``angle``.
 
         Elbow down (the stick hangs below the boom-wrist line), as such cranes work.
         """
@@ -106,8 +117,9 @@ class ArmGeometry:
         if np.any(np.abs(c2) > 1.0):
             raise ValueError("grasp point out of the arm's reach")
         elbow = -np.arccos(c2)
-        shoulder = np.arctan2(wrist[..., 1], wrist[..., 0]) - np.arctan2(self.stick * np.sin(elbow),
-                                                                         self.boom + self.stick * np.cos(elbow))
+        shoulder = np.arctan2(wrist[..., 1], wrist[..., 0]) - np.arctan2(
+            self.stick * np.sin(elbow), self.boom + self.stick * np.cos(elbow)
+        )
         return np.stack([shoulder, elbow, angle - shoulder - elbow], axis=-1)
 
     def forward(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -160,7 +172,9 @@ def _wrap(angle):
 
 
 @numba.njit(cache=True, nogil=True)
-def _grasps_from_strokes(strokes, offsets, shoulder, links, barrel, rod, joint, reference, base_x, out):  # pragma: no cover
+def _grasps_from_strokes(
+    strokes, offsets, shoulder, links, barrel, rod, joint, reference, base_x, out
+):  # pragma: no cover
     """Pin lengths -> joint angles -> world grasp points, for ``(m, 6)`` strokes: ``out`` ``(m, 2, 2)``.
 
     The compiled twin of ``ArmGeometry.joint_angles`` + ``forward`` and the
@@ -275,7 +289,9 @@ class ArmKinematics:
         return np.einsum("nad,nd->na", grasps, axis)
 
     def joint_references(self, plan: np.ndarray, correction: np.ndarray) -> np.ndarray:
-        """``(n, B, 2, 3)`` joint angles [rad] for the plan with each arm's grasp moved by ``correction`` ``(B, 2)`` [m]."""
+        """``(n, B, 2, 3)`` joint angles [rad] for the plan with each arm's grasp moved by ``correction``
+        ``(B, 2)`` [m].
+        """
         grasps, axis = self._grasp_targets(plan)
         targets = grasps[:, None, :, :] + correction[None, :, :, None] * axis[:, None, None, :]  # (n, B, 2, 2)
         phi = np.asarray(plan, dtype=np.float64)[:, 2]
@@ -294,15 +310,28 @@ class ArmKinematics:
         phi = np.asarray(plan, dtype=np.float64)[:, 2]
         gripper = np.ascontiguousarray(np.broadcast_to((phi[:, None] * self._SIDE)[:, None, :], targets.shape[:-1]))
         local = self._local(targets)
-        if np.any(np.hypot(local[..., 0] - self.geometry.shoulder[0] - self.geometry.grasp * np.cos(gripper),
-                           local[..., 1] - self.geometry.shoulder[1] - self.geometry.grasp * np.sin(gripper))
-                  > self.geometry.boom + self.geometry.stick):
+        if np.any(
+            np.hypot(
+                local[..., 0] - self.geometry.shoulder[0] - self.geometry.grasp * np.cos(gripper),
+                local[..., 1] - self.geometry.shoulder[1] - self.geometry.grasp * np.sin(gripper),
+            )
+            > self.geometry.boom + self.geometry.stick
+        ):
             raise ValueError("grasp point out of the arm's reach")
         g = self.geometry
         barrel, rod, joint = g._pin_arrays
         out = np.empty(targets.shape[:2] + (6,))
-        _strokes_from_targets(np.ascontiguousarray(local), gripper, g.shoulder, np.array([g.boom, g.stick, g.grasp]),
-                              barrel, rod, joint, self.stroke_offset, out)
+        _strokes_from_targets(
+            np.ascontiguousarray(local),
+            gripper,
+            g.shoulder,
+            np.array([g.boom, g.stick, g.grasp]),
+            barrel,
+            rod,
+            joint,
+            self.stroke_offset,
+            out,
+        )
         return out
 
     def grasp_points(self, strokes: np.ndarray) -> np.ndarray:
@@ -315,8 +344,18 @@ class ArmKinematics:
         g = self.geometry
         barrel, rod, joint = g._pin_arrays
         out = np.empty((flat.shape[0], 2, 2))
-        _grasps_from_strokes(flat, self.stroke_offset, g.shoulder, np.array([g.boom, g.stick, g.grasp]), barrel, rod,
-                             joint, self.rest_joints, self.base_x, out)
+        _grasps_from_strokes(
+            flat,
+            self.stroke_offset,
+            g.shoulder,
+            np.array([g.boom, g.stick, g.grasp]),
+            barrel,
+            rod,
+            joint,
+            self.rest_joints,
+            self.base_x,
+            out,
+        )
         return out.reshape(strokes.shape[:-1] + (2, 2))
 
     def grasp_points_reference(self, strokes: np.ndarray) -> np.ndarray:
@@ -370,7 +409,7 @@ def build_two_arms(
       between the bases, level, each cylinder mid-stroke there; joint ranges where
       each cylinder bottoms out.
     """
-    from hydromj.rig import RigDescription
+    from hydromj.rig import RigDescription  # start-up: MuJoCo only once the config is valid
 
     if len(parameters) != 6:
         raise ValueError(f"two arms have 6 cylinders, got {len(parameters)} parameter sets")
@@ -379,8 +418,11 @@ def build_two_arms(
     probe_model = spec.copy().compile()
     geometry = ArmGeometry.read(probe_model, ARM_PREFIXES[0])
     held = probe_model.body(ARM_PREFIXES[0] + "held_half")
-    bar_half = float(probe_model.body_pos[held.id][0] + probe_model.site_pos[probe_model.site(ARM_PREFIXES[0] + "bar_end").id][0]
-                     - geometry.grasp)
+    bar_half = float(
+        probe_model.body_pos[held.id][0]
+        + probe_model.site_pos[probe_model.site(ARM_PREFIXES[0] + "bar_end").id][0]
+        - geometry.grasp
+    )
     half_span = bar_half + 0.5 * float(spring.free_length)
     home = np.array([0.5 * float(base_distance), float(grasp_height), 0.0])
     reach = np.array([home[0] - half_span, home[1]])
@@ -403,17 +445,32 @@ def build_two_arms(
         spec.delete(key)
     model = spec.copy().compile()
     qpos_index = tuple(int(model.jnt_qposadr[model.joint(p + j).id]) for p in ARM_PREFIXES for j in JOINTS)
-    kinematics = ArmKinematics(geometry=geometry, base_x=np.array([0.0, float(base_distance)]), half_span=half_span,
-                               stroke_offset=np.tile(offsets, 2), rest_joints=rest, qpos_index=qpos_index,
-                               nq=int(model.nq))
+    kinematics = ArmKinematics(
+        geometry=geometry,
+        base_x=np.array([0.0, float(base_distance)]),
+        half_span=half_span,
+        stroke_offset=np.tile(offsets, 2),
+        rest_joints=rest,
+        qpos_index=qpos_index,
+        nq=int(model.nq),
+    )
     spec.add_key(name="home", qpos=kinematics.initial_qpos(home).tolist())
     tension = ForceProbe("spring1", (("spring1_compression_bank", -1.0), ("spring1_tension_bank", -1.0)))
-    cylinders = tuple(Cylinder(n, prm, float(off)) for n, prm, off in zip(cylinder_names(), parameters, np.tile(offsets, 2)))
+    cylinders = tuple(
+        Cylinder(n, prm, float(off)) for n, prm, off in zip(cylinder_names(), parameters, np.tile(offsets, 2))
+    )
     return RigDescription(
-        name=name, spec=spec, cylinders=cylinders,
+        name=name,
+        spec=spec,
+        cylinders=cylinders,
         load_cells=(ForceProbe("arm1_load_cell", tension.terms), ForceProbe("arm2_load_cell", tension.terms)),
-        springs=(tension,), spring_tendons=("spring1",), kinematics=kinematics, home=home, cell_springs=(1, 1),
-        agent_prefix="arm", kind="arms",
+        springs=(tension,),
+        spring_tendons=("spring1",),
+        kinematics=kinematics,
+        home=home,
+        cell_springs=(1, 1),
+        agent_prefix="arm",
+        kind="arms",
     )
 
 
@@ -462,5 +519,10 @@ class CylinderAgentKinematics:
 def per_cylinder_agents(rig):
     """The two-arm rig with one learner per cylinder (each reads its arm's load cell)."""
     cells = tuple(ForceProbe(f"{name}_load_cell", rig.load_cells[0].terms) for name in cylinder_names())
-    return dataclasses.replace(rig, load_cells=cells, kinematics=CylinderAgentKinematics(rig.kinematics),
-                               cell_springs=(1,) * 6, agent_prefix="cylinder")
+    return dataclasses.replace(
+        rig,
+        load_cells=cells,
+        kinematics=CylinderAgentKinematics(rig.kinematics),
+        cell_springs=(1,) * 6,
+        agent_prefix="cylinder",
+    )

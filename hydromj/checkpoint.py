@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
+
 from hydromj.errors import ConfigError
 
 CHECKPOINT_NAME = "checkpoint.pt"
@@ -15,26 +16,31 @@ def resolve_checkpoint(path: str | Path) -> Path:
     if p.is_dir():
         p = p / CHECKPOINT_NAME
     if not p.is_file():
-        raise FileNotFoundError(f"init_from={path}: no checkpoint there (expected a run folder or a {CHECKPOINT_NAME} file)")
+        raise FileNotFoundError(
+            f"init_from={path}: no checkpoint there (expected a run folder or a {CHECKPOINT_NAME} file)"
+        )
     return p
 
 
 def save_checkpoint(path: Path, weights: dict[str, Any], meta: dict[str, Any]) -> None:
     """Write weights ``(B, N, ...)`` (torch tensors) and metadata (sizes, task, seed)."""
-    import torch
+    import torch  # start-up: torch (~1 s) only where a network is built
 
     torch.save({"weights": {k: v.detach().clone() for k, v in weights.items()}, "meta": meta}, path)
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """Read a checkpoint written by :func:`save_checkpoint`."""
-    import torch
+    import torch  # start-up: torch (~1 s) only where a network is built
 
     return torch.load(resolve_checkpoint(path), map_location="cpu", weights_only=True)
 
 
-def check_compatible(path: str | Path, *, n_trials: int, n_rams: int, hidden_control: int, hidden_estimator: int) -> None:
-    """Raise :class:`~hydromj.errors.ConfigError` (one line, naming ``init_from``) unless ``path`` holds weights a run can start from.
+def check_compatible(
+    path: str | Path, *, n_trials: int, n_rams: int, hidden_control: int, hidden_estimator: int
+) -> None:
+    """Raise :class:`~hydromj.errors.ConfigError` (one line, naming ``init_from``) unless ``path`` holds
+    weights a run can start from.
 
     The weights must be ``(B, N, ...)`` for this run's N rams and hidden sizes,
     with B = 1 (broadcast to every trial) or B = ``n_trials``.
@@ -47,8 +53,12 @@ def check_compatible(path: str | Path, *, n_trials: int, n_rams: int, hidden_con
         raise
     except Exception as exc:  # torch raises many kinds for a file that is not a checkpoint
         raise ConfigError(f"init_from={path}: not a hydromj checkpoint ({type(exc).__name__})") from None
-    expected = {"w0": (n_rams, hidden_control, 3), "w1": (n_rams, hidden_control + 1),
-                "v0": (n_rams, hidden_estimator, 3), "v1": (n_rams, hidden_estimator + 1)}
+    expected = {
+        "w0": (n_rams, hidden_control, 3),
+        "w1": (n_rams, hidden_control + 1),
+        "v0": (n_rams, hidden_estimator, 3),
+        "v1": (n_rams, hidden_estimator + 1),
+    }
     for key, shape in expected.items():
         if shapes[key][1:] != shape:
             raise ConfigError(

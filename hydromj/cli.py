@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 from omegaconf import DictConfig, OmegaConf
+
+from hydromj import config as config_mod
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -71,13 +73,14 @@ def _without_config_flag(args: list[str]) -> list[str]:
 
 def main(app: App, argv: Sequence[str] | None = None) -> int:
     """Run ``app`` on ``argv`` (default ``sys.argv[1:]``); returns the exit status (see the module docstring)."""
-    from hydromj import config as config_mod
-    from hydromj.hydraulics.cylinder import SimulationDiverged
-    from hydromj.outputs import prepare_outdir
+    from hydromj.hydraulics.cylinder import (
+        SimulationDiverged,  # start-up: the compiled loop only once the config is valid
+    )
+    from hydromj.outputs import prepare_outdir  # start-up: only when results are written
 
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a in ("-h", "--help") for a in args):
-        from hydromj.config.describe import help_text
+        from hydromj.config.describe import help_text  # start-up: the schema's docstrings only for --help
 
         print(help_text(app.usage, app.config_name))
         return EXIT_OK

@@ -14,17 +14,9 @@ judged).
 Writes ``outdir/compare.csv`` (method, rig, task, seeds,
 exploit_rms_force_N_median, exploit_p2p_force_N_median, sharing, runaways,
 wall_s, learning_time_s), ``compare.md`` and ``compare.png``, and the trained
-policies under ``outdir/policies/``. Keys (one-line error and exit 2 on
-anything else):
-
-    trials=100        evaluation trials (seed 0) per method and case
-    rl_seeds=5        deep-RL training seeds per algorithm and rig
-    ppo_steps=200000  PPO budget per training seed [control periods]
-    sac_steps=32000   SAC budget per training seed [control periods]
-    methods=a,b,...   subset of the methods (default all)
-    cases=a,b,...     subset of: sine, stiffness, stopstart, chain3, two_arms
-    jobs=2            worker processes
-    outdir=PATH       default outputs/compare-<time>
+policies under ``outdir/policies/``. Its keys are :class:`CompareConfig`'s
+(``--help`` lists them; one-line error and exit 2 on anything else), e.g.
+``methods=p_only,oracle cases=sine trials=20``.
 """
 
 from __future__ import annotations
@@ -36,9 +28,14 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
+
+from hydromj import cli, config
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 METHODS = ("p_only", "admittance", "oracle", "srv", "srv_comm", "ppo", "sac")
 DEEP_RL = ("ppo", "sac")
@@ -68,8 +65,13 @@ class Case:
 CASES: dict[str, Case] = {
     "sine": Case("sine", "simulation", "sine", ("rig=simulation", "task=sine"), "sine"),
     "stiffness": Case("stiffness", "simulation", "stiffness", ("rig=simulation", "task=stiffness"), "sine"),
-    "stopstart": Case("stopstart", "simulation", "stopstart",
-                      ("rig=simulation", "task=stopstart", "task.phase_order=[baseline,learning,exploit]"), "sine"),
+    "stopstart": Case(
+        "stopstart",
+        "simulation",
+        "stopstart",
+        ("rig=simulation", "task=stopstart", "task.phase_order=[baseline,learning,exploit]"),
+        "sine",
+    ),
     "chain3": Case("chain3", "chain", "sine", ("rig=chain", "rig.n_rams=3", "task=sine"), "chain3"),
     "two_arms": Case("two_arms", "two_arms", "carry", ("rig=two_arms", "task=carry"), "two_arms"),
 }
@@ -121,7 +123,7 @@ def quote_lists(args: list[str]) -> list[str]:
 
 def check(cfg) -> None:
     """Counts >= 1 and known method and case names; one-line :class:`~hydromj.errors.ConfigError` otherwise."""
-    from hydromj.errors import ConfigError
+    from hydromj.errors import ConfigError  # only the check that raises it needs it
 
     for key in ("trials", "rl_seeds", "ppo_steps", "sac_steps", "jobs"):
         if cfg[key] < 1:
@@ -172,19 +174,18 @@ class LearningCurve:
 
 def evaluate(method: str, case: Case, trials: int, seed: int, policy: str | None) -> dict[str, Any]:
     """Run one method on one case; per-trial exploit metrics and the learning time."""
-    import torch
+    import torch  # start-up: torch (~1 s) only where a network is built
 
-    from hydromj import config
-    from hydromj.runner import run
+    from hydromj.runner import run  # start-up: the run loop (MuJoCo, numba) only once the config is valid
 
     torch.set_num_threads(1)
     overrides = [*case.overrides, *METHOD_OVERRIDES[method], f"trials={trials}", f"seed={seed}", "record.mcap=false"]
     if policy is not None:
         overrides.append(f"init_from={policy}")
-    cfg = config.compose(overrides)
+    cfg, rig = config.load(overrides)
     curve = LearningCurve()
     start = time.perf_counter()
-    result = run(cfg, progress=False, trace_rigs=(), observers=[curve])
+    result = run(cfg, progress=False, trace_rigs=(), observers=[curve], rig=rig)
     wall = time.perf_counter() - start
     exploit = result.phases["exploit"]
     rms = np.asarray(exploit["internal_rms_force_N"], dtype=float)
@@ -213,12 +214,14 @@ def _sharing(method: str, exploit: dict[str, Any], trials: int) -> np.ndarray:
 
 def train_policy(algorithm: str, case: Case, seed: int, steps: int, path: str) -> dict[str, Any]:
     """Train one deep-RL policy on ``case`` with training seed ``seed``; save it to ``path`` (.zip) with its units."""
-    import torch
-    import stable_baselines3
+    import stable_baselines3  # start-up: stable-baselines3 (optional) only for deep-RL policies
+    import torch  # start-up: torch (~1 s) only where a network is built
 
-    from hydromj.envs.sb3_vec_env import PolicyUnits
-    from hydromj.envs.sb3_vec_env import make_sb3_vec_env
-    from hydromj.agents.policy import units_path
+    from hydromj.agents.policy import units_path  # start-up: stable-baselines3 only for a trained policy
+    from hydromj.envs.sb3_vec_env import (  # start-up: stable-baselines3 only for deep-RL training
+        PolicyUnits,
+        make_sb3_vec_env,
+    )
 
     torch.set_num_threads(1)
     overrides = [*case.overrides, "comm=false", f"seed={seed}"]
@@ -226,11 +229,20 @@ def train_policy(algorithm: str, case: Case, seed: int, steps: int, path: str) -
     units = PolicyUnits(np.full(probe.observation_space.shape[0], FORCE_UNIT_N), ACTION_UNIT_M)
     env = make_sb3_vec_env(RL_ENVS, overrides, units=units, threads=1)
     start = time.perf_counter()
+    model: BaseAlgorithm
     if algorithm == "ppo":
         model = stable_baselines3.PPO("MlpPolicy", env, n_steps=256, batch_size=1024, seed=seed, device="cpu")
     else:
-        model = stable_baselines3.SAC("MlpPolicy", env, learning_starts=4000, train_freq=1, gradient_steps=1,
-                                      batch_size=256, seed=seed, device="cpu")
+        model = stable_baselines3.SAC(
+            "MlpPolicy",
+            env,
+            learning_starts=4000,
+            train_freq=1,
+            gradient_steps=1,
+            batch_size=256,
+            seed=seed,
+            device="cpu",
+        )
     model.learn(total_timesteps=steps)
     model.save(path)
     units.save(units_path(path))
@@ -252,10 +264,19 @@ def run_comparison(opts: dict[str, Any], stage: Path, log=print) -> list[dict[st
             for train_case in sorted({c.training_case for c in cases}):
                 steps = int(opts[f"{algorithm}_steps"])
                 training[(algorithm, train_case)] = [
-                    (pool.submit(train_policy, algorithm, CASES[train_case], 100 + s, steps,
-                                 str(stage / "policies" / f"{algorithm}_{train_case}_seed{100 + s}.zip")),
-                     str(stage / "policies" / f"{algorithm}_{train_case}_seed{100 + s}.zip"))
-                    for s in range(rl_seeds)]
+                    (
+                        pool.submit(
+                            train_policy,
+                            algorithm,
+                            CASES[train_case],
+                            100 + s,
+                            steps,
+                            str(stage / "policies" / f"{algorithm}_{train_case}_seed{100 + s}.zip"),
+                        ),
+                        str(stage / "policies" / f"{algorithm}_{train_case}_seed{100 + s}.zip"),
+                    )
+                    for s in range(rl_seeds)
+                ]
         jobs = []
         for case in cases:
             for method in methods:
@@ -293,7 +314,10 @@ def _row(method: str, case: Case, parts: list[dict[str, Any]], training: list[di
     else:
         learning_time = float("nan")
     return {
-        "method": method, "rig": case.rig, "task": case.task, "case": case.name,
+        "method": method,
+        "rig": case.rig,
+        "task": case.task,
+        "case": case.name,
         "seeds": int(rms.size) if not training else f"{len(training)}x{len(parts[0]['rms'])}",
         "exploit_rms_force_N_median": float(np.median(rms)),
         "exploit_rms_force_N_q1": float(np.percentile(rms, 25)),
@@ -307,12 +331,24 @@ def _row(method: str, case: Case, parts: list[dict[str, Any]], training: list[di
 
 
 def _describe(row: dict[str, Any]) -> str:
-    return (f"{row['method']} on {row['case']}: rms {row['exploit_rms_force_N_median']:.3f} N, "
-            f"p-p {row['exploit_p2p_force_N_median']:.3f} N, runaways {row['runaways']} [{row['wall_s']:.0f} s]")
+    return (
+        f"{row['method']} on {row['case']}: rms {row['exploit_rms_force_N_median']:.3f} N, "
+        f"p-p {row['exploit_p2p_force_N_median']:.3f} N, runaways {row['runaways']} [{row['wall_s']:.0f} s]"
+    )
 
 
-CSV_COLUMNS = ("method", "rig", "task", "seeds", "exploit_rms_force_N_median", "exploit_p2p_force_N_median",
-               "sharing", "runaways", "wall_s", "learning_time_s")
+CSV_COLUMNS = (
+    "method",
+    "rig",
+    "task",
+    "seeds",
+    "exploit_rms_force_N_median",
+    "exploit_p2p_force_N_median",
+    "sharing",
+    "runaways",
+    "wall_s",
+    "learning_time_s",
+)
 
 
 def write_outputs(rows: list[dict[str, Any]], stage: Path, opts: dict[str, Any], wall_s: float) -> None:
@@ -335,7 +371,8 @@ def markdown(rows: list[dict[str, Any]], opts: dict[str, Any], wall_s: float) ->
     lines = [
         f"Exploit window, internal force of the object; {opts['trials']} evaluation trials (seed 0) per method and "
         f"case; deep RL: {opts['rl_seeds']} training seeds x {math.ceil(opts['trials'] / opts['rl_seeds'])} evaluation "
-        f"trials, PPO {opts['ppo_steps']} / SAC {opts['sac_steps']} control periods per seed. Whole command {wall_s:.0f} s.",
+        f"trials, PPO {opts['ppo_steps']} / SAC {opts['sac_steps']} control periods per seed. "
+        f"Whole command {wall_s:.0f} s.",
         "",
         "| rig | task | method | seeds | rms F median (q1-q3) [N] | p-p F median [N] | sharing well | runaways | "
         "learning time [s simulated] | wall [s] |",
@@ -344,15 +381,17 @@ def markdown(rows: list[dict[str, Any]], opts: dict[str, Any], wall_s: float) ->
     for r in rows:
         lines.append(
             f"| {r['rig']} | {r['task']} | {r['method']} | {r['seeds']} | {r['exploit_rms_force_N_median']:.3f} "
-            f"({r['exploit_rms_force_N_q1']:.3f}-{r['exploit_rms_force_N_q3']:.3f}) | {r['exploit_p2p_force_N_median']:.3f} | "
+            f"({r['exploit_rms_force_N_q1']:.3f}-{r['exploit_rms_force_N_q3']:.3f}) | "
+            f"{r['exploit_p2p_force_N_median']:.3f} | "
             f"{num(100 * r['sharing'], '.0f')}{'' if not math.isfinite(r['sharing']) else ' %'} | {r['runaways']} | "
-            f"{num(r['learning_time_s'], '.1f')} | {r['wall_s']:.0f} |")
+            f"{num(r['learning_time_s'], '.1f')} | {r['wall_s']:.0f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def plot(rows: list[dict[str, Any]], path: Path) -> None:
     """Grouped bars: exploit rms (log scale) of every method in every case, with q1-q3."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # start-up: matplotlib only when a figure is drawn
 
     cases = list(dict.fromkeys(r["case"] for r in rows))
     methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
@@ -360,7 +399,9 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
     ax = fig.add_subplot()
     width = 0.8 / len(methods)
     for j, method in enumerate(methods):
-        xs, meds, errs = [], [], [[], []]
+        xs: list[float] = []
+        meds: list[float] = []
+        errs: list[list[float]] = [[], []]
         for i, case in enumerate(cases):
             r = next((r for r in rows if r["case"] == case and r["method"] == method), None)
             if r is None:
@@ -380,28 +421,36 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
-    from hydromj import cli, config
 
     config.register("compare_app", CompareConfig)
-    app = cli.App("compare_app", __doc__, _compare, lambda cfg: Path(f"outputs/compare-{time.strftime('%Y%m%d-%H%M%S')}"),
-                  check=_check_with_extras, prepare_args=quote_lists, interrupted=lambda outdir: "interrupted: nothing written")
+    app = cli.App(
+        "compare_app",
+        __doc__,
+        _compare,
+        lambda cfg: Path(f"outputs/compare-{time.strftime('%Y%m%d-%H%M%S')}"),
+        check=_check_with_extras,
+        prepare_args=quote_lists,
+        interrupted=lambda outdir: "interrupted: nothing written",
+    )
     return cli.main(app, argv)
 
 
 def _check_with_extras(cfg) -> None:
-    from hydromj.errors import ConfigError
+    from hydromj.errors import ConfigError  # only the check that raises it needs it
 
     check(cfg)
     if any(m in DEEP_RL for m in options(cfg)["methods"]):
         try:
             import stable_baselines3  # noqa: F401
         except ImportError:
-            raise ConfigError("methods=ppo,sac need stable-baselines3: pip install '.[examples]' (or leave them out "
-                              "with methods=p_only,admittance,oracle,srv,srv_comm)") from None
+            raise ConfigError(
+                "methods=ppo,sac need stable-baselines3: pip install '.[examples]' (or leave them out "
+                "with methods=p_only,admittance,oracle,srv,srv_comm)"
+            ) from None
 
 
 def _compare(cfg, rig, outdir: Path) -> int:  # noqa: ARG001 (each case builds its own rigs)
-    from hydromj.outputs import staged_directory, write_json
+    from hydromj.outputs import staged_directory, write_json  # start-up: only when results are written
 
     opts = options(cfg)
     start = time.perf_counter()

@@ -43,9 +43,10 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, Optional, overload
 
 import numpy as np
+
 from hydromj.errors import ConfigError
 
 
@@ -217,6 +218,10 @@ class Fault:
     rigs: tuple[int, ...] | None
     settings: dict[str, Any]
 
+    @overload
+    def active(self, t: np.ndarray) -> np.ndarray: ...
+    @overload
+    def active(self, t: float) -> bool: ...
     def active(self, t: np.ndarray | float) -> np.ndarray | bool:
         """Whether the fault acts at time(s) ``t`` [s]."""
         return (t >= self.start_s) & (t < self.end_s)
@@ -229,8 +234,14 @@ class Fault:
 
     def event(self) -> dict[str, Any]:
         """The ``metrics.json`` / MCAP record of this fault."""
-        return {"kind": self.kind, "start_s": self.start_s, "end_s": self.end_s, "ram": self.ram + 1,
-                "rigs": "all" if self.rigs is None else list(self.rigs), **self.settings}
+        return {
+            "kind": self.kind,
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "ram": self.ram + 1,
+            "rigs": "all" if self.rigs is None else list(self.rigs),
+            **self.settings,
+        }
 
 
 def schedule(cfg) -> list[Fault]:
@@ -251,8 +262,9 @@ def _plain(value: Any) -> Any:
     return value if isinstance(value, (str, type(None))) else float(value)
 
 
-def check(cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_agent: bool,
-          null_margin_V: float = math.inf) -> None:
+def check(
+    cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_agent: bool, null_margin_V: float = math.inf
+) -> None:
     """Raise :class:`~hydromj.errors.ConfigError` (one line naming the key) for a fault that cannot be scheduled.
 
     ``null_margin_V``: how far the valves' null may shift before it reaches their amplifier's limit
@@ -278,25 +290,34 @@ def check(cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_a
                 continue
             if not math.isfinite(value):
                 raise ConfigError(f"{key}.{name}={value}: must be a finite number")
-        positive = {"cell_spikes": ("amplitude_N", "rate_hz"), "cell_noise_burst": ("std_N",),
-                    "comm_reorder": ("spread_s",)}.get(kind, ())
+        positive = {
+            "cell_spikes": ("amplitude_N", "rate_hz"),
+            "cell_noise_burst": ("std_N",),
+            "comm_reorder": ("spread_s",),
+        }.get(kind, ())
         for name in positive:
             if not node[name] > 0:
                 raise ConfigError(f"{key}.{name}={node[name]}: must be a number > 0")
         if kind == "comm_delay" and (node.delay_s < 0 or node.jitter_s < 0 or node.delay_s + node.jitter_s <= 0):
-            raise ConfigError(f"{key}.delay_s={node.delay_s}, {key}.jitter_s={node.jitter_s}: both >= 0, not both 0 [s]")
+            raise ConfigError(
+                f"{key}.delay_s={node.delay_s}, {key}.jitter_s={node.jitter_s}: both >= 0, not both 0 [s]"
+            )
         for name in ("flow_fraction", "pressure_fraction"):
             if name in node and not 0 < node[name] <= 1:
                 raise ConfigError(f"{key}.{name}={node[name]}: must be in (0, 1]")
         if kind == "valve_null_shift" and not abs(node.command_V) < null_margin_V:
-            raise ConfigError(f"{key}.command_V={node.command_V}: must be within +/-{null_margin_V:g} V (the valves' "
-                             f"max_command less their null_bias)")
+            raise ConfigError(
+                f"{key}.command_V={node.command_V}: must be within +/-{null_margin_V:g} V (the valves' "
+                f"max_command less their null_bias)"
+            )
         if kind == "end_stop" and node.end not in ("extend", "retract"):
             raise ConfigError(f"{key}.end={node.end}: allowed: extend, retract")
         if kind in COMM_KINDS and not cfg.comm.enabled:
             raise ConfigError(f"{key}.enabled=true: needs comm=true (there are no messages to disturb)")
         if kind == "weights_nonfinite" and not learning_agent:
-            raise ConfigError(f"{key}.enabled=true: agent={cfg.agent} has no weights to corrupt; allowed with agent=srv")
+            raise ConfigError(
+                f"{key}.enabled=true: agent={cfg.agent} has no weights to corrupt; allowed with agent=srv"
+            )
 
 
 def events(cfg) -> list[dict[str, Any]]:
@@ -327,8 +348,11 @@ class SensorFaults:
         self.dt = dt
         self._hits = {id(f): f.hits(n_trials, trial_offset) for f in self.cell + self.encoder}
         self._rngs = {
-            id(f): [np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b, 5, k))) for b in range(n_trials)]
-            for k, f in enumerate(self.cell) if f.kind in ("cell_spikes", "cell_noise_burst")
+            id(f): [
+                np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b, 5, k))) for b in range(n_trials)
+            ]
+            for k, f in enumerate(self.cell)
+            if f.kind in ("cell_spikes", "cell_noise_burst")
         }
         self._held: dict[int, np.ndarray] = {}
         self._last: np.ndarray | None = None
@@ -353,21 +377,34 @@ class SensorFaults:
             rows = np.flatnonzero(active)
             hit = self._hits[id(f)]
             r = f.ram
+            # numpy's stub for ix_ wants one array type on every axis; a list on the last one works at run time
+            cells = np.ix_(rows, np.flatnonzero(hit), [r])  # type: ignore[list-item]
             if f.kind == "cell_dropout":
-                out[np.ix_(rows, np.flatnonzero(hit), [r])] = 0.0
+                out[cells] = 0.0
             elif f.kind == "cell_stuck":
                 if id(f) not in self._held:
-                    before = out[rows[0] - 1, :, r] if rows[0] > 0 else (
-                        self._last[:, r] if self._last is not None else out[0, :, r])
-                    self._held[id(f)] = before.copy() if f.settings["value_N"] is None else np.full(
-                        out.shape[1], float(f.settings["value_N"]))
-                out[np.ix_(rows, np.flatnonzero(hit), [r])] = self._held[id(f)][hit][None, :, None]
+                    before = (
+                        out[rows[0] - 1, :, r]
+                        if rows[0] > 0
+                        else (self._last[:, r] if self._last is not None else out[0, :, r])
+                    )
+                    self._held[id(f)] = (
+                        before.copy()
+                        if f.settings["value_N"] is None
+                        else np.full(out.shape[1], float(f.settings["value_N"]))
+                    )
+                out[cells] = self._held[id(f)][hit][None, :, None]
             elif f.kind == "cell_drift":
                 offset = f.settings["rate_N_per_s"] * (times[rows] - f.start_s)
-                out[np.ix_(rows, np.flatnonzero(hit), [r])] += offset[:, None, None]
+                out[cells] += offset[:, None, None]
             else:
-                draws = np.stack([rng.random(len(rows)) if f.kind == "cell_spikes" else rng.standard_normal(len(rows))
-                                  for rng in self._rngs[id(f)]], axis=1)  # (rows, B): every trial draws
+                draws = np.stack(
+                    [
+                        rng.random(len(rows)) if f.kind == "cell_spikes" else rng.standard_normal(len(rows))
+                        for rng in self._rngs[id(f)]
+                    ],
+                    axis=1,
+                )  # (rows, B): every trial draws
                 if f.kind == "cell_spikes":
                     p = f.settings["rate_hz"] * self.dt
                     sign = np.where(draws < 0.5 * p, -1.0, 1.0)
@@ -428,8 +465,9 @@ class ValveFaults:
         """Set the parameters of the period starting at ``t`` [s]."""
         if not self.faults:
             return
-        from hydromj.hydraulics import servo
+        from hydromj.hydraulics import servo  # start-up: the compiled valve model only when its indices are needed
 
+        assert self._base is not None and self._base_setting is not None, "reset() first"
         prm = self._base.copy()
         setting = self._base_setting.copy()
         stopped = np.zeros(prm.shape[:2], dtype=bool)
@@ -466,7 +504,8 @@ class ValveFaults:
 
 
 class CommFaults:
-    """Loss, delay, reordering and silence of the messages of B trials (used by :class:`hydromj.agents.comm.CommChannel`).
+    """Loss, delay, reordering and silence of the messages of B trials (used by
+    :class:`hydromj.agents.comm.CommChannel`).
 
     Args:
       faults: the run's schedule (others are ignored).
@@ -477,15 +516,20 @@ class CommFaults:
       period_s: the learning period [s] (delays are whole learning instants, rounded).
     """
 
-    def __init__(self, faults: list[Fault], n_trials: int, n_rams: int, *, trial_offset: int, seed: int,
-                 period_s: float) -> None:
+    def __init__(
+        self, faults: list[Fault], n_trials: int, n_rams: int, *, trial_offset: int, seed: int, period_s: float
+    ) -> None:
         self.faults = [f for f in faults if f.kind in COMM_KINDS]
         self.shape = (n_trials, n_rams, n_rams)
         self.period_s = period_s
         self._hits = {id(f): f.hits(n_trials, trial_offset) for f in self.faults}
-        self._rngs = {id(f): [np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b, 6, k)))
-                              for b in range(n_trials)]
-                      for k, f in enumerate(self.faults) if f.kind in ("comm_delay", "comm_reorder")}
+        self._rngs = {
+            id(f): [
+                np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b, 6, k))) for b in range(n_trials)
+            ]
+            for k, f in enumerate(self.faults)
+            if f.kind in ("comm_delay", "comm_reorder")
+        }
 
     def __bool__(self) -> bool:
         return bool(self.faults)
@@ -496,7 +540,9 @@ class CommFaults:
         return any(f.kind in ("comm_delay", "comm_reorder") for f in self.faults)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """For messages sent at ``t`` [s]: ``(blocked, delay)``, ``(B, N, N)`` bool and int instants, ``[b, i, j]`` for j -> i."""
+        """For messages sent at ``t`` [s]: ``(blocked, delay)``, ``(B, N, N)`` bool and int instants, ``[b, i, j]``
+        for j -> i.
+        """
         blocked = np.zeros(self.shape, dtype=bool)
         delay = np.zeros(self.shape, dtype=np.int64)
         for f in self.faults:
@@ -508,8 +554,11 @@ class CommFaults:
             elif f.kind == "comm_silent":
                 blocked[hit, :, f.ram] = True
             else:
-                low, spread = ((f.settings["delay_s"], f.settings["jitter_s"]) if f.kind == "comm_delay"
-                               else (0.0, f.settings["spread_s"]))
+                low, spread = (
+                    (f.settings["delay_s"], f.settings["jitter_s"])
+                    if f.kind == "comm_delay"
+                    else (0.0, f.settings["spread_s"])
+                )
                 draws = np.stack([rng.random(self.shape[1:]) for rng in self._rngs[id(f)]])  # every trial draws
                 late = np.rint((low + spread * draws) / self.period_s).astype(np.int64)
                 delay = np.where(hit[:, None, None], np.maximum(delay, late), delay)

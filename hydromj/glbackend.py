@@ -31,10 +31,7 @@ APT_PACKAGES: dict[str, str] = {
 """Debian/Ubuntu packages each backend needs (Mesa's software renderer, no GPU needed)."""
 
 _PROBE = (
-    "import mujoco\n"
-    "r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8)\n"
-    "r.render()\n"
-    "r.close()\n"
+    "import mujoco\nr = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8)\nr.render()\nr.close()\n"
 )
 
 # MuJoCo has chosen its backend once this module is loaded (``import mujoco`` does it).

@@ -43,10 +43,21 @@ class Coordination:
         see ``RigDescription.allowable_force``).
     """
 
-    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int = 2, *, trial_offset: int = 0,
-                 max_force: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        cfg: DictConfig,
+        n_trials: int,
+        n_rams: int = 2,
+        *,
+        trial_offset: int = 0,
+        max_force: np.ndarray | None = None,
+    ) -> None:
         self.reward_shape = str(cfg.reward.shape)
-        self.max_force = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
+        self.max_force = (
+            np.full(n_rams, float(cfg.reward.max_force))
+            if max_force is None
+            else np.asarray(max_force, dtype=np.float64)
+        )
         rate_hz = float(cfg.learn.rate_hz)
         self.period_s = 1.0 / rate_hz
         self.first_instant_s = first_correction_s(config_mod.protocol(cfg))
@@ -64,8 +75,14 @@ class Coordination:
                 cap=float(cfg.comm.penalty_cap),
                 topology=str(cfg.comm.topology),
                 timeout_instants=int(round(float(cfg.comm.timeout_s) * rate_hz)),
-                faults=faults.CommFaults(faults.schedule(cfg), n_trials, n_rams, trial_offset=trial_offset,
-                                         seed=int(cfg.seed), period_s=self.period_s),
+                faults=faults.CommFaults(
+                    faults.schedule(cfg),
+                    n_trials,
+                    n_rams,
+                    trial_offset=trial_offset,
+                    seed=int(cfg.seed),
+                    period_s=self.period_s,
+                ),
             )
         self.instant = 0
 
@@ -104,8 +121,16 @@ class Coordination:
         return self.comm.from_others()
 
 
-def make_agent(cfg: DictConfig, n_trials: int, n_rams: int, *, rig=None, trial_offset: int = 0,
-               max_force: np.ndarray | None = None, respond: Respond | None = None) -> Agent:
+def make_agent(
+    cfg: DictConfig,
+    n_trials: int,
+    n_rams: int,
+    *,
+    rig=None,
+    trial_offset: int = 0,
+    max_force: np.ndarray | None = None,
+    respond: Respond | None = None,
+) -> Agent:
     """The agent ``cfg.agent`` for B = ``n_trials`` trials x ``n_rams`` rams, from its typed settings.
 
     Args:
@@ -113,12 +138,23 @@ def make_agent(cfg: DictConfig, n_trials: int, n_rams: int, *, rig=None, trial_o
       respond: how the rig's load cells answer held corrections (:data:`hydromj.agents.base.Respond`);
         the run loop gives :func:`hydromj.runner.cell_response`.
     """
-    forces = np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
-    context = AgentContext(rig=rig, n_trials=n_trials, n_rams=n_rams, trial_offset=trial_offset, max_force=forces,
-                           period_s=config_mod.learning_period(cfg), seed=int(cfg.seed), name=str(cfg.agent),
-                           init_from=None if cfg.init_from is None else str(cfg.init_from),
-                           srv=config_mod.srv_settings(cfg), admittance=config_mod.admittance_settings(cfg),
-                           respond=respond)
+    forces = (
+        np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
+    )
+    context = AgentContext(
+        rig=rig,
+        n_trials=n_trials,
+        n_rams=n_rams,
+        trial_offset=trial_offset,
+        max_force=forces,
+        period_s=config_mod.learning_period(cfg),
+        seed=int(cfg.seed),
+        name=str(cfg.agent),
+        init_from=None if cfg.init_from is None else str(cfg.init_from),
+        srv=config_mod.srv_settings(cfg),
+        admittance=config_mod.admittance_settings(cfg),
+        respond=respond,
+    )
     return registry.load(str(cfg.agent), context)
 
 
@@ -135,8 +171,11 @@ class GuardedAgent:
     def __init__(self, agent: Agent, cfg: DictConfig, max_force: np.ndarray | None = None) -> None:
         self.agent = agent
         self.cfg = cfg
-        self.max_force = (np.full(agent.n_rams, float(cfg.reward.max_force)) if max_force is None
-                          else np.asarray(max_force, dtype=np.float64))
+        self.max_force = (
+            np.full(agent.n_rams, float(cfg.reward.max_force))
+            if max_force is None
+            else np.asarray(max_force, dtype=np.float64)
+        )
         self.exploit_noise = bool(cfg.learn.exploit_noise)
         self.safety: SafetyRule | None = None
         self.started = False
@@ -160,8 +199,9 @@ class GuardedAgent:
             trigger_fraction=float(self.cfg.learn.rollback_trigger),
         )
 
-    def step(self, *, update: bool, observation: Observation, reinforcement: np.ndarray,
-             corrupt: np.ndarray | None = None) -> np.ndarray:
+    def step(
+        self, *, update: bool, observation: Observation, reinforcement: np.ndarray, corrupt: np.ndarray | None = None
+    ) -> np.ndarray:
         """Learn from ``reinforcement`` (if ``update``), apply the safety rule, act.
 
         A ram whose last correction was non-finite (its weights, say) neither
@@ -187,8 +227,10 @@ class GuardedAgent:
                 keep = ~bad if keep is None else keep & ~bad
             self.agent.learn(reinforcement, mask=keep)
             if self.safety is not None:
+                assert trigger is not None  # computed above whenever there is a safety rule
                 self.safety.after_update(np.where(bad, np.inf, np.where(trigger, 0.0, force)))
         if self.safety is not None:
+            assert trigger is not None
             self.safety.intervene(trigger)
         if bad.any():
             self.nonfinite_resets += bad
@@ -227,13 +269,23 @@ class LearningLoop:
       respond: how the rig's load cells answer held corrections (for agents that identify the plant).
     """
 
-    def __init__(self, cfg: DictConfig, n_trials: int, n_rams: int, *, trial_offset: int = 0,
-                 max_force: np.ndarray | None = None, rig=None, agent: Agent | None = None,
-                 respond: Respond | None = None) -> None:
+    def __init__(
+        self,
+        cfg: DictConfig,
+        n_trials: int,
+        n_rams: int,
+        *,
+        trial_offset: int = 0,
+        max_force: np.ndarray | None = None,
+        rig=None,
+        agent: Agent | None = None,
+        respond: Respond | None = None,
+    ) -> None:
         self.coordination = Coordination(cfg, n_trials, n_rams, trial_offset=trial_offset, max_force=max_force)
         if agent is None:
-            agent = make_agent(cfg, n_trials, n_rams, rig=rig, trial_offset=trial_offset, max_force=max_force,
-                               respond=respond)
+            agent = make_agent(
+                cfg, n_trials, n_rams, rig=rig, trial_offset=trial_offset, max_force=max_force, respond=respond
+            )
         self.agent = agent
         self.guard = GuardedAgent(agent, cfg, max_force)
         self.signals: dict[str, np.ndarray] = {}
@@ -266,8 +318,13 @@ class LearningLoop:
         corrupt = self.faults.due(self.coordination.time_s) if self.faults.pending else None
         reinforcement, terms = self.coordination.reinforcement(force, trajectory_error, correction)
         messages = self.coordination.last_message_mm() if self.coordination.comm is not None else None
-        observation = Observation(force=force, previous_force=previous_force, trajectory_error=trajectory_error,
-                                  correction=correction, messages_mm=messages)
+        observation = Observation(
+            force=force,
+            previous_force=previous_force,
+            trajectory_error=trajectory_error,
+            correction=correction,
+            messages_mm=messages,
+        )
         dx = self.guard.step(update=update, observation=observation, reinforcement=reinforcement, corrupt=corrupt)
         self.signals = {"reward": reinforcement, "penalty": terms["penalty"], **self.agent.signals}
         return dx
@@ -284,5 +341,7 @@ class LearningLoop:
     def fault_counts(self) -> dict[str, np.ndarray]:
         """Per-trial ``(B,)`` counts of what the learners met: non-finite corrections, message timeouts."""
         comm = self.coordination.comm
-        return {"nonfinite_resets": self.guard.nonfinite_resets.sum(axis=1),
-                "comm_timeouts": comm.timeouts.copy() if comm is not None else np.zeros(self.agent.n_trials, np.int64)}
+        return {
+            "nonfinite_resets": self.guard.nonfinite_resets.sum(axis=1),
+            "comm_timeouts": comm.timeouts.copy() if comm is not None else np.zeros(self.agent.n_trials, np.int64),
+        }

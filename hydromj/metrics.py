@@ -47,8 +47,9 @@ class PhaseStatistics:
       n_springs: S (default N - 1).
     """
 
-    def __init__(self, name: str, t_start_s: float, t_end_s: float, n_rigs: int, n_rams: int,
-                 n_springs: int | None = None) -> None:
+    def __init__(
+        self, name: str, t_start_s: float, t_end_s: float, n_rigs: int, n_rams: int, n_springs: int | None = None
+    ) -> None:
         n_springs = n_rams - 1 if n_springs is None else n_springs
         self.name = name
         self.t_start_s = t_start_s
@@ -69,9 +70,17 @@ class PhaseStatistics:
         self.pressure_clips = np.zeros(n_rigs, dtype=np.int64)
         self.min_supply_pressure = np.full(n_rigs, np.inf)
 
-    def add(self, force: np.ndarray, correction: np.ndarray, *, springs: np.ndarray | None = None,
-            tracking_error: np.ndarray | None = None, task_error: np.ndarray | None = None,
-            pressure_clips: np.ndarray | None = None, supply_pressure: np.ndarray | None = None) -> None:
+    def add(
+        self,
+        force: np.ndarray,
+        correction: np.ndarray,
+        *,
+        springs: np.ndarray | None = None,
+        tracking_error: np.ndarray | None = None,
+        task_error: np.ndarray | None = None,
+        pressure_clips: np.ndarray | None = None,
+        supply_pressure: np.ndarray | None = None,
+    ) -> None:
         """Add one control period.
 
         Args:
@@ -88,12 +97,25 @@ class PhaseStatistics:
         self.count += n
         springs = np.ascontiguousarray(force[..., :1] if springs is None else springs, dtype=np.float64)
         no_error = np.zeros((0, n_rigs, 1))  # no samples: that sum is not updated
-        _accumulate(force, springs, no_error if tracking_error is None else np.ascontiguousarray(tracking_error),
-                    no_error if task_error is None else np.ascontiguousarray(task_error),
-                    np.ascontiguousarray(correction, dtype=np.float64),
-                    self.force_sum, self.force_sumsq, self.force_min, self.force_max, self.cell_sumsq,
-                    self.cell_max_abs, self.spring_sumsq, self.spring_min, self.spring_max, self.correction_sumsq,
-                    self.ideal_sumsq, self.task_sumsq)
+        _accumulate(
+            force,
+            springs,
+            no_error if tracking_error is None else np.ascontiguousarray(tracking_error),
+            no_error if task_error is None else np.ascontiguousarray(task_error),
+            np.ascontiguousarray(correction, dtype=np.float64),
+            self.force_sum,
+            self.force_sumsq,
+            self.force_min,
+            self.force_max,
+            self.cell_sumsq,
+            self.cell_max_abs,
+            self.spring_sumsq,
+            self.spring_min,
+            self.spring_max,
+            self.correction_sumsq,
+            self.ideal_sumsq,
+            self.task_sumsq,
+        )
         if pressure_clips is not None:
             self.pressure_clips += pressure_clips
         if supply_pressure is not None:
@@ -112,7 +134,9 @@ class PhaseStatistics:
         rms = np.sqrt(self.ideal_sumsq / max(self.count, 1))
         return _shares(rms)
 
-    def summary(self, with_corrections: bool, sharing_target: np.ndarray | None = None) -> dict[str, np.ndarray | float]:
+    def summary(
+        self, with_corrections: bool, sharing_target: np.ndarray | None = None
+    ) -> dict[str, np.ndarray | float]:
         """Per-rig values of the metrics of ``metrics.json`` (see the module docstring).
 
         Args:
@@ -152,9 +176,25 @@ class PhaseStatistics:
 
 
 @numba.njit(cache=True, nogil=True)
-def _accumulate(force, springs, tracking_error, task_error, correction, force_sum, force_sumsq, force_min,
-                force_max, cell_sumsq, cell_max_abs, spring_sumsq, spring_min, spring_max, correction_sumsq,
-                ideal_sumsq, task_sumsq) -> None:  # pragma: no cover - compiled
+def _accumulate(
+    force,
+    springs,
+    tracking_error,
+    task_error,
+    correction,
+    force_sum,
+    force_sumsq,
+    force_min,
+    force_max,
+    cell_sumsq,
+    cell_max_abs,
+    spring_sumsq,
+    spring_min,
+    spring_max,
+    correction_sumsq,
+    ideal_sumsq,
+    task_sumsq,
+) -> None:  # pragma: no cover - compiled
     """One period's samples into the running sums and extremes of :meth:`PhaseStatistics.add` (all rigs).
 
     Each sum over the period's samples is formed first (sample 0 + sample 1 +
@@ -225,5 +265,11 @@ def distribution(values: np.ndarray) -> dict[str, float]:
     if v.size == 0:
         return {k: float("nan") for k in ("median", "mean", "q1", "q3", "min", "max")}
     q1, med, q3 = np.percentile(v, [25, 50, 75])
-    return {"median": float(med), "mean": float(v.mean()), "q1": float(q1), "q3": float(q3),
-            "min": float(v.min()), "max": float(v.max())}
+    return {
+        "median": float(med),
+        "mean": float(v.mean()),
+        "q1": float(q1),
+        "q3": float(q3),
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }

@@ -25,8 +25,9 @@ import signal
 import sys
 import tempfile
 import time
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, cast
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -73,7 +74,7 @@ def conditions(cfg: DictConfig) -> list[Condition]:
 
 def blocks(cfg: DictConfig) -> list[Block]:
     """All blocks of the study, in a fixed order."""
-    out = []
+    out: list[Block] = []
     size = int(cfg.study.block_trials)
     for c, _ in enumerate(conditions(cfg)):
         for first in range(0, int(cfg.trials), size):
@@ -83,9 +84,9 @@ def blocks(cfg: DictConfig) -> list[Block]:
 
 def condition_config(cfg: DictConfig, condition: Condition, *, trials: int) -> DictConfig:
     """The run config of one block: the study's run config with the sweep values set."""
-    base = OmegaConf.to_container(cfg, resolve=True)
+    base = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     base.pop("study", None)
-    run_cfg = OmegaConf.merge(OmegaConf.structured(config_mod.TrainConfig), base)
+    run_cfg = cast(DictConfig, OmegaConf.merge(OmegaConf.structured(config_mod.TrainConfig), base))
     for key, value in condition.values.items():
         OmegaConf.update(run_cfg, key, value, merge=False)
     run_cfg.trials = trials
@@ -96,7 +97,7 @@ def condition_config(cfg: DictConfig, condition: Condition, *, trials: int) -> D
 
 def fingerprint(cfg: DictConfig) -> str:
     """Hash of everything that affects the study's numbers."""
-    data = OmegaConf.to_container(cfg, resolve=True)
+    data = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     for key in _EXECUTION_KEYS:
         node = data
         parts = key.split(".")
@@ -152,7 +153,7 @@ def _block_path(outdir: Path, cond: Condition, block: Block) -> Path:
 
 def run_block(job: dict) -> dict:
     """Simulate one block (runs in a worker process). ``job`` is plain data."""
-    from hydromj.runner import run
+    from hydromj.runner import run  # start-up: the run loop (MuJoCo, numba) only once the config is valid
 
     cfg = OmegaConf.create(job["config"])
     trace_rigs = tuple(job["trace_rigs"])
@@ -169,8 +170,14 @@ def run_block(job: dict) -> dict:
         arrays = result.trace
         for i, rig in enumerate(trace_rigs):
             traces[job["first"] + rig] = {k: (v[:, i].tolist() if k != "t" else v.tolist()) for k, v in arrays.items()}
-    return {"index": job["index"], "first": job["first"], "count": job["count"], "per_trial": per_trial,
-            "traces": traces, "wall_s": result.wall_s}
+    return {
+        "index": job["index"],
+        "first": job["first"],
+        "count": job["count"],
+        "per_trial": per_trial,
+        "traces": traces,
+        "wall_s": result.wall_s,
+    }
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -197,7 +204,7 @@ def _worker_init() -> None:
 
 def _worker_threads() -> None:
     """torch on one thread where blocks are computed (tiny networks; see hydromj.train)."""
-    import torch
+    import torch  # start-up: torch (~1 s) only where a network is built
 
     torch.set_num_threads(1)
 
@@ -216,7 +223,9 @@ def _interrupt(signum, frame):  # noqa: ARG001
     raise KeyboardInterrupt
 
 
-def run_study(cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: int | None = None) -> dict[str, Any] | None:
+def run_study(
+    cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: int | None = None
+) -> dict[str, Any] | None:
     """Compute the missing blocks this invocation owns; summarise if all are done.
 
     Args:
@@ -243,8 +252,13 @@ def run_study(cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: 
                 f"overrides or choose another outdir"
             )
     else:
-        _write_atomic(manifest, json.dumps({"name": cfg.study.name, "fingerprint": stamp,
-                                            "config": OmegaConf.to_container(cfg, resolve=True)}, indent=2))
+        _write_atomic(
+            manifest,
+            json.dumps(
+                {"name": cfg.study.name, "fingerprint": stamp, "config": OmegaConf.to_container(cfg, resolve=True)},
+                indent=2,
+            ),
+        )
     conds = conditions(cfg)
     all_blocks = blocks(cfg)
     mine = [b for b in all_blocks if cfg.study.chunk is None or b.index % cfg.study.n_chunks == cfg.study.chunk]
@@ -253,12 +267,22 @@ def run_study(cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: 
     jobs = []
     for b in todo:
         trace_rigs = [t - b.first for t in sorted(traces) if b.condition == 0 and b.first <= t < b.first + b.count]
-        jobs.append({"index": b.index, "first": b.first, "count": b.count, "trace_rigs": trace_rigs,
-                     "config": OmegaConf.to_container(condition_config(cfg, conds[b.condition], trials=b.count))})
+        jobs.append(
+            {
+                "index": b.index,
+                "first": b.first,
+                "count": b.count,
+                "trace_rigs": trace_rigs,
+                "config": OmegaConf.to_container(condition_config(cfg, conds[b.condition], trials=b.count)),
+            }
+        )
     done_before = len(mine) - len(todo)
     workers = int(cfg.study.workers if workers is None else workers)
-    _say(f"study {cfg.study.name}: {len(all_blocks)} blocks of <= {cfg.study.block_trials} trials; "
-         f"{done_before} of this invocation's {len(mine)} already done, {len(todo)} to run on {min(workers, max(1, len(todo)))} process(es)")
+    _say(
+        f"study {cfg.study.name}: {len(all_blocks)} blocks of <= {cfg.study.block_trials} trials; "
+        f"{done_before} of this invocation's {len(mine)} already done, "
+        f"{len(todo)} to run on {min(workers, max(1, len(todo)))} process(es)"
+    )
     _Interruption.requested = False
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     start = time.perf_counter()
@@ -286,7 +310,7 @@ def run_study(cfg: DictConfig, outdir: Path, *, progress: bool = True, workers: 
 
 
 def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
-    from tqdm import tqdm
+    from tqdm import tqdm  # start-up: tqdm only with a progress bar
 
     bar = tqdm(total=len(jobs), unit="block", desc="study", disable=None if progress else True, leave=False)
     tty = sys.stderr.isatty()
@@ -297,17 +321,23 @@ def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
                 result = run_block(job)
                 bar.update(1)
                 if not tty:
-                    _say(f"block {job['index']} (trials {job['first']}-{job['first'] + job['count'] - 1}) done in {result['wall_s']:.1f} s")
+                    _say(
+                        f"block {job['index']} (trials {job['first']}-{job['first'] + job['count'] - 1}) "
+                        f"done in {result['wall_s']:.1f} s"
+                    )
                 yield result
             return
-        import multiprocessing as mp
+        import multiprocessing as mp  # start-up: only for a study with workers
 
         pool = mp.get_context("spawn").Pool(min(workers, len(jobs)), initializer=_worker_init)
         try:
             for result in pool.imap_unordered(run_block, jobs):
                 bar.update(1)
                 if not tty:
-                    _say(f"block {result['index']} (trials {result['first']}-{result['first'] + result['count'] - 1}) done in {result['wall_s']:.1f} s")
+                    _say(
+                        f"block {result['index']} (trials {result['first']}-{result['first'] + result['count'] - 1}) "
+                        f"done in {result['wall_s']:.1f} s"
+                    )
                 yield result
             pool.close()
         except BaseException:
@@ -337,9 +367,12 @@ def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
                 raise config_mod.ConfigError(f"outdir={outdir}: block {b.index} was computed with other settings")
             parts.append(record)
         parts.sort(key=lambda r: r["first"])
-        per_trial = {k: sum((p["per_trial"][k] for p in parts), []) for k in parts[0]["per_trial"]}
+        per_trial: dict[str, list] = {k: sum((p["per_trial"][k] for p in parts), []) for k in parts[0]["per_trial"]}
         # Reduction of the object's internal force (for two unfiltered rams: the load cell's rms).
-        if "baseline.internal_rms_force_N" in per_trial and f"{cfg.study.metric_phase}.internal_rms_force_N" in per_trial:
+        if (
+            "baseline.internal_rms_force_N" in per_trial
+            and f"{cfg.study.metric_phase}.internal_rms_force_N" in per_trial
+        ):
             base = np.asarray(per_trial["baseline.internal_rms_force_N"])
             after = np.asarray(per_trial[f"{cfg.study.metric_phase}.internal_rms_force_N"])
             per_trial["rms_reduction_pct"] = list(100.0 * (1.0 - after / base))
@@ -349,23 +382,34 @@ def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
                 continue
             values = np.asarray(v, dtype=float)
             stats[k] = distribution(values) if values.ndim == 1 else [distribution(col) for col in values.T]
-        entry = {"label": cond.label, "values": cond.values, "trials": len(per_trial["baseline.rms_force_N"]),
-                 "trial_seeds": f"SeedSequence(({int(cfg.seed)}, i)) for i in 0..{len(per_trial['baseline.rms_force_N']) - 1}",
-                 "per_trial": per_trial, "statistics": stats}
+        entry = {
+            "label": cond.label,
+            "values": cond.values,
+            "trials": len(per_trial["baseline.rms_force_N"]),
+            "trial_seeds": (
+                f"SeedSequence(({int(cfg.seed)}, i)) for i in 0..{len(per_trial['baseline.rms_force_N']) - 1}"
+            ),
+            "per_trial": per_trial,
+            "statistics": stats,
+        }
         if "runaway" in per_trial:
             reinits = np.asarray(per_trial["reinits"])
             entry["runaways"] = int(np.sum(per_trial["runaway"]))
             entry["reinits_total"] = int(reinits.sum())
             entry["trials_with_reinits"] = int((reinits > 0).sum())
         out_conditions.append(entry)
-    summary = {"study": str(cfg.study.name), "metric_phase": str(cfg.study.metric_phase), "fingerprint": stamp,
-               "conditions": out_conditions,
-               "config": _without_execution_keys(cfg)}
+    summary = {
+        "study": str(cfg.study.name),
+        "metric_phase": str(cfg.study.metric_phase),
+        "fingerprint": stamp,
+        "conditions": out_conditions,
+        "config": _without_execution_keys(cfg),
+    }
     _write_atomic(outdir / "summary.json", json.dumps(_clean(summary), indent=1))
     _write_csv(outdir / "trials.csv", out_conditions)
     if cfg.study.figure == "table":
         _write_atomic(outdir / "table.md", table_markdown(summary))
-    from hydromj.plotting import plot_study
+    from hydromj.plotting import plot_study  # start-up: matplotlib only when a figure is drawn
 
     plot_study(summary, outdir, cfg, rows=condition_rows(summary) if cfg.study.figure == "table" else None)
     for trace_file in sorted((outdir / "traces").glob("trial*.json")):
@@ -381,44 +425,60 @@ def condition_rows(summary: dict[str, Any]) -> list[dict[str, Any]]:
     for cond in summary["conditions"]:
         pt = cond["per_trial"]
         rms = np.asarray(pt[f"{phase}.internal_rms_force_N"], dtype=float)
-        peaks = [np.asarray(pt[k], dtype=float) for k in ("learning.internal_peak_force_N", "exploit.internal_peak_force_N")
-                 if k in pt]
+        peaks = [
+            np.asarray(pt[k], dtype=float)
+            for k in ("learning.internal_peak_force_N", "exploit.internal_peak_force_N")
+            if k in pt
+        ]
         peak = np.max(peaks, axis=0) if peaks else np.full_like(rms, np.nan)
         sharing = np.asarray(pt.get(f"{phase}.sharing_ok", [np.nan]), dtype=float)
         c1 = np.asarray([np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None])], dtype=float)
         q1, med, q3 = np.percentile(rms, [25, 50, 75])
-        rows.append({
-            "condition": cond["label"], "trials": len(rms), "rms_median_N": med, "rms_q1_N": q1, "rms_q3_N": q3,
-            "peak_median_N": float(np.median(peak)), "peak_max_N": float(np.max(peak)),
-            "c1_median": float(np.nanmedian(c1)) if np.isfinite(c1).any() else None,
-            "sharing_ok_pct": 100.0 * float(np.nanmean(sharing)) if np.isfinite(sharing).any() else None,
-            "runaways": int(cond.get("runaways", 0)), "interventions": int(cond.get("reinits_total", 0)),
-            "nonfinite_resets": int(np.sum(pt.get("nonfinite_resets", [0]))),
-            "comm_timeouts_median": float(np.median(pt.get("comm_timeouts", [0]))),
-        })
+        rows.append(
+            {
+                "condition": cond["label"],
+                "trials": len(rms),
+                "rms_median_N": med,
+                "rms_q1_N": q1,
+                "rms_q3_N": q3,
+                "peak_median_N": float(np.median(peak)),
+                "peak_max_N": float(np.max(peak)),
+                "c1_median": float(np.nanmedian(c1)) if np.isfinite(c1).any() else None,
+                "sharing_ok_pct": 100.0 * float(np.nanmean(sharing)) if np.isfinite(sharing).any() else None,
+                "runaways": int(cond.get("runaways", 0)),
+                "interventions": int(cond.get("reinits_total", 0)),
+                "nonfinite_resets": int(np.sum(pt.get("nonfinite_resets", [0]))),
+                "comm_timeouts_median": float(np.median(pt.get("comm_timeouts", [0]))),
+            }
+        )
     return rows
 
 
 def table_markdown(summary: dict[str, Any]) -> str:
     """``table.md``: :func:`condition_rows` as a Markdown table."""
     phase = summary["metric_phase"]
-    lines = [f"Study `{summary['study']}`: internal rms force over the {phase} phase (median [q1-q3]), peak internal "
-             f"force over learning and exploit (median / max), runaways, safety interventions, non-finite "
-             f"corrections reset, message timeouts (median instants per trial).", "",
-             "| condition | trials | rms F [N] | peak F [N] | c1 | sharing well | runaways | interventions "
-             "| non-finite resets | timeouts |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Study `{summary['study']}`: internal rms force over the {phase} phase (median [q1-q3]), peak internal "
+        f"force over learning and exploit (median / max), runaways, safety interventions, non-finite "
+        f"corrections reset, message timeouts (median instants per trial).",
+        "",
+        "| condition | trials | rms F [N] | peak F [N] | c1 | sharing well | runaways | interventions "
+        "| non-finite resets | timeouts |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in condition_rows(summary):
         c1 = "" if r["c1_median"] is None else f"{r['c1_median']:.2f}"
         ok = "" if r["sharing_ok_pct"] is None else f"{r['sharing_ok_pct']:.0f} %"
-        lines.append(f"| {r['condition']} | {r['trials']} | {r['rms_median_N']:.3f} [{r['rms_q1_N']:.3f}-{r['rms_q3_N']:.3f}] "
-                     f"| {r['peak_median_N']:.1f} / {r['peak_max_N']:.1f} | {c1} | {ok} | {r['runaways']} "
-                     f"| {r['interventions']} | {r['nonfinite_resets']} | {r['comm_timeouts_median']:.0f} |")
+        lines.append(
+            f"| {r['condition']} | {r['trials']} | {r['rms_median_N']:.3f} [{r['rms_q1_N']:.3f}-{r['rms_q3_N']:.3f}] "
+            f"| {r['peak_median_N']:.1f} / {r['peak_max_N']:.1f} | {c1} | {ok} | {r['runaways']} "
+            f"| {r['interventions']} | {r['nonfinite_resets']} | {r['comm_timeouts_median']:.0f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def _plot_trace(path: Path, cfg: DictConfig) -> None:
-    from hydromj.plotting import plot_run
+    from hydromj.plotting import plot_run  # start-up: matplotlib only when a figure is drawn
 
     png = path.with_suffix(".png")
     if png.exists():
@@ -430,7 +490,7 @@ def _plot_trace(path: Path, cfg: DictConfig) -> None:
 
 
 def _without_execution_keys(cfg: DictConfig) -> dict:
-    data = OmegaConf.to_container(cfg, resolve=True)
+    data = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     data.pop("outdir", None)
     for key in ("workers", "chunk", "n_chunks"):
         data["study"].pop(key, None)

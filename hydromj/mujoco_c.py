@@ -19,6 +19,7 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+from typing import Any
 
 import llvmlite.binding as llvm
 import mujoco
@@ -27,7 +28,9 @@ from numba.core import types
 
 def _library() -> ctypes.CDLL:
     folder = os.path.dirname(mujoco.__file__)
-    found = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")) + glob.glob(os.path.join(folder, "libmujoco*.dylib")))
+    found = sorted(
+        glob.glob(os.path.join(folder, "libmujoco.so*")) + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
+    )
     if not found:
         raise ImportError(f"libmujoco not found in {folder}")
     return ctypes.CDLL(found[0])
@@ -50,7 +53,8 @@ mj_step1 = _bind("mj_step1")
 mj_step2 = _bind("mj_step2")
 """Actuation, acceleration and integration (after the controls are written)."""
 
-mj_step1_symbol = types.ExternalFunction("mj_step1", types.void(types.intp, types.intp))
+# Any: a numba type, callable only inside compiled code (numba's stubs type it as a Type, not a function).
+mj_step1_symbol: Any = types.ExternalFunction("mj_step1", types.void(types.intp, types.intp))
 """``mj_step1(model_ptr, data_ptr)`` by symbol, for cached numba code."""
-mj_step2_symbol = types.ExternalFunction("mj_step2", types.void(types.intp, types.intp))
+mj_step2_symbol: Any = types.ExternalFunction("mj_step2", types.void(types.intp, types.intp))
 """``mj_step2(model_ptr, data_ptr)`` by symbol, for cached numba code."""

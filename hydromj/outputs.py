@@ -12,9 +12,11 @@ import math
 import os
 import shutil
 import signal
+import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -81,7 +83,6 @@ def prepare_outdir(outdir: Path) -> bool:
     Returns False (after printing ``error: ...`` on stderr) if results cannot
     be written there; the caller then exits with status 2.
     """
-    import sys
 
     raise_on_file_size_limit()
     try:

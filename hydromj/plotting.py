@@ -6,34 +6,42 @@ the library neither picks a backend nor touches global plotting state.
 
 from __future__ import annotations
 
+import io
 import os
 import pickle
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 
 def _figure(rows: int, cols: int, *, constrained: bool = True, **kwargs):
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # start-up: matplotlib only when a figure is drawn
 
     fig = Figure(figsize=kwargs.pop("figsize"), constrained_layout=constrained)
     return fig, fig.subplots(rows, cols, **kwargs)
 
 
 def _ram_colours(n: int) -> list:
-    from matplotlib import colormaps
+    from matplotlib import colormaps  # start-up: matplotlib only when a figure is drawn
 
     if n <= 10:
         return [colormaps["tab10"](i) for i in range(n)]
     return [colormaps["viridis"](i / max(n - 1, 1)) for i in range(n)]
 
 
-def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, float]], path: Path, title: str,
-             *, cylinder_names: Sequence[str] = (), position_label: str = "position",
-             events: Sequence[dict] = ()) -> None:
+def plot_run(
+    trace: dict[str, np.ndarray],
+    phases: Sequence[tuple[str, float, float]],
+    path: Path,
+    title: str,
+    *,
+    cylinder_names: Sequence[str] = (),
+    position_label: str = "position",
+    events: Sequence[dict] = (),
+) -> None:
     """Write a PNG of one trial: force, positions, corrections, tracking errors (and chamber pressures) vs time.
 
     Args:
@@ -100,25 +108,38 @@ def plot_run(trace: dict[str, np.ndarray], phases: Sequence[tuple[str, float, fl
     axes[-1].set_xlabel("time [s]")
 
     for a in axes:
-        for i, (name, t0, t1) in enumerate(phases):
+        for i, (_name, t0, _t1) in enumerate(phases):
             if i:
                 a.axvline(t0, color="0.4", lw=0.8, ls=":")
     for i, (name, t0, t1) in enumerate(phases):
-        axes[0].annotate(f"({i + 1}) {name}", xy=((t0 + t1) / 2, 1.02), xycoords=("data", "axes fraction"),
-                         ha="center", va="bottom", fontsize=8)
+        axes[0].annotate(
+            f"({i + 1}) {name}",
+            xy=((t0 + t1) / 2, 1.02),
+            xycoords=("data", "axes fraction"),
+            ha="center",
+            va="bottom",
+            fontsize=8,
+        )
     for k, event in enumerate(events):
         t0, t1 = float(event["start_s"]), max(float(event["end_s"]), float(event["start_s"]) + 0.05)
         for a in axes:
             a.axvspan(t0, t1, color="tab:red", alpha=0.15, lw=0)
-        axes[0].annotate(f"fault: {event['kind']} (ram {event['ram']})", xy=(t0, 0.97 - 0.1 * (k % 4)),
-                         xycoords=("data", "axes fraction"), ha="left", va="top", fontsize=7, color="tab:red")
+        axes[0].annotate(
+            f"fault: {event['kind']} (ram {event['ram']})",
+            xy=(t0, 0.97 - 0.1 * (k % 4)),
+            xycoords=("data", "axes fraction"),
+            ha="left",
+            va="top",
+            fontsize=7,
+            color="tab:red",
+        )
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
 
 
 def plot_reward_shapes(path: Path, max_force: float = 100.0) -> None:
     """Write a PNG of every reinforcement shape r(|F|) of ``reward.REWARD_SHAPES`` (Fig. 4)."""
-    from hydromj.agents.reward import REWARD_SHAPES, reward
+    from hydromj.agents.reward import REWARD_SHAPES, reward  # start-up: each agent module only when that agent is built
 
     f = np.linspace(0.0, 1.1 * max_force, 1101)
     fig, axes = _figure(1, 2, figsize=(9, 3.4))
@@ -164,10 +185,12 @@ def plot_study(summary: dict, outdir: Path, cfg, rows: list[dict] | None = None)
             axes[0].set_yscale("log")
             axes[0].legend(loc="upper right", fontsize=8)
             if n_rams == 2:
-                c1 = np.asarray([np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None] * len(rms))], dtype=float)
+                c1 = np.asarray(
+                    [np.nan if v is None else v for v in pt.get(f"{phase}.c1", [None] * len(rms))], dtype=float
+                )
                 axes[1].scatter(trial, c1, s=6, color="k")
-                for y in (0.3, 0.7):
-                    axes[1].axhline(y, color="0.5", lw=0.8, ls="--")
+                for level in (0.3, 0.7):
+                    axes[1].axhline(level, color="0.5", lw=0.8, ls="--")
                 inside = np.mean((c1 >= 0.3) & (c1 <= 0.7))
                 axes[1].set_ylabel("c1 (Eq. 13)")
                 axes[1].set_title(f"{100 * inside:.0f} % of trials with c1 in [0.3, 0.7]", fontsize=9)
@@ -179,7 +202,9 @@ def plot_study(summary: dict, outdir: Path, cfg, rows: list[dict] | None = None)
                 ok = np.mean(np.asarray(pt[f"{phase}.sharing_ok"], dtype=float))
                 axes[1].set_ylabel("share c_i (dashed: c_i*)")
                 axes[1].legend(loc="upper right", ncol=n_rams, fontsize=7)
-                axes[1].set_title(f"{100 * ok:.0f} % of trials sharing well (every c_i / c_i* in [0.6, 1.4])", fontsize=9)
+                axes[1].set_title(
+                    f"{100 * ok:.0f} % of trials sharing well (every c_i / c_i* in [0.6, 1.4])", fontsize=9
+                )
             axes[1].set_ylim(0, 1)
             axes[1].set_xlabel("trial")
             runaways = cond.get("runaways", 0)
@@ -188,19 +213,23 @@ def plot_study(summary: dict, outdir: Path, cfg, rows: list[dict] | None = None)
                 f"safety interventions {cond.get('reinits_total', 0)}",
                 fontsize=10,
             )
-            path = outdir / (f"{summary['study']}.png" if len(summary["conditions"]) == 1 else f"{summary['study']}_{cond['label']}.png")
+            path = outdir / (
+                f"{summary['study']}.png"
+                if len(summary["conditions"]) == 1
+                else f"{summary['study']}_{cond['label']}.png"
+            )
             fig.savefig(path, dpi=110)
             written.append(path)
     elif cfg.study.figure == "table":
         assert rows is not None, "a table figure needs the condition rows"
         y = np.arange(len(rows))[::-1]
         labels = [r["condition"] for r in rows]
-        from matplotlib.ticker import NullFormatter
+        from matplotlib.ticker import NullFormatter  # start-up: matplotlib only when a figure is drawn
 
         fig, axes = _figure(1, 4, figsize=(15, 0.32 * len(rows) + 1.6), sharey=True)
-        med = np.array([r["rms_median_N"] for r in rows])
+        rms_med = np.array([r["rms_median_N"] for r in rows])
         err = np.array([[r["rms_median_N"] - r["rms_q1_N"], r["rms_q3_N"] - r["rms_median_N"]] for r in rows]).T
-        axes[0].barh(y, med, xerr=err, color="tab:blue", alpha=0.7, error_kw={"lw": 0.8})
+        axes[0].barh(y, rms_med, xerr=err, color="tab:blue", alpha=0.7, error_kw={"lw": 0.8})
         axes[0].set_xscale("log")
         axes[0].set_xlabel(f"internal rms F, {phase} [N]\n(median, quartiles)")
         axes[0].set_yticks(y, labels, fontsize=7)
@@ -218,24 +247,31 @@ def plot_study(summary: dict, outdir: Path, cfg, rows: list[dict] | None = None)
         axes[3].set_xscale("log")
         axes[3].set_xlabel("safety interventions (all trials)")
         for k, r in enumerate(rows):
-            axes[3].annotate(f"{r['interventions']}", xy=(max(r["interventions"], 0.5), y[k]), xytext=(2, 0),
-                             textcoords="offset points", va="center", fontsize=6)
+            axes[3].annotate(
+                f"{r['interventions']}",
+                xy=(max(r["interventions"], 0.5), y[k]),
+                xytext=(2, 0),
+                textcoords="offset points",
+                va="center",
+                fontsize=6,
+            )
         fig.suptitle(f"study {summary['study']}", fontsize=10)
         path = outdir / f"{summary['study']}.png"
         fig.savefig(path, dpi=110)
         written.append(path)
     else:
-        xs, med, q1, q3, lo, hi, mean = [], [], [], [], [], [], []
+        swept: list[float] = []
+        med, q1, q3, lo, hi, mean = [], [], [], [], [], []
         for cond in summary["conditions"]:
             values = np.asarray(cond["per_trial"]["rms_reduction_pct"], dtype=float)
-            xs.append(next(iter(cond["values"].values())))
+            swept.append(next(iter(cond["values"].values())))
             med.append(np.median(values))
             q1.append(np.percentile(values, 25))
             q3.append(np.percentile(values, 75))
             lo.append(values.min())
             hi.append(values.max())
             mean.append(values.mean())
-        xs = np.asarray(xs, dtype=float)
+        xs = np.asarray(swept, dtype=float)
         fig, ax = _figure(1, 1, figsize=(7, 4))
         ax.fill_between(xs, q1, q3, color="tab:blue", alpha=0.25, label="quartiles")
         ax.plot(xs, med, "o-", color="tab:blue", label="median")
@@ -271,8 +307,12 @@ class PlotProcess:
         env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH")) if p)
         try:
             self._proc: subprocess.Popen | None = subprocess.Popen(
-                [sys.executable, "-m", "hydromj.plotting"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE, env=env)
+                [sys.executable, "-m", "hydromj.plotting"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                env=env,
+            )
         except OSError:
             self._proc = None
 
@@ -296,7 +336,7 @@ class PlotProcess:
             proc.kill()
             proc.communicate()
 
-    def __enter__(self) -> "PlotProcess":
+    def __enter__(self) -> PlotProcess:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -305,7 +345,6 @@ class PlotProcess:
 
 def _serve() -> int:
     """The helper of :class:`PlotProcess`: warm matplotlib up, then draw the one figure read from stdin."""
-    import io
 
     figure, axes = _figure(1, 1, figsize=(2, 1))  # imports matplotlib, its fonts and the PNG writer now
     axes.plot([0, 1], [0, 1], label="warm-up")

@@ -7,7 +7,7 @@ and the figures all read the same phases.
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
+from collections.abc import Sequence
 
 PHASES = ("baseline", "learning", "exploit")
 """The phase names, in the paper's order."""
@@ -26,8 +26,9 @@ class Phase:
     """Agents update their weights."""
 
 
-def phases(baseline_s: float, learn_s: float, exploit_s: float, order: Sequence[str] = PHASES, *,
-           learning: bool = True) -> list[Phase]:
+def phases(
+    baseline_s: float, learn_s: float, exploit_s: float, order: Sequence[str] = PHASES, *, learning: bool = True
+) -> list[Phase]:
     """The phases of a run, in ``order`` (baseline first); without ``learning`` only the baseline.
 
     Args:
@@ -37,7 +38,7 @@ def phases(baseline_s: float, learn_s: float, exploit_s: float, order: Sequence[
     """
     durations = {"baseline": float(baseline_s), "learning": float(learn_s), "exploit": float(exploit_s)}
     out, t = [], 0.0
-    for name in (list(order) if learning else ["baseline"]):
+    for name in list(order) if learning else ["baseline"]:
         if durations[name] > 0:
             out.append(Phase(name, t, t + durations[name], corrections=name != "baseline", updates=name == "learning"))
             t += durations[name]

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
-from typing import BinaryIO
 
 from hydromj.records import PeriodRecord
 
@@ -31,8 +31,12 @@ _NUMBER = {"type": "number"}
 OBJECT_SCHEMA = {
     "title": "hydromj.Object",
     "type": "object",
-    "properties": {"t_s": _NUMBER, "force_N": _NUMBER, "spring_forces_N": {"type": "array", "items": _NUMBER},
-                   "phase": {"type": "string"}},
+    "properties": {
+        "t_s": _NUMBER,
+        "force_N": _NUMBER,
+        "spring_forces_N": {"type": "array", "items": _NUMBER},
+        "phase": {"type": "string"},
+    },
 }
 
 RAM_FIELDS = (
@@ -76,7 +80,13 @@ FAULT_SCHEMA = {
 }
 
 # Learner signal name in LearningLoop.signals -> MCAP field.
-_AGENT_FIELDS = {"reward": "reward", "r_hat": "reward_estimate", "sigma_mm": "sigma_mm", "mu_mm": "mu_mm", "penalty": "penalty"}
+_AGENT_FIELDS = {
+    "reward": "reward",
+    "r_hat": "reward_estimate",
+    "sigma_mm": "sigma_mm",
+    "mu_mm": "mu_mm",
+    "penalty": "penalty",
+}
 
 
 class McapRecorder:
@@ -94,10 +104,18 @@ class McapRecorder:
         message on ``/trial<b>/events`` of every recorded trial it hits.
     """
 
-    def __init__(self, path: Path, *, n_trials: int, n_rams: int, decimation: int,
-                 agent_names: tuple[str, ...] | None = None,
-                 cylinders: tuple[tuple[str, float, float], ...] = (), faults=()) -> None:
-        from mcap.writer import Writer
+    def __init__(
+        self,
+        path: Path,
+        *,
+        n_trials: int,
+        n_rams: int,
+        decimation: int,
+        agent_names: tuple[str, ...] | None = None,
+        cylinders: tuple[tuple[str, float, float], ...] = (),
+        faults=(),
+    ) -> None:
+        from mcap.writer import Writer  # start-up: mcap only when a run records
 
         self._file: BinaryIO = open(path, "wb")
         self._writer = Writer(self._file)
@@ -107,7 +125,9 @@ class McapRecorder:
         self.trials = list(range(n_trials))
         self.n_rams = n_rams
         self.decimation = decimation
-        self._object = {b: self._writer.register_channel(f"/trial{b}/object", "json", object_schema) for b in self.trials}
+        self._object = {
+            b: self._writer.register_channel(f"/trial{b}/object", "json", object_schema) for b in self.trials
+        }
         names = agent_names or tuple(f"ram{r + 1}" for r in range(n_rams))
         self._rams = {
             (b, r): self._writer.register_channel(f"/trial{b}/{names[r]}", "json", ram_schema)
@@ -116,8 +136,9 @@ class McapRecorder:
         }
         self.cylinders = tuple(cylinders)
         if self.cylinders:
-            cylinder_schema = self._writer.register_schema("hydromj.Cylinder", "jsonschema",
-                                                           json.dumps(CYLINDER_SCHEMA).encode())
+            cylinder_schema = self._writer.register_schema(
+                "hydromj.Cylinder", "jsonschema", json.dumps(CYLINDER_SCHEMA).encode()
+            )
             self._cylinders = {
                 (b, c): self._writer.register_channel(f"/trial{b}/cylinder/{name}", "json", cylinder_schema)
                 for b in self.trials
@@ -126,19 +147,32 @@ class McapRecorder:
         self._step = 0
         self.messages = 0
         self._pending = sorted(
-            [(t, state, f) for f in faults for t, state in ((f.start_s, "start"), (f.end_s, "end"))
-             if any(f.hits(len(self.trials)))], key=lambda item: item[0])
+            [
+                (t, state, f)
+                for f in faults
+                for t, state in ((f.start_s, "start"), (f.end_s, "end"))
+                if any(f.hits(len(self.trials)))
+            ],
+            key=lambda item: item[0],
+        )
         if self._pending:  # an events channel only where a recorded trial has a fault
-            fault_schema = self._writer.register_schema("hydromj.Fault", "jsonschema", json.dumps(FAULT_SCHEMA).encode())
-            self._events = {b: self._writer.register_channel(f"/trial{b}/events", "json", fault_schema)
-                            for b in self.trials}
+            fault_schema = self._writer.register_schema(
+                "hydromj.Fault", "jsonschema", json.dumps(FAULT_SCHEMA).encode()
+            )
+            self._events = {
+                b: self._writer.register_channel(f"/trial{b}/events", "json", fault_schema) for b in self.trials
+            }
 
     def _write_events(self, until_s: float) -> None:
         while self._pending and self._pending[0][0] < until_s:
             t, state, fault = self._pending.pop(0)
             stamp = int(round(t * 1e9))
             for b in np.flatnonzero(fault.hits(len(self.trials))):
-                self._write(self._events[int(b)], stamp, {"t_s": t, "state": state, **{k: v for k, v in fault.event().items() if k != "rigs"}})
+                self._write(
+                    self._events[int(b)],
+                    stamp,
+                    {"t_s": t, "state": state, **{k: v for k, v in fault.event().items() if k != "rigs"}},
+                )
 
     def on_period(self, record: PeriodRecord) -> None:
         """Write the samples of this period that fall on the recording grid."""
@@ -149,15 +183,24 @@ class McapRecorder:
         picks = [i for i in range(n) if (self._step + i) % self.decimation == 0]
         self._step += n
         if self.cylinders and self.trials and record.pressures is not None:
+            assert record.strokes is not None and record.supply_pressure is not None  # set with the pressures
             t = float(record.t[-1])
             stamp = int(round(t * 1e9))
             for b in self.trials:
                 for c, (_, a1, a2) in enumerate(self.cylinders):
                     p1, p2 = (float(v) for v in record.pressures[b, c])
-                    self._write(self._cylinders[(b, c)], stamp, {
-                        "t_s": t, "stroke_m": float(record.strokes[b, c]), "cap_pressure_Pa": p1,
-                        "rod_pressure_Pa": p2, "force_N": a1 * p1 - a2 * p2,
-                        "supply_pressure_Pa": float(record.supply_pressure[b])})
+                    self._write(
+                        self._cylinders[(b, c)],
+                        stamp,
+                        {
+                            "t_s": t,
+                            "stroke_m": float(record.strokes[b, c]),
+                            "cap_pressure_Pa": p1,
+                            "rod_pressure_Pa": p2,
+                            "force_N": a1 * p1 - a2 * p2,
+                            "supply_pressure_Pa": float(record.supply_pressure[b]),
+                        },
+                    )
         if not picks or not self.trials:
             return
         agent = {field: record.agent.get(name) for name, field in _AGENT_FIELDS.items()}
@@ -165,14 +208,21 @@ class McapRecorder:
             t = float(record.t[i])
             stamp = int(round(t * 1e9))
             for b in self.trials:
-                self._write(self._object[b], stamp, {"t_s": t, "force_N": float(record.force[i, b, 0]),
-                                                     "spring_forces_N": record.springs[i, b].tolist(),
-                                                     "phase": record.phase.name})
+                self._write(
+                    self._object[b],
+                    stamp,
+                    {
+                        "t_s": t,
+                        "force_N": float(record.force[i, b, 0]),
+                        "spring_forces_N": record.springs[i, b].tolist(),
+                        "phase": record.phase.name,
+                    },
+                )
                 for r in range(self.n_rams):
                     pos = float(record.position[i, b, r])
                     ref = float(record.reference[i, r])
                     dx = float(record.correction[b, r])
-                    msg = {
+                    msg: dict[str, float | None] = {
                         "t_s": t,
                         "load_cell_N": float(record.force[i, b, r]),
                         "position_m": pos,
@@ -197,11 +247,10 @@ class McapRecorder:
 
 def read_topics(path: Path) -> dict[str, int]:
     """Message count per topic of an MCAP file (for checks and tests)."""
-    from mcap.reader import make_reader
+    from mcap.reader import make_reader  # start-up: mcap only when a run records
 
     counts: dict[str, int] = {}
     with open(path, "rb") as f:
         for _, channel, _ in make_reader(f).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     return counts
-

@@ -66,13 +66,17 @@ class TraceRecorder:
         self.rigs = list(rigs)
         first = self.rigs[0] if self.rigs else 0
         # Consecutive rigs (the usual trial 0) are a slice: cheaper to copy out than a fancy index.
-        self._index = slice(first, first + len(self.rigs)) if self.rigs == list(range(first, first + len(self.rigs))) \
+        self._index = (
+            slice(first, first + len(self.rigs))
+            if self.rigs == list(range(first, first + len(self.rigs)))
             else self.rigs
+        )
         self._chunks: dict[str, list[np.ndarray]] = {}
         self._lengths: list[int] = []
 
     def on_period(self, record: PeriodRecord) -> None:
         """Append this period's samples (copies: the record's arrays hold every rig)."""
+        assert record.pressures is not None  # the run loop's records carry them
         rigs = self._index
         rows = {
             "t": record.t,

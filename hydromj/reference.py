@@ -7,9 +7,10 @@ ram; tasks choose a profile by name in their config (``task.profile``).
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
+
 from hydromj.errors import ConfigError
 
 Profile = Callable[..., np.ndarray]
@@ -95,8 +96,16 @@ def stopstart(
     return rel + np.asarray(offsets, dtype=np.float64)[None, :]
 
 
-def carry(times: np.ndarray, *, centre: list[float], amplitude: float, frequency_hz: float, lift: float = 0.0,
-          tilt: float = 0.0, **_: object) -> np.ndarray:
+def carry(
+    times: np.ndarray,
+    *,
+    centre: list[float],
+    amplitude: float,
+    frequency_hz: float,
+    lift: float = 0.0,
+    tilt: float = 0.0,
+    **_: object,
+) -> np.ndarray:
     """The carried object's planned pose: a sinusoid along x, with an optional lift and tilt.
 
     x = x_c + amplitude sin(w t), z = z_c + lift sin(w t), phi = tilt sin(w t),
@@ -115,8 +124,15 @@ def carry(times: np.ndarray, *, centre: list[float], amplitude: float, frequency
     return np.stack([centre[0] + amplitude * wave, centre[1] + lift * wave, tilt * wave], axis=1)
 
 
-def carry_stopstart(times: np.ndarray, *, centre: list[float], waypoints: list[list[float]], move_s: list[float],
-                    dwell_s: list[float], **_: object) -> np.ndarray:
+def carry_stopstart(
+    times: np.ndarray,
+    *,
+    centre: list[float],
+    waypoints: list[list[float]],
+    move_s: list[float],
+    dwell_s: list[float],
+    **_: object,
+) -> np.ndarray:
     """The carried object dwells at and moves between poses [dx, dz, dphi] relative to ``centre`` (minimum jerk).
 
     Returns:
@@ -128,11 +144,17 @@ def carry_stopstart(times: np.ndarray, *, centre: list[float], waypoints: list[l
     return rel + np.array([centre[0], centre[1], 0.0])[None, :]
 
 
-PROFILES: dict[str, Profile] = {"sine": sine, "stopstart": stopstart, "carry": carry, "carry_stopstart": carry_stopstart}
+PROFILES: dict[str, Profile] = {
+    "sine": sine,
+    "stopstart": stopstart,
+    "carry": carry,
+    "carry_stopstart": carry_stopstart,
+}
 
 
 def check_task_arguments(args: dict) -> None:
-    """Raise :class:`~hydromj.errors.ConfigError` naming the first ``task.*`` value no profile can use (non-finite, or of the wrong sign).
+    """Raise :class:`~hydromj.errors.ConfigError` naming the first ``task.*`` value no profile can use
+    (non-finite, or of the wrong sign).
 
     Amplitudes are >= 0 [m] (their sign is the phase, given by the profile),
     frequencies > 0 [Hz], move times > 0 [s], dwell times >= 0 [s].
@@ -152,8 +174,9 @@ def check_task_arguments(args: dict) -> None:
         if values is None:
             continue
         if not all(math.isfinite(float(v)) and (v >= 0 if inclusive else v > 0) for v in values):
-            raise ConfigError(f"task.{key}={list(values)}: every value must be a finite number "
-                             f"{'>= 0' if inclusive else '> 0'} [s]")
+            raise ConfigError(
+                f"task.{key}={list(values)}: every value must be a finite number {'>= 0' if inclusive else '> 0'} [s]"
+            )
 
 
 def get_profile(name: str) -> Profile:

@@ -32,6 +32,8 @@ import numpy as np
 from hydromj.rig import prefixed_qpos_addresses, rig_prefix
 
 if TYPE_CHECKING:
+    from imageio.core.format import Format
+
     from hydromj.records import PeriodRecord
 
 FORCE_SCALE_N = 25.0
@@ -104,8 +106,9 @@ class RigRenderer:
         self.overlay = overlay
         batched = _is_batched(model)
         prefix = rig_prefix(rig) if batched else ""
-        if batched and not any((mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "").startswith(prefix)
-                               for j in range(model.njnt)):
+        if batched and not any(
+            (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "").startswith(prefix) for j in range(model.njnt)
+        ):
             raise ValueError(f"rig={rig}: the model has no rig of that index")
         if not batched and rig != 0:
             raise ValueError(f"rig={rig}: the model is a single unprefixed rig (only rig=0)")
@@ -142,8 +145,9 @@ class RigRenderer:
         forces = self.spring_forces()
         return float(forces[0]) if forces.size else float("nan")
 
-    def frame(self, force_N: float | None = None, time_s: float | None = None,
-              spring_forces_N: np.ndarray | None = None) -> np.ndarray:
+    def frame(
+        self, force_N: float | None = None, time_s: float | None = None, spring_forces_N: np.ndarray | None = None
+    ) -> np.ndarray:
         """Render the current state.
 
         Args:
@@ -176,7 +180,7 @@ class RigRenderer:
             self._renderer.close()
             self._renderer = None
 
-    def __enter__(self) -> "RigRenderer":
+    def __enter__(self) -> RigRenderer:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -255,7 +259,7 @@ class VideoRecorder:
         self.rig = rig
         self._timestep = float(model.opt.timestep)
         self._posed = data is None
-        if self._posed:
+        if data is None:
             data = mujoco.MjData(model)
             self._qpos_adr = prefixed_qpos_addresses(model, rig_prefix(rig) if _is_batched(model) else "")
         self._data = data
@@ -264,7 +268,7 @@ class VideoRecorder:
             model, data, width=width, height=height, camera=camera, rig=rig, force_scale_N=force_scale_N
         )
         self._partial = self.path.with_name(self.path.stem + ".partial" + (self.path.suffix or ".mp4"))
-        self._writer = None
+        self._writer: Format.Writer | None = None
         self.every: int | None = None
         """k: a frame every this many control periods (set by the first record)."""
         self.fps: float | None = None
@@ -273,7 +277,7 @@ class VideoRecorder:
         self._periods = 0
         self._closed = False
 
-    def on_period(self, record: "PeriodRecord") -> None:
+    def on_period(self, record: PeriodRecord) -> None:
         """Render this period's last sample if it is a k-th period."""
         if self._closed:
             raise RuntimeError("VideoRecorder.on_period() after close()")
@@ -288,10 +292,13 @@ class VideoRecorder:
         if self._posed:
             self._data.qpos[self._qpos_adr] = record.qpos[self.rig]
             mujoco.mj_fwdPosition(self._model, self._data)
-        image = self._renderer.frame(force_N=float(record.force[-1, self.rig, 0]), time_s=float(record.t[-1]),
-                                     spring_forces_N=record.springs[-1, self.rig])
+        image = self._renderer.frame(
+            force_N=float(record.force[-1, self.rig, 0]),
+            time_s=float(record.t[-1]),
+            spring_forces_N=record.springs[-1, self.rig],
+        )
         if self._writer is None:
-            import imageio.v2 as imageio
+            import imageio.v2 as imageio  # start-up: imageio only when a video is written
 
             self._writer = imageio.get_writer(
                 self._partial,
@@ -328,7 +335,7 @@ class VideoRecorder:
                 self._writer.close()
                 self._partial.unlink(missing_ok=True)
 
-    def __enter__(self) -> "VideoRecorder":
+    def __enter__(self) -> VideoRecorder:
         return self
 
     def __exit__(self, exc_type: object, *exc: object) -> None:
@@ -370,7 +377,9 @@ def _spring_banks(model: mujoco.MjModel, prefix: str) -> list[tuple[int, np.ndar
         length = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, f"{prefix}spring{j}_length")
         sign = 1.0 if length >= 0 else -1.0
         target = length if length >= 0 else tendon
-        banks = np.flatnonzero((model.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON) & (model.actuator_trnid[:, 0] == target))
+        banks = np.flatnonzero(
+            (model.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON) & (model.actuator_trnid[:, 0] == target)
+        )
         out.append((tendon, banks, sign))
         j += 1
     return out

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -28,11 +28,11 @@ def default_outdir(cfg: DictConfig) -> Path:
     return Path("outputs") / f"{cfg.task.name}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def metrics_payload(cfg: DictConfig, result: "RunResult") -> dict:
+def metrics_payload(cfg: DictConfig, result: RunResult) -> dict:
     """The ``metrics.json`` document."""
     n = int(cfg.trials)
     phases = {name: {k: per_trial(v, n) for k, v in values.items()} for name, values in result.phases.items()}
-    payload = {"phases": phases}
+    payload: dict[str, Any] = {"phases": phases}
     payload.update({k: per_trial(v, n) for k, v in result.extra.items()})
     if n > 1:
         payload["summary"] = summarize(result)
@@ -42,11 +42,14 @@ def metrics_payload(cfg: DictConfig, result: "RunResult") -> dict:
     return payload
 
 
-def summarize(result: "RunResult") -> dict:
+def summarize(result: RunResult) -> dict:
     """Distribution over trials of every per-trial metric (per ram for per-ram metrics), plus event counts."""
     out: dict = {
-        phase: {k: (distribution(v) if v.ndim == 1 else [distribution(col) for col in v.T])
-                for k, v in values.items() if isinstance(v, np.ndarray)}
+        phase: {
+            k: (distribution(v) if v.ndim == 1 else [distribution(col) for col in v.T])
+            for k, v in values.items()
+            if isinstance(v, np.ndarray)
+        }
         for phase, values in result.phases.items()
     }
     if "runaway" in result.extra:
@@ -69,30 +72,42 @@ def mcap_recorder(cfg: DictConfig, rig, stage: Path):
     if not cfg.record.mcap or n_record <= 0:
         return None
     decimation = int(round(1.0 / (float(cfg.record.rate_hz) * float(cfg.sim.dt))))
-    return McapRecorder(stage / "recording.mcap", n_trials=n_record, n_rams=rig.n_rams, decimation=decimation,
-                        agent_names=rig.agent_names,
-                        cylinders=tuple((c.actuator, c.parameters.piston_area, c.parameters.annulus_area)
-                                        for c in rig.cylinders), faults=faults.schedule(cfg))
+    return McapRecorder(
+        stage / "recording.mcap",
+        n_trials=n_record,
+        n_rams=rig.n_rams,
+        decimation=decimation,
+        agent_names=rig.agent_names,
+        cylinders=tuple((c.actuator, c.parameters.piston_area, c.parameters.annulus_area) for c in rig.cylinders),
+        faults=faults.schedule(cfg),
+    )
 
 
-def write_results(cfg: DictConfig, result: "RunResult", stage: Path, extra_metrics: dict | None = None,
-                  plotter=None) -> None:
-    """Write metrics (with ``extra_metrics`` added at the top level), config, figure and checkpoint into the staging folder.
+def write_results(
+    cfg: DictConfig, result: RunResult, stage: Path, extra_metrics: dict | None = None, plotter=None
+) -> None:
+    """Write metrics (with ``extra_metrics`` added at the top level), config, figure and checkpoint into the
+    staging folder.
 
     ``plotter``: draws ``run.png`` (a :class:`hydromj.plotting.PlotProcess`; default: in this process).
     """
     if plotter is None:
-        from hydromj import plotting as plotter
+        from hydromj import plotting as plotter  # start-up: matplotlib only when a figure is drawn here
 
     write_json(stage / "metrics.json", {**metrics_payload(cfg, result), **(extra_metrics or {})})
     (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     windows = [(p.name, p.t_start_s, p.t_end_s) for p in config_mod.protocol(cfg)]
     mode = "learning" + (" with communication" if cfg.comm.enabled else "") if cfg.learn.enabled else "P control only"
     arms = cfg.rig.kind == "arms"
-    plotter.plot_run(result.trace, windows, stage / "run.png",
-             f"hydromj rig={cfg.rig.name} task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}",
-             cylinder_names=config_mod.cylinder_names(cfg) if arms else (),
-             position_label="grasp along the bar" if arms else "position", events=faults.trace_events(cfg, 0))
+    plotter.plot_run(
+        result.trace,
+        windows,
+        stage / "run.png",
+        f"hydromj rig={cfg.rig.name} task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}",
+        cylinder_names=config_mod.cylinder_names(cfg) if arms else (),
+        position_label="grasp along the bar" if arms else "position",
+        events=faults.trace_events(cfg, 0),
+    )
     if result.weights is not None:
         meta = {
             "task": str(cfg.task.name),
@@ -104,7 +119,7 @@ def write_results(cfg: DictConfig, result: "RunResult", stage: Path, extra_metri
         save_checkpoint(stage / CHECKPOINT_NAME, result.weights, meta)
 
 
-def print_summary(cfg: DictConfig, result: "RunResult") -> None:
+def print_summary(cfg: DictConfig, result: RunResult) -> None:
     """The headline numbers of each phase, the scheduled faults and the runaways, on stdout."""
     n_rams = int(cfg.rig.n_rams)
     for name, values in result.phases.items():
@@ -112,17 +127,24 @@ def print_summary(cfg: DictConfig, result: "RunResult") -> None:
         if n_rams == 2:
             line += f"rms F = {_fmt(values['rms_force_N'])} N, p-p F = {_fmt(values['p2p_force_N'])} N"
         else:
-            line += (f"internal rms F = {_fmt(values['internal_rms_force_N'])} N, "
-                     f"peak = {_fmt(values['internal_peak_force_N'])} N")
+            line += (
+                f"internal rms F = {_fmt(values['internal_rms_force_N'])} N, "
+                f"peak = {_fmt(values['internal_peak_force_N'])} N"
+            )
         if "c1" in values:
             line += f", c1 = {_fmt(values['c1'])}" if n_rams == 2 else ""
             line += f", sharing well: {100 * np.mean(values['sharing_ok']):.0f} %"
         print(line)
     for event in faults.events(cfg):
-        print(f"fault: {event['kind']} on ram {event['ram']} from {event['start_s']:g} to {event['end_s']:g} s "
-              f"(trials: {event['rigs']})")
+        print(
+            f"fault: {event['kind']} on ram {event['ram']} from {event['start_s']:g} to {event['end_s']:g} s "
+            f"(trials: {event['rigs']})"
+        )
     if "runaway" in result.extra:
-        print(f"runaways: {int(np.sum(result.extra['runaway']))} of {cfg.trials}; safety ({cfg.learn.safety}) interventions: {int(np.sum(result.extra['reinits']))}")
+        print(
+            f"runaways: {int(np.sum(result.extra['runaway']))} of {cfg.trials}; "
+            f"safety ({cfg.learn.safety}) interventions: {int(np.sum(result.extra['reinits']))}"
+        )
 
 
 def _fmt(values) -> str:

@@ -30,8 +30,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -234,7 +235,9 @@ def build_ram_rig(
     if n < 2:
         raise ValueError(f"rig.n_rams={n}: a held object needs at least 2 rams")
     dirs = np.asarray(directions if directions is not None else alternating_directions(n), dtype=np.float64)
-    strokes_at_rest = np.broadcast_to(np.asarray(node_stroke, dtype=np.float64), (n,)) if len(node_stroke) in (1, n) else None
+    strokes_at_rest = (
+        np.broadcast_to(np.asarray(node_stroke, dtype=np.float64), (n,)) if len(node_stroke) in (1, n) else None
+    )
     if strokes_at_rest is None:
         raise ValueError(f"rig.node_stroke: give 1 value or {n} (one per ram), got {len(node_stroke)}")
     if dirs.shape != (n,) or not np.all(np.abs(dirs) == 1.0):
@@ -268,8 +271,14 @@ def build_ram_rig(
     qpos_index = tuple(int(model.jnt_qposadr[model.joint(f"ram{i}_stroke").id]) for i in range(1, n + 1))
     kinematics = LinearKinematics(base_x=base, direction=dirs, qpos_index=qpos_index, nq=int(model.nq))
     return RigDescription(
-        name=name, spec=spec, cylinders=cylinders, load_cells=tuple(cells), springs=springs,
-        spring_tendons=tuple(f"spring{j}" for j in range(1, n)), kinematics=kinematics, home=centres,
+        name=name,
+        spec=spec,
+        cylinders=cylinders,
+        load_cells=tuple(cells),
+        springs=springs,
+        spring_tendons=tuple(f"spring{j}" for j in range(1, n)),
+        kinematics=kinematics,
+        home=centres,
         cell_springs=tuple(cell_springs),
     )
 
@@ -316,17 +325,27 @@ def _replace_springs(spec: mujoco.MjSpec, n: int, base: np.ndarray, dirs: np.nda
         visual.wrap_site(f"ram{j + 1}_end")
     for j in range(1, n):
         gap = float(base[j] - base[j - 1])
-        for bank, k, limits in (("compression", k_comp, [-_BANK_FORCE_LIMIT_N, 0.0]),
-                                ("tension", k_tens, [0.0, _BANK_FORCE_LIMIT_N])):
-            act = spec.add_actuator(default=bank_class, name=f"spring{j}_{bank}_bank",
-                                    trntype=mujoco.mjtTrn.mjTRN_TENDON, target=f"spring{j}_length")
+        for bank, k, limits in (
+            ("compression", k_comp, [-_BANK_FORCE_LIMIT_N, 0.0]),
+            ("tension", k_tens, [0.0, _BANK_FORCE_LIMIT_N]),
+        ):
+            act = spec.add_actuator(
+                default=bank_class,
+                name=f"spring{j}_{bank}_bank",
+                trntype=mujoco.mjtTrn.mjTRN_TENDON,
+                target=f"spring{j}_length",
+            )
             # force = b0 + b1 * L_j = k (D_j - l) - k L_j = k (x_{j+1} - x_j - l).
             act.biasprm[:3] = [k * (gap - spring.free_length), -k, 0.0]
             act.forcerange = limits
     for j in range(1, n):
         for bank in ("compression", "tension"):
-            spec.add_sensor(name=f"spring{j}_{bank}_force", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
-                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"spring{j}_{bank}_bank")
+            spec.add_sensor(
+                name=f"spring{j}_{bank}_force",
+                type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+                objname=f"spring{j}_{bank}_bank",
+            )
 
 
 def _frame_cameras(spec: mujoco.MjSpec, centres: np.ndarray) -> None:
@@ -379,9 +398,13 @@ def prefixed_qpos_addresses(model: mujoco.MjModel, prefix: str) -> np.ndarray:
     For rig ``b`` of a batched model (``prefix = rig_prefix(b)``) that is the
     rig's whole qpos, in the order of a lone rig's.
     """
-    widths = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4,
-              int(mujoco.mjtJoint.mjJNT_SLIDE): 1, int(mujoco.mjtJoint.mjJNT_HINGE): 1}
-    out = []
+    widths = {
+        int(mujoco.mjtJoint.mjJNT_FREE): 7,
+        int(mujoco.mjtJoint.mjJNT_BALL): 4,
+        int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
+        int(mujoco.mjtJoint.mjJNT_HINGE): 1,
+    }
+    out: list[int] = []
     for j in range(model.njnt):
         if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "").startswith(prefix):
             start = int(model.jnt_qposadr[j])
@@ -399,8 +422,9 @@ def spring_force(model: mujoco.MjModel, data: mujoco.MjData, spring: ForceProbe,
     return float(sum(coef * data.actuator_force[model.actuator(prefix + name).id] for name, coef in spring.terms))
 
 
-def spring_timestep_limit(rig: RigDescription, at_rest: tuple[mujoco.MjModel, mujoco.MjData] | None = None
-                          ) -> tuple[float, str]:
+def spring_timestep_limit(
+    rig: RigDescription, at_rest: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+) -> tuple[float, str]:
     """Largest physics step [s] for which the object's springs stay stable, and which spring sets it.
 
     The springs are explicit forces (bias actuators on tendons, force = b0 -
@@ -437,5 +461,5 @@ def _tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData, tendon: int) ->
         return ten_j.reshape(model.ntendon, model.nv)[tendon].copy()
     jac = np.zeros(model.nv)
     start, count = model.ten_J_rowadr[tendon], model.ten_J_rownnz[tendon]  # sparse rows (MuJoCo >= 3.3)
-    jac[model.ten_J_colind[start:start + count]] = ten_j[start:start + count]
+    jac[model.ten_J_colind[start : start + count]] = ten_j[start : start + count]
     return jac

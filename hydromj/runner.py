@@ -123,8 +123,11 @@ class Episode:
         self.n_rigs = int(cfg.trials if n_rigs is None else n_rigs)
         self.rig = rig if rig is not None else config_mod.rig_description(cfg)
         self.dt = float(cfg.sim.dt)
-        self.sim = (ShardedSimulator(self.rig, self.n_rigs, timestep=self.dt, shards=threads) if threads > 1
-                    else RigSimulator(self.rig, self.n_rigs, timestep=self.dt))
+        self.sim = (
+            ShardedSimulator(self.rig, self.n_rigs, timestep=self.dt, shards=threads)
+            if threads > 1
+            else RigSimulator(self.rig, self.n_rigs, timestep=self.dt)
+        )
         self.n_rams = self.rig.n_rams
         self.n_springs = len(self.rig.springs)
         self.kinematics = self.rig.kinematics
@@ -140,13 +143,17 @@ class Episode:
         self._resolution = float(cfg.sensors.encoder_resolution)
         self._load_cell = None
         if cfg.sensors.load_cell_filter_rad_s is not None:
-            self._load_cell = LoadCellFilter(float(cfg.sensors.load_cell_filter_rad_s), self.dt, self.n_rigs * self.n_rams)
+            self._load_cell = LoadCellFilter(
+                float(cfg.sensors.load_cell_filter_rad_s), self.dt, self.n_rigs * self.n_rams
+            )
         self._cell_noise = float(cfg.sensors.load_cell_noise)
         self._cell_resolution = float(cfg.sensors.load_cell_resolution)
         self._faults = faults_mod.schedule(cfg)
         self.valve_faults = faults_mod.ValveFaults(self._faults, self.n_rigs, trial_offset=self.trial_offset)
         self._strokes = np.array([c.parameters.stroke for c in self.rig.cylinders])
-        self._schedule = [p for p in self.phases for _ in range(int(round((p.t_end_s - p.t_start_s) / (self.n_sub * self.dt))))]
+        self._schedule = [
+            p for p in self.phases for _ in range(int(round((p.t_end_s - p.t_start_s) / (self.n_sub * self.dt))))
+        ]
         self._trace = TraceRecorder(tuple(trace_rigs))
         self.watchers: list[Observer] = ([self._trace] if trace_rigs else []) + list(observers or [])
         self.reset()
@@ -156,14 +163,23 @@ class Episode:
         self.seed = int(self.cfg.seed) if seed is None else int(seed)
         self.sim.reset(self.kinematics.initial_qpos(self.plan(np.zeros(1))[0]))
         self.valve_faults.reset(self.sim)
-        self.sensor_faults = faults_mod.SensorFaults(self._faults, self.n_rigs, trial_offset=self.trial_offset,
-                                                     seed=self.seed, dt=self.dt)
+        self.sensor_faults = faults_mod.SensorFaults(
+            self._faults, self.n_rigs, trial_offset=self.trial_offset, seed=self.seed, dt=self.dt
+        )
         if self._load_cell is not None:
             self._load_cell.reset(np.zeros(self.n_rigs * self.n_rams))
-        self._noise_rngs = [np.random.default_rng(np.random.SeedSequence((self.seed, self.trial_offset + b, 2)))
-                            for b in range(self.n_rigs)] if self._cell_noise > 0 else []
-        self.stats = {p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, self.n_rigs, self.n_rams, self.n_springs)
-                      for p in self.phases}
+        self._noise_rngs = (
+            [
+                np.random.default_rng(np.random.SeedSequence((self.seed, self.trial_offset + b, 2)))
+                for b in range(self.n_rigs)
+            ]
+            if self._cell_noise > 0
+            else []
+        )
+        self.stats = {
+            p.name: PhaseStatistics(p.name, p.t_start_s, p.t_end_s, self.n_rigs, self.n_rams, self.n_springs)
+            for p in self.phases
+        }
         self.period = 0
         zeros = np.zeros((self.n_rigs, self.n_rams))
         self.instant = Instant(zeros, zeros.copy(), zeros.copy())
@@ -233,8 +249,9 @@ class Episode:
             extra = self.sensor_faults.encoder_offset(times[0], self.n_rigs, self.rig.n_cylinders)
             offset = offset if extra is None else offset + extra
         clips_before = self.sim.hydraulics.pressure_clips.copy()
-        raw_force, stroke, springs = self.sim.step(stroke_ref, encoder_offset=offset,
-                                                   encoder_resolution=self._resolution)
+        raw_force, stroke, springs = self.sim.step(
+            stroke_ref, encoder_offset=offset, encoder_resolution=self._resolution
+        )
         # The true reading (metrics, runaway) and what each ram's computer reads (learners, safety, messages).
         cell = self._measure(raw_force)
         force = self.sensor_faults.load_cells(times, cell)
@@ -243,14 +260,29 @@ class Episode:
         # What each agent's computer believes its position is (for its errors and messages).
         readings = encoder_reading(stroke[-1], offset, self._resolution)
         measured = self.kinematics.agent_positions(readings[None], plan[-1:])[0]
-        record = PeriodRecord(t=times, phase=phase, force=force, springs=springs, position=position,
-                              reference=reference, correction=correction, agent=agent_signals or {},
-                              qpos=self.sim.rig_qpos(), pressures=self.sim.hydraulics.pressures(),
-                              strokes=stroke[-1].copy(), supply_pressure=self.sim.hydraulics.supply_pressure.copy())
-        self.stats[phase.name].add(cell, correction, springs=springs,
-                                   tracking_error=reference[:, None, :] - position, task_error=task_error,
-                                   pressure_clips=self.sim.hydraulics.pressure_clips - clips_before,
-                                   supply_pressure=record.supply_pressure)
+        record = PeriodRecord(
+            t=times,
+            phase=phase,
+            force=force,
+            springs=springs,
+            position=position,
+            reference=reference,
+            correction=correction,
+            agent=agent_signals or {},
+            qpos=self.sim.rig_qpos(),
+            pressures=self.sim.hydraulics.pressures(),
+            strokes=stroke[-1].copy(),
+            supply_pressure=self.sim.hydraulics.supply_pressure.copy(),
+        )
+        self.stats[phase.name].add(
+            cell,
+            correction,
+            springs=springs,
+            tracking_error=reference[:, None, :] - position,
+            task_error=task_error,
+            pressure_clips=self.sim.hydraulics.pressure_clips - clips_before,
+            supply_pressure=record.supply_pressure,
+        )
         if phase.corrections:
             hit = (np.abs(cell) >= self.max_force).any(axis=2)
             new = hit.any(axis=0) & ~self.runaway
@@ -271,8 +303,10 @@ class Episode:
     def summaries(self) -> dict[str, dict[str, Any]]:
         """Per-phase metrics, arrays of length B (``(B, N)`` per ram); sharing judged against the baseline's c*."""
         target = self.stats["baseline"].ideal_sharing()
-        return {name: s.summary(with_corrections=s.name != "baseline", sharing_target=target)
-                for name, s in self.stats.items()}
+        return {
+            name: s.summary(with_corrections=s.name != "baseline", sharing_target=target)
+            for name, s in self.stats.items()
+        }
 
     def trace(self) -> dict[str, np.ndarray]:
         """Every sample of the traced rigs."""
@@ -310,9 +344,19 @@ def run(
     episode = Episode(cfg, observers=observers, trace_rigs=trace_rigs, rig=rig, trial_offset=trial_offset)
     learner = None
     if cfg.learn.enabled:
-        learner = (learners(episode) if learners is not None else
-                   LearningLoop(cfg, episode.n_rigs, episode.n_rams, trial_offset=trial_offset,
-                                max_force=episode.max_force, rig=episode.rig, respond=cell_response(cfg, episode.rig)))
+        learner = (
+            learners(episode)
+            if learners is not None
+            else LearningLoop(
+                cfg,
+                episode.n_rigs,
+                episode.n_rams,
+                trial_offset=trial_offset,
+                max_force=episode.max_force,
+                rig=episode.rig,
+                respond=cell_response(cfg, episode.rig),
+            )
+        )
     correction = np.zeros((episode.n_rigs, episode.n_rams))
     bar = _progress(episode.n_periods, progress)
     while not episode.done:
@@ -339,11 +383,20 @@ def run(
     extra: dict[str, Any] = {}
     weights = None
     if learner is not None:
-        extra = {"runaway": episode.runaway.copy(), "runaway_time_s": episode.runaway_time_s.copy(),
-                 "reinits": learner.interventions, **learner.fault_counts()}
+        extra = {
+            "runaway": episode.runaway.copy(),
+            "runaway_time_s": episode.runaway_time_s.copy(),
+            "reinits": learner.interventions,
+            **learner.fault_counts(),
+        }
         weights = learner.weights()
-    return RunResult(phases=episode.summaries(), wall_s=time.perf_counter() - start, trace=episode.trace(),
-                     extra=extra, weights=weights)
+    return RunResult(
+        phases=episode.summaries(),
+        wall_s=time.perf_counter() - start,
+        trace=episode.trace(),
+        extra=extra,
+        weights=weights,
+    )
 
 
 def cell_response(cfg: DictConfig, rig: RigDescription) -> Respond:
@@ -363,6 +416,6 @@ def cell_response(cfg: DictConfig, rig: RigDescription) -> Respond:
 def _progress(total: int, enabled: bool):
     if not enabled:
         return None
-    from tqdm import tqdm
+    from tqdm import tqdm  # start-up: tqdm only with a progress bar
 
     return tqdm(total=total, unit="period", desc="simulating", disable=None, mininterval=0.5, leave=False)

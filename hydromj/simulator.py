@@ -18,12 +18,14 @@ step, no Python per cylinder); B = 1 is the same code path.
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 
+from hydromj.errors import ConfigError
 from hydromj.hydraulics.cylinder import DIVERGED_FORCE_N, HydraulicCylinders, SimulationDiverged
 from hydromj.rig import RigDescription, build_batched_model, rig_prefix, rig_qpos_addresses
-from hydromj.errors import ConfigError
 
 __all__ = ["DIVERGED_FORCE_N", "RigSimulator", "SimulationDiverged"]
 
@@ -49,8 +51,11 @@ class RigSimulator:
         self.model = build_batched_model(spec, n_rigs)
         self.data = mujoco.MjData(self.model)
         self.hydraulics = HydraulicCylinders(
-            self.model, rig.cylinders, prefixes=[rig_prefix(b) for b in range(n_rigs)],
-            probes=rig.load_cells + rig.springs, supply=rig.supply,
+            self.model,
+            rig.cylinders,
+            prefixes=[rig_prefix(b) for b in range(n_rigs)],
+            probes=rig.load_cells + rig.springs,
+            supply=rig.supply,
         )
         self.qpos_adr = rig_qpos_addresses(self.model, n_rigs)
         self.n_rigs = n_rigs
@@ -101,7 +106,7 @@ class RigSimulator:
 
     def stop_spools(self, mask: np.ndarray) -> None:
         """Zero the spool velocity of the cylinders in ``mask`` ``(B, N)`` (a spool that sticks)."""
-        from hydromj.hydraulics import servo
+        from hydromj.hydraulics import servo  # start-up: the compiled valve model only when its indices are needed
 
         self.hydraulics.states[..., servo.VV][mask] = 0.0
 
@@ -132,9 +137,11 @@ class RigSimulator:
             raise RuntimeError("RigSimulator.step() before reset()")
         t0 = self.time
         try:
-            stroke, probes = self.hydraulics.step(self.data, stroke_references, encoder_offset=encoder_offset,
-                                                  encoder_resolution=encoder_resolution)
+            stroke, probes = self.hydraulics.step(
+                self.data, stroke_references, encoder_offset=encoder_offset, encoder_resolution=encoder_resolution
+            )
         except SimulationDiverged as exc:  # it names the cylinder, rig and time (data.time is self.time)
+            assert exc.step is not None  # the cylinders' step always names the step
             self.time = t0 + exc.step * self.timestep
             raise
         self.time = t0 + stroke.shape[0] * self.timestep
@@ -192,7 +199,7 @@ class ShardedSimulator:
     """
 
     def __init__(self, rig: RigDescription, n_rigs: int, *, timestep: float, shards: int) -> None:
-        from concurrent.futures import ThreadPoolExecutor
+        from concurrent.futures import ThreadPoolExecutor  # start-up: only for a sharded batch
 
         shards = max(1, min(int(shards), n_rigs))
         sizes = [len(part) for part in np.array_split(np.arange(n_rigs), shards)]
@@ -212,7 +219,7 @@ class ShardedSimulator:
         """As :meth:`RigSimulator.reset` (``qpos`` ``(nq,)`` or ``(B, nq)``)."""
         q = np.asarray(qpos)
         for k, shard in enumerate(self._shards):
-            shard.reset(q if q.ndim == 1 else q[self._bounds[k]:self._bounds[k + 1]])
+            shard.reset(q if q.ndim == 1 else q[self._bounds[k] : self._bounds[k + 1]])
 
     def rig_qpos(self) -> np.ndarray:
         """``(B, nq)`` each rig's joint positions now."""
@@ -239,18 +246,27 @@ class ShardedSimulator:
         for shard, rows in self._parts():
             shard.stop_spools(mask[rows])
 
-    def step(self, stroke_references: np.ndarray, *, encoder_offset: np.ndarray | None = None,
-             encoder_resolution: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def step(
+        self,
+        stroke_references: np.ndarray,
+        *,
+        encoder_offset: np.ndarray | None = None,
+        encoder_resolution: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """As :meth:`RigSimulator.step`, the shards in parallel."""
         offset = None if encoder_offset is None else np.broadcast_to(encoder_offset, (self.n_rigs, self.n_rams))
 
         def run(k: int):
             lo, hi = self._bounds[k], self._bounds[k + 1]
-            return self._shards[k].step(stroke_references[:, lo:hi], encoder_resolution=encoder_resolution,
-                                        encoder_offset=None if offset is None else offset[lo:hi])
+            return self._shards[k].step(
+                stroke_references[:, lo:hi],
+                encoder_resolution=encoder_resolution,
+                encoder_offset=None if offset is None else offset[lo:hi],
+            )
 
         parts = list(self._pool.map(run, range(len(self._shards))))
-        return tuple(np.concatenate([p[i] for p in parts], axis=1) for i in range(3))
+        cells, strokes, springs = (np.concatenate([p[i] for p in parts], axis=1) for i in range(3))
+        return cells, strokes, springs
 
 
 MAX_BATCH_RIGS = 5000
@@ -258,20 +274,21 @@ MAX_BATCH_RIGS = 5000
 
 
 def check_batch(rig: RigDescription, n_rigs: int, key: str = "trials") -> None:
-    """Raise :class:`~hydromj.errors.ConfigError` (one line naming ``key``) if ``n_rigs`` rigs cannot be batched in one model here.
+    """Raise :class:`~hydromj.errors.ConfigError` (one line naming ``key``) if ``n_rigs`` rigs cannot be
+    batched in one model here.
 
     The memory of a batch is estimated from a two-rig model (MuJoCo's model
     and data buffers and arena per rig) against the memory available now.
     """
-    import os
 
     if n_rigs <= 64:
         return
     spec = rig.spec.copy()
     one = build_batched_model(spec, 1)
     two = build_batched_model(rig.spec.copy(), 2)
-    per_rig = (two.nbuffer + two.narena + mujoco.MjData(two).nbuffer
-               - one.nbuffer - one.narena - mujoco.MjData(one).nbuffer)
+    per_rig = (
+        two.nbuffer + two.narena + mujoco.MjData(two).nbuffer - one.nbuffer - one.narena - mujoco.MjData(one).nbuffer
+    )
     per_rig = max(per_rig, 1) + 4096  # the hydraulic states, probes and metrics of a rig
     need = per_rig * n_rigs
     try:
@@ -280,8 +297,12 @@ def check_batch(rig: RigDescription, n_rigs: int, key: str = "trials") -> None:
         available = None
     advice = "run it as a study (python -m hydromj.study), which batches trials in blocks"
     if n_rigs > MAX_BATCH_RIGS:
-        raise ConfigError(f"{key}={n_rigs}: at most {MAX_BATCH_RIGS} rigs in one run (about {need / 2**30:.1f} GiB, "
-                         f"and the model build grows quadratically); {advice}")
+        raise ConfigError(
+            f"{key}={n_rigs}: at most {MAX_BATCH_RIGS} rigs in one run (about {need / 2**30:.1f} GiB, "
+            f"and the model build grows quadratically); {advice}"
+        )
     if available is not None and need > 0.5 * available:
-        raise ConfigError(f"{key}={n_rigs}: needs about {need / 2**30:.1f} GiB ({per_rig / 2**10:.0f} KiB per rig), "
-                         f"{available / 2**30:.1f} GiB available; {advice}")
+        raise ConfigError(
+            f"{key}={n_rigs}: needs about {need / 2**30:.1f} GiB ({per_rig / 2**10:.0f} KiB per rig), "
+            f"{available / 2**30:.1f} GiB available; {advice}"
+        )

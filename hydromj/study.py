@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hydromj import cli
 from hydromj import config as config_mod
 
 config_mod.register("study_app")  # for the Hydra multirun entry point
@@ -37,20 +38,27 @@ def default_outdir(name: str) -> Path:
 
 
 def _single(args: list[str]) -> int:
-    from hydromj import cli, montecarlo
+    from hydromj import montecarlo  # start-up: the study machinery only once the command runs
 
     app = cli.App(
-        "study_app", __doc__, _run, lambda cfg: default_outdir(cfg.study.name), check=montecarlo.validate_study,
-        interrupted=lambda outdir: (f"interrupted: finished blocks are kept in {outdir.resolve() / 'blocks'}; "
-                                    f"run the same command again to resume"),
-        write_failed=lambda outdir: "finished blocks are kept")
+        "study_app",
+        __doc__,
+        _run,
+        lambda cfg: default_outdir(cfg.study.name),
+        check=montecarlo.validate_study,
+        interrupted=lambda outdir: (
+            f"interrupted: finished blocks are kept in {outdir.resolve() / 'blocks'}; "
+            f"run the same command again to resume"
+        ),
+        write_failed=lambda outdir: "finished blocks are kept",
+    )
     return cli.main(app, args)
 
 
 def _run(cfg, rig, outdir: Path) -> int:  # noqa: ARG001 (each block builds its own rigs, in its worker)
     # torch is imported where blocks are computed (the workers, or here with one worker), not in a parent
     # that only hands out blocks and merges them: ~0.3 GiB less at the peak.
-    from hydromj import montecarlo
+    from hydromj import montecarlo  # start-up: the study machinery only once the config is valid
 
     summary = montecarlo.run_study(cfg, outdir)
     if summary is not None:
@@ -65,18 +73,25 @@ def report(summary: dict) -> None:
     for cond in summary["conditions"]:
         st = cond["statistics"]
         rms = st[f"{phase}.rms_force_N"]
-        line = (f"{cond['label']:>20}: {cond['trials']} trials, {phase} rms F median {rms['median']:.3f} N "
-                f"(q1 {rms['q1']:.3f}, q3 {rms['q3']:.3f}, max {rms['max']:.2f})")
+        line = (
+            f"{cond['label']:>20}: {cond['trials']} trials, {phase} rms F median {rms['median']:.3f} N "
+            f"(q1 {rms['q1']:.3f}, q3 {rms['q3']:.3f}, max {rms['max']:.2f})"
+        )
         c1 = cond["per_trial"].get(f"{phase}.c1")
         sharing = cond["per_trial"].get(f"{phase}.sharing")
         if c1 is not None and sharing is not None and len(sharing[0]) == 2:
             c = np.asarray([np.nan if v is None else v for v in c1], dtype=float)
-            line += f", c1 in [{np.nanmin(c):.3f}, {np.nanmax(c):.3f}], {100 * np.nanmean((c >= 0.3) & (c <= 0.7)):.0f} % in [0.3, 0.7]"
+            line += (
+                f", c1 in [{np.nanmin(c):.3f}, {np.nanmax(c):.3f}], "
+                f"{100 * np.nanmean((c >= 0.3) & (c <= 0.7)):.0f} % in [0.3, 0.7]"
+            )
         elif sharing is not None:
             internal = st[f"{phase}.internal_rms_force_N"]
             ok = np.asarray(cond["per_trial"][f"{phase}.sharing_ok"], dtype=float)
-            line += (f", internal rms F median {internal['median']:.3f} N, {100 * np.nanmean(ok):.0f} % sharing well "
-                     f"(every c_i / c_i* in [0.6, 1.4])")
+            line += (
+                f", internal rms F median {internal['median']:.3f} N, {100 * np.nanmean(ok):.0f} % sharing well "
+                f"(every c_i / c_i* in [0.6, 1.4])"
+            )
         if "rms_reduction_pct" in st:
             line += f", reduction mean {st['rms_reduction_pct']['mean']:.1f} %"
         if "runaways" in cond:
@@ -99,7 +114,7 @@ def _first_of_sweeps(args: list[str]) -> list[str]:
 
 
 def _multirun(args: list[str]) -> int:
-    from hydromj import montecarlo
+    from hydromj import montecarlo  # start-up: the study machinery only once the config is valid
 
     try:
         cfg = config_mod.compose(_first_of_sweeps(args), "study_app")
@@ -118,9 +133,9 @@ def _multirun(args: list[str]) -> int:
 
 def _job(cfg) -> None:
     """One Hydra job: compute this chunk's blocks (and the summary if all are done)."""
-    import torch
+    import torch  # start-up: torch (~1 s) only where a network is built
 
-    from hydromj import montecarlo
+    from hydromj import montecarlo  # start-up: the study machinery only once the config is valid
 
     torch.set_num_threads(1)
     montecarlo.validate_study(cfg)
@@ -131,7 +146,7 @@ def _job(cfg) -> None:
 
 
 def _make_hydra_job():
-    import hydra
+    import hydra  # start-up: Hydra only when a config is composed
 
     return hydra.main(version_base=None, config_path=None, config_name="study_app")(_job)
 

@@ -15,10 +15,11 @@ on stderr and exit status 2; a diverging simulation exit status 1.
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
+
 from omegaconf import DictConfig
 
+from hydromj import cli
 from hydromj.outputs import staged_directory
 from hydromj.results import default_outdir, mcap_recorder, print_summary, write_results
 
@@ -30,13 +31,12 @@ TORCH_AGENTS = ("srv", "ppo", "sac")
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
-    from hydromj import cli
-    from hydromj.plotting import PlotProcess
+    from hydromj.plotting import PlotProcess  # start-up: matplotlib only when a figure is drawn
 
     args = list(sys.argv[1:] if argv is None else argv)
     if _wants_video(args):
         # MuJoCo picks its GL backend at import, and validating the config imports it.
-        from hydromj.glbackend import select_gl_backend
+        from hydromj.glbackend import select_gl_backend  # start-up: only with render=true (before MuJoCo is imported)
 
         try:
             select_gl_backend()
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _train(cfg: DictConfig, rig, outdir: Path, plotter) -> int:
-    from hydromj.runner import run
+    from hydromj.runner import run  # start-up: the run loop (MuJoCo, numba) only once the config is valid
 
     if cfg.learn.enabled and cfg.agent in TORCH_AGENTS:
         import torch  # ~1 s to import: only for the agents that use it
@@ -85,14 +85,23 @@ def _wants_video(args: list[str]) -> bool:
 
 def _video_recorder(cfg: DictConfig, rig, stage: Path):
     """A VideoRecorder of trial 0 posing its own one-rig model from the run's records."""
-    from hydromj.render import VideoRecorder
-    from hydromj.simulator import RigSimulator
+    from hydromj.render import VideoRecorder  # start-up: MuJoCo's renderer only with render=true
+    from hydromj.simulator import RigSimulator  # start-up: MuJoCo and the compiled loop only once the config is valid
 
     one_rig = RigSimulator(rig, 1, timestep=float(cfg.sim.dt))
     v = cfg.video
-    return VideoRecorder(one_rig.model, None, stage / "video.mp4", fps=float(v.fps), playback_speed=float(v.playback_speed),
-                         width=int(v.width), height=int(v.height), camera=str(v.camera), rig=0,
-                         force_scale_N=float(cfg.reward.max_force) / 4)
+    return VideoRecorder(
+        one_rig.model,
+        None,
+        stage / "video.mp4",
+        fps=float(v.fps),
+        playback_speed=float(v.playback_speed),
+        width=int(v.width),
+        height=int(v.height),
+        camera=str(v.camera),
+        rig=0,
+        force_scale_N=float(cfg.reward.max_force) / 4,
+    )
 
 
 if __name__ == "__main__":

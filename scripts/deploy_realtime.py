@@ -39,8 +39,9 @@ CONDITIONS = {
 
 def _run(module: str, args: list[str]) -> tuple[dict, float]:
     start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True,
-                          env={**os.environ, "MPLBACKEND": "Agg"})
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *args], capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"}
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"{module} {' '.join(args)}: exit {proc.returncode}: {proc.stderr.strip()[-400:]}")
     outdir = next(a.split("=", 1)[1] for a in args if a.startswith("outdir="))
@@ -73,42 +74,77 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(12345)
     ref, wall = _run("hydromj.train", [*base, f"outdir={args.outdir / 'in_process'}"])
     ref_rms, ref_c1 = _per_trial(ref, "rms_force_N"), _per_trial(ref, "c1")
-    rows = [{"condition": "in-process (hydromj.train)", "rms": _median_ci(ref_rms, rng), "c1": _median_ci(ref_c1, rng),
-             "wall_s": wall, "runaways": int(np.sum(ref["runaway"])), "interventions": int(np.sum(ref["reinits"]))}]
+    rows = [
+        {
+            "condition": "in-process (hydromj.train)",
+            "rms": _median_ci(ref_rms, rng),
+            "c1": _median_ci(ref_c1, rng),
+            "wall_s": wall,
+            "runaways": int(np.sum(ref["runaway"])),
+            "interventions": int(np.sum(ref["reinits"])),
+        }
+    ]
     print(f"in-process: rms {rows[0]['rms']}, c1 {rows[0]['c1']} ({wall:.0f} s)", file=sys.stderr)
     for name in chosen:
         slug = name.replace(" ", "_").replace("%", "pct").replace(",", "").replace("+", "and")
-        metrics, wall = _run("hydromj.deploy", [*base, "deploy.mode=realtime", *CONDITIONS[name],
-                                                f"outdir={args.outdir / slug}"])
+        metrics, wall = _run(
+            "hydromj.deploy", [*base, "deploy.mode=realtime", *CONDITIONS[name], f"outdir={args.outdir / slug}"]
+        )
         d = metrics["deploy"]
         learners = d["learners"]
-        row = {"condition": name, "overrides": CONDITIONS[name], "rms": _median_ci(_per_trial(metrics, "rms_force_N"), rng),
-               "c1": _median_ci(_per_trial(metrics, "c1"), rng), "wall_s": wall,
-               "step_p99_ms": 1e3 * max(s["step_p99_s"] for s in learners),
-               "compute_p99_ms": 1e3 * max(s["compute_p99_s"] for s in learners),
-               "latency_p99_ms": 1e3 * max(s["latency_p99_s"] for s in learners),
-               "round_trip_p99_ms": 1e3 * d["round_trip_p99_s"], "late": d["late_corrections"],
-               "overruns": d["realtime_overruns"], "lost": sum(s["messages_lost_by_net"] for s in learners),
-               "runaways": int(np.sum(metrics["runaway"])), "interventions": int(np.sum(metrics["reinits"]))}
+        row = {
+            "condition": name,
+            "overrides": CONDITIONS[name],
+            "rms": _median_ci(_per_trial(metrics, "rms_force_N"), rng),
+            "c1": _median_ci(_per_trial(metrics, "c1"), rng),
+            "wall_s": wall,
+            "step_p99_ms": 1e3 * max(s["step_p99_s"] for s in learners),
+            "compute_p99_ms": 1e3 * max(s["compute_p99_s"] for s in learners),
+            "latency_p99_ms": 1e3 * max(s["latency_p99_s"] for s in learners),
+            "round_trip_p99_ms": 1e3 * d["round_trip_p99_s"],
+            "late": d["late_corrections"],
+            "overruns": d["realtime_overruns"],
+            "lost": sum(s["messages_lost_by_net"] for s in learners),
+            "runaways": int(np.sum(metrics["runaway"])),
+            "interventions": int(np.sum(metrics["reinits"])),
+        }
         rows.append(row)
         print(f"{name}: {row}", file=sys.stderr)
     lo_rms, hi_rms = rows[0]["rms"][1:]
     lo_c1, hi_c1 = rows[0]["c1"][1:]
-    lines = [f"{args.trials} trials (seeds ({args.seed}, 0..{args.trials - 1})), task=sine comm=true; exploit phase "
-             f"40-50 s; medians with bootstrap 95 % intervals; 'in CI': the median lies in the in-process interval.", "",
-             "| condition | rms F [N] | in CI | c1 | in CI | runaways | interventions | learner step p99 (compute) "
-             "| message latency p99 (until read) | physics round trip p99 | late corrections | overruns | messages lost |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"{args.trials} trials (seeds ({args.seed}, 0..{args.trials - 1})), task=sine comm=true; exploit phase "
+        f"40-50 s; medians with bootstrap 95 % intervals; 'in CI': the median lies in the in-process interval.",
+        "",
+        "| condition | rms F [N] | in CI | c1 | in CI | runaways | interventions | learner step p99 (compute) "
+        "| message latency p99 (until read) | physics round trip p99 | late corrections | overruns | messages lost |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         rms, c1 = r["rms"], r["c1"]
         cells = [r["condition"], f"{rms[0]:.3f} [{rms[1]:.3f}-{rms[2]:.3f}]"]
         if "step_p99_ms" not in r:
-            cells += ["-", f"{c1[0]:.3f} [{c1[1]:.3f}-{c1[2]:.3f}]", "-", str(r["runaways"]), str(r["interventions"])] + [""] * 6
+            cells += [
+                "-",
+                f"{c1[0]:.3f} [{c1[1]:.3f}-{c1[2]:.3f}]",
+                "-",
+                str(r["runaways"]),
+                str(r["interventions"]),
+            ] + [""] * 6
         else:
-            cells += ["yes" if lo_rms <= rms[0] <= hi_rms else "no", f"{c1[0]:.3f} [{c1[1]:.3f}-{c1[2]:.3f}]",
-                      "yes" if lo_c1 <= c1[0] <= hi_c1 else "no", str(r["runaways"]), str(r["interventions"]),
-                      f"{r['step_p99_ms']:.2f} ms ({r['compute_p99_ms']:.2f} ms)", f"{r['latency_p99_ms']:.2f} ms", f"{r['round_trip_p99_ms']:.2f} ms",
-                      str(r["late"]), str(r["overruns"]), str(r["lost"])]
+            cells += [
+                "yes" if lo_rms <= rms[0] <= hi_rms else "no",
+                f"{c1[0]:.3f} [{c1[1]:.3f}-{c1[2]:.3f}]",
+                "yes" if lo_c1 <= c1[0] <= hi_c1 else "no",
+                str(r["runaways"]),
+                str(r["interventions"]),
+                f"{r['step_p99_ms']:.2f} ms ({r['compute_p99_ms']:.2f} ms)",
+                f"{r['latency_p99_ms']:.2f} ms",
+                f"{r['round_trip_p99_ms']:.2f} ms",
+                str(r["late"]),
+                str(r["overruns"]),
+                str(r["lost"]),
+            ]
         lines.append("| " + " | ".join(cells) + " |")
     args.outdir.mkdir(parents=True, exist_ok=True)
     (args.outdir / "deploy_realtime.md").write_text("\n".join(lines) + "\n")

@@ -51,12 +51,11 @@ import dataclasses
 import math
 import sys
 import time
-from typing import Callable, Sequence
-
-import mujoco
-import numpy as np
+from collections.abc import Callable, Sequence
 
 import exudyn
+import mujoco
+import numpy as np
 from exudyn import itemInterface as exi
 
 from hydromj.hydraulics import servo
@@ -163,7 +162,7 @@ def mjcf(rig: Rig, timestep: float) -> str:
     return f"""
 <mujoco model="peer_cylinder">
   <option timestep="{timestep!r}" integrator="Euler" gravity="0 0 0">
-    <flag contact="disable" eulerdamp="{'enable' if rig.implicit_damping else 'disable'}"/></option>
+    <flag contact="disable" eulerdamp="{"enable" if rig.implicit_damping else "disable"}"/></option>
   <worldbody>
     <body name="rod">
       <joint name="stroke" type="slide" axis="1 0 0" stiffness="{rig.stiffness!r}"
@@ -242,8 +241,12 @@ def hermite(t: np.ndarray, knots: np.ndarray, x: np.ndarray, dx: np.ndarray) -> 
     i = np.clip(np.floor((t - knots[0]) / h).astype(np.int64), 0, len(knots) - 2)
     s = (t - knots[i]) / h
     s2, s3 = s * s, s * s * s
-    return ((2 * s3 - 3 * s2 + 1) * x[i] + (s3 - 2 * s2 + s) * h * dx[i]
-            + (-2 * s3 + 3 * s2) * x[i + 1] + (s3 - s2) * h * dx[i + 1])
+    return (
+        (2 * s3 - 3 * s2 + 1) * x[i]
+        + (s3 - 2 * s2 + s) * h * dx[i]
+        + (-2 * s3 + 3 * s2) * x[i + 1]
+        + (s3 - s2) * h * dx[i + 1]
+    )
 
 
 def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -> Trace:
@@ -265,30 +268,56 @@ def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -
     mbs = system.AddSystem()
     ground = mbs.AddObject(exi.ObjectGround())
     barrel = mbs.AddMarker(exi.MarkerBodyPosition(bodyNumber=ground, localPosition=[-EXUDYN_OFFSET_LENGTH, 0.0, 0.0]))
-    node = mbs.AddNode(exi.NodePoint(referenceCoordinates=[0.0, 0.0, 0.0],
-                                     initialCoordinates=[rig.start_stroke, 0.0, 0.0],
-                                     initialVelocities=[case.initial_velocity, 0.0, 0.0]))
+    node = mbs.AddNode(
+        exi.NodePoint(
+            referenceCoordinates=[0.0, 0.0, 0.0],
+            initialCoordinates=[rig.start_stroke, 0.0, 0.0],
+            initialVelocities=[case.initial_velocity, 0.0, 0.0],
+        )
+    )
     mbs.AddObject(exi.MassPoint(mass=rig.mass, nodeNumber=node))
     rod = mbs.AddMarker(exi.MarkerNodePosition(nodeNumber=node))
     fixed = mbs.AddNode(exi.NodePointGround())
-    mbs.AddObject(exi.CoordinateSpringDamper(
-        markerNumbers=[mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=fixed, coordinate=0)),
-                       mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=node, coordinate=0))],
-        stiffness=rig.stiffness, damping=rig.damping, offset=rig.spring_free_stroke))
-    chambers = mbs.AddNode(exi.NodeGenericODE1(referenceCoordinates=[0.0, 0.0],
-                                               initialCoordinates=[float(driver.p1[0]), float(driver.p2[0])],
-                                               numberOfODE1Coordinates=2))
-    actuator = mbs.AddObject(exi.HydraulicActuatorSimple(
-        markerNumbers=[barrel, rod], nodeNumbers=[chambers],
-        offsetLength=EXUDYN_OFFSET_LENGTH, strokeLength=prm.stroke,
-        chamberCrossSection0=prm.piston_area, chamberCrossSection1=prm.annulus_area,
-        hoseVolume0=prm.line_volume, hoseVolume1=prm.line_volume,
-        valveOpening0=0.0, valveOpening1=0.0,
-        oilBulkModulus=prm.bulk_modulus, cylinderBulkModulus=0.0, hoseBulkModulus=0.0,  # 0: rigid walls
-        nominalFlow=flow_coefficient(prm) * scale,
-        systemPressure=prm.supply_pressure, tankPressure=prm.return_pressure,
-        useChamberVolumeChange=True,  # V = A y + V-bar, as hydromj's chambers
-        visualization=exi.VHydraulicActuatorSimple(show=False)))
+    mbs.AddObject(
+        exi.CoordinateSpringDamper(
+            markerNumbers=[
+                mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=fixed, coordinate=0)),
+                mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=node, coordinate=0)),
+            ],
+            stiffness=rig.stiffness,
+            damping=rig.damping,
+            offset=rig.spring_free_stroke,
+        )
+    )
+    chambers = mbs.AddNode(
+        exi.NodeGenericODE1(
+            referenceCoordinates=[0.0, 0.0],
+            initialCoordinates=[float(driver.p1[0]), float(driver.p2[0])],
+            numberOfODE1Coordinates=2,
+        )
+    )
+    actuator = mbs.AddObject(
+        exi.HydraulicActuatorSimple(
+            markerNumbers=[barrel, rod],
+            nodeNumbers=[chambers],
+            offsetLength=EXUDYN_OFFSET_LENGTH,
+            strokeLength=prm.stroke,
+            chamberCrossSection0=prm.piston_area,
+            chamberCrossSection1=prm.annulus_area,
+            hoseVolume0=prm.line_volume,
+            hoseVolume1=prm.line_volume,
+            valveOpening0=0.0,
+            valveOpening1=0.0,
+            oilBulkModulus=prm.bulk_modulus,
+            cylinderBulkModulus=0.0,
+            hoseBulkModulus=0.0,  # 0: rigid walls
+            nominalFlow=flow_coefficient(prm) * scale,
+            systemPressure=prm.supply_pressure,
+            tankPressure=prm.return_pressure,
+            useChamberVolumeChange=True,  # V = A y + V-bar, as hydromj's chambers
+            visualization=exi.VHydraulicActuatorSimple(show=False),
+        )
+    )
 
     def pre_step(mbs: exudyn.MainSystem, t: float) -> bool:  # t: the END of the step about to be taken
         opening = float(hermite(np.array([t - 0.5 * step]), driver.t, driver.xv, driver.vv)[0]) / scale
@@ -297,12 +326,17 @@ def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -
         return True
 
     mbs.SetPreStepUserFunction(pre_step)
-    pressure_sensor = mbs.AddSensor(exi.SensorNode(nodeNumber=chambers, storeInternal=True,
-                                                   outputVariableType=exudyn.OutputVariableType.Coordinates))
-    position_sensor = mbs.AddSensor(exi.SensorNode(nodeNumber=node, storeInternal=True,
-                                                   outputVariableType=exudyn.OutputVariableType.Position))
-    velocity_sensor = mbs.AddSensor(exi.SensorNode(nodeNumber=node, storeInternal=True,
-                                                   outputVariableType=exudyn.OutputVariableType.Velocity))
+    pressure_sensor = mbs.AddSensor(
+        exi.SensorNode(
+            nodeNumber=chambers, storeInternal=True, outputVariableType=exudyn.OutputVariableType.Coordinates
+        )
+    )
+    position_sensor = mbs.AddSensor(
+        exi.SensorNode(nodeNumber=node, storeInternal=True, outputVariableType=exudyn.OutputVariableType.Position)
+    )
+    velocity_sensor = mbs.AddSensor(
+        exi.SensorNode(nodeNumber=node, storeInternal=True, outputVariableType=exudyn.OutputVariableType.Velocity)
+    )
     mbs.Assemble()
     settings = exudyn.SimulationSettings()
     duration = float(driver.t[-1])
@@ -356,7 +390,9 @@ def scheme_frequency(rig: Rig, timestep: float) -> float:
     k_oil, k, m, d, h = oil_stiffness(rig.parameters, rig.start_stroke), rig.stiffness, rig.mass, rig.damping, timestep
     chambers = np.array([[1.0, -h * k_oil, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     if rig.implicit_damping:  # (m + h d) v' = m v + h (F' - k y)
-        velocity = np.array([[1.0, 0.0, 0.0], [h / (m + h * d), m / (m + h * d), -h * k / (m + h * d)], [0.0, 0.0, 1.0]])
+        velocity = np.array(
+            [[1.0, 0.0, 0.0], [h / (m + h * d), m / (m + h * d), -h * k / (m + h * d)], [0.0, 0.0, 1.0]]
+        )
     else:  # m v' = m v + h (F' - k y - d v)
         velocity = np.array([[1.0, 0.0, 0.0], [h / m, 1.0 - h * d / m, -h * k / m], [0.0, 0.0, 1.0]])
     position = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, h, 1.0]])
@@ -495,7 +531,9 @@ def oil_column(rig: Rig, timestep: float) -> tuple[float, float]:
     """
     run = compare(rig, OIL_COLUMN, timestep)
     level = float(run.hydromj.p1[0])
-    return ringing_frequency(run.hydromj.t, run.hydromj.p1, level), ringing_frequency(run.exudyn.t, run.exudyn.p1, level)
+    return ringing_frequency(run.hydromj.t, run.hydromj.p1, level), ringing_frequency(
+        run.exudyn.t, run.exudyn.p1, level
+    )
 
 
 # ------------------------------------------------------------------ the table
@@ -524,12 +562,17 @@ def measure(rig: Rig, steps: Sequence[float] = STEPS) -> list[dict[str, float]]:
 def markdown(rows: Sequence[dict[str, float]]) -> str:
     """The measured rows as the markdown table of docs/modelling.md."""
     names = [c.name for c in CASES]
-    head = ("| physics step | " + " | ".join(f"P error, {n.replace('_', ' ')}" for n in names)
-            + " | y error, step / sine | dt max v, step / sine | oil column, b = 350 N s/m | b = 0 |")
+    head = (
+        "| physics step | "
+        + " | ".join(f"P error, {n.replace('_', ' ')}" for n in names)
+        + " | y error, step / sine | dt max v, step / sine | oil column, b = 350 N s/m | b = 0 |"
+    )
     out = [head, "|---|" + "---|" * (len(names) + 4)]
     for r in rows:
-        cells = [f"{100 * r[f'{n}_pressure']:.3f} % ({100 * r[f'{n}_second_order']:.3f} / {100 * r[f'{n}_first_order']:.3f})"
-                 for n in names]
+        cells = [
+            f"{100 * r[f'{n}_pressure']:.3f} % ({100 * r[f'{n}_second_order']:.3f} / {100 * r[f'{n}_first_order']:.3f})"
+            for n in names
+        ]
         cells.append(f"{1e3 * r['step_position_m']:.3f} / {1e3 * r['sine_position_m']:.3f} mm")
         cells.append(f"{1e3 * r['step_travel_m']:.3f} / {1e3 * r['sine_travel_m']:.3f} mm")
         for label in ("oil", "oil_undamped"):
@@ -545,18 +588,30 @@ def main(argv: list[str] | None = None) -> int:
     rig = Rig()
     begin = time.perf_counter()
     _, data, cylinders = build_hydromj(rig, STEPS[0])
-    print(f"Table 1 cylinder, {rig.mass:g} kg, spring {rig.stiffness:g} N/m, damping {rig.damping:g} N s/m, "
-          f"stroke {rig.start_stroke:g} m: max_stable_timestep = {1e3 * cylinders.max_stable_timestep(data):.3f} ms")
+    print(
+        f"Table 1 cylinder, {rig.mass:g} kg, spring {rig.stiffness:g} N/m, damping {rig.damping:g} N s/m, "
+        f"stroke {rig.start_stroke:g} m: max_stable_timestep = {1e3 * cylinders.max_stable_timestep(data):.3f} ms"
+    )
     rows = measure(rig)
     reference = compare(rig, CASES[0], STEPS[0])
     print(markdown(rows))
-    print("\nwith eulerdamp disabled (explicit joint damping), P error: " + "; ".join(
-        f"{c.name} " + " / ".join(f"{100 * r[f'{c.name}_pressure_explicit']:.3f}" for r in rows) + " %" for c in CASES))
+    print(
+        "\nwith eulerdamp disabled (explicit joint damping), P error: "
+        + "; ".join(
+            f"{c.name} " + " / ".join(f"{100 * r[f'{c.name}_pressure_explicit']:.3f}" for r in rows) + " %"
+            for c in CASES
+        )
+    )
     undamped = dataclasses.replace(rig, damping=0.0)
-    print(f"oil column, Exudyn / closed form: {rows[0]['oil_exudyn_Hz']:.3f} / {oil_column_frequency(rig):.3f} Hz "
-          f"(b = {rig.damping:g}), {rows[0]['oil_undamped_exudyn_Hz']:.3f} / {oil_column_frequency(undamped):.3f} Hz (b = 0)")
-    print(f"\nExudyn's own error (its step halved from {EXUDYN_STEP * 1e6:g} us, step case at 1 ms): "
-          f"{100 * exudyn_self_error(reference):.5f} % of Ps; measured in {time.perf_counter() - begin:.0f} s")
+    print(
+        f"oil column, Exudyn / closed form: {rows[0]['oil_exudyn_Hz']:.3f} / {oil_column_frequency(rig):.3f} Hz "
+        f"(b = {rig.damping:g}), {rows[0]['oil_undamped_exudyn_Hz']:.3f} / {oil_column_frequency(undamped):.3f} Hz "
+        f"(b = 0)"
+    )
+    print(
+        f"\nExudyn's own error (its step halved from {EXUDYN_STEP * 1e6:g} us, step case at 1 ms): "
+        f"{100 * exudyn_self_error(reference):.5f} % of Ps; measured in {time.perf_counter() - begin:.0f} s"
+    )
     return 0
 
 

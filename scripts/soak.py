@@ -87,9 +87,18 @@ def conditions_for(rig: str, n: int, seed: int) -> dict[str, dict[str, object]]:
 
 def soak(rig: str, n_conditions: int, trials: int, outdir: Path, seed: int, workers: int) -> dict:
     """Run one rig's soak study and check its trials."""
-    cfg = config_mod.compose([*RIGS[rig], f"trials={trials}", f"study.block_trials={trials}",
-                              f"study.workers={workers}", "study.name=soak", "study.figure=table", f"seed={seed}"],
-                             "study_app")
+    cfg = config_mod.compose(
+        [
+            *RIGS[rig],
+            f"trials={trials}",
+            f"study.block_trials={trials}",
+            f"study.workers={workers}",
+            "study.name=soak",
+            "study.figure=table",
+            f"seed={seed}",
+        ],
+        "study_app",
+    )
     cfg = OmegaConf.to_container(cfg)
     cfg["study"]["conditions"] = conditions_for(rig, n_conditions, seed)
     cfg = OmegaConf.create(cfg)
@@ -116,14 +125,25 @@ def soak(rig: str, n_conditions: int, trials: int, outdir: Path, seed: int, work
     per = lambda key: [v for c in summary["conditions"] for v in c["per_trial"].get(key, [])]  # noqa: E731
     rms = np.asarray(per("exploit.internal_rms_force_N"), float)
     base = np.asarray(per("baseline.internal_rms_force_N"), float)
-    row.update({
-        "nonfinite_values": nonfinite, "metric_columns_checked": keys_checked,
-        "runaways": int(np.sum(per("runaway"))), "interventions": int(np.sum(per("reinits"))),
-        "nonfinite_resets": int(np.sum(per("nonfinite_resets"))), "comm_timeouts": int(np.sum(per("comm_timeouts"))),
-        "faults_scheduled": sum(1 for v in cfg.study.conditions.values() for k in v if k.startswith("faults.") and k.endswith(".enabled")),
-        "exploit_rms_median_N": float(np.median(rms)), "baseline_rms_median_N": float(np.median(base)),
-        "reduction_median_pct": float(np.median(100 * (1 - rms / base))),
-    })
+    row.update(
+        {
+            "nonfinite_values": nonfinite,
+            "metric_columns_checked": keys_checked,
+            "runaways": int(np.sum(per("runaway"))),
+            "interventions": int(np.sum(per("reinits"))),
+            "nonfinite_resets": int(np.sum(per("nonfinite_resets"))),
+            "comm_timeouts": int(np.sum(per("comm_timeouts"))),
+            "faults_scheduled": sum(
+                1
+                for v in cfg.study.conditions.values()
+                for k in v
+                if k.startswith("faults.") and k.endswith(".enabled")
+            ),
+            "exploit_rms_median_N": float(np.median(rms)),
+            "baseline_rms_median_N": float(np.median(base)),
+            "reduction_median_pct": float(np.median(100 * (1 - rms / base))),
+        }
+    )
     return row
 
 
@@ -148,15 +168,23 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
     args.outdir.mkdir(parents=True, exist_ok=True)
     (args.outdir / "soak.json").write_text(json.dumps(rows, indent=1))
-    lines = ["| rig | trials (conditions) | crashes | non-finite values | runaways | interventions | non-finite resets "
-             "| faults scheduled | exploit rms median [N] (baseline) | wall |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| rig | trials (conditions) | crashes | non-finite values | runaways | interventions | non-finite resets "
+        "| faults scheduled | exploit rms median [N] (baseline) | wall |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         if r["crash"]:
-            lines.append(f"| {r['rig']} | {r['trials']} ({r['conditions']}) | 1: {r['crash']} | | | | | | | {r['wall_s']:.0f} s |")
+            lines.append(
+                f"| {r['rig']} | {r['trials']} ({r['conditions']}) | 1: {r['crash']} | | | | | | | "
+                f"{r['wall_s']:.0f} s |"
+            )
             continue
-        lines.append(f"| {r['rig']} | {r['trials']} ({r['conditions']}) | 0 | {r['nonfinite_values']} | {r['runaways']} "
-                     f"| {r['interventions']} | {r['nonfinite_resets']} | {r['faults_scheduled']} "
-                     f"| {r['exploit_rms_median_N']:.3f} ({r['baseline_rms_median_N']:.2f}) | {r['wall_s']:.0f} s |")
+        lines.append(
+            f"| {r['rig']} | {r['trials']} ({r['conditions']}) | 0 | {r['nonfinite_values']} | {r['runaways']} "
+            f"| {r['interventions']} | {r['nonfinite_resets']} | {r['faults_scheduled']} "
+            f"| {r['exploit_rms_median_N']:.3f} ({r['baseline_rms_median_N']:.2f}) | {r['wall_s']:.0f} s |"
+        )
     (args.outdir / "soak.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0 if all(not r["crash"] and r.get("nonfinite_values", 1) == 0 for r in rows) else 1

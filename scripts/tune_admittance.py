@@ -6,7 +6,7 @@ uses seed 0); the score is the median exploit rms of the internal force. A
 candidate is eligible only with a gain margin of 2: it and the same filter at
 twice its gain run without runaways and below the P-only benchmark's p-p (a
 stiffer object, as in the stiffness task, raises the loop gain). Prints the grid and the chosen pair, the
-defaults in ``hydromj/config.py`` (``AdmittanceConfig``).
+defaults in ``hydromj/agents/settings.py`` (``AdmittanceSettings``).
 
     python scripts/tune_admittance.py            # ~1 min on 2 cores
 """
@@ -30,15 +30,27 @@ def score(gain: float, tau: float, trials: int, overrides: tuple[str, ...]) -> t
     from hydromj import config
     from hydromj.runner import run
 
-    cfg = config.compose(["agent=admittance", f"admittance.gain={gain}", f"admittance.time_constant_s={tau}",
-                          f"seed={TUNING_SEED}", f"trials={trials}", "record.mcap=false", *overrides])
+    cfg = config.compose(
+        [
+            "agent=admittance",
+            f"admittance.gain={gain}",
+            f"admittance.time_constant_s={tau}",
+            f"seed={TUNING_SEED}",
+            f"trials={trials}",
+            "record.mcap=false",
+            *overrides,
+        ]
+    )
     try:
         result = run(cfg, progress=False, trace_rigs=())
     except Exception:  # noqa: BLE001 - a diverging candidate is simply out
         return float("inf"), float("inf"), trials
     exploit = result.phases["exploit"]
-    return (float(np.median(exploit["internal_rms_force_N"])), float(np.median(exploit["p2p_force_N"])),
-            int(np.sum(result.extra["runaway"])))
+    return (
+        float(np.median(exploit["internal_rms_force_N"])),
+        float(np.median(exploit["p2p_force_N"])),
+        int(np.sum(result.extra["runaway"])),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,7 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     grid = list(itertools.product(GAINS, TIME_CONSTANTS))
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        scores = list(pool.map(score, *zip(*grid), itertools.repeat(args.trials), itertools.repeat(tuple(args.overrides))))
+        scores = list(
+            pool.map(score, *zip(*grid), itertools.repeat(args.trials), itertools.repeat(tuple(args.overrides)))
+        )
     print(f"{'K_f [m/N]':>10} {'tau [s]':>8} {'rms [N]':>9} {'p-p [N]':>9} {'runaways':>9}")
     for (gain, tau), (rms, p2p, runaways) in zip(grid, scores):
         print(f"{gain:10.0e} {tau:8.2f} {rms:9.3f} {p2p:9.3f} {runaways:9d}")

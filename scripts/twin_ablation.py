@@ -36,9 +36,16 @@ BASE = ["rig=experimental", "task=sine_rig", "record.mcap=false"]
 # name -> overrides (on top of BASE). Grouped by the question each answers.
 ROWS: dict[str, list[str]] = {
     "twin (defaults), no comm": [],
-    "as first landed (lambda 1 mm, drift in time)": ["learn.exploration_scale=1.0", "imperfections.encoder_slip=[]", "imperfections.encoder_drift=[0.0,-2e-5]"],
+    "as first landed (lambda 1 mm, drift in time)": [
+        "learn.exploration_scale=1.0",
+        "imperfections.encoder_slip=[]",
+        "imperfections.encoder_drift=[0.0,-2e-5]",
+    ],
     "lambda 1 mm (the simulation's value)": ["learn.exploration_scale=1.0"],
-    "encoder drift in time instead of slip": ["imperfections.encoder_slip=[]", "imperfections.encoder_drift=[0.0,-2e-5]"],
+    "encoder drift in time instead of slip": [
+        "imperfections.encoder_slip=[]",
+        "imperfections.encoder_drift=[0.0,-2e-5]",
+    ],
     "no encoder error": ["imperfections.encoder_slip=[]"],
     "no exploration while exploiting": ["learn.exploit_noise=false"],
     "safety rule: none": ["learn.safety=none"],
@@ -50,15 +57,28 @@ ROWS: dict[str, list[str]] = {
     "half the correction gain K_n": ["learn.correction_gain=5e-4"],
     "lambda 0.3 mm": ["learn.exploration_scale=0.3"],
     "force inputs in units of 10 N": ["learn.input_scale=0.1"],
-    "seal friction 100 N (Stribeck 150 N, 10 mm/s)": ["hydraulics.coulomb_friction=100", "hydraulics.static_friction=150"],
+    "seal friction 100 N (Stribeck 150 N, 10 mm/s)": [
+        "hydraulics.coulomb_friction=100",
+        "hydraulics.static_friction=150",
+    ],
     "load-cell noise 0.5 N + 12-bit ADC": ["sensors.load_cell_noise=0.5", "sensors.load_cell_resolution=0.1"],
-    "matched valves (both Table 1)": ["rig.cylinders.ram2_cylinder.spool_gain=4.06e-5",
-                                      "rig.cylinders.ram2_cylinder.spool_natural_frequency=942.478",
-                                      "rig.cylinders.ram2_cylinder.spool_damping_ratio=0.5"],
-    "laminar orifice 2 bar + cavitation floor": ["hydraulics.laminar_pressure=2e5", "hydraulics.cavitation_pressure=-9e4"],
+    "matched valves (both Table 1)": [
+        "rig.cylinders.ram2_cylinder.spool_gain=4.06e-5",
+        "rig.cylinders.ram2_cylinder.spool_natural_frequency=942.478",
+        "rig.cylinders.ram2_cylinder.spool_damping_ratio=0.5",
+    ],
+    "laminar orifice 2 bar + cavitation floor": [
+        "hydraulics.laminar_pressure=2e5",
+        "hydraulics.cavitation_pressure=-9e4",
+    ],
     "softer object 3 kN/m (diagnostic)": ["object.stiffness=3000", "object.tension_stiffness=3000"],
     "twin (defaults), comm": ["comm=true"],
-    "comm, as first landed": ["comm=true", "learn.exploration_scale=1.0", "imperfections.encoder_slip=[]", "imperfections.encoder_drift=[0.0,-2e-5]"],
+    "comm, as first landed": [
+        "comm=true",
+        "learn.exploration_scale=1.0",
+        "imperfections.encoder_slip=[]",
+        "imperfections.encoder_drift=[0.0,-2e-5]",
+    ],
     "comm, lambda 1 mm": ["comm=true", "learn.exploration_scale=1.0"],
     "comm, filter poles at 25 Hz": ["comm=true", "sensors.load_cell_filter_rad_s=157.08"],
     "comm, raw load cell (diagnostic)": ["comm=true", "sensors.load_cell_filter_rad_s=null"],
@@ -84,7 +104,9 @@ def measure(name: str, overrides: list[str], trials: int, seed: int) -> dict:
         "name": name,
         "overrides": overrides,
         "trials": trials,
-        "p2p_median_N": float(med), "p2p_q1_N": float(q1), "p2p_q3_N": float(q3),
+        "p2p_median_N": float(med),
+        "p2p_q1_N": float(q1),
+        "p2p_q3_N": float(q3),
         "benchmark_median_N": float(np.median(bench)),
         "share_below_0p8_benchmark": float(np.mean(p2p <= 0.8 * bench)),
         "trials_with_reinits": int((reinits > 0).sum()),
@@ -98,13 +120,18 @@ def measure(name: str, overrides: list[str], trials: int, seed: int) -> dict:
 
 def markdown(rows: list[dict]) -> str:
     """The rows as a markdown table."""
-    lines = ["| case | overrides | p-p F median (q1-q3) [N] | <= 0.8 x benchmark | re-inits: trials (total) | c1 median; in [0.3, 0.7] |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| case | overrides | p-p F median (q1-q3) [N] | <= 0.8 x benchmark | re-inits: trials (total) | "
+        "c1 median; in [0.3, 0.7] |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
         over = " ".join(f"`{o}`" for o in r["overrides"]) or "-"
-        lines.append(f"| {r['name']} | {over} | {r['p2p_median_N']:.1f} ({r['p2p_q1_N']:.1f}-{r['p2p_q3_N']:.1f}) | "
-                     f"{100 * r['share_below_0p8_benchmark']:.0f} % | {r['trials_with_reinits']} of {r['trials']} "
-                     f"({r['reinits_total']}) | {r['c1_median']:.3f}; {100 * r['c1_in_band']:.0f} % |")
+        lines.append(
+            f"| {r['name']} | {over} | {r['p2p_median_N']:.1f} ({r['p2p_q1_N']:.1f}-{r['p2p_q3_N']:.1f}) | "
+            f"{100 * r['share_below_0p8_benchmark']:.0f} % | {r['trials_with_reinits']} of {r['trials']} "
+            f"({r['reinits_total']}) | {r['c1_median']:.3f}; {100 * r['c1_in_band']:.0f} % |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -120,12 +147,17 @@ def plot(rows: list[dict], path: Path) -> None:
     colours = ["tab:orange" if "comm=true" in r["overrides"] else "tab:blue" for r in rows]
     ax.barh(y, med, xerr=err, color=colours, alpha=0.8, capsize=2)
     for yi, r in zip(y, rows):
-        ax.text(r["p2p_q3_N"] + 0.5, yi, f"re-init in {r['trials_with_reinits']}/{r['trials']}", va="center", fontsize=7)
+        ax.text(
+            r["p2p_q3_N"] + 0.5, yi, f"re-init in {r['trials_with_reinits']}/{r['trials']}", va="center", fontsize=7
+        )
     ax.set_yticks(y, [r["name"] for r in rows], fontsize=8)
     ax.axvline(15.0, color="k", ls=":", lw=1)
     ax.axvline(20.0, color="k", ls="--", lw=1)
-    ax.set_xlabel("exploit p-p of ram 1's filtered load cell [N]: median, q1-q3 (blue no comm, orange comm; "
-                  "dotted: 15 N, dashed: 20 N targets)", fontsize=8)
+    ax.set_xlabel(
+        "exploit p-p of ram 1's filtered load cell [N]: median, q1-q3 (blue no comm, orange comm; "
+        "dotted: 15 N, dashed: 20 N targets)",
+        fontsize=8,
+    )
     ax.set_title(f"Twin ablations, {rows[0]['trials']} trials each", fontsize=10)
     fig.savefig(path, dpi=110)
 
@@ -161,10 +193,15 @@ def main(argv: list[str] | None = None) -> int:
         for k, future in enumerate(concurrent.futures.as_completed(futures), 1):
             r = future.result()
             results[r["name"]] = r
-            print(f"[{k}/{len(rows)}] {r['name']}: p-p {r['p2p_median_N']:.1f} N ({r['p2p_q1_N']:.1f}-{r['p2p_q3_N']:.1f}), "
-                  f"<=0.8 bench {100 * r['share_below_0p8_benchmark']:.0f} %, re-inits {r['trials_with_reinits']} trials "
-                  f"({r['reinits_total']}), c1 {r['c1_median']:.3f} ({100 * r['c1_in_band']:.0f} % in band) "
-                  f"[{r['wall_s']:.0f} s]", file=sys.stderr, flush=True)
+            print(
+                f"[{k}/{len(rows)}] {r['name']}: p-p {r['p2p_median_N']:.1f} N "
+                f"({r['p2p_q1_N']:.1f}-{r['p2p_q3_N']:.1f}), "
+                f"<=0.8 bench {100 * r['share_below_0p8_benchmark']:.0f} %, re-inits {r['trials_with_reinits']} trials "
+                f"({r['reinits_total']}), c1 {r['c1_median']:.3f} ({100 * r['c1_in_band']:.0f} % in band) "
+                f"[{r['wall_s']:.0f} s]",
+                file=sys.stderr,
+                flush=True,
+            )
     return report([results[n] for n in rows], args)
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -14,12 +14,23 @@ X0_RAM2 = 0.60
 """Ram 2's base [m] on the paper's rig (ram 1's is at 0)."""
 
 
-def paper_rig(k: float = 3000.0, l: float = 0.12, parameters: Sequence[RamParameters] | None = None,
-              directions: Sequence[int] | None = None, n_rams: int = 2, tension_k: float | None = None) -> RigDescription:
+def paper_rig(
+    k: float = 3000.0,
+    l: float = 0.12,
+    parameters: Sequence[RamParameters] | None = None,
+    directions: Sequence[int] | None = None,
+    n_rams: int = 2,
+    tension_k: float | None = None,
+) -> RigDescription:
     """The paper's rig (Sec. 4.1) with the given object, parameters and mountings."""
     parameters = list(parameters) if parameters is not None else [RamParameters()] * n_rams
-    return build_ram_rig(parameters=parameters, spring=SpringObject(k, l, tension_k), first_node_x=0.24,
-                         node_stroke=[0.24], directions=directions)
+    return build_ram_rig(
+        parameters=parameters,
+        spring=SpringObject(k, l, tension_k),
+        first_node_x=0.24,
+        node_stroke=[0.24],
+        directions=directions,
+    )
 
 
 def paper_simulator(n_rigs: int = 1, *, dt: float = 1e-3, **rig_kwargs) -> RigSimulator:

@@ -36,11 +36,19 @@ def _context(cfg, n_trials=1, n_rams=2, rig=None):
     """The typed context the run loop would build (no config inside: settings and callables)."""
     from hydromj.runner import cell_response
 
-    return AgentContext(rig=rig, n_trials=n_trials, n_rams=n_rams, trial_offset=0,
-                        max_force=np.full(n_rams, 100.0), period_s=1.0 / float(cfg.learn.rate_hz),
-                        seed=int(cfg.seed), name=str(cfg.agent), srv=config.srv_settings(cfg),
-                        admittance=config.admittance_settings(cfg),
-                        respond=cell_response(cfg, rig) if rig is not None else None)
+    return AgentContext(
+        rig=rig,
+        n_trials=n_trials,
+        n_rams=n_rams,
+        trial_offset=0,
+        max_force=np.full(n_rams, 100.0),
+        period_s=1.0 / float(cfg.learn.rate_hz),
+        seed=int(cfg.seed),
+        name=str(cfg.agent),
+        srv=config.srv_settings(cfg),
+        admittance=config.admittance_settings(cfg),
+        respond=cell_response(cfg, rig) if rig is not None else None,
+    )
 
 
 def test_registry_refuses_unknown_names_and_lists_the_known():
@@ -52,8 +60,9 @@ def test_registry_refuses_unknown_names_and_lists_the_known():
 
 
 def test_cli_refuses_a_bad_agent_with_exit_2(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "hydromj.train", *SHORT, "agent=pid"], capture_output=True,
-                          text=True, cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "hydromj.train", *SHORT, "agent=pid"], capture_output=True, text=True, cwd=tmp_path
+    )
     assert proc.returncode == 2
     assert "agent=pid: allowed: srv, p_only, admittance, oracle" in proc.stderr
     assert not any(tmp_path.iterdir())
@@ -87,8 +96,12 @@ def test_oracle_correction_is_the_minimum_norm_one():
     oracle = OracleAgent(_context(cfg, n_trials=2, n_rams=3))
     error = np.array([[1e-3, -2e-3, 4e-3], [0.0, 0.0, 3e-3]])
     correction = np.array([[1e-4, 0.0, -1e-4], [0.0, 2e-4, 0.0]])
-    obs = Observation(force=np.zeros((2, 3)), previous_force=np.zeros((2, 3)), trajectory_error=error - correction,
-                      correction=correction)
+    obs = Observation(
+        force=np.zeros((2, 3)),
+        previous_force=np.zeros((2, 3)),
+        trajectory_error=error - correction,
+        correction=correction,
+    )
     dx = oracle.act(obs, explore=False)
     # D dx = D e for the difference operator D, and dx has no common mode (minimum norm).
     assert_allclose(np.diff(dx, axis=1), np.diff(error, axis=1), atol=1e-15)
@@ -104,10 +117,13 @@ def test_oracle_cancels_most_of_the_internal_force():
     assert after < before / 20
 
 
-@pytest.mark.parametrize("overrides, expected", [
-    (["rig=simulation"], [-K_SIM, K_SIM]),
-    (["rig=chain", "rig.n_rams=3"], [-K_SIM, -2 * K_SIM, -K_SIM]),
-])
+@pytest.mark.parametrize(
+    "overrides, expected",
+    [
+        (["rig=simulation"], [-K_SIM, K_SIM]),
+        (["rig=chain", "rig.n_rams=3"], [-K_SIM, -2 * K_SIM, -K_SIM]),
+    ],
+)
 def test_cell_sensitivity_is_the_spring_law(overrides, expected):
     """At rest (no motion) the loops settle exactly at the shifted reference: the spring law, k delta per spring."""
     cfg = config.compose([*SHORT, "task.amplitude=0", *overrides])
@@ -169,15 +185,17 @@ def test_safety_rules_guard_any_recoverable_agent():
     cfg = config.compose(SHORT)
     dial = _Dial(_context(cfg))
     assert isinstance(dial, Recoverable)
-    rule = SafetyRule("rollback", dial, max_force=100.0, save_threshold=np.array([30.0]), window_instants=2,
-                      trigger_fraction=0.5)
+    rule = SafetyRule(
+        "rollback", dial, max_force=100.0, save_threshold=np.array([30.0]), window_instants=2, trigger_fraction=0.5
+    )
     dial.value[:] = 7.0
     rule.after_update(np.array([[5.0, 5.0]]))
     rule.after_update(np.array([[5.0, 5.0]]))  # a good window: 7 is kept
     dial.value[:] = 9.0
     rule.intervene(rule.triggered(np.array([[60.0, 0.0]])))
     assert dial.value.tolist() == [[7.0, 9.0]]
-    reinit = SafetyRule("reinit", dial, max_force=100.0, save_threshold=np.array([30.0]), window_instants=2,
-                        trigger_fraction=0.5)
+    reinit = SafetyRule(
+        "reinit", dial, max_force=100.0, save_threshold=np.array([30.0]), window_instants=2, trigger_fraction=0.5
+    )
     reinit.intervene(reinit.triggered(np.array([[0.0, 101.0]])))
     assert dial.value.tolist() == [[7.0, -1.0]]

@@ -80,8 +80,14 @@ def test_rest_pose_is_exact_and_at_free_length(rig):
     model, data = _model_at(rig, rig.initial_qpos(rig.home))
     gap = np.linalg.norm(data.site("arm1_bar_end").xpos - data.site("arm2_bar_end").xpos)
     assert_allclose(gap, 0.1, atol=1e-12)
-    assert np.all(np.abs(data.actuator_force[[model.actuator("spring1_compression_bank").id,
-                                              model.actuator("spring1_tension_bank").id]]) < 1e-9)
+    assert np.all(
+        np.abs(
+            data.actuator_force[
+                [model.actuator("spring1_compression_bank").id, model.actuator("spring1_tension_bank").id]
+            ]
+        )
+        < 1e-9
+    )
 
 
 def test_load_cell_reads_tension_positive(rig):
@@ -165,8 +171,18 @@ def test_p_only_carry_and_step_halving(p_only):
 
 def test_contract_keys_and_pressures_in_the_recording(tmp_path):
     out = tmp_path / "arms"
-    cmd = [sys.executable, "-m", "hydromj.train", *ARMS, "comm=true", "trials=2", "task.baseline_s=1", "task.learn_s=2",
-           "task.exploit_s=1", f"outdir={out}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hydromj.train",
+        *ARMS,
+        "comm=true",
+        "trials=2",
+        "task.baseline_s=1",
+        "task.learn_s=2",
+        "task.exploit_s=1",
+        f"outdir={out}",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())

@@ -35,7 +35,8 @@ import pytest
 from hydromj import config
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st
 
 SHORT = ["task.baseline_s=0.05", "task.learn_s=0.05", "task.exploit_s=0.02", "record.mcap=false"]
 MAX_SIMULATED_S = 2.0
@@ -102,8 +103,10 @@ def cases(app: str) -> list[tuple[str, tuple[str, ...]]]:
                 for value in FLOATS:
                     key = f"rig.cylinders.ram2_cylinder.{field}"
                     out.append((key, (f"{key}={value}",)))
-            out += [("rig.cylinders.nope_cylinder.spool_gain", ("rig.cylinders.nope_cylinder.spool_gain=1e-5",)),
-                    ("rig.cylinders.ram1_cylinder.nope", ("rig.cylinders.ram1_cylinder.nope=1",))]
+            out += [
+                ("rig.cylinders.nope_cylinder.spool_gain", ("rig.cylinders.nope_cylinder.spool_gain=1e-5",)),
+                ("rig.cylinders.ram1_cylinder.nope", ("rig.cylinders.ram1_cylinder.nope=1",)),
+            ]
             continue
         for value in _values(leaf.type):
             out.append((leaf.key, (*_companions(leaf.key), f"{leaf.key}={value}")))
@@ -189,8 +192,9 @@ def test_every_key_with_every_class_of_value(app):
     import multiprocessing
 
     train_keys = {leaf.key for leaf in config.schema_leaves("train")}
-    drawn = [(app, k, o) for k, o in cases(app)
-             if app == "train" or not (k in train_keys or k.startswith("rig.cylinders."))]
+    drawn = [
+        (app, k, o) for k, o in cases(app) if app == "train" or not (k in train_keys or k.startswith("rig.cylinders."))
+    ]
     assert len(drawn) > (1000 if app == "train" else 25)
     with multiprocessing.get_context("fork").Pool(2) as pool:  # two cores: half the time
         results = pool.map(_judge, drawn, chunksize=8)
@@ -203,8 +207,9 @@ def test_every_key_with_every_class_of_value(app):
 def test_the_cases_cover_every_leaf_of_every_schema():
     """The enumeration is the schema's, so a new key cannot be left out."""
     for app in APPS:
-        keys = {k.split(".ram2_cylinder.")[0].split(".nope_cylinder.")[0].split(".ram1_cylinder.")[0]
-                for k, _ in cases(app)}
+        keys = {
+            k.split(".ram2_cylinder.")[0].split(".nope_cylinder.")[0].split(".ram1_cylinder.")[0] for k, _ in cases(app)
+        }
         assert keys == {leaf.key for leaf in config.schema_leaves(app)}, app
 
 

@@ -92,8 +92,21 @@ def test_two_ram_chain_is_the_paper_rig():
 def test_contract_keys_with_learning(tmp_path):
     """``python -m hydromj.train rig=chain rig.n_rams=3 ...``: the N-ram keys in every phase, per trial."""
     out = tmp_path / "chain"
-    cmd = [sys.executable, "-m", "hydromj.train", "rig=chain", "rig.n_rams=3", "task=sine", "comm=true", "trials=2",
-           "task.baseline_s=1", "task.learn_s=2", "task.exploit_s=1", "record.rate_hz=50", f"outdir={out}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hydromj.train",
+        "rig=chain",
+        "rig.n_rams=3",
+        "task=sine",
+        "comm=true",
+        "trials=2",
+        "task.baseline_s=1",
+        "task.learn_s=2",
+        "task.exploit_s=1",
+        "record.rate_hz=50",
+        f"outdir={out}",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())
@@ -140,7 +153,9 @@ def test_three_rams_learn_to_share_with_communication():
     exploit = result.phases["exploit"]
     assert np.median(exploit["internal_rms_force_N"]) <= 1.0
     assert np.mean(exploit["sharing_ok"]) >= 0.9
-    assert np.median(exploit["internal_rms_force_N"]) < 0.1 * np.median(result.phases["baseline"]["internal_rms_force_N"])
+    assert np.median(exploit["internal_rms_force_N"]) < 0.1 * np.median(
+        result.phases["baseline"]["internal_rms_force_N"]
+    )
 
 
 def test_inner_rams_carry_two_springs_worth_of_allowable_force():

@@ -16,9 +16,20 @@ from pathlib import Path
 
 import pytest
 
-PHASE_KEYS = {"t_start_s", "t_end_s", "rms_force_N", "peak_abs_force_N", "p2p_force_N", "mean_force_N",
-              "internal_rms_force_N", "internal_peak_force_N", "internal_p2p_force_N", "cell_rms_force_N",
-              "sharing_target", "tracking_rms_m"}
+PHASE_KEYS = {
+    "t_start_s",
+    "t_end_s",
+    "rms_force_N",
+    "peak_abs_force_N",
+    "p2p_force_N",
+    "mean_force_N",
+    "internal_rms_force_N",
+    "internal_peak_force_N",
+    "internal_p2p_force_N",
+    "cell_rms_force_N",
+    "sharing_target",
+    "tracking_rms_m",
+}
 PER_RAM_KEYS = {"cell_rms_force_N", "sharing_target", "sharing", "tracking_rms_m"}
 
 
@@ -175,9 +186,23 @@ def test_render_true_writes_a_video(tmp_path, rig):
         pytest.skip("no off-screen GL backend (EGL or OSMesa) on this machine")
     out = tmp_path / "video-run"
     proc = subprocess.run(
-        [sys.executable, "-m", "hydromj.train", *rig, "learn=false", "task.baseline_s=1", "render=true",
-         "video.width=160", "video.height=120", "video.fps=20", f"outdir={out}"],
-        capture_output=True, text=True, cwd=tmp_path, env={k: v for k, v in os.environ.items() if k != "MUJOCO_GL"},
+        [
+            sys.executable,
+            "-m",
+            "hydromj.train",
+            *rig,
+            "learn=false",
+            "task.baseline_s=1",
+            "render=true",
+            "video.width=160",
+            "video.height=120",
+            "video.fps=20",
+            f"outdir={out}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={k: v for k, v in os.environ.items() if k != "MUJOCO_GL"},
     )
     assert proc.returncode == 0, proc.stderr
     import imageio.v2 as iio
@@ -200,13 +225,20 @@ def test_a_full_disk_is_one_error_and_earlier_results_survive(tmp_path):
     def small_files():
         resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))  # run.png and the MCAP need more
 
-    proc = subprocess.run([sys.executable, "-m", "hydromj.train", *args, "task.baseline_s=2"], cwd=tmp_path,
-                          capture_output=True, text=True, preexec_fn=small_files,
-                          env={**_env(), "PYTHONDONTWRITEBYTECODE": "1"})
+    proc = subprocess.run(
+        [sys.executable, "-m", "hydromj.train", *args, "task.baseline_s=2"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        preexec_fn=small_files,
+        env={**_env(), "PYTHONDONTWRITEBYTECODE": "1"},
+    )
     assert proc.returncode == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"error: writing results to {outdir}") and "nothing written" in lines[0]
+    assert (
+        len(lines) == 1 and lines[0].startswith(f"error: writing results to {outdir}") and "nothing written" in lines[0]
+    )
     assert (outdir / "metrics.json").read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staged leftovers
 
@@ -230,3 +262,49 @@ def test_kill_9_at_any_moment_never_leaves_partial_results(tmp_path):
             assert (outdir / "run.png").stat().st_size > 0 and (outdir / "config.yaml").is_file()
         visible = [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")]
         assert visible in ([], ["out"])  # staged folders are hidden and never renamed into place half-done
+
+
+@pytest.mark.parametrize(
+    "module, key, override",
+    [
+        ("hydromj.train", "task.baseline_s=10.0", "task.baseline_s=3"),
+        ("hydromj.study", "study.block_trials=125", "study.block_trials=7"),
+        ("hydromj.compare", "rl_seeds=5", "rl_seeds=3"),
+        ("hydromj.deploy", "deploy.max_correction_m=0.1", "deploy.mode=realtime"),
+    ],
+)
+def test_every_command_has_help_and_cfg_job(tmp_path, module, key, override):
+    """``--help`` lists every key with its default and meaning; ``--cfg job`` prints the config and runs nothing."""
+    helped = subprocess.run(
+        [sys.executable, "-m", module, "--help"], cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=120
+    )
+    assert helped.returncode == 0, helped.stderr
+    assert key in helped.stdout and "Keys (key=default" in helped.stdout
+    keys_part = helped.stdout.split("Keys (key=default", 1)[1]
+    listed = [
+        line.strip().split("=")[0]
+        for line in keys_part.splitlines()
+        if line.startswith("    ") and "=" in line and not line.startswith("        ")
+    ]
+    assert len(listed) >= 8 and len(listed) == len(set(listed))
+    shown = subprocess.run(
+        [sys.executable, "-m", module, "--cfg", "job", override],
+        cwd=tmp_path,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert shown.returncode == 0, shown.stderr
+    name, value = override.split("=")
+    assert f"{name.split('.')[-1]}: {value}" in shown.stdout  # the override, composed
+    assert list(tmp_path.iterdir()) == []  # nothing run, nothing written
+    bad = subprocess.run(
+        [sys.executable, "-m", module, "--cfg", "job", "nope=1"],
+        cwd=tmp_path,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "nope" in bad.stderr

@@ -83,6 +83,7 @@ def test_a_lost_message_leaves_the_last_one_received():
 
 def test_drops_follow_the_global_trial_index():
     """Trial i loses the same messages whatever batch it runs in (studies cut trials into blocks)."""
+
     def history(n, offset):
         ch = CommChannel(n, period_instants=1, drop_prob=0.5, seed=9, trial_offset=offset, gamma=GAMMA, cap=CAP)
         out = []
@@ -135,8 +136,12 @@ def test_penalty_vanishes_at_the_minimum_norm_correction(n):
     # For the same actuator errors, any other correction dx* + d is penalised ram by ram: p_i = gamma N |d_i|.
     delta = rng.uniform(-1.0, 1.0, size=dx.shape)
     other = dx + delta
-    assert_allclose(penalty_from_trajectory_errors(e_hat - other, other, gamma=GAMMA, cap=CAP),
-                    GAMMA * n * np.abs(delta), rtol=1e-9, atol=1e-12)
+    assert_allclose(
+        penalty_from_trajectory_errors(e_hat - other, other, gamma=GAMMA, cap=CAP),
+        GAMMA * n * np.abs(delta),
+        rtol=1e-9,
+        atol=1e-12,
+    )
     shifted = dx + 0.7
     assert np.all(np.linalg.norm(shifted, axis=1) > np.linalg.norm(dx, axis=1))
 
@@ -144,7 +149,11 @@ def test_penalty_vanishes_at_the_minimum_norm_correction(n):
 def test_neighbour_topology_hears_only_adjacent_rams():
     ch = CommChannel(1, 4, period_instants=1, drop_prob=0.0, seed=0, gamma=GAMMA, cap=CAP, topology="neighbours")
     ch.exchange(0, np.array([[1.0, 2.0, 3.0, 4.0]]))
-    assert ch.has_message[0].tolist() == [[False, True, False, False], [True, False, True, False],
-                                          [False, True, False, True], [False, False, True, False]]
+    assert ch.has_message[0].tolist() == [
+        [False, True, False, False],
+        [True, False, True, False],
+        [False, True, False, True],
+        [False, False, True, False],
+    ]
     assert_allclose(ch.received[0], [[0, 2, 0, 0], [1, 0, 3, 0], [0, 2, 0, 4], [0, 0, 3, 0]])
     assert ch.sent == 6

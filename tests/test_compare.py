@@ -13,15 +13,22 @@ import pytest
 from hydromj import compare
 
 
-@pytest.mark.parametrize("arg, message", [
-    ("trails=3", "trails: unknown key; allowed top-level keys: trials, rl_seeds"),
-    ("methods=srv,pid", "methods=srv,pid: allowed: p_only, admittance, oracle, srv, srv_comm, ppo, sac"),
-    ("cases=moon", "cases=moon: allowed: sine, stiffness, stopstart, chain3, two_arms"),
-    ("trials=0", "trials=0: must be >= 1"),
-])
+@pytest.mark.parametrize(
+    "arg, message",
+    [
+        ("trails=3", "trails: unknown key; allowed top-level keys: trials, rl_seeds"),
+        ("methods=srv,pid", "methods=srv,pid: allowed: p_only, admittance, oracle, srv, srv_comm, ppo, sac"),
+        ("cases=moon", "cases=moon: allowed: sine, stiffness, stopstart, chain3, two_arms"),
+        ("trials=0", "trials=0: must be >= 1"),
+    ],
+)
 def test_bad_keys_are_one_line_and_exit_2(tmp_path, arg, message):
-    proc = subprocess.run([sys.executable, "-m", "hydromj.compare", arg, f"outdir={tmp_path / 'out'}"],
-                          capture_output=True, text=True, cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "hydromj.compare", arg, f"outdir={tmp_path / 'out'}"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip() == f"error: {message}" or message in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
@@ -30,8 +37,21 @@ def test_bad_keys_are_one_line_and_exit_2(tmp_path, arg, message):
 
 def test_a_small_comparison_writes_the_contract_columns(tmp_path):
     out = tmp_path / "cmp"
-    proc = subprocess.run([sys.executable, "-m", "hydromj.compare", "trials=2", "methods=p_only,oracle,srv",
-                           "cases=sine", f"outdir={out}", "jobs=2"], capture_output=True, text=True, cwd=tmp_path)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hydromj.compare",
+            "trials=2",
+            "methods=p_only,oracle,srv",
+            "cases=sine",
+            f"outdir={out}",
+            "jobs=2",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr
     with open(out / "compare.csv") as f:
         rows = list(csv.DictReader(f))
@@ -61,8 +81,9 @@ def test_learning_time_is_the_first_window_at_twice_the_final_rms():
 
 @pytest.mark.parametrize("command", [["hydromj.compare"], ["hydromj.study", "study=fig6"]])
 def test_an_outdir_that_cannot_be_written_is_one_line_and_exit_2(command, tmp_path):
-    proc = subprocess.run([sys.executable, "-m", *command, "outdir=/proc/hydromj/out"], capture_output=True, text=True,
-                          cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", *command, "outdir=/proc/hydromj/out"], capture_output=True, text=True, cwd=tmp_path
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip().startswith("error: outdir=/proc/hydromj/out: cannot write there")
     assert "Traceback" not in proc.stderr

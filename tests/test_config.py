@@ -53,3 +53,15 @@ def test_per_ram_overrides_apply_to_their_ram_only():
 def test_object_stiffness_scales_the_baseline_force():
     """The P loops lag by the same amount whatever the object, so F is proportional to k."""
     assert_allclose(_baseline_rms("object.stiffness=6000") / _baseline_rms(), 2.0, rtol=0.02)
+
+
+def test_every_key_of_every_app_has_a_meaning():
+    """``--help`` prints each key's docstring: none may be missing (a new key must say what it is)."""
+    from hydromj import compare
+    from hydromj.config.describe import describe
+
+    config.register("compare_app", compare.CompareConfig)
+    for app in ("train", "study_app", "deploy_app", "compare_app"):
+        keys = describe(app)
+        assert {k for k, _, _ in keys} == {leaf.key for leaf in config.schema_leaves(app)}, app
+        assert not [k for k, _, meaning in keys if not meaning.strip()], app

@@ -17,10 +17,10 @@ import mujoco
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from test_hydraulics import closed_form_steady_state
 
 import hydromj
 from hydromj.hydraulics import servo
-from test_hydraulics import closed_form_steady_state
 
 G = 9.81
 PRM = hydromj.CylinderParameters()  # Table 1
@@ -54,10 +54,13 @@ LINK_MASS, LINK_LENGTH, PIN_GROUND, PIN_LINK = 25.0, 1.0, np.array([0.0, 0.0, -0
 def _link(transmission: str) -> mujoco.MjSpec:
     if transmission == "tendon":
         actuator = '<general name="cylinder" tendon="cylinder_line"/>'
-        tendon = '<tendon><spatial name="cylinder_line"><site site="ground_pin"/><site site="link_pin"/></spatial></tendon>'
+        tendon = (
+            '<tendon><spatial name="cylinder_line"><site site="ground_pin"/><site site="link_pin"/></spatial></tendon>'
+        )
     else:  # MuJoCo's slider-crank: the slider site moves along its z axis, the crank pin is on the link
         actuator = f'<general name="cylinder" cranksite="link_pin" slidersite="ground_pin" cranklength="{0.9:g}"/>'
         tendon = ""
+    i_centre = LINK_MASS * LINK_LENGTH**2 / 12
     return mujoco.MjSpec.from_string(f"""
 <mujoco>
   <option timestep="0.0005" gravity="0 0 -{G}"><flag contact="disable"/></option>
@@ -66,7 +69,7 @@ def _link(transmission: str) -> mujoco.MjSpec:
     <body name="link">
       <joint name="hinge" type="hinge" axis="0 -1 0" damping="30" armature="0.02"/>
       <!-- A thin rod: I = m L^2 / 12 about its centre, m L^2 / 3 about the hinge. -->
-      <inertial pos="{LINK_LENGTH / 2} 0 0" mass="{LINK_MASS}" diaginertia="1e-4 {LINK_MASS * LINK_LENGTH**2 / 12} {LINK_MASS * LINK_LENGTH**2 / 12}"/>
+      <inertial pos="{LINK_LENGTH / 2} 0 0" mass="{LINK_MASS}" diaginertia="1e-4 {i_centre} {i_centre}"/>
       <geom type="capsule" fromto="0 0 0 {LINK_LENGTH} 0 0" size="0.03" mass="0"/>
       <site name="link_pin" pos="{PIN_LINK} 0 0"/>
     </body>
@@ -200,8 +203,13 @@ def test_the_example_runs(tmp_path):
     import sys
 
     example = Path(__file__).resolve().parents[1] / "examples" / "attach_cylinders.py"
-    proc = subprocess.run([sys.executable, str(example), "--out", str(tmp_path / "arm.png"), "--seconds", "3"],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, str(example), "--out", str(tmp_path / "arm.png"), "--seconds", "3"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "arm.png").stat().st_size > 20_000
     drift = float(proc.stdout.split("tip moved ")[1].split(" mm")[0])
@@ -284,8 +292,10 @@ def test_a_blow_up_stops_with_the_cylinder_and_time_instead_of_garbage():
 
 def test_a_rod_past_its_end_stop_stops_the_step_but_a_stop_that_holds_does_not():
     """A reference far past the stroke: stiff stops hold the rod; with no stop it runs out and step says so."""
-    for stops, overtravel, reason in ((False, 0.02, "the stroke left \\[0, L\\]"),
-                                      (False, 1.0, "a chamber volume became non-positive")):
+    for stops, overtravel, reason in (
+        (False, 0.02, "the stroke left \\[0, L\\]"),
+        (False, 1.0, "a chamber volume became non-positive"),
+    ):
         model = _slide(10.0, 0.001, stops=stops)
         cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)], overtravel=overtravel)
         data = mujoco.MjData(model)
@@ -347,8 +357,14 @@ def _two_link_arm() -> mujoco.MjSpec:
 
 def test_a_cylinder_that_moves_two_joints_holds_the_arm_still():
     """Static balance through a triangular moment matrix: J^T f = gravity torques, J = dL/dq by finite differences."""
-    prm = hydromj.CylinderParameters(supply_pressure=10e6, piston_area=3.1e-3, annulus_area=2.1e-3, stroke=0.5,
-                                     line_volume=2e-5, proportional_gain=100.0)
+    prm = hydromj.CylinderParameters(
+        supply_pressure=10e6,
+        piston_area=3.1e-3,
+        annulus_area=2.1e-3,
+        stroke=0.5,
+        line_volume=2e-5,
+        proportional_gain=100.0,
+    )
     spec = _two_link_arm()
     hydromj.make_force_actuators(spec, ["boom", "stick"])
     model = spec.compile()
@@ -357,8 +373,13 @@ def test_a_cylinder_that_moves_two_joints_holds_the_arm_still():
     data.qpos[:] = q
     mujoco.mj_forward(model, data)
     lengths = data.actuator_length.copy()
-    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder(name, prm, stroke_offset=float(length) - 0.25)
-                                                   for name, length in zip(("boom", "stick"), lengths)])
+    cylinders = hydromj.HydraulicCylinders(
+        model,
+        [
+            hydromj.Cylinder(name, prm, stroke_offset=float(length) - 0.25)
+            for name, length in zip(("boom", "stick"), lengths)
+        ],
+    )
     force = cylinders.reset(data)[0]
     # Independent statics: moment arms dL_i/dq_j by central differences of the pin distances ...
     jac = np.empty((2, 2))

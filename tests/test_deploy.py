@@ -38,8 +38,21 @@ from numpy.testing import assert_array_equal
 from hydromj.agents.comm import CommChannel
 from hydromj.deploy.learner import ACT_DELAY_ENV, NetworkChannel, clock_offset
 from hydromj.deploy.physics import RemoteLearners
-from hydromj.deploy.wire import (HEADER, KEY_ENV, KINDS, LOST, MAGIC, TAG_BYTES, TOKEN_ENV, Endpoint, Gate, Packet,
-                                 learner_expects, physics_expects, run_key)
+from hydromj.deploy.wire import (
+    HEADER,
+    KEY_ENV,
+    KINDS,
+    LOST,
+    MAGIC,
+    TAG_BYTES,
+    TOKEN_ENV,
+    Endpoint,
+    Gate,
+    Packet,
+    learner_expects,
+    physics_expects,
+    run_key,
+)
 
 
 def _env(**extra: str) -> dict[str, str]:
@@ -48,10 +61,17 @@ def _env(**extra: str) -> dict[str, str]:
     return env | {"MPLBACKEND": "Agg"} | extra
 
 
-def _cli(module: str, args: list[str], cwd: Path, timeout: float = 600,
-         env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env=_env(**(env or {})))
+def _cli(
+    module: str, args: list[str], cwd: Path, timeout: float = 600, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=_env(**(env or {})),
+    )
 
 
 def _children(pid: int) -> list[int]:
@@ -69,11 +89,23 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("overrides", [
-    ["task=sine", "comm=true", "seed=5"],  # the acceptance command: the whole protocol
-    ["rig=chain", "rig.n_rams=3", "task=sine", "comm=true", "seed=2", "task.learn_s=5", "task.exploit_s=2",
-     "trials=3", "comm.topology=neighbours"],
-])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["task=sine", "comm=true", "seed=5"],  # the acceptance command: the whole protocol
+        [
+            "rig=chain",
+            "rig.n_rams=3",
+            "task=sine",
+            "comm=true",
+            "seed=2",
+            "task.learn_s=5",
+            "task.exploit_s=2",
+            "trials=3",
+            "comm.topology=neighbours",
+        ],
+    ],
+)
 def test_lockstep_metrics_equal_the_in_process_run(tmp_path, overrides):
     deployed = _cli("hydromj.deploy", [*overrides, "deploy.mode=lockstep", f"outdir={tmp_path / 'd'}"], tmp_path)
     assert deployed.returncode == 0, deployed.stderr
@@ -95,12 +127,24 @@ def _pair(mode: str, net=(0.0, 0.0, 0.0), seed: int = 0):
     base = CommChannel(1, 2, period_instants=1, drop_prob=0.0, seed=0, gamma=0.025, cap=0.5, timeout_instants=25)
     ends = [Endpoint("127.0.0.1"), Endpoint("127.0.0.1")]
     clock = time.monotonic
-    channels = [NetworkChannel(base if r == 0 else CommChannel(1, 2, period_instants=1, drop_prob=0.0, seed=0,
-                                                              gamma=0.025, cap=0.5, timeout_instants=25),
-                               ram=r, endpoint=ends[r], peers={1 - r: ends[1 - r].address}, mode=mode,
-                               net=net if r == 0 else (0.0, 0.0, 0.0), clock=clock, period_s=0.01, wait_s=0.5,
-                               seed=seed, inbox=deque())
-                for r in range(2)]
+    channels = [
+        NetworkChannel(
+            base
+            if r == 0
+            else CommChannel(1, 2, period_instants=1, drop_prob=0.0, seed=0, gamma=0.025, cap=0.5, timeout_instants=25),
+            ram=r,
+            endpoint=ends[r],
+            peers={1 - r: ends[1 - r].address},
+            mode=mode,
+            net=net if r == 0 else (0.0, 0.0, 0.0),
+            clock=clock,
+            period_s=0.01,
+            wait_s=0.5,
+            seed=seed,
+            inbox=deque(),
+        )
+        for r in range(2)
+    ]
     return channels, ends
 
 
@@ -144,10 +188,23 @@ def test_a_packet_from_elsewhere_is_dropped_not_parsed():
 
 
 def _start_deploy(tmp_path: Path, *extra: str) -> subprocess.Popen:
-    args = ["task=sine", "comm=true", "task.learn_s=20", "task.exploit_s=5", "deploy.mode=lockstep",
-            f"outdir={tmp_path / 'd'}", *extra]
-    return subprocess.Popen([sys.executable, "-m", "hydromj.deploy", *args], cwd=tmp_path, env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    args = [
+        "task=sine",
+        "comm=true",
+        "task.learn_s=20",
+        "task.exploit_s=5",
+        "deploy.mode=lockstep",
+        f"outdir={tmp_path / 'd'}",
+        *extra,
+    ]
+    return subprocess.Popen(
+        [sys.executable, "-m", "hydromj.deploy", *args],
+        cwd=tmp_path,
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _wait_for_learning(proc: subprocess.Popen, lines: list[str]) -> list[int]:
@@ -200,12 +257,20 @@ def test_killing_the_physics_ends_the_learners(tmp_path):
     assert not (tmp_path / "d" / "metrics.json").exists()
 
 
-@pytest.mark.parametrize("arg, key", [("deploy.mode=fast", "deploy.mode=fast"), ("net.loss=1.5", "net.loss=1.5"),
-                                      ("comm.drop_prob=0.1", "use net.loss"), ("agent=p_only", "agent=p_only"),
-                                      ("net.delay_s=-1", "net.delay_s=-1"), ("deploy.port=70000", "deploy.port=70000"),
-                                      ("deploy.max_correction_m=0", "deploy.max_correction_m=0"),
-                                      ("deploy.max_correction_m=nan", "deploy.max_correction_m=nan"),
-                                      ("deploy.key=", "deploy.key is empty")])
+@pytest.mark.parametrize(
+    "arg, key",
+    [
+        ("deploy.mode=fast", "deploy.mode=fast"),
+        ("net.loss=1.5", "net.loss=1.5"),
+        ("comm.drop_prob=0.1", "use net.loss"),
+        ("agent=p_only", "agent=p_only"),
+        ("net.delay_s=-1", "net.delay_s=-1"),
+        ("deploy.port=70000", "deploy.port=70000"),
+        ("deploy.max_correction_m=0", "deploy.max_correction_m=0"),
+        ("deploy.max_correction_m=nan", "deploy.max_correction_m=nan"),
+        ("deploy.key=", "deploy.key is empty"),
+    ],
+)
 def test_bad_deploy_input_is_one_line(tmp_path, arg, key):
     proc = _cli("hydromj.deploy", ["task=sine", "comm=true", arg, f"outdir={tmp_path / 'd'}"], tmp_path, timeout=120)
     assert proc.returncode == 2
@@ -250,8 +315,11 @@ def _forgeries(k: int, key: bytes | None = None) -> list[bytes]:
         Packet("msg", 2, seq=k, values=np.full(b, 1e3)),
         Packet("msg", 1, seq=k, values=np.full(b, -1e3)),
         Packet("stop", 0),
-        Packet("start", 0, info={"trials": b, "rams": 2, "max_force": [1.0, 1.0], "peers": {}, "mode": "lockstep",
-                                 "token": "0" * 32}),
+        Packet(
+            "start",
+            0,
+            info={"trials": b, "rams": 2, "max_force": [1.0, 1.0], "peers": {}, "mode": "lockstep", "token": "0" * 32},
+        ),
         Packet("beat", 0),
     ]
     out = [p.encode() for p in well_formed] + ([p.encode(key) for p in well_formed] if key is not None else [])
@@ -296,7 +364,7 @@ class Stranger:
                         pass
             k += 1
 
-    def __enter__(self) -> "Stranger":
+    def __enter__(self) -> Stranger:
         self._thread.start()
         return self
 
@@ -322,15 +390,27 @@ def _assert_same_metrics(d: dict, t: dict) -> None:
     assert d["deploy"]["events"] == []
 
 
-def _deploy_beside_a_stranger(tmp_path: Path, extra: list[str], key: bytes | None = None,
-                              env: dict[str, str] | None = None) -> tuple[dict, Stranger]:
+def _deploy_beside_a_stranger(
+    tmp_path: Path, extra: list[str], key: bytes | None = None, env: dict[str, str] | None = None
+) -> tuple[dict, Stranger]:
     """A lock-step :data:`SHORT` run on fixed ports while a :class:`Stranger` sends to all three of them."""
     ports = _free_ports(3)
     targets = [("127.0.0.1", p) for p in ports]
     with Stranger(targets, key=key) as stranger:
-        deployed = _cli("hydromj.deploy", [*SHORT, "deploy.mode=lockstep", f"deploy.port={ports[0]}",
-                                           f"deploy.learner_ports=[{ports[1]},{ports[2]}]", *extra,
-                                           f"outdir={tmp_path / 'd'}"], tmp_path, timeout=300, env=env)
+        deployed = _cli(
+            "hydromj.deploy",
+            [
+                *SHORT,
+                "deploy.mode=lockstep",
+                f"deploy.port={ports[0]}",
+                f"deploy.learner_ports=[{ports[1]},{ports[2]}]",
+                *extra,
+                f"outdir={tmp_path / 'd'}",
+            ],
+            tmp_path,
+            timeout=300,
+            env=env,
+        )
     assert deployed.returncode == 0, deployed.stderr
     assert stranger.sent > 1000
     return json.loads((tmp_path / "d" / "metrics.json").read_text()), stranger
@@ -383,8 +463,10 @@ def test_learners_get_the_token_and_key_in_their_environment_not_on_their_comman
 
 def test_tags_round_trip_and_a_flipped_bit_or_a_missing_tag_fails():
     key = run_key(SECRET, "ab" * 16)
-    for p in (Packet("act", 2, seq=7, sent_s=1.5, values=np.array([1.0, -2.0, 3.0])),
-              Packet("hello", 1, info={"ram": 0, "token": "ab" * 16})):
+    for p in (
+        Packet("act", 2, seq=7, sent_s=1.5, values=np.array([1.0, -2.0, 3.0])),
+        Packet("hello", 1, info={"ram": 0, "token": "ab" * 16}),
+    ):
         data = p.encode(key)
         assert len(data) == len(p.encode()) + TAG_BYTES
         q = Packet.decode(data, key)
@@ -469,8 +551,9 @@ def test_the_gate_admits_only_its_peers_expected_datagrams():
 def _remote(max_correction_m: float) -> RemoteLearners:
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.create({"deploy": {"mode": "lockstep", "timeout_s": 1.0, "act_budget_s": 0.008,
-                                       "max_correction_m": max_correction_m}})
+    cfg = OmegaConf.create(
+        {"deploy": {"mode": "lockstep", "timeout_s": 1.0, "act_budget_s": 0.008, "max_correction_m": max_correction_m}}
+    )
     return RemoteLearners(cfg, SimpleNamespace(n_rigs=3, n_rams=2), None, [], [], time.monotonic, None)
 
 
@@ -487,6 +570,7 @@ def test_corrections_beyond_the_bound_or_non_finite_are_refused():
 
 
 # --- real time -----------------------------------------------------------------------------------------------
+
 
 class FakePhysics:
     """Stands in for the physics' socket: answers each ping with a pong stamped on a clock ``offset_s`` ahead,
@@ -527,8 +611,15 @@ def test_the_clock_offset_is_within_half_the_round_trip_of_the_truth():
 def test_realtime_reports_round_trips_late_corrections_and_the_bound(tmp_path):
     """Learner 2 sleeps 6 ms before each correction (the test hook) against a 4 ms budget: its corrections
     are all late, learner 1's mostly on time. A bound of 2 mm refuses the SRV corrections beyond it."""
-    args = [*SHORT, "task.baseline_s=1", "deploy.mode=realtime", "deploy.act_budget_s=0.004",
-            "deploy.message_wait_s=0.001", "deploy.max_correction_m=0.002", f"outdir={tmp_path / 'd'}"]
+    args = [
+        *SHORT,
+        "task.baseline_s=1",
+        "deploy.mode=realtime",
+        "deploy.act_budget_s=0.004",
+        "deploy.message_wait_s=0.001",
+        "deploy.max_correction_m=0.002",
+        f"outdir={tmp_path / 'd'}",
+    ]
     deployed = _cli("hydromj.deploy", args, tmp_path, timeout=300, env={ACT_DELAY_ENV: "0,0.006"})
     assert deployed.returncode == 0, deployed.stderr
     m = json.loads((tmp_path / "d" / "metrics.json").read_text())
@@ -551,6 +642,9 @@ def test_realtime_reports_round_trips_late_corrections_and_the_bound(tmp_path):
     from mcap.reader import make_reader
 
     with open(tmp_path / "d" / "recording.mcap", "rb") as f:
-        dx = [json.loads(msg.data)["correction_m"] for _, c, msg in make_reader(f).iter_messages()
-              if c.topic in ("/trial0/ram1", "/trial0/ram2")]
+        dx = [
+            json.loads(msg.data)["correction_m"]
+            for _, c, msg in make_reader(f).iter_messages()
+            if c.topic in ("/trial0/ram1", "/trial0/ram2")
+        ]
     assert dx and max(abs(x) for x in dx) <= 0.002 and max(abs(x) for x in dx) > 0.0

@@ -16,8 +16,16 @@ import torch
 from hydromj import config
 from hydromj.runner import run
 
-SHORT = ["task=sine", "task.baseline_s=2", "task.learn_s=8", "task.exploit_s=2", "record.mcap=false", "comm=true",
-         "sensors.load_cell_noise=0.2", "comm.drop_prob=0.2"]
+SHORT = [
+    "task=sine",
+    "task.baseline_s=2",
+    "task.learn_s=8",
+    "task.exploit_s=2",
+    "record.mcap=false",
+    "comm=true",
+    "sensors.load_cell_noise=0.2",
+    "comm.drop_prob=0.2",
+]
 
 
 def _exploit(result, key="rms_force_N"):

@@ -58,10 +58,14 @@ def _dm_conformance_suite():
     """dm_env's own conformance checks (dm_env.test_utils.EnvironmentTestMixin)."""
     from dm_env import test_utils
 
-    return type("DmEnvConformanceTest", (test_utils.EnvironmentTestMixin, unittest.TestCase), {
-        "make_object_under_test": lambda self: load_dm([*SHORT, "comm=true"]),
-        "make_action_sequence": lambda self: (self.make_action() for _ in range(200)),
-    })
+    return type(
+        "DmEnvConformanceTest",
+        (test_utils.EnvironmentTestMixin, unittest.TestCase),
+        {
+            "make_object_under_test": lambda self: load_dm([*SHORT, "comm=true"]),
+            "make_action_sequence": lambda self: (self.make_action() for _ in range(200)),
+        },
+    )
 
 
 DmEnvConformanceTest = _dm_conformance_suite()
@@ -106,6 +110,7 @@ def test_observations_are_the_force_history_and_rewards_the_mean_reinforcement()
 
 def test_reset_seed_sets_the_message_losses():
     """With lossy messages the seed passed to reset decides which are lost (and nothing else changes)."""
+
     def messages(seed, cfg_seed=0):
         env = DualRamParallelEnv([*SHORT, "comm=true", "comm.drop_prob=0.5", f"seed={cfg_seed}"])
         obs, _ = env.reset(seed=seed)
@@ -129,12 +134,15 @@ def test_bad_actions_and_seeds_are_value_errors_naming_them():
     from hydromj.envs.pettingzoo_env import DualRamParallelEnv
 
     # The env itself (Gymnasium's passive checker wrapper has its own handling of a first step that raises).
-    env = gymnasium.make(hydromj.envs.ENV_ID, overrides=["task.baseline_s=0.2", "task.learn_s=0.2",
-                                                         "task.exploit_s=0.1"]).unwrapped
+    env = gymnasium.make(
+        hydromj.envs.ENV_ID, overrides=["task.baseline_s=0.2", "task.learn_s=0.2", "task.exploit_s=0.1"]
+    ).unwrapped
     with pytest.raises(ValueError, match=r"seed=-1: must be an integer >= 0"):
         env.reset(seed=-1)
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"action: expected 2 corrections \[m\] per rig for 1 rig\(s\), got shape \(3,\)"):
+    with pytest.raises(
+        ValueError, match=r"action: expected 2 corrections \[m\] per rig for 1 rig\(s\), got shape \(3,\)"
+    ):
         env.step(np.zeros(3))
     with pytest.raises(ValueError, match=r"action: every correction must be a finite number"):
         env.step(np.array([0.0, np.nan]))

@@ -65,9 +65,17 @@ def _cell_fault(kind: str, *extra: str):
     return clean, faulty, t, inside
 
 
-@pytest.mark.parametrize("kind, extra", [("cell_dropout", ()), ("cell_stuck", ()), ("cell_stuck", ("value_N=7.5",)),
-                                         ("cell_drift", ("rate_N_per_s=3.0",)), ("cell_noise_burst", ("std_N=4.0",)),
-                                         ("cell_spikes", ("rate_hz=100", "amplitude_N=60"))])
+@pytest.mark.parametrize(
+    "kind, extra",
+    [
+        ("cell_dropout", ()),
+        ("cell_stuck", ()),
+        ("cell_stuck", ("value_N=7.5",)),
+        ("cell_drift", ("rate_N_per_s=3.0",)),
+        ("cell_noise_burst", ("std_N=4.0",)),
+        ("cell_spikes", ("rate_hz=100", "amplitude_N=60")),
+    ],
+)
 def test_a_load_cell_fault_changes_only_the_reading(kind, extra):
     clean, faulty, t, inside = _cell_fault(kind, *extra)
     # The physics and the metrics (the true force) are untouched, bit for bit.
@@ -98,8 +106,16 @@ def test_a_load_cell_fault_changes_only_the_reading(kind, extra):
 
 def test_learners_and_safety_see_the_faulty_reading_the_runaway_test_does_not():
     """Spikes of 150 N (> F_max) on ram 1's reading: the rollback rule fires on them, yet no runaway is counted."""
-    cfg = config.compose(["task=sine", "task.learn_s=10", "task.exploit_s=2", "faults.cell_spikes.enabled=true",
-                          "faults.cell_spikes.start_s=12", "faults.cell_spikes.rate_hz=50"])
+    cfg = config.compose(
+        [
+            "task=sine",
+            "task.learn_s=10",
+            "task.exploit_s=2",
+            "faults.cell_spikes.enabled=true",
+            "faults.cell_spikes.start_s=12",
+            "faults.cell_spikes.rate_hz=50",
+        ]
+    )
     result = run(cfg, progress=False)
     assert int(result.extra["reinits"][0]) > 0
     assert not result.extra["runaway"][0]
@@ -112,8 +128,12 @@ def _settled_force(trace, t_from: float, t_to: float) -> float:
 
 
 def test_an_encoder_glitch_moves_the_ram_by_minus_the_error_and_back():
-    _, _, _, tr = _hold("faults.encoder_glitch.enabled=true", "faults.encoder_glitch.start_s=1.0",
-                        "faults.encoder_glitch.duration_s=1.5", "faults.encoder_glitch.value_m=0.005")
+    _, _, _, tr = _hold(
+        "faults.encoder_glitch.enabled=true",
+        "faults.encoder_glitch.start_s=1.0",
+        "faults.encoder_glitch.duration_s=1.5",
+        "faults.encoder_glitch.value_m=0.005",
+    )
     # Ram 1 extends along +x: reading = y + e settles at the reference, so x1 drops by e and F = k e.
     assert _settled_force(tr, 0.5, 1.0) == pytest.approx(0.0, abs=0.05)
     assert _settled_force(tr, 2.0, 2.5) == pytest.approx(K * 0.005, rel=0.02)
@@ -121,9 +141,13 @@ def test_an_encoder_glitch_moves_the_ram_by_minus_the_error_and_back():
 
 
 def test_lost_counts_stay_lost():
-    _, _, _, tr = _hold("faults.encoder_count_loss.enabled=true", "faults.encoder_count_loss.start_s=1.0",
-                        "faults.encoder_count_loss.duration_s=0.5", "faults.encoder_count_loss.value_m=0.002",
-                        "faults.encoder_count_loss.ram=2")
+    _, _, _, tr = _hold(
+        "faults.encoder_count_loss.enabled=true",
+        "faults.encoder_count_loss.start_s=1.0",
+        "faults.encoder_count_loss.duration_s=0.5",
+        "faults.encoder_count_loss.value_m=0.002",
+        "faults.encoder_count_loss.ram=2",
+    )
     # Ram 2 extends along -x: x2 rises by e, F = k (x2 - x1 - l) = +k e as well; kept after the window.
     t = tr["t"]
     for window in ((2.0, 2.5), (3.5, 4.0)):
@@ -134,8 +158,12 @@ def test_lost_counts_stay_lost():
 
 
 def test_a_null_shift_offsets_the_ram_by_u0_over_kp():
-    _, _, params, tr = _hold("faults.valve_null_shift.enabled=true", "faults.valve_null_shift.start_s=1.0",
-                             "faults.valve_null_shift.duration_s=1.5", "faults.valve_null_shift.command_V=0.4")
+    _, _, params, tr = _hold(
+        "faults.valve_null_shift.enabled=true",
+        "faults.valve_null_shift.start_s=1.0",
+        "faults.valve_null_shift.duration_s=1.5",
+        "faults.valve_null_shift.command_V=0.4",
+    )
     # Spool closed: u = -u0, so y1 = y_ref + u0 / Kp: x1 rises, the spring compresses, F = -k u0 / Kp.
     assert _settled_force(tr, 2.0, 2.5) == pytest.approx(-K * 0.4 / KP, rel=0.02)
     assert _settled_force(tr, 3.5, 4.0) == pytest.approx(0.0, abs=0.1)
@@ -143,15 +171,21 @@ def test_a_null_shift_offsets_the_ram_by_u0_over_kp():
 
 
 def test_a_stuck_spool_stays_put_and_the_valve_is_restored_after():
-    episode, spools, params, _ = _hold("task.amplitude=0.0", "faults.valve_stuck.enabled=true",
-                                       "faults.valve_stuck.start_s=1.0", "faults.valve_stuck.duration_s=0.5",
-                                       "faults.encoder_glitch.enabled=true", "faults.encoder_glitch.start_s=0.8",
-                                       "faults.encoder_glitch.duration_s=1.0", "faults.encoder_glitch.value_m=0.003")
+    episode, spools, params, _ = _hold(
+        "task.amplitude=0.0",
+        "faults.valve_stuck.enabled=true",
+        "faults.valve_stuck.start_s=1.0",
+        "faults.valve_stuck.duration_s=0.5",
+        "faults.encoder_glitch.enabled=true",
+        "faults.encoder_glitch.start_s=0.8",
+        "faults.encoder_glitch.duration_s=1.0",
+        "faults.encoder_glitch.value_m=0.003",
+    )
     period = 0.01
     stuck = slice(int(1.0 / period) - 1, int(1.5 / period))  # from the end of the period before the fault
     assert np.ptp(spools[stuck, 0]) == 0.0  # ram 1's spool frozen although its reading jumps
     assert np.ptp(spools[stuck, 1]) > 0.0 or np.ptp(spools[:, 1]) == 0.0
-    assert np.abs(spools[int(1.6 / period):int(1.8 / period), 0] - spools[stuck, 0][0]).max() > 1e-7  # moves again
+    assert np.abs(spools[int(1.6 / period) : int(1.8 / period), 0] - spools[stuck, 0][0]).max() > 1e-7  # moves again
     base = config.compose(["task=sine", "learn=false"])
     fresh = Episode(base).sim.parameters()[0]
     assert_array_equal(params[-1], fresh)  # every parameter back, bit for bit
@@ -165,8 +199,14 @@ def test_a_blocked_valve_doubles_the_tracking_lag():
     """
     soft = ["object.stiffness=10", "task.amplitude=0.05"]
     clean = _p_only(*soft, seconds=12.0)
-    faulty = _p_only(*soft, "faults.valve_blockage.enabled=true", "faults.valve_blockage.start_s=4.0",
-                     "faults.valve_blockage.duration_s=8.0", "faults.valve_blockage.flow_fraction=0.5", seconds=12.0)
+    faulty = _p_only(
+        *soft,
+        "faults.valve_blockage.enabled=true",
+        "faults.valve_blockage.start_s=4.0",
+        "faults.valve_blockage.duration_s=8.0",
+        "faults.valve_blockage.flow_fraction=0.5",
+        seconds=12.0,
+    )
     t = clean.trace["t"]
     period = (t >= 8.0) & (t < 12.0)  # one whole sine period, well inside the fault
     lag = lambda r, ram: np.abs(r.trace["tracking_error"][period, 0, ram]).max()  # noqa: E731
@@ -181,8 +221,13 @@ def test_a_blocked_valve_doubles_the_tracking_lag():
 
 def test_a_supply_dip_slows_the_rig_and_ends():
     clean = _p_only(seconds=6.0)
-    faulty = _p_only("faults.supply_dip.enabled=true", "faults.supply_dip.start_s=1.0",
-                     "faults.supply_dip.duration_s=3.0", "faults.supply_dip.pressure_fraction=0.4", seconds=6.0)
+    faulty = _p_only(
+        "faults.supply_dip.enabled=true",
+        "faults.supply_dip.start_s=1.0",
+        "faults.supply_dip.duration_s=3.0",
+        "faults.supply_dip.pressure_fraction=0.4",
+        seconds=6.0,
+    )
     t = clean.trace["t"]
     during = (t >= 2.0) & (t < 4.0)
     err = lambda r: np.abs(r.trace["tracking_error"][during, 0]).max()  # noqa: E731
@@ -191,8 +236,13 @@ def test_a_supply_dip_slows_the_rig_and_ends():
 
 def test_an_end_stop_fault_drives_the_ram_into_its_stop_and_the_run_finishes():
     for end, target in (("extend", 0.61), ("retract", 0.0)):
-        result = _p_only("faults.end_stop.enabled=true", "faults.end_stop.start_s=1.0", "faults.end_stop.duration_s=2.0",
-                         f"faults.end_stop.end={end}", seconds=5.0)
+        result = _p_only(
+            "faults.end_stop.enabled=true",
+            "faults.end_stop.start_s=1.0",
+            "faults.end_stop.duration_s=2.0",
+            f"faults.end_stop.end={end}",
+            seconds=5.0,
+        )
         t = result.trace["t"]
         x1 = result.trace["position"][:, 0, 0]  # ram 1: x1 = y1
         assert np.abs(x1[(t > 2.7) & (t < 3.0)] - target).max() < 1e-3  # at the stop, against the spring
@@ -203,8 +253,17 @@ def test_an_end_stop_fault_drives_the_ram_into_its_stop_and_the_run_finishes():
 
 # ------------------------------------------------------------------ messages
 def _channel(*faults: Fault, n=1, timeout=None):
-    return CommChannel(n, 2, period_instants=1, drop_prob=0.0, seed=0, gamma=0.025, cap=0.5, timeout_instants=timeout,
-                       faults=CommFaults(list(faults), n, 2, trial_offset=0, seed=0, period_s=0.01))
+    return CommChannel(
+        n,
+        2,
+        period_instants=1,
+        drop_prob=0.0,
+        seed=0,
+        gamma=0.025,
+        cap=0.5,
+        timeout_instants=timeout,
+        faults=CommFaults(list(faults), n, 2, trial_offset=0, seed=0, period_s=0.01),
+    )
 
 
 def test_a_delay_hands_over_the_error_from_that_many_instants_earlier():
@@ -247,8 +306,17 @@ def test_a_silent_neighbour_times_out_and_leaves_no_penalty():
 
 
 def test_a_loss_burst_in_a_run_times_out_for_the_window_less_the_timeout():
-    cfg = config.compose(["task=sine", "comm=true", "task.learn_s=5", "task.exploit_s=0", "faults.comm_loss.enabled=true",
-                          "faults.comm_loss.start_s=11", "faults.comm_loss.duration_s=2"])
+    cfg = config.compose(
+        [
+            "task=sine",
+            "comm=true",
+            "task.learn_s=5",
+            "task.exploit_s=0",
+            "faults.comm_loss.enabled=true",
+            "faults.comm_loss.start_s=11",
+            "faults.comm_loss.duration_s=2",
+        ]
+    )
     result = run(cfg, progress=False)
     assert int(result.extra["comm_timeouts"][0]) == 200 - 25  # 2 s of instants at 100 Hz, less 0.25 s
 
@@ -257,8 +325,15 @@ def test_a_loss_burst_in_a_run_times_out_for_the_window_less_the_timeout():
 def test_non_finite_weights_are_reset_counted_and_leave_other_trials_alone():
     base = ["task=sine", "task.learn_s=6", "task.exploit_s=2", "trials=2", "comm=true"]
     clean = run(config.compose(base), progress=False, trace_rigs=(0, 1))
-    cfg = config.compose([*base, "faults.weights_nonfinite.enabled=true", "faults.weights_nonfinite.start_s=12",
-                          "faults.weights_nonfinite.rigs=[1]", "faults.weights_nonfinite.ram=2"])
+    cfg = config.compose(
+        [
+            *base,
+            "faults.weights_nonfinite.enabled=true",
+            "faults.weights_nonfinite.start_s=12",
+            "faults.weights_nonfinite.rigs=[1]",
+            "faults.weights_nonfinite.ram=2",
+        ]
+    )
     faulty = run(cfg, progress=False, trace_rigs=(0, 1))
     assert_array_equal(faulty.extra["nonfinite_resets"], [0, 1])
     for key, value in clean.phases["exploit"].items():
@@ -275,8 +350,13 @@ def test_non_finite_weights_are_reset_counted_and_leave_other_trials_alone():
 
 def test_a_fault_on_other_trials_leaves_a_trial_bit_identical():
     clean = _p_only(trials=3, seconds=3.0)
-    faulty = _p_only("faults.valve_blockage.enabled=true", "faults.valve_blockage.start_s=1.0",
-                     "faults.valve_blockage.rigs=[0,2]", trials=3, seconds=3.0)
+    faulty = _p_only(
+        "faults.valve_blockage.enabled=true",
+        "faults.valve_blockage.start_s=1.0",
+        "faults.valve_blockage.rigs=[0,2]",
+        trials=3,
+        seconds=3.0,
+    )
     assert_array_equal(faulty.trace["position"][:, 1], clean.trace["position"][:, 1])
     assert not np.array_equal(faulty.trace["position"][:, 0], clean.trace["position"][:, 0])
 
@@ -284,11 +364,28 @@ def test_a_fault_on_other_trials_leaves_a_trial_bit_identical():
 # ------------------------------------------------------------------ records and bad input
 def test_faults_are_events_in_metrics_mcap_and_the_figure(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "hydromj.train", "task=sine", "comm=true", "task.learn_s=4",
-                           "task.exploit_s=1", "faults.comm_silent.enabled=true", "faults.comm_silent.start_s=11",
-                           "faults.cell_dropout.enabled=true", "faults.cell_dropout.start_s=12",
-                           "faults.cell_dropout.duration_s=0.5", f"outdir={out}"],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=300, env={**_env()})
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hydromj.train",
+            "task=sine",
+            "comm=true",
+            "task.learn_s=4",
+            "task.exploit_s=1",
+            "faults.comm_silent.enabled=true",
+            "faults.comm_silent.start_s=11",
+            "faults.cell_dropout.enabled=true",
+            "faults.cell_dropout.start_s=12",
+            "faults.cell_dropout.duration_s=0.5",
+            f"outdir={out}",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**_env()},
+    )
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     kinds = [(e["kind"], e["start_s"], e["end_s"], e["ram"]) for e in metrics["faults"]]
@@ -299,7 +396,10 @@ def test_faults_are_events_in_metrics_mcap_and_the_figure(tmp_path):
     with open(out / "recording.mcap", "rb") as f:
         events = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages() if c.topic == "/trial0/events"]
     assert [(e["kind"], e["state"], e["t_s"]) for e in events] == [
-        ("comm_silent", "start", 11.0), ("cell_dropout", "start", 12.0), ("cell_dropout", "end", 12.5)]
+        ("comm_silent", "start", 11.0),
+        ("cell_dropout", "start", 12.0),
+        ("cell_dropout", "end", 12.5),
+    ]
     assert "fault: comm_silent on ram 1" in proc.stdout
     assert (out / "run.png").stat().st_size > 0
 
@@ -310,18 +410,21 @@ def _env():
     return {k: v for k, v in os.environ.items() if k != "PYTHONSTARTUP"} | {"MPLBACKEND": "Agg"}
 
 
-@pytest.mark.parametrize("overrides, key", [
-    (["faults.valve_stuck.enabled=true", "faults.valve_stuck.ram=3"], "faults.valve_stuck.ram=3"),
-    (["faults.cell_drift.enabled=true", "faults.cell_drift.start_s=80"], "faults.cell_drift.start_s=80"),
-    (["faults.valve_blockage.enabled=true", "faults.valve_blockage.flow_fraction=0"], "flow_fraction=0"),
-    (["faults.comm_delay.enabled=true"], "needs comm=true"),
-    (["agent=p_only", "faults.weights_nonfinite.enabled=true"], "agent=p_only has no weights"),
-    (["faults.end_stop.enabled=true", "faults.end_stop.end=sideways"], "allowed: extend, retract"),
-    (["faults.cell_spikes.enabled=true", "faults.cell_spikes.rate_hz=-1"], "rate_hz=-1"),
-    (["comm=true", "comm.timeout_s=0.005"], "comm.timeout_s=0.005"),
-    (["faults.encoder_glitch.enabled=true", "faults.encoder_glitch.duration_s=0"], "duration_s=0"),
-    (["faults.no_such_fault.enabled=true"], "faults.no_such_fault"),
-])
+@pytest.mark.parametrize(
+    "overrides, key",
+    [
+        (["faults.valve_stuck.enabled=true", "faults.valve_stuck.ram=3"], "faults.valve_stuck.ram=3"),
+        (["faults.cell_drift.enabled=true", "faults.cell_drift.start_s=80"], "faults.cell_drift.start_s=80"),
+        (["faults.valve_blockage.enabled=true", "faults.valve_blockage.flow_fraction=0"], "flow_fraction=0"),
+        (["faults.comm_delay.enabled=true"], "needs comm=true"),
+        (["agent=p_only", "faults.weights_nonfinite.enabled=true"], "agent=p_only has no weights"),
+        (["faults.end_stop.enabled=true", "faults.end_stop.end=sideways"], "allowed: extend, retract"),
+        (["faults.cell_spikes.enabled=true", "faults.cell_spikes.rate_hz=-1"], "rate_hz=-1"),
+        (["comm=true", "comm.timeout_s=0.005"], "comm.timeout_s=0.005"),
+        (["faults.encoder_glitch.enabled=true", "faults.encoder_glitch.duration_s=0"], "duration_s=0"),
+        (["faults.no_such_fault.enabled=true"], "faults.no_such_fault"),
+    ],
+)
 def test_bad_fault_settings_are_one_line_naming_the_key(overrides, key):
     with pytest.raises(config.ConfigError) as err:
         config.compose(["task=sine", *overrides])

@@ -95,6 +95,7 @@ def test_laminar_option_leaves_normal_operation_close_to_the_paper():
 # ------------------------------------------------------------ pressure bounds
 def test_cavitation_floor_bounds_the_chambers_and_is_counted():
     """A hard reversal at full speed: the expanding cap chamber falls to the floor, never below."""
+
     def reversal(**options):
         model, data, cylinders = single_ram(y0=0.1, **options)
         cylinders.step(data, np.full((150, 1, 1), 0.4))  # full speed out
@@ -130,8 +131,12 @@ def test_pressure_clips_reach_the_metrics():
     from hydromj.metrics import PhaseStatistics
 
     stats = PhaseStatistics("baseline", 0.0, 1.0, 2, 2)
-    stats.add(np.zeros((3, 2, 2)), np.zeros((2, 2)), pressure_clips=np.array([2, 0]), supply_pressure=np.array([5e6, 6e6]))
-    stats.add(np.zeros((3, 2, 2)), np.zeros((2, 2)), pressure_clips=np.array([1, 4]), supply_pressure=np.array([6e6, 4e6]))
+    stats.add(
+        np.zeros((3, 2, 2)), np.zeros((2, 2)), pressure_clips=np.array([2, 0]), supply_pressure=np.array([5e6, 6e6])
+    )
+    stats.add(
+        np.zeros((3, 2, 2)), np.zeros((2, 2)), pressure_clips=np.array([1, 4]), supply_pressure=np.array([6e6, 4e6])
+    )
     summary = stats.summary(with_corrections=False)
     assert summary["pressure_clips"].tolist() == [3, 4]
     assert summary["min_supply_pressure_Pa"].tolist() == [5e6, 4e6]
@@ -263,7 +268,9 @@ def test_overlap_is_a_dead_band_and_underlap_leaks_at_null():
     q1, q2, qs = servo.full_flows(p1, p2, 0.0, under, P.supply_pressure)
     # Centred: P->A and A->T both open by x_o, so Q1 = c x_o (sqrt(Ps - P1) - sqrt(P1 - Pr)).
     assert q1 == pytest.approx(C_ORIFICE * x_o * (math.sqrt(P.supply_pressure - p1) - math.sqrt(p1)))
-    assert qs == pytest.approx(C_ORIFICE * x_o * (math.sqrt(P.supply_pressure - p1) + math.sqrt(P.supply_pressure - p2)))
+    assert qs == pytest.approx(
+        C_ORIFICE * x_o * (math.sqrt(P.supply_pressure - p1) + math.sqrt(P.supply_pressure - p2))
+    )
 
 
 def test_paper_flows_are_the_critically_centred_square_root_valve():
@@ -271,7 +278,8 @@ def test_paper_flows_are_the_critically_centred_square_root_valve():
     for xv in (-3e-4, -1e-5, 0.0, 2e-5, 4e-4):
         for p1, p2 in ((3e6, 2e6), (7.5e6, -1e5)):
             assert servo.full_flows(p1, p2, xv, paper, P.supply_pressure)[:2] == pytest.approx(
-                servo.orifice_flows(p1, p2, xv, paper), rel=1e-14, abs=1e-20)
+                servo.orifice_flows(p1, p2, xv, paper), rel=1e-14, abs=1e-20
+            )
 
 
 def test_null_bias_and_spool_limit():
@@ -313,13 +321,17 @@ def test_null_bias_and_spool_limit():
     assert last_stop - first_stop <= 1  # no dwell: the spool leaves the stop as soon as it has hit it
     t = (np.arange(len(trace)) - last_stop) * dt
     wd = w * math.sqrt(1 - zeta**2)
-    free = full + 0.05 * full * np.exp(-zeta * w * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t))
+    free = full + 0.05 * full * np.exp(-zeta * w * t) * (
+        np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t)
+    )
     assert_allclose(trace[last_stop:], free[last_stop:], rtol=2e-4)
 
 
 # ----------------------------------------------------- air and hose compliance
 def test_effective_bulk_modulus_of_oil_with_air_and_hoses():
-    """beta_e from the mixture's volume V(p) = V_oil (1 - p/beta) + x_a V_oil (p_atm / p_abs)^(1/n) (finite difference)."""
+    """beta_e from the mixture's volume V(p) = V_oil (1 - p/beta) + x_a V_oil (p_atm / p_abs)^(1/n)
+    (finite difference).
+    """
     x_a, n, beta, p_atm = 0.01, 1.4, P.bulk_modulus, 1.013e5
     prm = RamParameters(entrained_air=x_a, air_polytropic=n).packed()
 
@@ -340,7 +352,9 @@ def test_extended_model_equals_the_paper_step_at_paper_values():
     paper = RamParameters().packed()
     rng = np.random.default_rng(0)
     for _ in range(20):
-        state = np.array([rng.uniform(0, 6.9e6), rng.uniform(0, 6.9e6), rng.uniform(-4e-4, 4e-4), rng.uniform(-0.5, 0.5)])
+        state = np.array(
+            [rng.uniform(0, 6.9e6), rng.uniform(0, 6.9e6), rng.uniform(-4e-4, 4e-4), rng.uniform(-0.5, 0.5)]
+        )
         y, v, u = rng.uniform(0, 0.61), rng.uniform(-0.3, 0.3), rng.uniform(-10, 10)
         a, b = state.copy(), state.copy()
         servo.rk4_ram_step(a, y, v, u, paper, 1e-3)
@@ -363,8 +377,9 @@ def test_defaults_run_the_paper_model():
 def test_accumulator_pressure_dip_under_a_step_demand():
     """No pump, demand Q from t = 0: the oil delivered equals Q t, from the gas law (solved by bisection)."""
     setting, q = 7e6, 2e-4
-    prm_row = SupplyParameters(pump_flow=0.0, accumulator_volume=2e-3, accumulator_precharge=4e6,
-                               line_volume=5e-4).packed(setting)
+    prm_row = SupplyParameters(
+        pump_flow=0.0, accumulator_volume=2e-3, accumulator_precharge=4e6, line_volume=5e-4
+    ).packed(setting)
     v0, p0, n, p_atm = 2e-3, 4e6, 1.4, 1.013e5
     line = 5e-4 / 1.5e9
 
@@ -433,13 +448,14 @@ def test_bad_supply_values_are_refused():
 def test_sample_and_hold_ignores_the_reference_between_samples():
     """With a 10-step control period, a reference change at step 3 acts only from step 10."""
     n = 20
+
     def states(change_at, **options):
         model, data, cylinders = single_ram(**options)
         refs = np.full((n, 1, 1), 0.3)
         refs[change_at:] = 0.31
         out = []
         for k in range(n):
-            cylinders.step(data, refs[k:k + 1])
+            cylinders.step(data, refs[k : k + 1])
             out.append(cylinders.states[0, 0].copy())
         return np.array(out)
 

@@ -16,10 +16,10 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from support import paper_simulator, reset_at
 
 from hydromj.hydraulics import servo
 from hydromj.hydraulics.parameters import RamParameters
-from support import paper_simulator, reset_at
 
 # Paper Table 1, typed in from the paper (not read from the package).
 TABLE1 = dict(
@@ -453,21 +453,34 @@ def _paper_rhs(state, y, v, u, prm: RamParameters):
     v1 = prm.piston_area * y + prm.line_volume
     v2 = prm.annulus_area * (prm.stroke - y) + prm.line_volume
     wv, zeta = prm.spool_natural_frequency, prm.spool_damping_ratio
-    return np.array([
-        prm.bulk_modulus / v1 * (q1 - prm.piston_area * v),
-        prm.bulk_modulus / v2 * (prm.annulus_area * v - q2),
-        vv,
-        prm.spool_gain * wv**2 * u - wv**2 * xv - 2.0 * zeta * wv * vv,
-    ])
+    return np.array(
+        [
+            prm.bulk_modulus / v1 * (q1 - prm.piston_area * v),
+            prm.bulk_modulus / v2 * (prm.annulus_area * v - q2),
+            vv,
+            prm.spool_gain * wv**2 * u - wv**2 * xv - 2.0 * zeta * wv * vv,
+        ]
+    )
 
 
 # Parameters that differ from each other and from Table 1 in every field, with
 # a non-zero return pressure, so that no term can be swapped for another unseen.
 ODD = RamParameters(
-    supply_pressure=7.3e6, return_pressure=0.4e6, piston_area=1.31e-3, annulus_area=5.2e-4, stroke=0.47,
-    line_volume=3.3e-5, discharge_coefficient=0.64, orifice_area_gradient=0.018, spool_gain=3.7e-5,
-    spool_natural_frequency=2 * math.pi * 120.0, spool_damping_ratio=0.62, fluid_density=870.0,
-    bulk_modulus=1.1e9, proportional_gain=310.0, max_command=9.0,
+    supply_pressure=7.3e6,
+    return_pressure=0.4e6,
+    piston_area=1.31e-3,
+    annulus_area=5.2e-4,
+    stroke=0.47,
+    line_volume=3.3e-5,
+    discharge_coefficient=0.64,
+    orifice_area_gradient=0.018,
+    spool_gain=3.7e-5,
+    spool_natural_frequency=2 * math.pi * 120.0,
+    spool_damping_ratio=0.62,
+    fluid_density=870.0,
+    bulk_modulus=1.1e9,
+    proportional_gain=310.0,
+    max_command=9.0,
 )
 
 
@@ -540,7 +553,9 @@ def test_spool_step_response_is_the_second_order_closed_form():
             servo.rk4_ram_step(state, 0.2, 0.0, u, packed, dt)
             xv[k] = state[servo.XV]
         t = dt * np.arange(1, n + 1)
-        closed = prm.spool_gain * u * (1 - np.exp(-z * w * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t)))
+        closed = (
+            prm.spool_gain * u * (1 - np.exp(-z * w * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t)))
+        )
         assert_allclose(xv, closed, rtol=0, atol=1e-9 * prm.spool_gain * u)
         overshoot = xv.max() / (prm.spool_gain * u) - 1
         assert_allclose(overshoot, math.exp(-math.pi * z / math.sqrt(1 - z * z)), rtol=1e-4)

@@ -44,7 +44,8 @@ def test_the_suite_imports_the_installed_package():
     here = Path(hydromj.__file__).resolve()
     assert REPO / "hydromj" not in here.parents, (
         f"hydromj was imported from the source tree ({here}); install it non-editable "
-        f"(pip install '.[test,cluster]') and run `python -P -m pytest tests` (see .ci/run)")
+        f"(pip install '.[test,cluster]') and run `python -P -m pytest tests` (see .ci/run)"
+    )
     installed = {str(f) for f in importlib.metadata.distribution("hydromj").files or ()}
     assert "hydromj/__init__.py" in installed and "hydromj/deploy/physics.py" in installed
 
@@ -54,8 +55,19 @@ def test_the_suite_imports_the_installed_package():
 
 def _copy_source(dest: Path) -> Path:
     ignore = shutil.ignore_patterns(
-        ".venv", "build", "dist", "*.egg-info", "__pycache__", ".git", "tests", "outputs", "runs",
-        ".pytest_cache", "MUJOCO_LOG.TXT", "*.pyc", ".hypothesis",
+        ".venv",
+        "build",
+        "dist",
+        "*.egg-info",
+        "__pycache__",
+        ".git",
+        "tests",
+        "outputs",
+        "runs",
+        ".pytest_cache",
+        "MUJOCO_LOG.TXT",
+        "*.pyc",
+        ".hypothesis",
     )
     shutil.copytree(REPO, dest, ignore=ignore)
     return dest
@@ -107,7 +119,8 @@ def test_every_module_imports_from_the_wheel_alone(wheel_site, tmp_path):
     script = (
         "import importlib, pkgutil, sys, hydromj\n"
         "assert hydromj.__file__.startswith(sys.argv[1]), hydromj.__file__\n"
-        "names = [m.name for m in pkgutil.walk_packages(hydromj.__path__, 'hydromj.') if not m.name.endswith('__main__')]\n"
+        "names = [m.name for m in pkgutil.walk_packages(hydromj.__path__, 'hydromj.') "
+        "if not m.name.endswith('__main__')]\n"
         "for name in names:\n"
         "    module = importlib.import_module(name)\n"
         "    assert module.__file__.startswith(sys.argv[1]), (name, module.__file__)\n"
@@ -120,14 +133,30 @@ def test_every_module_imports_from_the_wheel_alone(wheel_site, tmp_path):
 
 def test_the_wheel_runs_train_and_deploy_from_another_cwd(wheel_site, tmp_path):
     out = tmp_path / "train"
-    res = _run([sys.executable, "-m", "hydromj.train", "task=sine", "learn=false", "task.baseline_s=1",
-                f"outdir={out}"], cwd=tmp_path, pythonpath=str(wheel_site))
+    res = _run(
+        [sys.executable, "-m", "hydromj.train", "task=sine", "learn=false", "task.baseline_s=1", f"outdir={out}"],
+        cwd=tmp_path,
+        pythonpath=str(wheel_site),
+    )
     assert res.returncode == 0, res.stderr
     assert json.loads((out / "metrics.json").read_text())["phases"]["baseline"]["rms_force_N"] > 5.0
     out = tmp_path / "deploy"
-    res = _run([sys.executable, "-m", "hydromj.deploy", "task=sine", "comm=true", "task.baseline_s=0.5",
-                "task.learn_s=0.5", "task.exploit_s=0.2", "record.mcap=false", f"outdir={out}"],
-               cwd=tmp_path, pythonpath=str(wheel_site))
+    res = _run(
+        [
+            sys.executable,
+            "-m",
+            "hydromj.deploy",
+            "task=sine",
+            "comm=true",
+            "task.baseline_s=0.5",
+            "task.learn_s=0.5",
+            "task.exploit_s=0.2",
+            "record.mcap=false",
+            f"outdir={out}",
+        ],
+        cwd=tmp_path,
+        pythonpath=str(wheel_site),
+    )
     assert res.returncode == 0, res.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert [s["ram"] for s in metrics["deploy"]["learners"]] == [1, 2]
@@ -143,16 +172,25 @@ def test_every_shipped_model_and_config_loads():
 
     from hydromj import config, paths
 
-    folders = {"assets": paths.assets_dir(), "rigs": paths.rigs_dir(), "tasks": paths.tasks_dir(),
-               "studies": paths.studies_dir()}
+    folders = {
+        "assets": paths.assets_dir(),
+        "rigs": paths.rigs_dir(),
+        "tasks": paths.tasks_dir(),
+        "studies": paths.studies_dir(),
+    }
     for name, folder in folders.items():
-        assert sorted(p.name for p in folder.iterdir() if p.is_file() and p.suffix in (".xml", ".yaml")) == \
-            sorted(p.name for p in (REPO / name).iterdir() if p.is_file()), name
+        assert sorted(p.name for p in folder.iterdir() if p.is_file() and p.suffix in (".xml", ".yaml")) == sorted(
+            p.name for p in (REPO / name).iterdir() if p.is_file()
+        ), name
     for xml in sorted(folders["assets"].glob("*.xml")):
         model = mujoco.MjModel.from_xml_path(str(xml))
         assert model.nbody > 1, xml.name
-    rig_tasks = {"simulation": ["sine"], "chain": ["sine"], "experimental": ["sine_rig", "stiffness", "stopstart"],
-                 "two_arms": ["carry", "carry_stopstart"]}  # each task on the rig it is written for
+    rig_tasks = {
+        "simulation": ["sine"],
+        "chain": ["sine"],
+        "experimental": ["sine_rig", "stiffness", "stopstart"],
+        "two_arms": ["carry", "carry_stopstart"],
+    }  # each task on the rig it is written for
     assert sorted(rig_tasks) == config.available_rigs()
     assert sorted({t for tasks in rig_tasks.values() for t in tasks}) == config.available_tasks()
     for rig, tasks in rig_tasks.items():

@@ -74,7 +74,17 @@ def test_safety_rules_count_interventions():
 
 def test_mcap_reads_back_with_expected_channels_and_counts(tmp_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "hydromj.train", *SHORT, "comm=true", "record.rate_hz=50", "record.trials=2", "trials=2", f"outdir={out}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hydromj.train",
+        *SHORT,
+        "comm=true",
+        "record.rate_hz=50",
+        "record.trials=2",
+        "trials=2",
+        f"outdir={out}",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     counts = read_topics(out / "recording.mcap")
@@ -92,7 +102,7 @@ def test_mcap_reads_back_with_expected_channels_and_counts(tmp_path):
         for name in ("position_m", "reference_m", "correction_m", "reward", "reward_estimate", "sigma_mm"):
             assert name in fields
         last = None
-        for _, channel, message in reader.iter_messages(topics=["/trial0/ram1"]):
+        for _, _channel, message in reader.iter_messages(topics=["/trial0/ram1"]):
             last = json.loads(message.data)
         assert last["t_s"] == pytest.approx(3.98)
         assert last["reward"] is not None and 0.0 <= last["reward_estimate"] <= 1.0
@@ -117,7 +127,9 @@ def test_checkpoint_round_trip(tmp_path, seed):
     out = tmp_path / "trained"
     proc = subprocess.run(
         [sys.executable, "-m", "hydromj.train", *SHORT, f"seed={seed}", "record.mcap=false", f"outdir={out}"],
-        capture_output=True, text=True, cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr
     saved = load_checkpoint(out)["weights"]
@@ -126,8 +138,16 @@ def test_checkpoint_round_trip(tmp_path, seed):
     for k, v in saved.items():
         for b in range(3):
             assert torch.equal(loop.agent.team.weights[k][b].detach(), v[0]), k
-    later = config.compose(["task=sine", "task.baseline_s=1", "task.learn_s=0", "task.exploit_s=0.5", f"init_from={out}",
-                            "learn.exploit_noise=false"])
+    later = config.compose(
+        [
+            "task=sine",
+            "task.baseline_s=1",
+            "task.learn_s=0",
+            "task.exploit_s=0.5",
+            f"init_from={out}",
+            "learn.exploit_noise=false",
+        ]
+    )
     result = run(later, progress=False)
     w = {k: v[0].numpy() for k, v in saved.items()}
     force = result.trace["force"][:, 0, 0]
@@ -141,14 +161,26 @@ def test_checkpoint_round_trip(tmp_path, seed):
 def test_checkpoint_of_another_shape_is_one_line(tmp_path):
     """A checkpoint with other hidden sizes or trial counts, or a file that is not one: exit 2, one line."""
     out = tmp_path / "trained"
-    assert subprocess.run([sys.executable, "-m", "hydromj.train", *SHORT, "trials=2", "record.mcap=false",
-                           f"outdir={out}"], capture_output=True, text=True, cwd=tmp_path).returncode == 0
+    assert (
+        subprocess.run(
+            [sys.executable, "-m", "hydromj.train", *SHORT, "trials=2", "record.mcap=false", f"outdir={out}"],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+        ).returncode
+        == 0
+    )
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"not a checkpoint at all")
-    for overrides, key in ((["learn.hidden_control=6"], "hidden_control"), (["trials=3"], "trials"),
-                           ([f"init_from={junk}"], "not a hydromj checkpoint")):
+    for overrides, key in (
+        (["learn.hidden_control=6"], "hidden_control"),
+        (["trials=3"], "trials"),
+        ([f"init_from={junk}"], "not a hydromj checkpoint"),
+    ):
         args = [*SHORT, f"init_from={out}", *overrides, f"outdir={tmp_path / 'o'}"]
-        proc = subprocess.run([sys.executable, "-m", "hydromj.train", *args], capture_output=True, text=True, cwd=tmp_path)
+        proc = subprocess.run(
+            [sys.executable, "-m", "hydromj.train", *args], capture_output=True, text=True, cwd=tmp_path
+        )
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and "init_from" in lines[0] and key in lines[0], proc.stderr
@@ -157,8 +189,17 @@ def test_checkpoint_of_another_shape_is_one_line(tmp_path):
 
 def test_bad_init_from_is_one_line(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "hydromj.train", *SHORT, f"init_from={tmp_path / 'nothing'}", f"outdir={tmp_path / 'o'}"],
-        capture_output=True, text=True, cwd=tmp_path,
+        [
+            sys.executable,
+            "-m",
+            "hydromj.train",
+            *SHORT,
+            f"init_from={tmp_path / 'nothing'}",
+            f"outdir={tmp_path / 'o'}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
     )
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "init_from" in proc.stderr

@@ -67,8 +67,10 @@ def test_distribution_of_per_trial_values():
     assert d == {"median": 2.5, "mean": 2.5, "q1": 1.75, "q3": 3.25, "min": 1.0, "max": 4.0}
 
 
-@pytest.mark.parametrize("shares, ok", [((0.3, 0.7), True), ((0.7, 0.3), True), ((0.29, 0.71), False),
-                                        ((0.5, 0.5), True), ((1.0, 0.0), False)])
+@pytest.mark.parametrize(
+    "shares, ok",
+    [((0.3, 0.7), True), ((0.7, 0.3), True), ((0.29, 0.71), False), ((0.5, 0.5), True), ((1.0, 0.0), False)],
+)
 def test_sharing_ok_is_every_share_within_0_6_to_1_4_of_its_target(shares, ok):
     """Two rams, target [0.5, 0.5]: the band [0.6, 1.4] of the target is Eq. 13's c1 in [0.3, 0.7]."""
     stats = PhaseStatistics("exploit", 0.0, 1.0, 1, 2)

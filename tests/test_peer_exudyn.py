@@ -90,7 +90,7 @@ FREQUENCY_EXCESS = 3e-4  # relative, of hydromj's excess against the scheme's
 
 
 @functools.cache
-def comparison(case_name: str, timestep: float, implicit_damping: bool = True) -> "peer.Comparison":
+def comparison(case_name: str, timestep: float, implicit_damping: bool = True) -> peer.Comparison:
     """hydromj and Exudyn on one case at one step (cached: several tests read each run)."""
     case = next(c for c in peer.CASES if c.name == case_name)
     return peer.compare(dataclasses.replace(RIG, implicit_damping=implicit_damping), case, timestep)
@@ -141,8 +141,11 @@ def test_position_leads_by_one_step(case_name):
         assert run.lead_residual <= LEAD_RESIDUAL * travel, (dt, run.lead_residual, travel)
 
 
-@pytest.mark.parametrize("damping, implicit", [(RIG.damping, True), (RIG.damping, False), (0.0, True)],
-                         ids=["damped-implicit", "damped-explicit", "undamped"])
+@pytest.mark.parametrize(
+    "damping, implicit",
+    [(RIG.damping, True), (RIG.damping, False), (0.0, True)],
+    ids=["damped-implicit", "damped-explicit", "undamped"],
+)
 def test_oil_column_frequency(damping, implicit):
     """Exudyn rings at the closed form; hydromj at the frequency its linearised step predicts."""
     rig = dataclasses.replace(RIG, damping=damping, implicit_damping=implicit)
@@ -155,7 +158,9 @@ def test_oil_column_frequency(damping, implicit):
     if damping == 0.0:  # the scheme is the leapfrog: (2 / dt) asin(omega dt / 2)
         omega = 2.0 * math.pi * exact
         for dt in peer.STEPS:
-            assert peer.scheme_frequency(rig, dt) == pytest.approx(math.asin(omega * dt / 2) / (math.pi * dt), rel=1e-12)
+            assert peer.scheme_frequency(rig, dt) == pytest.approx(
+                math.asin(omega * dt / 2) / (math.pi * dt), rel=1e-12
+            )
 
 
 def test_exudyn_reference_is_converged():

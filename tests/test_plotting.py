@@ -12,8 +12,15 @@ PNG = b"\x89PNG\r\n\x1a\n"
 def _trace(n: int = 50) -> dict[str, np.ndarray]:
     t = np.arange(n) * 1e-3
     wave = np.sin(2 * np.pi * t)[:, None, None] * np.ones((1, 1, 2))
-    return {"t": t, "springs": wave[..., :1], "force": wave, "reference": wave, "position": 0.9 * wave,
-            "correction": 0.1 * wave, "tracking_error": 0.1 * wave}
+    return {
+        "t": t,
+        "springs": wave[..., :1],
+        "force": wave,
+        "reference": wave,
+        "position": 0.9 * wave,
+        "correction": 0.1 * wave,
+        "tracking_error": 0.1 * wave,
+    }
 
 
 def test_helper_draws_the_same_png_as_this_process(tmp_path):

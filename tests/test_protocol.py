@@ -44,7 +44,9 @@ def test_exploit_corrections_are_the_learned_mean_of_the_last_two_readings():
     trace: F(t) is the last sample of the period before, F(t - dt) the last
     sample of the period before that.
     """
-    cfg = config.compose([*SHORT, "seed=2", "task.exploit_s=1", "learn.exploit_noise=false", "learn.correction_gain=2e-3"])
+    cfg = config.compose(
+        [*SHORT, "seed=2", "task.exploit_s=1", "learn.exploit_noise=false", "learn.correction_gain=2e-3"]
+    )
     result = run(cfg, progress=False)
     assert int(np.sum(result.extra["reinits"])) == 0, "pick a seed without safety interventions"
     tr, w = result.trace, {k: v[0].numpy() for k, v in result.weights.items()}
@@ -90,7 +92,9 @@ def test_correction_moves_the_rod_end_along_world_x(ram, dx, force_sign):
     With the plan held still, a correction dx on ram 1 (left end) moves x1 by dx
     and F = k (x2 - x1 - l) changes by -k dx; on ram 2 (right end) by +k dx.
     """
-    cfg = config.compose(["task=sine", "task.amplitude=0.0", "task.baseline_s=0.5", "task.learn_s=2", "task.exploit_s=0"])
+    cfg = config.compose(
+        ["task=sine", "task.amplitude=0.0", "task.baseline_s=0.5", "task.learn_s=2", "task.exploit_s=0"]
+    )
     episode = Episode(cfg)
     correction = np.zeros((1, 2))
     while not episode.done:
@@ -104,8 +108,12 @@ def test_correction_moves_the_rod_end_along_world_x(ram, dx, force_sign):
 
 def test_runaway_is_flagged_at_the_first_sample_past_fmax():
     """A trial is a runaway once |F| >= F_max during corrections; its time is that sample's."""
-    result = run(config.compose([*SHORT, "seed=1", "task.exploit_s=1", "reward.max_force=12", "task.baseline_s=2",
-                                 "learn.safety=none"]), progress=False)
+    result = run(
+        config.compose(
+            [*SHORT, "seed=1", "task.exploit_s=1", "reward.max_force=12", "task.baseline_s=2", "learn.safety=none"]
+        ),
+        progress=False,
+    )
     t, f = result.trace["t"], result.trace["force"][:, 0, 0]
     past = np.flatnonzero((np.abs(f) >= 12.0) & (t >= 2.0))
     assert past.size > 0
@@ -118,8 +126,14 @@ def test_runaway_is_flagged_at_the_first_sample_past_fmax():
 def test_phase_windows_follow_the_task():
     sine = protocol(config.compose(["task=sine"]))
     assert [(p.name, p.t_start_s, p.t_end_s, p.corrections, p.updates) for p in sine] == [
-        ("baseline", 0.0, 10.0, False, False), ("learning", 10.0, 40.0, True, True), ("exploit", 40.0, 50.0, True, False)]
+        ("baseline", 0.0, 10.0, False, False),
+        ("learning", 10.0, 40.0, True, True),
+        ("exploit", 40.0, 50.0, True, False),
+    ]
     stop = protocol(config.compose(["rig=experimental", "task=stopstart"]))
     assert [(p.name, p.t_start_s, p.t_end_s) for p in stop] == [
-        ("baseline", 0.0, 2.0), ("exploit", 2.0, 17.0), ("learning", 17.0, 47.0)]
+        ("baseline", 0.0, 2.0),
+        ("exploit", 2.0, 17.0),
+        ("learning", 17.0, 47.0),
+    ]
     assert [p.name for p in protocol(config.compose(["task=sine", "learn=false"]))] == ["baseline"]

@@ -28,8 +28,9 @@ class _Signals:
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    cfg = config.compose(["task=sine", "task.baseline_s=0.5", "task.learn_s=1", "task.exploit_s=0.5", "comm=true",
-                          "trials=2", "seed=4"])
+    cfg = config.compose(
+        ["task=sine", "task.baseline_s=0.5", "task.learn_s=1", "task.exploit_s=0.5", "comm=true", "trials=2", "seed=4"]
+    )
     path = tmp_path_factory.mktemp("mcap") / "recording.mcap"
     decimation = 3  # not a divisor of the 10 steps of a period: the grid runs across periods
     recorder = McapRecorder(path, n_trials=2, n_rams=2, decimation=decimation)
@@ -57,8 +58,13 @@ def test_every_field_equals_the_run(recorded):
     cfg, result, signals, messages, decimation = recorded
     tr = result.trace
     n_sub = config.substeps(cfg)
-    agent_field = {"reward": "reward", "reward_estimate": "r_hat", "sigma_mm": "sigma_mm", "mu_mm": "mu_mm",
-                   "penalty": "penalty"}
+    agent_field = {
+        "reward": "reward",
+        "reward_estimate": "r_hat",
+        "sigma_mm": "sigma_mm",
+        "mu_mm": "mu_mm",
+        "penalty": "penalty",
+    }
     for b in (0, 1):
         for i, msg in enumerate(messages[f"/trial{b}/object"]):
             k = i * decimation

@@ -33,8 +33,13 @@ def _check(case: str, n_trials: int, rtol: float, atol: float = 1e-15) -> None:
         for key, value in values.items():
             got = result.phases[phase][key]
             if isinstance(value, list):
-                assert_allclose(np.asarray(got), np.asarray(value[:n_trials], dtype=float), rtol=rtol, atol=atol,
-                                err_msg=f"{case} {phase}.{key}")
+                assert_allclose(
+                    np.asarray(got),
+                    np.asarray(value[:n_trials], dtype=float),
+                    rtol=rtol,
+                    atol=atol,
+                    err_msg=f"{case} {phase}.{key}",
+                )
             else:
                 assert got == value, f"{case} {phase}.{key}"
     assert_array_equal(result.extra["runaway"], expected["runaway"][:n_trials])

@@ -43,13 +43,13 @@ def _worker(out: Path) -> int:
         return NO_GL
 
     import imageio.v2 as imageio
+    from support import paper_simulator, reset_at
 
     from hydromj import config
     from hydromj.reference import sine
     from hydromj.render import RigRenderer, VideoRecorder
     from hydromj.runner import PeriodRecord, Phase, run
     from hydromj.simulator import RigSimulator
-    from support import paper_simulator, reset_at
 
     def make_sim(n_rigs: int) -> RigSimulator:
         return paper_simulator(n_rigs, dt=DT)

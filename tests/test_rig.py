@@ -15,13 +15,13 @@ import numba
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from support import X0_RAM2, paper_rig, paper_simulator, reset_at, shipped_stroke
 
 from hydromj import config, mujoco_c, paths
 from hydromj.hydraulics import servo
 from hydromj.hydraulics.cylinder import HydraulicCylinders
 from hydromj.hydraulics.parameters import RamParameters
 from hydromj.rig import build_batched_model
-from support import X0_RAM2, paper_rig, paper_simulator, reset_at, shipped_stroke
 
 PRM = RamParameters()
 K_OBJ, L_OBJ = 3000.0, 0.12  # Sec. 4.1
@@ -101,8 +101,18 @@ def test_built_rig_is_rig_xml():
     """The builder's two-ram rig is rig.xml: same bodies, masses, damping, ranges, mounting, object."""
     shipped = mujoco.MjModel.from_xml_path(str(paths.rig_xml()))
     built = make_spec().compile()
-    for field in ("body_mass", "body_inertia", "body_ipos", "dof_damping", "jnt_range", "jnt_axis", "body_pos",
-                  "body_quat", "actuator_gear", "tendon_length0" if hasattr(shipped, "tendon_length0") else "body_mass"):
+    for field in (
+        "body_mass",
+        "body_inertia",
+        "body_ipos",
+        "dof_damping",
+        "jnt_range",
+        "jnt_axis",
+        "body_pos",
+        "body_quat",
+        "actuator_gear",
+        "tendon_length0" if hasattr(shipped, "tendon_length0") else "body_mass",
+    ):
         assert_allclose(getattr(built, field), getattr(shipped, field), rtol=0, atol=1e-15, err_msg=field)
     for model in (shipped, built):
         data = mujoco.MjData(model)
@@ -290,7 +300,9 @@ def test_simulator_loop_equals_python_reference_loop():
                 assert y == s_sim[k, b, r]
                 u = np.clip(PRM.proportional_gain * (refs[k, b, r] - y), -PRM.max_command, PRM.max_command)
                 servo.rk4_ram_step(states[b, r], y, v, u, params, DT)
-                data.actuator(f"rig{b}/ram{r + 1}_cylinder").ctrl = PRM.piston_area * states[b, r, 0] - PRM.annulus_area * states[b, r, 1]
+                data.actuator(f"rig{b}/ram{r + 1}_cylinder").ctrl = (
+                    PRM.piston_area * states[b, r, 0] - PRM.annulus_area * states[b, r, 1]
+                )
         mujoco.mj_step(model, data)
         for b in range(2):
             f_ref[k, b] = object_force(model, data, f"rig{b}/")
@@ -320,7 +332,11 @@ def test_numba_mj_step_is_bit_identical_to_mujoco():
         d.qpos[:] = [0.20, 0.30, 0.26, 0.22]
         d.qvel[:] = [0.1, -0.05, 0.0, 0.2]
         d.ctrl[:] = 0.0
-        cyl = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"rig{b}/ram{r}_cylinder") for b in (0, 1) for r in (1, 2)]
+        cyl = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"rig{b}/ram{r}_cylinder")
+            for b in (0, 1)
+            for r in (1, 2)
+        ]
         d.ctrl[cyl] = [150.0, -80.0, 40.0, 120.0]
     n = 400
     for _ in range(n):
@@ -360,8 +376,12 @@ def test_every_model_in_assets_compiles_and_steps_without_warnings(xml):
         mujoco.mj_step(model, data)
     assert_allclose(data.warning.number, 0, atol=0)
     assert np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
-    for kind, n in ((mujoco.mjtObj.mjOBJ_JOINT, model.njnt), (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
-                    (mujoco.mjtObj.mjOBJ_SENSOR, model.nsensor), (mujoco.mjtObj.mjOBJ_SITE, model.nsite)):
+    for kind, n in (
+        (mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
+        (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
+        (mujoco.mjtObj.mjOBJ_SENSOR, model.nsensor),
+        (mujoco.mjtObj.mjOBJ_SITE, model.nsite),
+    ):
         assert all(mujoco.mj_id2name(model, kind, i) for i in range(n)), kind.name
 
 
@@ -381,7 +401,9 @@ def test_spring_stability_limit_is_the_two_mass_closed_form():
     from hydromj.rig import spring_timestep_limit
 
     for k in (3000.0, 5300.0):
-        limit, which = spring_timestep_limit(config.rig_description(config.compose(["task=sine", f"object.stiffness={k}"])))
+        limit, which = spring_timestep_limit(
+            config.rig_description(config.compose(["task=sine", f"object.stiffness={k}"]))
+        )
         assert limit == pytest.approx(2.0 / math.sqrt(k / 5.0), rel=1e-9)
         assert "5 kg" in which
     # An inner node of a chain carries two springs but each spring still sees its two end masses.

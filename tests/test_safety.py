@@ -23,8 +23,14 @@ def _set_w1(team: SRVTeam, value: float) -> None:
 
 
 def _rollback(team, window=5, threshold=25.0) -> SafetyRule:
-    return SafetyRule("rollback", team, max_force=F_MAX, save_threshold=np.full(team.n_trials, threshold),
-                      window_instants=window, trigger_fraction=0.5)
+    return SafetyRule(
+        "rollback",
+        team,
+        max_force=F_MAX,
+        save_threshold=np.full(team.n_trials, threshold),
+        window_instants=window,
+        trigger_fraction=0.5,
+    )
 
 
 def _quiet(team, value=10.0):
@@ -91,21 +97,24 @@ def test_a_restore_clears_the_window_of_the_restored_ram():
 def test_thresholds():
     """reinit: |F| > F_max (paper Sec. 5.2.2: 'exceeded 100 N'); rollback: |F| >= fraction x F_max."""
     team = _team(1, 2)
-    reinit = SafetyRule("reinit", team, max_force=F_MAX, save_threshold=np.array([25.0]), window_instants=5,
-                        trigger_fraction=0.5)
+    reinit = SafetyRule(
+        "reinit", team, max_force=F_MAX, save_threshold=np.array([25.0]), window_instants=5, trigger_fraction=0.5
+    )
     assert reinit.triggered(np.array([[100.0, -100.1]])).tolist() == [[False, True]]
     rollback = _rollback(team)
     assert rollback.triggered(np.array([[49.9, -50.0]])).tolist() == [[False, True]]
-    none = SafetyRule("none", team, max_force=F_MAX, save_threshold=np.array([25.0]), window_instants=5,
-                      trigger_fraction=0.5)
+    none = SafetyRule(
+        "none", team, max_force=F_MAX, save_threshold=np.array([25.0]), window_instants=5, trigger_fraction=0.5
+    )
     assert not none.triggered(np.array([[1e6, -1e6]])).any()
 
 
 def test_reinit_draws_fresh_weights_for_the_triggered_ram_only():
     team = _team(1, 2)
     before = team.snapshot()
-    rule = SafetyRule("reinit", team, max_force=F_MAX, save_threshold=np.array([25.0]), window_instants=5,
-                      trigger_fraction=0.5)
+    rule = SafetyRule(
+        "reinit", team, max_force=F_MAX, save_threshold=np.array([25.0]), window_instants=5, trigger_fraction=0.5
+    )
     rule.intervene(np.array([[False, True]]))
     assert torch.equal(team.weights["w0"][0, 0], before["w0"][0, 0])
     assert not torch.equal(team.weights["w0"][0, 1], before["w0"][0, 1])

@@ -87,7 +87,12 @@ def test_encoder_drift_grows_with_time():
     t, force = tr["t"], tr["force"][:, 0, 0]
     p = RamParameters()
     c = p.discharge_coefficient * p.orifice_area_gradient * np.sqrt(2.0 / p.fluid_density)
-    k_v = p.spool_gain * p.proportional_gain * c * np.sqrt(p.annulus_area * p.supply_pressure / (p.piston_area**3 + p.annulus_area**3))
+    k_v = (
+        p.spool_gain
+        * p.proportional_gain
+        * c
+        * np.sqrt(p.annulus_area * p.supply_pressure / (p.piston_area**3 + p.annulus_area**3))
+    )
     lag = 1.0 / k_v + 0.005
     assert 0.08 < lag < 0.13
     for when in (1.0, 2.0, 2.99):

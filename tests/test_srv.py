@@ -117,7 +117,11 @@ def test_reward_shape_monotone_bounded_zero_at_fmax(shape):
 
 @pytest.mark.parametrize("shape", ["sqrt", "piecewise"])
 def test_named_shapes_steepen_near_zero(shape):
-    slope = lambda a, b: (reward(np.array(a), shape=shape, max_force=100.0) - reward(np.array(b), shape=shape, max_force=100.0)) / (b - a)
+    def slope(a, b):
+        return (
+            reward(np.array(a), shape=shape, max_force=100.0) - reward(np.array(b), shape=shape, max_force=100.0)
+        ) / (b - a)
+
     assert slope(0.5, 1.5) > 3 * slope(50.0, 60.0)
 
 
@@ -157,11 +161,19 @@ def test_trial_streams_are_seeded_by_the_global_trial_index():
     assert not torch.equal(whole.weights["w0"][0], whole.weights["w0"][1])
 
 
-@pytest.mark.parametrize("shape, force, expected", [
-    ("sqrt", 25.0, 0.5), ("sqrt", 1.0, 0.9), ("sqrt", 64.0, 0.2),
-    ("piecewise", 2.0, 0.8), ("piecewise", 10.0, 0.5), ("piecewise", 6.0, 0.65), ("piecewise", 55.0, 0.25),
-    ("linear", 30.0, 0.7),
-])
+@pytest.mark.parametrize(
+    "shape, force, expected",
+    [
+        ("sqrt", 25.0, 0.5),
+        ("sqrt", 1.0, 0.9),
+        ("sqrt", 64.0, 0.2),
+        ("piecewise", 2.0, 0.8),
+        ("piecewise", 10.0, 0.5),
+        ("piecewise", 6.0, 0.65),
+        ("piecewise", 55.0, 0.25),
+        ("linear", 30.0, 0.7),
+    ],
+)
 def test_reward_values_of_the_documented_formulas(shape, force, expected):
     """sqrt: 1 - sqrt(|F| / F_max); piecewise: linear through (0, 1), (2, 0.8), (10, 0.5), (100 N, 0)."""
     assert_allclose(reward(np.array([force, -force]), shape=shape, max_force=100.0), expected, rtol=1e-12)

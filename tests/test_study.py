@@ -16,7 +16,9 @@ SMALL = ["study=fig6", "trials=8", "study.block_trials=2", "task.baseline_s=1", 
 
 
 def _study(*args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run([sys.executable, "-m", "hydromj.study", *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "hydromj.study", *args], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
     if check:
         assert proc.returncode == 0, proc.stderr
     return proc
@@ -41,12 +43,23 @@ def test_trial_i_of_a_study_is_trial_i_of_a_batched_run(reference):
 
     summary = json.loads((reference / "summary.json").read_text())
     per_trial = summary["conditions"][0]["per_trial"]
-    cfg = config.compose(["task=sine", "comm=false", "trials=8", "task.baseline_s=1", "task.learn_s=2",
-                          "task.exploit_s=1", "record.mcap=false"])
+    cfg = config.compose(
+        [
+            "task=sine",
+            "comm=false",
+            "trials=8",
+            "task.baseline_s=1",
+            "task.learn_s=2",
+            "task.exploit_s=1",
+            "record.mcap=false",
+        ]
+    )
     direct = run(cfg, progress=False)
     for phase in ("learning", "exploit"):
         for key in ("rms_force_N", "c1", "p2p_force_N"):
-            assert np.allclose(per_trial[f"{phase}.{key}"], direct.phases[phase][key], rtol=1e-9, atol=0), f"{phase}.{key}"
+            assert np.allclose(per_trial[f"{phase}.{key}"], direct.phases[phase][key], rtol=1e-9, atol=0), (
+                f"{phase}.{key}"
+            )
     rms = per_trial["exploit.rms_force_N"]
     assert len(set(rms)) == 8, "every trial is a different trial"
     reduction = 100.0 * (1.0 - np.asarray(rms) / np.asarray(per_trial["baseline.rms_force_N"]))
@@ -57,8 +70,9 @@ def test_blocks_cover_the_trials_once():
     from hydromj import config
     from hydromj.montecarlo import blocks
 
-    cfg = config.compose(["study=hidden_sweep", "trials=7", "study.block_trials=3",
-                          "study.sweep_values=[2,4]"], "study_app")
+    cfg = config.compose(
+        ["study=hidden_sweep", "trials=7", "study.block_trials=3", "study.sweep_values=[2,4]"], "study_app"
+    )
     got = [(b.index, b.condition, b.first, b.count) for b in blocks(cfg)]
     assert got == [(0, 0, 0, 3), (1, 0, 3, 3), (2, 0, 6, 1), (3, 1, 0, 3), (4, 1, 3, 3), (5, 1, 6, 1)]
 
@@ -81,14 +95,25 @@ def test_two_workers_equal_one(reference, tmp_path):
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
 
 
-LAUNCHER_PLUGINS = {"joblib": "hydra_plugins.hydra_joblib_launcher", "submitit_local": "hydra_plugins.hydra_submitit_launcher"}
+LAUNCHER_PLUGINS = {
+    "joblib": "hydra_plugins.hydra_joblib_launcher",
+    "submitit_local": "hydra_plugins.hydra_submitit_launcher",
+}
 
 
 @pytest.mark.parametrize("launcher", sorted(LAUNCHER_PLUGINS))
 def test_chunked_multirun_merges_to_single_run(reference, tmp_path, launcher):
     pytest.importorskip(LAUNCHER_PLUGINS[launcher], reason=f"the {launcher} launcher needs the cluster extra")
     out = tmp_path / "chunked"
-    _study("-m", *SMALL, "study.n_chunks=3", "study.chunk=0,1,2", f"hydra/launcher={launcher}", f"outdir={out}", cwd=tmp_path)
+    _study(
+        "-m",
+        *SMALL,
+        "study.n_chunks=3",
+        "study.chunk=0,1,2",
+        f"hydra/launcher={launcher}",
+        f"outdir={out}",
+        cwd=tmp_path,
+    )
     assert len(list((out / "blocks").glob("*.json"))) == 4
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
     # The merge step (the plain command on the same outdir) computes nothing and writes the same.
@@ -102,7 +127,10 @@ def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
     out = tmp_path / "interrupted"
     proc = subprocess.Popen(
         [sys.executable, "-m", "hydromj.study", *SMALL, "study.workers=1", f"outdir={out}"],
-        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     deadline = time.time() + 300
     while time.time() < deadline and not list((out / "blocks").glob("*.json")):
@@ -119,8 +147,15 @@ def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
 
 
-SWEEP = ["study=hidden_sweep", "study.sweep_values=[2,4]", "trials=4", "study.block_trials=2",
-         "task.baseline_s=1", "task.learn_s=1.5", "task.exploit_s=0"]
+SWEEP = [
+    "study=hidden_sweep",
+    "study.sweep_values=[2,4]",
+    "trials=4",
+    "study.block_trials=2",
+    "task.baseline_s=1",
+    "task.learn_s=1.5",
+    "task.exploit_s=0",
+]
 
 
 def test_a_sweep_interrupted_in_its_first_condition_resumes_to_the_uninterrupted_summary(tmp_path):
@@ -136,8 +171,13 @@ def test_a_sweep_interrupted_in_its_first_condition_resumes_to_the_uninterrupted
     reference = tmp_path / "reference"
     _study(*SWEEP, "study.workers=1", f"outdir={reference}", cwd=tmp_path)
     out = tmp_path / "interrupted"
-    proc = subprocess.Popen([sys.executable, "-m", "hydromj.study", *SWEEP, "study.workers=1", f"outdir={out}"],
-                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hydromj.study", *SWEEP, "study.workers=1", f"outdir={out}"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 300
     while time.time() < deadline and not list((out / "blocks").glob("*.json")):
         time.sleep(0.02)
@@ -152,11 +192,24 @@ def test_a_sweep_interrupted_in_its_first_condition_resumes_to_the_uninterrupted
     summary = json.loads((out / "summary.json").read_text())
     assert [c["trials"] for c in summary["conditions"]] == [4, 4]
     for condition, hidden in zip(summary["conditions"], (2, 4)):
-        cfg = config.compose([f"learn.hidden_control={hidden}", f"learn.hidden_estimator={hidden}", "trials=2",
-                              "task.baseline_s=1", "task.learn_s=1.5", "task.exploit_s=0", "record.mcap=false"])
+        cfg = config.compose(
+            [
+                f"learn.hidden_control={hidden}",
+                f"learn.hidden_estimator={hidden}",
+                "trials=2",
+                "task.baseline_s=1",
+                "task.learn_s=1.5",
+                "task.exploit_s=0",
+                "record.mcap=false",
+            ]
+        )
         direct = run(cfg, progress=False, trace_rigs=())
-        assert np.allclose(condition["per_trial"]["learning.rms_force_N"][:2], direct.phases["learning"]["rms_force_N"],
-                           rtol=1e-9, atol=0), hidden
+        assert np.allclose(
+            condition["per_trial"]["learning.rms_force_N"][:2],
+            direct.phases["learning"]["rms_force_N"],
+            rtol=1e-9,
+            atol=0,
+        ), hidden
 
 
 @pytest.mark.slow
@@ -167,11 +220,14 @@ def test_kill_9_at_any_moment_then_resume_gives_the_same_summary(reference, tmp_
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "hydromj.study", *SMALL, "study.workers=2", f"outdir={out}"]
     for blocks_before_kill in (0, 1, 3):
-        proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                start_new_session=True)
+        proc = subprocess.Popen(
+            cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+        )
         deadline = time.time() + 300
         while time.time() < deadline and proc.poll() is None:
-            if len(list((out / "blocks").glob("*.json"))) >= blocks_before_kill and (blocks_before_kill or (out / "study.json").exists()):
+            if len(list((out / "blocks").glob("*.json"))) >= blocks_before_kill and (
+                blocks_before_kill or (out / "study.json").exists()
+            ):
                 break
             time.sleep(0.02)
         os.killpg(proc.pid, signal.SIGKILL)

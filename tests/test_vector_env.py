@@ -87,7 +87,9 @@ def test_physics_shards_change_nothing():
         oa, ra, *_ = a.step(act)
         ob, rb, *_ = b.step(act)
     assert np.array_equal(oa, ob) and np.array_equal(ra, rb)
-    assert np.array_equal(a.metrics()["phases"]["learning"]["rms_force_N"], b.metrics()["phases"]["learning"]["rms_force_N"])
+    assert np.array_equal(
+        a.metrics()["phases"]["learning"]["rms_force_N"], b.metrics()["phases"]["learning"]["rms_force_N"]
+    )
 
 
 @pytest.mark.parametrize("overrides", [SHORT, [*SHORT, "comm=true"], [*SHORT, "rig=chain", "rig.n_rams=3"]])
@@ -104,8 +106,7 @@ def test_observation_bounds_are_finite_and_hold(overrides):
 
 def test_sb3_vec_env_hands_over_terminal_observations_and_trains():
     sb3 = pytest.importorskip("stable_baselines3")
-    from hydromj.envs.sb3_vec_env import PolicyUnits
-    from hydromj.envs.sb3_vec_env import make_sb3_vec_env
+    from hydromj.envs.sb3_vec_env import PolicyUnits, make_sb3_vec_env
 
     units = PolicyUnits(np.full(4, 10.0), 0.002)
     env = make_sb3_vec_env(2, SHORT, units=units)
@@ -125,8 +126,7 @@ def test_sb3_vec_env_hands_over_terminal_observations_and_trains():
 def test_policy_agent_acts_as_on_the_env(tmp_path):
     sb3 = pytest.importorskip("stable_baselines3")
     from hydromj.agents.policy import units_path
-    from hydromj.envs.sb3_vec_env import PolicyUnits
-    from hydromj.envs.sb3_vec_env import make_sb3_vec_env
+    from hydromj.envs.sb3_vec_env import PolicyUnits, make_sb3_vec_env
     from hydromj.runner import run
 
     units = PolicyUnits(np.full(4, 10.0), 0.002)
@@ -142,8 +142,9 @@ def test_policy_agent_acts_as_on_the_env(tmp_path):
         action, _ = model.predict(obs, deterministic=True)
         expected.append(units.action(action)[0])
         obs, *_ = env.step(action)
-    result = run(config.compose(["trials=1", "record.mcap=false", *SHORT, "agent=ppo", f"init_from={path}"]),
-                 progress=False)
+    result = run(
+        config.compose(["trials=1", "record.mcap=false", *SHORT, "agent=ppo", f"init_from={path}"]), progress=False
+    )
     corrections = result.trace["correction"][:, 0, :]
     t = result.trace["t"]
     start = int(np.searchsorted(t, 0.3 - 1e-9))

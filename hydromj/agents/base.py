@@ -17,12 +17,12 @@ Agents are built by name through :mod:`hydromj.agents.registry`.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable, Protocol, runtime_checkable
+from collections.abc import Callable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
-
 
 Respond = Callable[[np.ndarray, float], np.ndarray]
 """``respond(corrections, seconds)``: the rig's load cells ``(K, N)`` [N] after K copies of it have held
@@ -93,8 +93,11 @@ class Agent(Protocol):
 
     n_trials: int
     n_rams: int
-    signals: dict[str, np.ndarray]
-    """Per-instant ``(B, N)`` internals to record (may be empty)."""
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        """Per-instant ``(B, N)`` internals to record (may be empty); read only (an attribute or a property)."""
+        ...
 
     def act(self, observation: Observation, *, explore: bool) -> np.ndarray:
         """``(B, N)`` new corrections [m]; ``explore``: the learning phase (or exploring while exploiting)."""

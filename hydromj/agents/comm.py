@@ -95,7 +95,9 @@ class CommChannel:
         # Every ordered pair (receiver i, sender j != i), receiver first: the order of the loss draws.
         off = ~np.eye(n_rams, dtype=bool)
         self._pairs = np.nonzero(off)
-        self._rngs = [np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b, 1))) for b in range(n_trials)]
+        self._rngs = [
+            np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b, 1))) for b in range(n_trials)
+        ]
         self._draws = np.empty((n_trials, 0, off.sum()))
         self._pos = 0
 

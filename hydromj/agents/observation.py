@@ -27,8 +27,12 @@ def flat_observation(per_ram: np.ndarray) -> np.ndarray:
     return np.concatenate([history, per_ram[..., 2:].reshape(b, -1)], axis=1)
 
 
-def per_ram_observation(force: np.ndarray, previous_force: np.ndarray, messages_mm: np.ndarray | None = None,
-                        pressures_mpa: np.ndarray | None = None) -> np.ndarray:
+def per_ram_observation(
+    force: np.ndarray,
+    previous_force: np.ndarray,
+    messages_mm: np.ndarray | None = None,
+    pressures_mpa: np.ndarray | None = None,
+) -> np.ndarray:
     """``(B, N, k)`` each ram's observation: F(t), F(t - dt) [N], its messages [mm], its pressures [MPa]."""
     columns = [force[..., None], previous_force[..., None]]
     for extra in (messages_mm, pressures_mpa):
@@ -62,10 +66,11 @@ class PolicyUnits:
         return self.action_unit_m * np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps({"observation_unit": self.observation_unit.tolist(),
-                                          "action_unit_m": self.action_unit_m}))
+        Path(path).write_text(
+            json.dumps({"observation_unit": self.observation_unit.tolist(), "action_unit_m": self.action_unit_m})
+        )
 
     @classmethod
-    def load(cls, path: str | Path) -> "PolicyUnits":
+    def load(cls, path: str | Path) -> PolicyUnits:
         data = json.loads(Path(path).read_text())
         return cls(np.asarray(data["observation_unit"]), data["action_unit_m"])

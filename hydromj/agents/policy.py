@@ -6,8 +6,8 @@ rams) with exactly the observation that environment gives
 (:func:`hydromj.agents.observation.flat_observation`; the clip to the
 observation bounds never acts in a normal run), deterministically, frozen: it
 does not learn online. The units the policy was trained in (observation
-divisors, action unit) are read from ``<policy>.units.json`` beside it. Training is ``python -m hydromj.compare`` (or any SB3
-script on the env).
+divisors, action unit) are read from ``<policy>.units.json`` beside it.
+Training is ``python -m hydromj.compare`` (or any SB3 script on the env).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ SB3_ALGORITHMS = ("ppo", "sac")
 
 def load_sb3(kind: str, path: str | Path):
     """The SB3 model of algorithm ``kind`` saved at ``path`` (a ``.zip``)."""
-    import stable_baselines3
+    import stable_baselines3  # start-up: stable-baselines3 (optional) only for deep-RL policies
 
     if kind not in SB3_ALGORITHMS:
         raise ValueError(f"agent={kind}: allowed deep-RL agents: {', '.join(SB3_ALGORITHMS)}")
@@ -53,8 +53,9 @@ class PolicyAgent(FixedAgent):
 
     def act(self, observation: Observation, *, explore: bool) -> np.ndarray:  # noqa: ARG002
         """``(B, N)`` corrections [m]: the policy's deterministic action for each trial."""
-        obs = flat_observation(per_ram_observation(observation.force, observation.previous_force,
-                                                   observation.messages_mm))
+        obs = flat_observation(
+            per_ram_observation(observation.force, observation.previous_force, observation.messages_mm)
+        )
         if self.units is not None:
             obs = self.units.observation(obs)
         action, _ = self.model.predict(obs, deterministic=True)

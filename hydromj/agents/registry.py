@@ -1,35 +1,38 @@
 """Agents by name (``agent=NAME`` on the command line), as ``mujoco_playground``'s ``registry.load``.
 
-    from hydromj.agents import registry
-    agent = registry.load("oracle", context)      # an unknown name: ValueError listing the names
-    registry.register("mine", MyAgent)            # any callable context -> Agent
+from hydromj.agents import registry
+agent = registry.load("oracle", context)      # an unknown name: ValueError listing the names
+registry.register("mine", MyAgent)            # any callable context -> Agent
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from hydromj.agents.base import Agent, AgentContext
 
 
 def _srv(context: AgentContext) -> Agent:
-    from hydromj.agents.srv import SRVAgent
+    from hydromj.agents.srv import SRVAgent  # start-up: torch only for the agents built on it
 
     return SRVAgent(context)
 
 
 def _classical(name: str) -> Callable[[AgentContext], Agent]:
     def make(context: AgentContext) -> Agent:
-        from hydromj.agents import classical
+        from hydromj.agents import classical  # start-up: each agent module only when that agent is built
 
-        return {"p_only": classical.POnlyAgent, "admittance": classical.AdmittanceAgent,
-                "oracle": classical.OracleAgent}[name](context)
+        return {
+            "p_only": classical.POnlyAgent,
+            "admittance": classical.AdmittanceAgent,
+            "oracle": classical.OracleAgent,
+        }[name](context)
 
     return make
 
 
 def _policy(context: AgentContext) -> Agent:
-    from hydromj.agents.policy import PolicyAgent
+    from hydromj.agents.policy import PolicyAgent  # start-up: stable-baselines3 only for a trained policy
 
     return PolicyAgent(context)
 

@@ -9,7 +9,7 @@ show why the shape matters (median 6.6 N rms after learning against 0.77 N with
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -38,19 +38,21 @@ REWARD_SHAPES: dict[str, Callable[[np.ndarray], np.ndarray]] = {
 """``name -> r(|F| / F_max)`` on [0, 1]; outside it r is clipped to [0, 1]."""
 
 
-def reward(force: np.ndarray, *, shape: str, max_force: float) -> np.ndarray:
+def reward(force: np.ndarray, *, shape: str, max_force: float | np.ndarray) -> np.ndarray:
     """Reinforcement r in [0, 1] for measured force(s) ``force`` [N].
 
     Args:
       force: any shape [N].
       shape: a key of :data:`REWARD_SHAPES`.
-      max_force: F_max [N], where r reaches 0.
+      max_force: F_max [N], where r reaches 0 (or one per ram, broadcast against ``force``).
     """
     x = np.clip(np.abs(force) / max_force, 0.0, 1.0)
     return np.clip(REWARD_SHAPES[shape](x), 0.0, 1.0)
 
 
-def penalty_from_trajectory_errors(errors: np.ndarray, corrections: np.ndarray, *, gamma: float, cap: float) -> np.ndarray:
+def penalty_from_trajectory_errors(
+    errors: np.ndarray, corrections: np.ndarray, *, gamma: float, cap: float
+) -> np.ndarray:
     """Penalties p_i of N rams from every ram's trajectory error and correction (mm): the definition.
 
     ``p_i = min(gamma |sum_j (e_i - e_j) - sum_j dx_j|, cap)`` with
@@ -70,8 +72,13 @@ def penalty_from_trajectory_errors(errors: np.ndarray, corrections: np.ndarray, 
 
 
 def penalty_n(
-    actuator_errors: np.ndarray, received: np.ndarray, has_message: np.ndarray, corrections: np.ndarray, *,
-    gamma: float, cap: float,
+    actuator_errors: np.ndarray,
+    received: np.ndarray,
+    has_message: np.ndarray,
+    corrections: np.ndarray,
+    *,
+    gamma: float,
+    cap: float,
 ) -> np.ndarray:
     """Each ram's penalty from what it knows locally (mm): Eqs. 16-17 for N rams.
 

@@ -102,7 +102,9 @@ class SRVTeam:
         for k, shape in self.shapes.items():
             value = state[k].to(torch.float64)
             if value.shape[1:] != (self.n_rams,) + shape:
-                raise ValueError(f"init_from: weight {k} has shape {tuple(value.shape)}, run needs (B, {self.n_rams}, {shape})")
+                raise ValueError(
+                    f"init_from: weight {k} has shape {tuple(value.shape)}, run needs (B, {self.n_rams}, {shape})"
+                )
             if value.shape[0] not in (1, self.n_trials):
                 raise ValueError(f"init_from: checkpoint holds {value.shape[0]} trials, run has trials={self.n_trials}")
             with torch.no_grad():
@@ -196,10 +198,11 @@ class SRVAgent:
     """
 
     def __init__(self, context) -> None:
-        from hydromj.checkpoint import load_checkpoint
+        from hydromj.checkpoint import load_checkpoint  # start-up: torch only when weights are loaded
 
-        self.team = SRVTeam(context.n_trials, context.n_rams, context.srv, seed=int(context.seed),
-                            trial_offset=context.trial_offset)
+        self.team = SRVTeam(
+            context.n_trials, context.n_rams, context.srv, seed=int(context.seed), trial_offset=context.trial_offset
+        )
         if context.init_from:
             self.team.load_state_dict(load_checkpoint(context.init_from)["weights"])
         self.n_trials, self.n_rams = context.n_trials, context.n_rams

@@ -7,7 +7,7 @@ run loop, the front ends and the apps read a config, and they read it here.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -17,6 +17,7 @@ from hydromj.errors import ConfigError
 from hydromj.hydraulics.parameters import RamParameters
 from hydromj.hydraulics.supply import SupplyParameters
 from hydromj.protocol import Phase, phases
+
 
 def n_agents(cfg: DictConfig) -> int:
     """Agents of the configured rig: its rams, its arms, or (``rig.agents=cylinders``) an arm rig's six cylinders."""
@@ -31,7 +32,7 @@ RIG_KINDS = ("rams", "arms")
 def cylinder_names(cfg: DictConfig) -> list[str]:
     """Actuator names of the rig's cylinders, ram 1 (or arm 1's boom) first."""
     if cfg.rig.kind == "arms":
-        from hydromj.arms import cylinder_names as arm_cylinders
+        from hydromj.arms import cylinder_names as arm_cylinders  # start-up: MuJoCo only once the config is valid
 
         return arm_cylinders()
     return [f"ram{i + 1}_cylinder" for i in range(int(cfg.rig.n_rams))]
@@ -39,14 +40,15 @@ def cylinder_names(cfg: DictConfig) -> list[str]:
 
 def shared_parameters(cfg: DictConfig) -> RamParameters:
     """The parameters every cylinder starts from: ``hydraulics.*`` and ``control.kp``."""
-    return RamParameters(**OmegaConf.to_container(cfg.hydraulics), proportional_gain=float(cfg.control.kp))
+    values = cast(dict[str, Any], OmegaConf.to_container(cfg.hydraulics))  # a mapping node: a dict
+    return RamParameters(**values, proportional_gain=float(cfg.control.kp))
 
 
 def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
     """Per-cylinder hydraulic parameters: :func:`shared_parameters`, then ``rig.cylinders.<actuator>``."""
     shared = shared_parameters(cfg)
     names = cylinder_names(cfg)
-    overrides = dict(OmegaConf.to_container(cfg.rig.cylinders) or {})
+    overrides = dict(cast(dict[str, Any], OmegaConf.to_container(cfg.rig.cylinders)) or {})
     unknown = [key for key in overrides if not any(n == key or n.endswith("_" + key) for n in names)]
     if unknown:
         raise ConfigError(f"rig.cylinders.{sorted(unknown)[0]}: no such cylinder; allowed: {', '.join(names)}")
@@ -61,7 +63,9 @@ def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
         for key in sorted((k for k in overrides if name.endswith("_" + k)), key=len):  # kinds first
             values.update(overrides[key] or {})
         values.update(overrides.get(name) or {})
-        out.append(dataclasses.replace(shared, **{k: _number(parameter_key(cfg, name, k), v) for k, v in values.items()}))
+        out.append(
+            dataclasses.replace(shared, **{k: _number(parameter_key(cfg, name, k), v) for k, v in values.items()})
+        )
     return out
 
 
@@ -75,8 +79,10 @@ def _number(key: str, value: Any) -> float:
 def parameter_key(cfg: DictConfig, cylinder: str, field_name: str) -> str:
     """The key that sets ``field_name`` of cylinder ``cylinder``: its most specific ``rig.cylinders`` entry,
     else ``control.kp`` (the loop gain) or ``hydraulics.<field>``."""
-    overrides = OmegaConf.to_container(cfg.rig.cylinders) or {}
-    entries = [k for k in overrides if (k == cylinder or cylinder.endswith("_" + k)) and field_name in (overrides[k] or {})]
+    overrides = cast(dict[str, Any], OmegaConf.to_container(cfg.rig.cylinders)) or {}
+    entries = [
+        k for k in overrides if (k == cylinder or cylinder.endswith("_" + k)) and field_name in (overrides[k] or {})
+    ]
     if entries:
         return f"rig.cylinders.{max(entries, key=lambda k: (k == cylinder, len(k)))}.{field_name}"
     return "control.kp" if field_name == "proportional_gain" else f"hydraulics.{field_name}"
@@ -91,7 +97,8 @@ def set_by(cfg: DictConfig, cylinder: str, fields: tuple[str, ...], prm: RamPara
 
 def supply_parameters(cfg: DictConfig) -> SupplyParameters:
     """The rig's power unit (``supply.*``)."""
-    return SupplyParameters(**{k: float(v) for k, v in OmegaConf.to_container(cfg.supply).items()})
+    values = cast(dict[str, Any], OmegaConf.to_container(cfg.supply))
+    return SupplyParameters(**{k: float(v) for k, v in values.items()})
 
 
 def rig_xml(cfg: DictConfig):
@@ -104,7 +111,7 @@ def rig_xml(cfg: DictConfig):
 
 def rig_description(cfg: DictConfig):
     """The typed rig of a run config (:class:`hydromj.rig.RigDescription`), built once at the edge."""
-    from hydromj.rig import SpringObject, build_ram_rig
+    from hydromj.rig import SpringObject, build_ram_rig  # start-up: MuJoCo only once the config is valid
 
     spring = SpringObject(
         stiffness=float(cfg.object.stiffness),
@@ -115,16 +122,29 @@ def rig_description(cfg: DictConfig):
         raise ConfigError(f"rig.kind={cfg.rig.kind}: allowed: {', '.join(RIG_KINDS)}")
     try:
         if cfg.rig.kind == "arms":
-            from hydromj.arms import build_two_arms, per_cylinder_agents
+            from hydromj.arms import (  # start-up: MuJoCo only once the config is valid
+                build_two_arms,
+                per_cylinder_agents,
+            )
 
-            rig = build_two_arms(parameters=ram_parameters(cfg), spring=spring,
-                                 base_distance=float(cfg.rig.base_distance), grasp_height=float(cfg.rig.grasp_height),
-                                 name=str(cfg.rig.name), xml_path=rig_xml(cfg))
+            rig = build_two_arms(
+                parameters=ram_parameters(cfg),
+                spring=spring,
+                base_distance=float(cfg.rig.base_distance),
+                grasp_height=float(cfg.rig.grasp_height),
+                name=str(cfg.rig.name),
+                xml_path=rig_xml(cfg),
+            )
             rig = per_cylinder_agents(rig) if cfg.rig.agents == "cylinders" else rig
         else:
-            rig = build_ram_rig(parameters=ram_parameters(cfg), spring=spring, first_node_x=float(cfg.rig.first_node_x),
-                                node_stroke=[float(v) for v in cfg.rig.node_stroke], name=str(cfg.rig.name),
-                                xml_path=rig_xml(cfg))
+            rig = build_ram_rig(
+                parameters=ram_parameters(cfg),
+                spring=spring,
+                first_node_x=float(cfg.rig.first_node_x),
+                node_stroke=[float(v) for v in cfg.rig.node_stroke],
+                name=str(cfg.rig.name),
+                xml_path=rig_xml(cfg),
+            )
         return dataclasses.replace(rig, supply=supply_parameters(cfg))
     except ValueError as exc:
         if isinstance(exc, ConfigError):
@@ -149,7 +169,7 @@ def profile_arguments(cfg: DictConfig, rig) -> dict:
     A ram rig's plan centres on each ram's rest position (``task.offsets``); an
     arm rig's on the object's rest pose (``task.centre``).
     """
-    args = OmegaConf.to_container(cfg.task)
+    args = cast(dict[str, Any], OmegaConf.to_container(cfg.task))
     if rig.kind == "arms":
         if args.get("centre") is None:
             args["centre"] = [float(rig.home[0]), float(rig.home[1])]
@@ -168,17 +188,26 @@ def substeps(cfg: DictConfig) -> int:
     return int(round(learning_period(cfg) / float(cfg.sim.dt)))
 
 
-
-
 def protocol(cfg: DictConfig) -> list[Phase]:
     """The phases of a run config (``task.*_s``, ``task.phase_order``; only the baseline with ``learn=false``)."""
-    return phases(float(cfg.task.baseline_s), float(cfg.task.learn_s), float(cfg.task.exploit_s),
-                  list(cfg.task.phase_order), learning=bool(cfg.learn.enabled))
+    return phases(
+        float(cfg.task.baseline_s),
+        float(cfg.task.learn_s),
+        float(cfg.task.exploit_s),
+        list(cfg.task.phase_order),
+        learning=bool(cfg.learn.enabled),
+    )
+
+
+def _default_type(f: dataclasses.Field) -> type:
+    """The type of a settings field's default (every field of the settings dataclasses has one)."""
+    assert f.default is not dataclasses.MISSING, f.name
+    return type(f.default)
 
 
 def srv_settings(cfg: DictConfig) -> SRVSettings:
     """SRV constants of a run config (``learn.*`` mirrors :class:`SRVSettings`)."""
-    return SRVSettings(**{f.name: type(f.default)(cfg.learn[f.name]) for f in dataclasses.fields(SRVSettings)})
+    return SRVSettings(**{f.name: _default_type(f)(cfg.learn[f.name]) for f in dataclasses.fields(SRVSettings)})
 
 
 def admittance_settings(cfg: DictConfig) -> AdmittanceSettings:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -18,6 +18,9 @@ from hydromj import paths
 from hydromj.config.checks import validate
 from hydromj.config.schema import APPS, TrainConfig
 from hydromj.errors import ConfigError
+
+if TYPE_CHECKING:
+    from hydromj.rig import RigDescription
 
 # `learn=false` and `comm=true` are shorthands for the `enabled` switch.
 _SWITCHES = ("learn", "comm")
@@ -34,7 +37,7 @@ def register(config_name: str, schema: type | None = None) -> None:
     ``schema``: an app above this layer brings its own (``hydromj.compare``). ``python -m hydromj.study -m``
     (Hydra's own multirun entry point) needs the store filled before it starts.
     """
-    from hydra.core.config_store import ConfigStore
+    from hydra.core.config_store import ConfigStore  # start-up: Hydra only when a config is composed
 
     if schema is not None:
         APPS.setdefault(config_name, schema)
@@ -68,7 +71,9 @@ def available_studies() -> list[str]:
 
 
 def expand_switches(overrides: list[str]) -> list[str]:
-    """Hydra's spelling of the overrides: ``learn=false`` -> ``learn.enabled=false``; new ``rig.cylinders`` keys added."""
+    """Hydra's spelling of the overrides: ``learn=false`` -> ``learn.enabled=false``; new ``rig.cylinders``
+    keys added.
+    """
     out = []
     for item in overrides:
         match = re.fullmatch(r"(\w+)=(.*)", item)
@@ -82,13 +87,19 @@ def expand_switches(overrides: list[str]) -> list[str]:
 
 def _describe(exc: BaseException) -> str:
     """Turn a Hydra/OmegaConf composition error into one line."""
-    from hydra.errors import MissingConfigException
-    from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException, ValidationError
+    from hydra.errors import MissingConfigException  # start-up: Hydra only when a config is composed
+    from omegaconf.errors import (  # start-up: only when composing fails
+        ConfigAttributeError,
+        ConfigKeyError,
+        OmegaConfBaseException,
+        ValidationError,
+    )
 
     chain = []
-    while exc is not None:
-        chain.append(exc)
-        exc = exc.__cause__ or exc.__context__
+    link: BaseException | None = exc
+    while link is not None:
+        chain.append(link)
+        link = link.__cause__ or link.__context__
     for err in chain:
         if isinstance(err, MissingConfigException):
             text = str(err)
@@ -133,7 +144,7 @@ class Run(NamedTuple):
     """A composed, checked config and the rig its checks built (:class:`hydromj.rig.RigDescription`)."""
 
     cfg: DictConfig
-    rig: object
+    rig: RigDescription | None
 
 
 def load(overrides: list[str], config_name: str = "train") -> Run:
@@ -146,9 +157,9 @@ def load(overrides: list[str], config_name: str = "train") -> Run:
     Raises:
       ConfigError: with a one-line message naming the key and allowed values.
     """
-    from hydra import compose as hydra_compose
-    from hydra import initialize
-    from hydra.core.global_hydra import GlobalHydra
+    from hydra import compose as hydra_compose  # start-up: Hydra only when a config is composed
+    from hydra import initialize  # start-up: Hydra only when a config is composed
+    from hydra.core.global_hydra import GlobalHydra  # start-up: Hydra only when a config is composed
 
     if config_name not in APPS:
         raise ConfigError(f"config_name={config_name}: allowed: {', '.join(APPS)}")

@@ -11,7 +11,7 @@ import ast
 import dataclasses
 import inspect
 import textwrap
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
@@ -28,7 +28,7 @@ _MIRRORS: dict[type, tuple[type, ...]] = {
 """Sections built with ``make_dataclass``: where their fields' docstrings live."""
 
 
-@lru_cache(maxsize=None)
+@cache
 def field_docs(cls: type) -> dict[str, str]:
     """``{field: docstring}`` of a dataclass: the string literal under each field (attribute docstrings).
 
@@ -44,9 +44,13 @@ def field_docs(cls: type) -> dict[str, str]:
             continue
         body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
         for node, after in zip(body, body[1:]):
-            if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
-                    and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
-                    and isinstance(after.value.value, str)):
+            if (
+                isinstance(node, ast.AnnAssign)
+                and isinstance(node.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
                 docs.setdefault(node.target.id, " ".join(after.value.value.split()))
     for line in textwrap.dedent(cls.__doc__ or "").splitlines():
         name, sep, text = line.strip().partition(": ")

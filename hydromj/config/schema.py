@@ -10,10 +10,12 @@ checks. Each field's docstring is its meaning (``--help`` prints it).
 from __future__ import annotations
 
 import dataclasses
+import typing
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
-from hydromj.agents.settings import MAX_HIDDEN, AdmittanceSettings, SRVSettings  # noqa: F401 (re-exported)
+from hydromj.agents.settings import MAX_HIDDEN as MAX_HIDDEN  # re-exported
+from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.faults import FaultsConfig
 from hydromj.hydraulics.parameters import RamParameters
 from hydromj.hydraulics.supply import SupplyParameters
@@ -85,7 +87,8 @@ class RigConfig:
     name: str = "simulation"
     """The rig's name (its file in ``rigs/``; shown in the figures)."""
     kind: str = "rams"
-    """rams: N rams on a chain of springs (``hydromj.rig``) | arms: two hydraulic arms carrying a bar (``hydromj.arms``)."""
+    """rams: N rams on a chain of springs (``hydromj.rig``) | arms: two hydraulic arms carrying a bar
+    (``hydromj.arms``)."""
     xml: str = "rig.xml"
     """Base MJCF in ``assets/``."""
     n_rams: int = 2
@@ -140,18 +143,20 @@ class ImperfectionConfig:
 def _mirror(source: type, exclude: tuple[str, ...] = ()) -> list[tuple[str, type, Any]]:
     """Config fields copying a frozen parameter dataclass (one source of truth)."""
     return [
-        (f.name, type(f.default), field(default=f.default))
-        for f in dataclasses.fields(source)
-        if f.name not in exclude
+        (f.name, type(f.default), field(default=f.default)) for f in dataclasses.fields(source) if f.name not in exclude
     ]
 
 
 SupplyConfig = dataclasses.make_dataclass("SupplyConfig", _mirror(SupplyParameters))
-SupplyConfig.__doc__ = ("Each rig's power unit, shared by its cylinders (see hydromj.hydraulics.supply); "
-                        "default pump_flow=inf: the paper's ideal supply at hydraulics.supply_pressure.")
+SupplyConfig.__doc__ = (
+    "Each rig's power unit, shared by its cylinders (see hydromj.hydraulics.supply); "
+    "default pump_flow=inf: the paper's ideal supply at hydraulics.supply_pressure."
+)
 
 # The loop gain of RamParameters is control.kp.
-HydraulicsConfig = dataclasses.make_dataclass("HydraulicsConfig", _mirror(RamParameters, exclude=("proportional_gain",)))
+HydraulicsConfig = dataclasses.make_dataclass(
+    "HydraulicsConfig", _mirror(RamParameters, exclude=("proportional_gain",))
+)
 HydraulicsConfig.__doc__ = "Valve and cylinder parameters [SI]; defaults: paper Table 1 (see RamParameters)."
 
 
@@ -171,18 +176,24 @@ class SimConfig:
     """Physics step [s] (Sec. 4.1: RK4 at 1 ms). Must divide the learning period."""
 
 
-LearnConfig = dataclasses.make_dataclass(
-    "LearnConfig",
-    [
-        ("enabled", bool, field(default=True)),
-        ("rate_hz", float, field(default=100.0)),
-        *_mirror(SRVSettings),
-        ("exploit_noise", bool, field(default=True)),
-        ("safety", str, field(default="rollback")),
-        ("rollback_window_s", float, field(default=1.0)),
-        ("rollback_trigger", float, field(default=0.5)),
-    ],
-)
+# A section built by make_dataclass is a run-time value a type checker cannot follow: to it the
+# name is Any (a field annotated with it is still typed for OmegaConf, which reads it at run time).
+if typing.TYPE_CHECKING:
+    LearnConfig: typing.TypeAlias = Any
+    AdmittanceConfig: typing.TypeAlias = Any
+else:
+    LearnConfig = dataclasses.make_dataclass(
+        "LearnConfig",
+        [
+            ("enabled", bool, field(default=True)),
+            ("rate_hz", float, field(default=100.0)),
+            *_mirror(SRVSettings),
+            ("exploit_noise", bool, field(default=True)),
+            ("safety", str, field(default="rollback")),
+            ("rollback_window_s", float, field(default=1.0)),
+            ("rollback_trigger", float, field(default=0.5)),
+        ],
+    )
 LearnConfig.__doc__ = """Online SRV learning of trajectory corrections (paper Sec. 3-4).
 
     enabled: ``learn=false`` runs P control only for ``task.baseline_s``.
@@ -229,7 +240,8 @@ class CommConfig:
     on its own reward meanwhile; must exceed the message period."""
 
 
-AdmittanceConfig = dataclasses.make_dataclass("AdmittanceConfig", _mirror(AdmittanceSettings))
+if not typing.TYPE_CHECKING:
+    AdmittanceConfig = dataclasses.make_dataclass("AdmittanceConfig", _mirror(AdmittanceSettings))
 AdmittanceConfig.__doc__ = AdmittanceSettings.__doc__
 
 
@@ -335,7 +347,9 @@ class StudySpec:
 class StudyConfig(TrainConfig):
     """``python -m hydromj.study`` configuration: a run config plus the study."""
 
-    defaults: list[Any] = field(default_factory=lambda: ["_self_", {"rig": "simulation"}, {"task": "sine"}, {"study": "fig6"}])
+    defaults: list[Any] = field(
+        default_factory=lambda: ["_self_", {"rig": "simulation"}, {"task": "sine"}, {"study": "fig6"}]
+    )
     study: StudySpec = field(default_factory=StudySpec)
 
 
@@ -412,7 +426,6 @@ def schema_leaves(config_name: str = "train") -> list[Leaf]:
     Open mappings (``rig.cylinders``, ``study.conditions``) are leaves of type
     ``Dict[str, Any]``: their keys are the user's.
     """
-    import typing
 
     def walk(cls: type, prefix: str) -> list[Leaf]:
         hints = typing.get_type_hints(cls)
@@ -428,8 +441,6 @@ def schema_leaves(config_name: str = "train") -> list[Leaf]:
         return out
 
     return walk(APPS[config_name], "")
-
-
 
 
 APPS: dict[str, type] = {"train": TrainConfig, "study_app": StudyConfig, "deploy_app": DeployConfig}

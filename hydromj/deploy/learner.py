@@ -31,9 +31,11 @@ import os
 import sys
 import time
 from collections import deque
-from typing import Callable
+from collections.abc import Callable
+from typing import cast
 
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 
 from hydromj.agents.comm import CommChannel
 from hydromj.deploy.wire import KEY_ENV, LOST, TOKEN_ENV, Address, Endpoint, Gate, Packet, learner_expects, run_key
@@ -67,9 +69,21 @@ class NetworkChannel(CommChannel):
       inbox: where packets that are not messages go (read by the learner's loop).
     """
 
-    def __init__(self, base: CommChannel, *, ram: int, endpoint: Endpoint, peers: dict[int, tuple[str, int]],
-                 mode: str, net: tuple[float, float, float], clock, period_s: float, wait_s: float, seed: int,
-                 inbox: deque) -> None:
+    def __init__(
+        self,
+        base: CommChannel,
+        *,
+        ram: int,
+        endpoint: Endpoint,
+        peers: dict[int, tuple[str, int]],
+        mode: str,
+        net: tuple[float, float, float],
+        clock,
+        period_s: float,
+        wait_s: float,
+        seed: int,
+        inbox: deque,
+    ) -> None:
         self.__dict__.update(base.__dict__)
         self.ram, self.endpoint, self.peers, self.mode = ram, endpoint, peers, mode
         self.loss, self.delay_s, self.jitter_s = net
@@ -103,6 +117,7 @@ class NetworkChannel(CommChannel):
         self._arrived.setdefault(packet.seq, set()).add(packet.sender - 1)
         if packet.flags & LOST:
             return
+        assert packet.values is not None  # a message carries values (only JSON kinds carry info)
         self._held.append((packet.deliver, packet.seq, packet.sender - 1, packet.values))
         self.latencies_s.append(self.clock() - packet.sent_s)
 
@@ -118,8 +133,18 @@ class NetworkChannel(CommChannel):
                 if self.mode != "lockstep":
                     continue
             deliver = instant + round(late / self.period_s) if self.mode == "lockstep" else self.clock() + late
-            self.endpoint.send(Packet("msg", self.ram + 1, seq=instant, sent_s=self.clock(), deliver=deliver,
-                                      flags=LOST if lost else 0, values=own), address)
+            self.endpoint.send(
+                Packet(
+                    "msg",
+                    self.ram + 1,
+                    seq=instant,
+                    sent_s=self.clock(),
+                    deliver=deliver,
+                    flags=LOST if lost else 0,
+                    values=own,
+                ),
+                address,
+            )
 
     def _wait_for(self, instant: int) -> None:
         expected = {j for j in self.peers if self.links[self.ram, j] and self.alive[j]}
@@ -170,8 +195,14 @@ def _percentile(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
-def clock_offset(endpoint: Endpoint, physics: Address, ram: int, rounds: int = 8, wait_s: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic) -> tuple[float, float | None]:
+def clock_offset(
+    endpoint: Endpoint,
+    physics: Address,
+    ram: int,
+    rounds: int = 8,
+    wait_s: float = 1.0,
+    clock: Callable[[], float] = time.monotonic,
+) -> tuple[float, float | None]:
     """The physics clock minus this process's ``clock`` [s], from ``rounds`` ping/pong round trips.
 
     Each pong carries the physics' time at its reply; the estimate of the round trip that took least
@@ -210,22 +241,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=0)
     args = parser.parse_args(argv)
-    from omegaconf import OmegaConf
-
-    import torch
+    import torch  # start-up: torch (~1 s) only where a network is built
 
     torch.set_num_threads(1)
-    from hydromj.learning import LearningLoop
+    from hydromj.learning import LearningLoop  # start-up: the learners (torch) only in the process that learns
 
-    cfg = OmegaConf.load(args.config)
+    cfg = cast(DictConfig, OmegaConf.load(args.config))  # a run config: a mapping
     OmegaConf.set_readonly(cfg, True)
     host, port = args.physics.rsplit(":", 1)
     physics = (host, int(port))
     ram = args.ram
     token = os.environ.get(TOKEN_ENV, "")
     if not token:
-        print(f"learner {ram + 1}: no {TOKEN_ENV} in the environment (python -m hydromj.deploy starts learners)",
-              file=sys.stderr)
+        print(
+            f"learner {ram + 1}: no {TOKEN_ENV} in the environment (python -m hydromj.deploy starts learners)",
+            file=sys.stderr,
+        )
         return 2
     gate = Gate(token, run_key(os.environ.get(KEY_ENV) or None, token), learner_expects(ram, running=False))
     endpoint = Endpoint(args.host, args.port, key=gate.key, gate=gate)
@@ -234,12 +265,15 @@ def main(argv: list[str] | None = None) -> int:
     act_delay_s = _act_delay_s(ram)
 
     # Handshake: hello -> start (peers, F_max; it pins the physics' address); then pings for the clock offset.
-    endpoint.send(Packet("hello", ram + 1, info={"ram": ram, "address": list(endpoint.address), "token": token}),
-                  physics)
-    packet, physics = endpoint.receive(float(cfg.deploy.start_timeout_s))
+    endpoint.send(
+        Packet("hello", ram + 1, info={"ram": ram, "address": list(endpoint.address), "token": token}), physics
+    )
+    packet, sender = endpoint.receive(float(cfg.deploy.start_timeout_s))
     if packet is None:
         print(f"learner {ram + 1}: no start from the physics process at {args.physics}; stopping", file=sys.stderr)
         return 1
+    assert sender is not None and packet.info is not None  # a packet comes with its address; a start with info
+    physics = sender
     info = packet.info
     offset, round_trip_s = clock_offset(endpoint, physics, ram)
 
@@ -256,14 +290,33 @@ def main(argv: list[str] | None = None) -> int:
     if loop.coordination.comm is not None:
         peers = {int(j): (a[0], int(a[1])) for j, a in info["peers"].items() if int(j) != ram}
         net = (float(cfg.net.loss), float(cfg.net.delay_s), float(cfg.net.jitter_s))
-        channel = NetworkChannel(loop.coordination.comm, ram=ram, endpoint=endpoint, peers=peers,
-                                 mode=str(cfg.deploy.mode), net=net, clock=clock, period_s=loop.coordination.period_s,
-                                 wait_s=0.5 * timeout if cfg.deploy.mode == "lockstep" else float(cfg.deploy.message_wait_s),
-                                 seed=int(cfg.seed), inbox=inbox)
+        channel = NetworkChannel(
+            loop.coordination.comm,
+            ram=ram,
+            endpoint=endpoint,
+            peers=peers,
+            mode=str(cfg.deploy.mode),
+            net=net,
+            clock=clock,
+            period_s=loop.coordination.period_s,
+            wait_s=0.5 * timeout if cfg.deploy.mode == "lockstep" else float(cfg.deploy.message_wait_s),
+            seed=int(cfg.seed),
+            inbox=inbox,
+        )
         loop.coordination.comm = channel
-    endpoint.send(Packet("ready", ram + 1, info={"ram": ram, "clock_offset_s": offset,
-                                                 "clock_round_trip_s": round_trip_s,
-                                                 "startup_s": time.monotonic() - start}), physics)
+    endpoint.send(
+        Packet(
+            "ready",
+            ram + 1,
+            info={
+                "ram": ram,
+                "clock_offset_s": offset,
+                "clock_round_trip_s": round_trip_s,
+                "startup_s": time.monotonic() - start,
+            },
+        ),
+        physics,
+    )
     correction = np.zeros((n_trials, n_rams))
     zeros = np.zeros((n_trials, n_rams))
     step_times: list[float] = []
@@ -274,7 +327,9 @@ def main(argv: list[str] | None = None) -> int:
     while True:
         packet = inbox.popleft() if inbox else endpoint.receive(silence)[0]
         if packet is None:
-            print(f"learner {ram + 1}: the physics process has been silent for {silence:g} s; stopping", file=sys.stderr)
+            print(
+                f"learner {ram + 1}: the physics process has been silent for {silence:g} s; stopping", file=sys.stderr
+            )
             return 0
         if packet.kind in ("beat", "sense"):
             silence = timeout
@@ -283,9 +338,11 @@ def main(argv: list[str] | None = None) -> int:
         elif packet.kind == "sense":
             received = time.monotonic()
             v = packet.values
-            update, alive = bool(v[0]), v[1:1 + n_rams] > 0.5
-            force, previous, error, baseline = (v[1 + n_rams + k * n_trials: 1 + n_rams + (k + 1) * n_trials]
-                                                for k in range(4))
+            assert v is not None  # sense packets carry values
+            update, alive = bool(v[0]), v[1 : 1 + n_rams] > 0.5
+            force, previous, error, baseline = (
+                v[1 + n_rams + k * n_trials : 1 + n_rams + (k + 1) * n_trials] for k in range(4)
+            )
             if channel is not None:
                 channel.alive = alive
             columns = []
@@ -295,30 +352,56 @@ def main(argv: list[str] | None = None) -> int:
                 columns.append(full)
             if not loop.started:
                 loop.start(columns[3])
-            correction = loop.step(update=update, force=columns[0], previous_force=columns[1],
-                                   trajectory_error=columns[2], correction=correction)
+            correction = loop.step(
+                update=update,
+                force=columns[0],
+                previous_force=columns[1],
+                trajectory_error=columns[2],
+                correction=correction,
+            )
             if act_delay_s:
                 time.sleep(act_delay_s)
-            endpoint.send(Packet("act", ram + 1, seq=packet.seq, sent_s=clock(),
-                                 values=np.concatenate([correction[:, ram], loop.guard.per_ram_interventions()[:, ram].astype(np.float64),
-                                                        loop.guard.nonfinite_resets[:, ram].astype(np.float64)])),
-                          physics)
+            endpoint.send(
+                Packet(
+                    "act",
+                    ram + 1,
+                    seq=packet.seq,
+                    sent_s=clock(),
+                    values=np.concatenate(
+                        [
+                            correction[:, ram],
+                            loop.guard.per_ram_interventions()[:, ram].astype(np.float64),
+                            loop.guard.nonfinite_resets[:, ram].astype(np.float64),
+                        ]
+                    ),
+                ),
+                physics,
+            )
             step_times.append(time.monotonic() - received)
             compute_times.append(step_times[-1] - (channel.waited_s - waited if channel is not None else 0.0))
             waited = channel.waited_s if channel is not None else 0.0
         elif packet.kind == "stop":
             comm = loop.coordination.comm
-            stats = {"ram": ram + 1, "instants": len(step_times),
-                     "step_p50_s": _percentile(step_times, 50), "step_p99_s": _percentile(step_times, 99),
-                     "step_max_s": max(step_times) if step_times else None,
-                     "compute_p99_s": _percentile(compute_times, 99),
-                     "comm_timeouts": comm.timeouts.tolist() if comm is not None else [0] * n_trials,
-                     "rejected_datagrams": gate.rejected}
+            stats = {
+                "ram": ram + 1,
+                "instants": len(step_times),
+                "step_p50_s": _percentile(step_times, 50),
+                "step_p99_s": _percentile(step_times, 99),
+                "step_max_s": max(step_times) if step_times else None,
+                "compute_p99_s": _percentile(compute_times, 99),
+                "comm_timeouts": comm.timeouts.tolist() if comm is not None else [0] * n_trials,
+                "rejected_datagrams": gate.rejected,
+            }
             if channel is not None:
-                stats.update({"latency_p50_s": _percentile(channel.latencies_s, 50),
-                              "latency_p99_s": _percentile(channel.latencies_s, 99),
-                              "messages_received": len(channel.latencies_s), "messages_lost_by_net": channel.lost_sent,
-                              "messages_missing_in_lockstep": channel.missing})
+                stats.update(
+                    {
+                        "latency_p50_s": _percentile(channel.latencies_s, 50),
+                        "latency_p99_s": _percentile(channel.latencies_s, 99),
+                        "messages_received": len(channel.latencies_s),
+                        "messages_lost_by_net": channel.lost_sent,
+                        "messages_missing_in_lockstep": channel.missing,
+                    }
+                )
             endpoint.send(Packet("bye", ram + 1, info=stats), physics)
             return 0
 

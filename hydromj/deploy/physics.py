@@ -49,14 +49,28 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from hydromj import cli, faults
 from hydromj import config as config_mod
+from hydromj.deploy.wire import (
+    KEY_ENV,
+    MAX_DATAGRAM,
+    TOKEN_ENV,
+    Endpoint,
+    Gate,
+    Packet,
+    data_bytes,
+    physics_expects,
+    run_key,
+)
 from hydromj.protocol import first_correction_s
-from hydromj.deploy.wire import (KEY_ENV, MAX_DATAGRAM, TOKEN_ENV, Endpoint, Gate, Packet, data_bytes, physics_expects,
-                                 run_key)
+
+if TYPE_CHECKING:
+    from hydromj.records import Observer
 
 MODES = ("lockstep", "realtime")
 REDACTED = "***"
@@ -70,15 +84,18 @@ def check(cfg: DictConfig) -> None:
     if d.mode not in MODES:
         raise err(f"deploy.mode={d.mode}: allowed: {', '.join(MODES)}")
     if not cfg.learn.enabled or cfg.agent != "srv":
-        raise err(f"agent={cfg.agent}, learn.enabled={cfg.learn.enabled}: deploy runs the SRV learners "
-                  f"(agent=srv, learn=true)")
+        raise err(
+            f"agent={cfg.agent}, learn.enabled={cfg.learn.enabled}: deploy runs the SRV learners "
+            f"(agent=srv, learn=true)"
+        )
     if cfg.comm.drop_prob != 0:
         raise err(f"comm.drop_prob={cfg.comm.drop_prob}: deploy loses real messages; use net.loss")
-    from hydromj import faults
 
     comm_faults = [k for k in faults.COMM_KINDS if cfg.faults[k].enabled]
     if comm_faults:
-        raise err(f"faults.{comm_faults[0]}.enabled=true: deploy's links are real; use net.loss / net.delay_s / net.jitter_s")
+        raise err(
+            f"faults.{comm_faults[0]}.enabled=true: deploy's links are real; use net.loss / net.delay_s / net.jitter_s"
+        )
     if not 0.0 <= net.loss < 1.0:
         raise err(f"net.loss={net.loss}: must be in [0, 1)")
     for key in ("delay_s", "jitter_s"):
@@ -90,16 +107,23 @@ def check(cfg: DictConfig) -> None:
     n = config_mod.n_agents(cfg)
     if d.learner_ports and len(d.learner_ports) != n:
         raise err(f"deploy.learner_ports={list(d.learner_ports)}: give {n} ports, one per ram (or none)")
-    for key, port in [("deploy.port", d.port), *((f"deploy.learner_ports[{i}]", p) for i, p in enumerate(d.learner_ports))]:
+    for key, port in [
+        ("deploy.port", d.port),
+        *((f"deploy.learner_ports[{i}]", p) for i, p in enumerate(d.learner_ports)),
+    ]:
         if not 0 <= int(port) <= 65535:
             raise err(f"{key}={port}: must be a UDP port in [0, 65535] (0: any free one)")
     period = config_mod.learning_period(cfg)
     if d.mode == "realtime" and not d.message_wait_s < d.act_budget_s < period:
-        raise err(f"deploy.act_budget_s={d.act_budget_s}: must lie between deploy.message_wait_s={d.message_wait_s} "
-                  f"(the learners wait that long within it) and the control period {period:g} s")
+        raise err(
+            f"deploy.act_budget_s={d.act_budget_s}: must lie between deploy.message_wait_s={d.message_wait_s} "
+            f"(the learners wait that long within it) and the control period {period:g} s"
+        )
     if data_bytes(1 + n + 4 * int(cfg.trials)) > MAX_DATAGRAM:
-        raise err(f"trials={cfg.trials}: one instant's readings must fit a UDP datagram; at most "
-                  f"{(MAX_DATAGRAM - data_bytes(1 + n)) // 32} trials per deployment")
+        raise err(
+            f"trials={cfg.trials}: one instant's readings must fit a UDP datagram; at most "
+            f"{(MAX_DATAGRAM - data_bytes(1 + n)) // 32} trials per deployment"
+        )
     if not (np.isfinite(d.max_correction_m) and d.max_correction_m > 0):
         raise err(f"deploy.max_correction_m={d.max_correction_m}: must be a number > 0 [m]")
     if d.key is not None and not str(d.key):
@@ -121,8 +145,16 @@ class RemoteLearners:
       heartbeat: keeps the learners told that the physics lives while it waits for a lost one.
     """
 
-    def __init__(self, cfg: DictConfig, episode, endpoint: Endpoint, processes: list[subprocess.Popen],
-                 addresses: list[tuple[str, int]], clock, heartbeat: "Heartbeat") -> None:
+    def __init__(
+        self,
+        cfg: DictConfig,
+        episode,
+        endpoint: Endpoint,
+        processes: list[subprocess.Popen],
+        addresses: list[tuple[str, int]],
+        clock,
+        heartbeat: Heartbeat,
+    ) -> None:
         self.cfg, self.endpoint, self.processes, self.addresses, self.clock = cfg, endpoint, processes, addresses, clock
         self.heartbeat = heartbeat
         self.n_trials, self.n_rams = episode.n_rigs, episode.n_rams
@@ -151,19 +183,30 @@ class RemoteLearners:
         self.started = True
         self._baseline = np.asarray(baseline_peak_force, dtype=np.float64).reshape(self.n_trials, -1)
         self._last_heard[:] = time.monotonic()
-        print(f"corrections start at t = {self.first_instant_s:g} s: the learners take over", file=sys.stderr, flush=True)
+        print(
+            f"corrections start at t = {self.first_instant_s:g} s: the learners take over", file=sys.stderr, flush=True
+        )
 
-    def step(self, *, update: bool, force: np.ndarray, previous_force: np.ndarray, trajectory_error: np.ndarray,
-             correction: np.ndarray) -> np.ndarray:  # noqa: ARG002 (each learner keeps its own dx)
+    def step(
+        self,
+        *,
+        update: bool,
+        force: np.ndarray,
+        previous_force: np.ndarray,
+        trajectory_error: np.ndarray,
+        correction: np.ndarray,
+    ) -> np.ndarray:  # noqa: ARG002 (each learner keeps its own dx)
         """Send each live learner its readings of this instant; return the newest corrections ``(B, N)`` [m]."""
+        assert self._baseline is not None and self.endpoint.gate is not None  # start() first; a gated endpoint
         k = self.instant
         self.instant += 1
         sent = time.monotonic()
         head = np.concatenate([[1.0 if update else 0.0], self.alive.astype(np.float64)])
-        for r in np.flatnonzero(self.alive):
-            values = np.concatenate([head, force[:, r], previous_force[:, r], trajectory_error[:, r],
-                                     self._baseline[:, r]])
-            self.endpoint.send(Packet("sense", 0, seq=k, sent_s=self.clock(), values=values), self.addresses[r])
+        for live in np.flatnonzero(self.alive):
+            values = np.concatenate(
+                [head, force[:, live], previous_force[:, live], trajectory_error[:, live], self._baseline[:, live]]
+            )
+            self.endpoint.send(Packet("sense", 0, seq=k, sent_s=self.clock(), values=values), self.addresses[live])
         waiting = set(np.flatnonzero(self.alive).tolist())
         deadline = sent + (self.budget_s if self.realtime else self.timeout_s)
         self.endpoint.gate.ceiling = k  # no correction for an instant not yet sent
@@ -191,7 +234,11 @@ class RemoteLearners:
                 self.alive[r] = False
                 self.dx[:, r] = 0.0  # held on P control from now on
                 t = self.first_instant_s + k / float(self.cfg.learn.rate_hz)
-                why = f"exited with status {self.processes[r].returncode}" if exited else f"silent for {self.timeout_s:g} s"
+                why = (
+                    f"exited with status {self.processes[r].returncode}"
+                    if exited
+                    else f"silent for {self.timeout_s:g} s"
+                )
                 self.events.append({"kind": "learner_lost", "ram": r + 1, "t_s": t, "why": why})
                 print(f"learner {r + 1} lost at t = {t:.2f} s ({why}); its ram holds on P control", file=sys.stderr)
         return self.dx.copy()
@@ -200,12 +247,13 @@ class RemoteLearners:
         """Take ram ``r``'s corrections [m] and counts; a correction that is non-finite or beyond the bound
         is refused (the trial keeps its last valid one)."""
         v = packet.values
+        assert v is not None  # acts carry values
         b = self.n_trials
         valid = np.abs(v[:b]) <= self.max_correction_m  # False for NaN
         self.refused[r] += int(np.count_nonzero(~valid))
         self.dx[:, r] = np.where(valid, v[:b], self.dx[:, r])
-        self._interventions[:, r] = v[b:2 * b]
-        self._nonfinite[:, r] = v[2 * b:3 * b]
+        self._interventions[:, r] = v[b : 2 * b]
+        self._nonfinite[:, r] = v[2 * b : 3 * b]
         self._last_heard[r] = time.monotonic()
 
     @property
@@ -215,8 +263,10 @@ class RemoteLearners:
 
     def fault_counts(self) -> dict[str, np.ndarray]:
         """Per-trial counts; ``comm_timeouts`` summed over the rams' own counts (filled in by :meth:`finish`)."""
-        return {"nonfinite_resets": self._nonfinite.sum(axis=1).astype(np.int64),
-                "comm_timeouts": getattr(self, "_timeouts", np.zeros(self.n_trials, dtype=np.int64))}
+        return {
+            "nonfinite_resets": self._nonfinite.sum(axis=1).astype(np.int64),
+            "comm_timeouts": getattr(self, "_timeouts", np.zeros(self.n_trials, dtype=np.int64)),
+        }
 
     def weights(self) -> None:
         """The weights stay in the learner processes."""
@@ -231,11 +281,15 @@ class RemoteLearners:
         while len(stats) < int(self.alive.sum()) and time.monotonic() < deadline:
             packet, _ = self.endpoint.receive(max(0.0, deadline - time.monotonic()))
             if packet is not None and packet.kind == "bye":
+                assert packet.info is not None  # a JSON kind
                 stats[packet.sender - 1] = packet.info
             elif packet is not None and packet.kind == "act":
                 continue
-        self._timeouts = np.sum([s["comm_timeouts"] for s in stats.values()], axis=0).astype(np.int64) if stats \
+        self._timeouts = (
+            np.sum([s["comm_timeouts"] for s in stats.values()], axis=0).astype(np.int64)
+            if stats
             else np.zeros(self.n_trials, dtype=np.int64)
+        )
         return [stats[r] for r in sorted(stats)]
 
 
@@ -288,8 +342,9 @@ def redacted(cfg: DictConfig) -> DictConfig:
     return shown
 
 
-def _spawn(cfg: DictConfig, endpoint: Endpoint, config_path: Path, n_rams: int, token: str,
-           key: str | None) -> list[subprocess.Popen]:
+def _spawn(
+    cfg: DictConfig, endpoint: Endpoint, config_path: Path, n_rams: int, token: str, key: str | None
+) -> list[subprocess.Popen]:
     """Start the learners; each gets the run's token and key in its environment (not on its command line)."""
     ports = list(cfg.deploy.learner_ports) or [0] * n_rams
     env = dict(os.environ)
@@ -301,10 +356,27 @@ def _spawn(cfg: DictConfig, endpoint: Endpoint, config_path: Path, n_rams: int, 
     here = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join([p for p in (here, env["PYTHONPATH"]) if p])
     host, port = endpoint.address
-    return [subprocess.Popen([sys.executable, "-m", "hydromj.deploy.learner", "--config", str(config_path),
-                              "--ram", str(r), "--physics", f"{host}:{port}", "--host", str(cfg.deploy.learner_host),
-                              "--port", str(ports[r])], env=env)
-            for r in range(n_rams)]
+    return [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "hydromj.deploy.learner",
+                "--config",
+                str(config_path),
+                "--ram",
+                str(r),
+                "--physics",
+                f"{host}:{port}",
+                "--host",
+                str(cfg.deploy.learner_host),
+                "--port",
+                str(ports[r]),
+            ],
+            env=env,
+        )
+        for r in range(n_rams)
+    ]
 
 
 def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.Popen], max_force, clock) -> tuple:
@@ -322,22 +394,32 @@ def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.P
         if exited:
             raise RuntimeError(f"learner(s) {', '.join(exited)} exited during start-up")
         if time.monotonic() > deadline:
-            raise RuntimeError(f"the learners did not start within deploy.start_timeout_s={cfg.deploy.start_timeout_s:g} s")
+            raise RuntimeError(
+                f"the learners did not start within deploy.start_timeout_s={cfg.deploy.start_timeout_s:g} s"
+            )
         packet, address = endpoint.receive(0.2)
         if packet is None:
             continue
+        assert address is not None  # it comes with every packet
         r = packet.sender - 1
         if packet.kind == "ready":
+            assert packet.info is not None  # a JSON kind
             ready[r] = packet.info
         elif packet.kind == "hello":
             addresses[r] = address
         elif packet.kind == "ping":
             endpoint.send(Packet("pong", 0, seq=packet.seq, sent_s=packet.sent_s, deliver=clock()), address)
         if len(addresses) == n and not started:
+            assert endpoint.gate is not None  # the physics' endpoint is gated
             started = True
-            info = {"trials": int(cfg.trials), "rams": n, "max_force": [float(f) for f in max_force],
-                    "peers": {str(j): list(a) for j, a in addresses.items()}, "mode": str(cfg.deploy.mode),
-                    "token": endpoint.gate.token}
+            info = {
+                "trials": int(cfg.trials),
+                "rams": n,
+                "max_force": [float(f) for f in max_force],
+                "peers": {str(j): list(a) for j, a in addresses.items()},
+                "mode": str(cfg.deploy.mode),
+                "token": endpoint.gate.token,
+            }
             for a in addresses.values():
                 endpoint.send(Packet("start", 0, info=info), a)
     return [addresses[r] for r in range(n)], ready
@@ -345,17 +427,20 @@ def _handshake(cfg: DictConfig, endpoint: Endpoint, processes: list[subprocess.P
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
-    from hydromj import cli
-    from hydromj.results import default_outdir
+    from hydromj.results import default_outdir  # start-up: the outputs' imports only once the config is valid
 
     return cli.main(cli.App("deploy_app", __doc__, _deploy, default_outdir, check=check), argv)
 
 
 def _deploy(cfg: DictConfig, rig, outdir: Path) -> int:
     """The physics process of one deployment (its learners started, handshaken, stopped) -> exit status."""
-    from hydromj.outputs import staged_directory
-    from hydromj.results import mcap_recorder, print_summary, write_results
-    from hydromj.runner import run
+    from hydromj.outputs import staged_directory  # start-up: only when results are written
+    from hydromj.results import (  # start-up: the outputs' imports only once the config is valid
+        mcap_recorder,
+        print_summary,
+        write_results,
+    )
+    from hydromj.runner import run  # start-up: the run loop (MuJoCo, numba) only once the config is valid
 
     n_rams = rig.n_rams
     key = deploy_key(cfg)
@@ -364,8 +449,10 @@ def _deploy(cfg: DictConfig, rig, outdir: Path) -> int:
     try:
         endpoint = Endpoint(str(cfg.deploy.host), int(cfg.deploy.port), key=gate.key, gate=gate)
     except OSError as exc:
-        print(f"error: deploy.host={cfg.deploy.host}, deploy.port={cfg.deploy.port}: cannot bind ({exc.strerror})",
-              file=sys.stderr)
+        print(
+            f"error: deploy.host={cfg.deploy.host}, deploy.port={cfg.deploy.port}: cannot bind ({exc.strerror})",
+            file=sys.stderr,
+        )
         return 2
     origin = time.monotonic()
 
@@ -393,11 +480,13 @@ def _deploy(cfg: DictConfig, rig, outdir: Path) -> int:
                 return remote
 
             with staged_directory(outdir) as stage:
-                observers = [heartbeat]
+                observers: list[Observer] = [heartbeat]
                 recorder = mcap_recorder(cfg, rig, stage)
                 if recorder is not None:
                     observers.append(recorder)
-                pacer = Pacer(config_mod.learning_period(cfg), time.monotonic()) if cfg.deploy.mode == "realtime" else None
+                pacer = (
+                    Pacer(config_mod.learning_period(cfg), time.monotonic()) if cfg.deploy.mode == "realtime" else None
+                )
                 if pacer is not None:
                     observers.append(pacer)
                 try:
@@ -405,20 +494,30 @@ def _deploy(cfg: DictConfig, rig, outdir: Path) -> int:
                 finally:
                     if recorder is not None:
                         recorder.close()
+                assert remote is not None  # run() built the learners
                 stats = remote.finish()
                 result.extra.update(remote.fault_counts())  # the message timeouts come with the learners' goodbyes
                 deploy = {
-                    "mode": str(cfg.deploy.mode), "events": remote.events, "learners": stats,
-                    "round_trip_p50_s": float(np.percentile(remote.round_trips_s, 50)) if remote.round_trips_s else None,
-                    "round_trip_p99_s": float(np.percentile(remote.round_trips_s, 99)) if remote.round_trips_s else None,
+                    "mode": str(cfg.deploy.mode),
+                    "events": remote.events,
+                    "learners": stats,
+                    "round_trip_p50_s": float(np.percentile(remote.round_trips_s, 50))
+                    if remote.round_trips_s
+                    else None,
+                    "round_trip_p99_s": float(np.percentile(remote.round_trips_s, 99))
+                    if remote.round_trips_s
+                    else None,
                     "late_corrections": remote.late_acts,
                     "realtime_overruns": pacer.overruns if pacer is not None else None,
                     "handshake": [ready[r] for r in range(n_rams)],
                     "refused_corrections": {f"learner{r + 1}": int(n) for r, n in enumerate(remote.refused)},
-                    "rejected_datagrams": {"physics": gate.rejected,
-                                           **{f"learner{r + 1}": next((s["rejected_datagrams"] for s in stats
-                                                                       if s["ram"] == r + 1), None)
-                                              for r in range(n_rams)}},
+                    "rejected_datagrams": {
+                        "physics": gate.rejected,
+                        **{
+                            f"learner{r + 1}": next((s["rejected_datagrams"] for s in stats if s["ram"] == r + 1), None)
+                            for r in range(n_rams)
+                        },
+                    },
                 }
                 write_results(redacted(cfg), result, stage, extra_metrics={"deploy": deploy})
         except RuntimeError as exc:  # a learner that never started, or exited during the start

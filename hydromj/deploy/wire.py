@@ -40,8 +40,19 @@ import numpy as np
 
 MAGIC = b"HMJ1"
 HEADER = struct.Struct("<4sBBHIdd")
-KINDS = {"hello": 1, "start": 2, "ping": 3, "pong": 4, "sense": 5, "act": 6, "msg": 7, "stop": 8, "bye": 9, "beat": 10,
-         "ready": 11}
+KINDS = {
+    "hello": 1,
+    "start": 2,
+    "ping": 3,
+    "pong": 4,
+    "sense": 5,
+    "act": 6,
+    "msg": 7,
+    "stop": 8,
+    "bye": 9,
+    "beat": 10,
+    "ready": 11,
+}
 KIND_NAMES = {v: k for k, v in KINDS.items()}
 JSON_KINDS = ("hello", "start", "bye", "ready")
 """Kinds whose payload is a JSON object (the others carry float64 values)."""
@@ -74,16 +85,21 @@ class Packet:
     def encode(self, key: bytes | None = None) -> bytes:
         """The datagram's bytes; with ``key`` (the run's key, :func:`run_key`) its tag appended."""
         head = HEADER.pack(MAGIC, KINDS[self.kind], self.sender, self.flags, self.seq, self.sent_s, self.deliver)
-        body = (json.dumps(self.info).encode() if self.info is not None
-                else np.ascontiguousarray(self.values if self.values is not None else [], dtype="<f8").tobytes())
+        body = (
+            json.dumps(self.info).encode()
+            if self.info is not None
+            else np.ascontiguousarray(self.values if self.values is not None else [], dtype="<f8").tobytes()
+        )
         size = len(head) + len(body) + (TAG_BYTES if key is not None else 0)
         if size > MAX_DATAGRAM:
-            raise ValueError(f"{self.kind} packet of {size} bytes: more than one datagram "
-                             f"({MAX_DATAGRAM}); run fewer trials per deployment")
+            raise ValueError(
+                f"{self.kind} packet of {size} bytes: more than one datagram "
+                f"({MAX_DATAGRAM}); run fewer trials per deployment"
+            )
         return head + body + (tag(key, head + body) if key is not None else b"")
 
     @classmethod
-    def decode(cls, data: bytes, key: bytes | None = None) -> "Packet | None":
+    def decode(cls, data: bytes, key: bytes | None = None) -> Packet | None:
         """A packet, or None for anything that is not one of ours (never raises).
 
         With ``key``, a datagram whose last :data:`TAG_BYTES` are not the tag of the rest is not ours.
@@ -99,7 +115,7 @@ class Packet:
         if magic != MAGIC or kind not in KIND_NAMES:
             return None
         name = KIND_NAMES[kind]
-        body = data[HEADER.size:]
+        body = data[HEADER.size :]
         if name in JSON_KINDS:
             try:
                 info = json.loads(body.decode())
@@ -213,24 +229,37 @@ def physics_expects(n_rams: int, n_trials: int, *, running: bool) -> dict[str, E
     """What the physics admits from its learners: hello, ping, ready during the start; then act and bye."""
     learners = tuple(range(1, n_rams + 1))
     if not running:
-        return {"hello": Expect(learners, None, (("ram", int), ("token", str)), introduces=True),
-                "ping": Expect(learners, ordered=True),
-                "ready": Expect(learners, None, (("ram", int), ("clock_offset_s", NUMBER), ("startup_s", NUMBER)))}
-    return {"act": Expect(learners, 3 * n_trials, ordered=True),
-            "bye": Expect(learners, None, (("ram", int), ("comm_timeouts", list), ("rejected_datagrams", int)))}
+        return {
+            "hello": Expect(learners, None, (("ram", int), ("token", str)), introduces=True),
+            "ping": Expect(learners, ordered=True),
+            "ready": Expect(learners, None, (("ram", int), ("clock_offset_s", NUMBER), ("startup_s", NUMBER))),
+        }
+    return {
+        "act": Expect(learners, 3 * n_trials, ordered=True),
+        "bye": Expect(learners, None, (("ram", int), ("comm_timeouts", list), ("rejected_datagrams", int))),
+    }
 
 
 def learner_expects(ram: int, n_rams: int = 0, n_trials: int = 0, *, running: bool) -> dict[str, Expect]:
     """What learner ``ram`` (0-based) admits: start (it pins the physics) and pong; then beat, sense and stop
     from the physics and msg from its peers."""
     if not running:
-        return {"start": Expect((0,), None, (("trials", int), ("rams", int), ("max_force", list), ("peers", dict),
-                                             ("mode", str), ("token", str)), introduces=True),
-                "pong": Expect((0,), ordered=True)}
+        return {
+            "start": Expect(
+                (0,),
+                None,
+                (("trials", int), ("rams", int), ("max_force", list), ("peers", dict), ("mode", str), ("token", str)),
+                introduces=True,
+            ),
+            "pong": Expect((0,), ordered=True),
+        }
     peers = tuple(j + 1 for j in range(n_rams) if j != ram)
-    return {"beat": Expect((0,)), "stop": Expect((0,)),
-            "sense": Expect((0,), 1 + n_rams + 4 * n_trials, ordered=True),
-            "msg": Expect(peers, n_trials, ordered=True)}
+    return {
+        "beat": Expect((0,)),
+        "stop": Expect((0,)),
+        "sense": Expect((0,), 1 + n_rams + 4 * n_trials, ordered=True),
+        "msg": Expect(peers, n_trials, ordered=True),
+    }
 
 
 def data_bytes(n_values: int) -> int:
@@ -271,7 +300,7 @@ class Endpoint:
             self.sock.settimeout(None if deadline is None else max(0.0, deadline - time.monotonic()))
             try:
                 data, address = self.sock.recvfrom(MAX_DATAGRAM + 1024)
-            except (socket.timeout, BlockingIOError):
+            except (TimeoutError, BlockingIOError):
                 return None, None
             except ConnectionRefusedError:  # an ICMP error from an earlier send on some platforms
                 return None, None

@@ -13,7 +13,10 @@ import gymnasium
 ENV_ID = "hydromj/DualRam-v0"
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="hydromj.envs.gym_env:DualRamEnv",
-                       vector_entry_point="hydromj.envs.vector_env:DualRamVectorEnv")
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="hydromj.envs.gym_env:DualRamEnv",
+        vector_entry_point="hydromj.envs.vector_env:DualRamVectorEnv",
+    )
 
 __all__ = ["ENV_ID"]

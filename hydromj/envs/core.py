@@ -10,23 +10,26 @@ ram measures at the next learning instant and the reinforcement of the action.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any, cast
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
+from hydromj.agents.observation import flat_observation as flat_observation  # re-exported: the envs' layout
+from hydromj.agents.observation import per_ram_observation
 from hydromj.learning import Coordination
-from hydromj.agents.observation import flat_observation, per_ram_observation  # noqa: F401 (the envs' layout)
-from hydromj.runner import Episode, Observer
+from hydromj.records import Observer
+from hydromj.runner import Episode
 
 MAX_CORRECTION_M = 0.05
 """Nominal bound of a correction [m] in the action spaces (actions are applied as given)."""
 
 
-def compose_env_config(overrides: Sequence[str] = (), n_rigs: int = 1) -> DictConfig:
-    """A run config of ``n_rigs`` trials from ``key=value`` overrides (as on the command line)."""
-    return config_mod.compose([f"trials={n_rigs}", "record.mcap=false", *overrides])
+def compose_env_config(overrides: Sequence[str] = (), n_rigs: int = 1) -> config_mod.Run:
+    """The run config of ``n_rigs`` trials from ``key=value`` overrides (as on the command line), and its rig."""
+    return config_mod.load([f"trials={n_rigs}", "record.mcap=false", *overrides])
 
 
 class RigCore:
@@ -43,16 +46,25 @@ class RigCore:
       observe_pressures: append each agent's cylinders' chamber pressures P1, P2
         [MPa] to its observation (a ram: its one cylinder; an arm: its three).
       threads: step the rigs in this many parallel shards (same results; for large B).
+      rig: the rig, if already built from ``cfg`` (:func:`compose_env_config` returns it).
     """
 
-    def __init__(self, cfg: DictConfig, observers: list[Observer] | None = None, *,
-                 observe_pressures: bool = False, threads: int = 1) -> None:
+    def __init__(
+        self,
+        cfg: DictConfig,
+        observers: list[Observer] | None = None,
+        *,
+        observe_pressures: bool = False,
+        threads: int = 1,
+        rig=None,
+    ) -> None:
         if not cfg.learn.enabled:
             raise ValueError("learn=false: an environment needs the correction phases (learning/exploit)")
         self.cfg = cfg
         self.comm = bool(cfg.comm.enabled)
-        self.episode = Episode(cfg, observers=observers, trace_rigs=(0,) if int(cfg.trials) == 1 else (),
-                               threads=threads)
+        self.episode = Episode(
+            cfg, observers=observers, trace_rigs=(0,) if int(cfg.trials) == 1 else (), threads=threads, rig=rig
+        )
         self.n_rigs = self.episode.n_rigs
         self.n_rams = self.episode.n_rams
         self.seed = int(cfg.seed)
@@ -62,7 +74,9 @@ class RigCore:
         self.observe_pressures = bool(observe_pressures)
         n_cylinders = self.episode.rig.n_cylinders
         if n_cylinders % self.n_rams:
-            raise ValueError(f"observe_pressures: {n_cylinders} cylinders do not split evenly over {self.n_rams} agents")
+            raise ValueError(
+                f"observe_pressures: {n_cylinders} cylinders do not split evenly over {self.n_rams} agents"
+            )
         self.cylinders_per_agent = n_cylinders // self.n_rams
         self.low, self.high = self._bounds()
 
@@ -113,7 +127,11 @@ class RigCore:
         if seed is not None:
             check_seed(seed)
             self.seed = int(seed)
-        cfg = self.cfg if self.seed == int(self.cfg.seed) else OmegaConf.merge(self.cfg, {"seed": self.seed})
+        cfg = (
+            self.cfg
+            if self.seed == int(self.cfg.seed)
+            else cast(DictConfig, OmegaConf.merge(self.cfg, {"seed": self.seed}))
+        )
         self.coordination = Coordination(cfg, self.n_rigs, self.n_rams, max_force=self.episode.max_force)
         self.episode.reset(seed=self.seed)
         self.correction = np.zeros((self.n_rigs, self.n_rams))
@@ -145,22 +163,32 @@ class RigCore:
         except (TypeError, ValueError):
             raise ValueError(f"action: expected numbers (corrections [m]), got {type(correction).__name__}") from None
         if values.size != self.n_rigs * self.n_rams:
-            raise ValueError(f"action: expected {self.n_rams} corrections [m] per rig for {self.n_rigs} rig(s), "
-                             f"got shape {values.shape}")
+            raise ValueError(
+                f"action: expected {self.n_rams} corrections [m] per rig for {self.n_rigs} rig(s), "
+                f"got shape {values.shape}"
+            )
         if not np.isfinite(values).all():
             raise ValueError("action: every correction must be a finite number [m]")
         return values.reshape(self.n_rigs, self.n_rams)
 
     def _reinforce(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        assert self.coordination is not None  # set by reset_all, before any reinforcement
         now = self.episode.instant
         return self.coordination.reinforcement(now.force, now.trajectory_error, self.correction)
 
     def observations_all(self) -> np.ndarray:
         """``(B, N, obs)``: what each ram of each rig measures now (clipped to the bounds)."""
         now = self.episode.instant
-        obs = per_ram_observation(now.force, now.previous_force,
-                                  self.coordination.last_message_mm() if self.comm else None,
-                                  self.chamber_pressures_all() if self.observe_pressures else None)
+        messages = None
+        if self.comm:
+            assert self.coordination is not None  # set by reset_all
+            messages = self.coordination.last_message_mm()
+        obs = per_ram_observation(
+            now.force,
+            now.previous_force,
+            messages,
+            self.chamber_pressures_all() if self.observe_pressures else None,
+        )
         return np.clip(obs, self.low, self.high)
 
     def chamber_pressures_all(self) -> np.ndarray:
@@ -186,7 +214,9 @@ class RigCore:
         return obs[0], rig_info(info, 0)
 
     def step(self, correction: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, dict[str, Any]]:
-        """:meth:`step_all` with rig 0's ``correction`` ``(N,)``: ``(observations (N, obs), reinforcement (N,), truncated, info)``."""
+        """:meth:`step_all` with rig 0's ``correction`` ``(N,)``: ``(observations (N, obs), reinforcement (N,),
+        truncated, info)``.
+        """
         obs, reinforcement, truncated, info = self.step_all(correction)
         return obs[0], reinforcement[0], truncated, rig_info(info, 0)
 

@@ -9,7 +9,7 @@ dm_control's suite (physics accessors, a task, a small factory).
 from __future__ import annotations
 
 import collections
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from dm_control.rl import control
@@ -59,7 +59,7 @@ class RigPhysics(control.Physics):
 
     def last_messages(self) -> np.ndarray:
         """``(N, N - 1)``: each ram's last received messages [mm] (communication only)."""
-        return self.core.observations()[:, 2:2 + self.core.n_messages]
+        return self.core.observations()[:, 2 : 2 + self.core.n_messages]
 
     def chamber_pressures(self) -> np.ndarray:
         """``(N, 2 C)``: each agent's cylinders' chamber pressures P1, P2 [MPa]."""
@@ -120,7 +120,8 @@ class CoordinationTask(control.Task):
 def load(overrides: Sequence[str] = (), observe_pressures: bool = False) -> control.Environment:
     """The dm_env environment for config ``overrides`` (as for ``python -m hydromj.train``);
     ``observe_pressures`` adds each agent's chamber pressures [MPa]."""
-    core = RigCore(compose_env_config(overrides), observe_pressures=observe_pressures)
+    cfg, rig = compose_env_config(overrides)
+    core = RigCore(cfg, observe_pressures=observe_pressures, rig=rig)
     physics = RigPhysics(core)
     steps = core.episode.n_periods - _baseline_periods(core)  # the correction phases
     # Half a step of slack so that float division ends the episode after exactly `steps`.

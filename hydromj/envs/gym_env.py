@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hydromj.envs.rendering import RenderMixin
 from hydromj.envs.core import MAX_CORRECTION_M, RigCore, check_seed, compose_env_config, flat_observation
+from hydromj.envs.rendering import RenderMixin
 
 
 class DualRamEnv(RenderMixin, gym.Env):
@@ -54,14 +55,15 @@ class DualRamEnv(RenderMixin, gym.Env):
 
     ## Version history
     v0: first release.
-    """
+    """  # noqa: E501 (markdown table rows above: a row cannot be wrapped)
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None,
-                 observe_pressures: bool = False) -> None:
-        self.cfg = compose_env_config(overrides)
-        self.core = RigCore(self.cfg, observe_pressures=observe_pressures)
+    def __init__(
+        self, overrides: Sequence[str] = (), render_mode: str | None = None, observe_pressures: bool = False
+    ) -> None:
+        self.cfg, rig = compose_env_config(overrides)
+        self.core = RigCore(self.cfg, observe_pressures=observe_pressures, rig=rig)
         n = self.core.n_rams
         self.observation_space = spaces.Box(*self.core.flat_bounds(), dtype=np.float64)
         self.action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64)

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from hydromj.envs.rendering import RenderMixin
 from hydromj.envs.core import MAX_CORRECTION_M, RigCore, compose_env_config
+from hydromj.envs.rendering import RenderMixin
 
 
 class DualRamParallelEnv(RenderMixin, ParallelEnv):
@@ -52,14 +53,15 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
 
     ## Version history
     v0: first release.
-    """
+    """  # noqa: E501 (markdown table rows above: a row cannot be wrapped)
 
     metadata = {"name": "hydromj_dual_ram_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
-    def __init__(self, overrides: Sequence[str] = (), render_mode: str | None = None,
-                 observe_pressures: bool = False) -> None:
-        self.cfg = compose_env_config(overrides)
-        self.core = RigCore(self.cfg, observe_pressures=observe_pressures)
+    def __init__(
+        self, overrides: Sequence[str] = (), render_mode: str | None = None, observe_pressures: bool = False
+    ) -> None:
+        self.cfg, rig = compose_env_config(overrides)
+        self.core = RigCore(self.cfg, observe_pressures=observe_pressures, rig=rig)
         self.possible_agents = list(self.core.episode.rig.agent_names)
         self.agents: list[str] = []
         n_obs = self.core.observation_size

@@ -9,7 +9,7 @@ import numpy as np
 
 def render_frame(renderer: Any, core: Any, width: int = 640, height: int = 480) -> tuple[Any, np.ndarray]:
     """Render the core's rig; creates the renderer on first use (MUJOCO_GL is the caller's choice)."""
-    from hydromj.render import RigRenderer
+    from hydromj.render import RigRenderer  # start-up: MuJoCo's renderer only with render=true
 
     sim = core.episode.sim
     if renderer is None:
@@ -22,6 +22,7 @@ def render_frame(renderer: Any, core: Any, width: int = 640, height: int = 480) 
 class RenderMixin:
     """``render()``/``close()`` of an environment holding ``self.core`` and ``self.render_mode``."""
 
+    core: Any  # the environment's RigCore, set by the class this is mixed into
     render_mode: str | None = None
     _renderer: Any = None
 

@@ -8,15 +8,14 @@ algorithms bootstrap from it (the episode is cut, not failed).
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from hydromj.agents.observation import PolicyUnits  # noqa: F401 (the units a policy trains in)
+from hydromj.agents.observation import PolicyUnits as PolicyUnits  # re-exported: the units a policy trains in
 from hydromj.envs.vector_env import DualRamVectorEnv
 
 
@@ -29,6 +28,7 @@ class SB3VecEnv(VecEnv):
     """
 
     render_mode = None
+    observation_space: spaces.Box  # what __init__ passes to VecEnv
 
     def __init__(self, env: DualRamVectorEnv, units: PolicyUnits | None = None) -> None:
         self.env = env
@@ -51,21 +51,27 @@ class SB3VecEnv(VecEnv):
         self._actions = self.units.action(actions)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        assert self._actions is not None  # step_async first
         obs, rewards, terminated, truncated, info = self.env.step(self._actions)
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if dones.any():
             final = self.units.observation(info["final_obs"])
             for i in np.flatnonzero(dones):
-                infos[i] = {"terminal_observation": final[i], "TimeLimit.truncated": bool(truncated[i] and not terminated[i])}
+                infos[i] = {
+                    "terminal_observation": final[i],
+                    "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
+                }
         return self.units.observation(obs), rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
         pass
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self, attr_name) if attr_name == "render_mode" else getattr(self.env, attr_name)
-                for _ in self._indices(indices)]
+        return [
+            getattr(self, attr_name) if attr_name == "render_mode" else getattr(self.env, attr_name)
+            for _ in self._indices(indices)
+        ]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         setattr(self.env, attr_name, value)
@@ -84,8 +90,13 @@ class SB3VecEnv(VecEnv):
         return list(indices)
 
 
-def make_sb3_vec_env(num_envs: int, overrides: Sequence[str] = (), observe_pressures: bool = False, units=None,
-                     threads: int | None = None) -> SB3VecEnv:
+def make_sb3_vec_env(
+    num_envs: int,
+    overrides: Sequence[str] = (),
+    observe_pressures: bool = False,
+    units=None,
+    threads: int | None = None,
+) -> SB3VecEnv:
     """B rigs (:class:`~hydromj.envs.vector_env.DualRamVectorEnv`) as a Stable-Baselines3 ``VecEnv``.
 
     ``units``: a :class:`~hydromj.agents.observation.PolicyUnits` (default identity); ``threads``: physics shards.

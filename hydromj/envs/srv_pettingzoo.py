@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from hydromj.envs.pettingzoo_env import DualRamParallelEnv
 from hydromj.agents.base import Observation
+from hydromj.envs.pettingzoo_env import DualRamParallelEnv
 from hydromj.learning import GuardedAgent, make_agent
 
 
@@ -34,10 +34,12 @@ def run_srv(env: DualRamParallelEnv, seed: int | None = None) -> dict[str, Any]:
         previous = np.array([[observations[a][1] for a in agents]])
         reinforcement = np.array([[rewards[a] for a in agents]])
         # Only F(t) and F(t - dt) reach the SRV networks; the other fields stay unused.
-        observation = Observation(force=force, previous_force=previous, trajectory_error=np.zeros_like(force),
-                                  correction=np.zeros_like(force))
-        dx = learner.step(update=infos[agents[0]]["phase"] == "learning", observation=observation,
-                          reinforcement=reinforcement)
+        observation = Observation(
+            force=force, previous_force=previous, trajectory_error=np.zeros_like(force), correction=np.zeros_like(force)
+        )
+        dx = learner.step(
+            update=infos[agents[0]]["phase"] == "learning", observation=observation, reinforcement=reinforcement
+        )
         observations, rewards, _, _, infos = env.step({a: dx[0, i : i + 1] for i, a in enumerate(agents)})
     metrics = env.core.metrics()
     metrics["reinits"] = learner.interventions

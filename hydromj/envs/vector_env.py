@@ -16,7 +16,8 @@ after an autoreset the next seed is s + 1 (each episode new noise and losses).
 from __future__ import annotations
 
 import os
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -39,18 +40,26 @@ class DualRamVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 1, overrides: Sequence[str] = (), observe_pressures: bool = False,
-                 max_episode_steps: int | None = None, threads: int | None = None) -> None:  # noqa: ARG002
+    def __init__(
+        self,
+        num_envs: int = 1,
+        overrides: Sequence[str] = (),
+        observe_pressures: bool = False,
+        max_episode_steps: int | None = None,
+        threads: int | None = None,
+    ) -> None:  # noqa: ARG002
         if int(num_envs) < 1:
             raise ValueError(f"num_envs={num_envs}: must be >= 1")
         self.num_envs = int(num_envs)
-        self.cfg = compose_env_config(overrides, n_rigs=self.num_envs)
+        self.cfg, rig = compose_env_config(overrides, n_rigs=self.num_envs)
         if threads is None:
             threads = max(1, min(os.cpu_count() or 1, self.num_envs // 64))
-        self.core = RigCore(self.cfg, observe_pressures=observe_pressures, threads=threads)
+        self.core = RigCore(self.cfg, observe_pressures=observe_pressures, threads=threads, rig=rig)
         n = self.core.n_rams
-        self.single_observation_space = spaces.Box(*self.core.flat_bounds(), dtype=np.float64)
-        self.single_action_space = spaces.Box(-MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64)
+        self.single_observation_space: spaces.Box = spaces.Box(*self.core.flat_bounds(), dtype=np.float64)
+        self.single_action_space: spaces.Box = spaces.Box(
+            -MAX_CORRECTION_M, MAX_CORRECTION_M, shape=(n,), dtype=np.float64
+        )
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._seed = int(self.cfg.seed)
@@ -79,9 +88,13 @@ class DualRamVectorEnv(VectorEnv):
             final_obs, final_info = flat, vector_info
             self._seed += 1
             flat, vector_info = self.reset()
-            vector_info = {**vector_info, "final_obs": final_obs, "final_info": final_info,
-                           "_final_obs": np.ones(self.num_envs, dtype=bool),
-                           "_final_info": np.ones(self.num_envs, dtype=bool)}
+            vector_info = {
+                **vector_info,
+                "final_obs": final_obs,
+                "final_info": final_info,
+                "_final_obs": np.ones(self.num_envs, dtype=bool),
+                "_final_info": np.ones(self.num_envs, dtype=bool),
+            }
         return flat, rewards, terminations, truncations, vector_info
 
     def _vector_info(self, info: dict[str, Any]) -> dict[str, Any]:

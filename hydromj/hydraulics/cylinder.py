@@ -35,37 +35,27 @@ Example, on a model the user wrote (see ``examples/attach_cylinders.py``)::
 from __future__ import annotations
 
 import dataclasses
-from typing import Mapping, Sequence
-
 import math
+from collections.abc import Mapping, Sequence
 
 import mujoco
-import numba
 import numpy as np
 
-from hydromj import mujoco_c
-from hydromj.hydraulics import servo, supply
+from hydromj.hydraulics import servo
+from hydromj.hydraulics.kernel import DIVERGED_FORCE_N, FAULTS, OVERTRAVEL_M, run_steps
 from hydromj.hydraulics.parameters import MAX_HYDRAULIC_SUBSTEPS, RamParameters, pack
 from hydromj.hydraulics.supply import SupplyParameters
-from hydromj.sensors import encoder_reading
 
-_mj_step1 = mujoco_c.mj_step1_symbol  # by symbol name: run_steps can be cached on disk
-_mj_step2 = mujoco_c.mj_step2_symbol
-
-DIVERGED_FORCE_N = 1e9
-"""A cylinder force beyond this [N] means the integration has blown up (MuJoCo
-itself silently resets the data on controls beyond 1e10)."""
-
-OVERTRAVEL_M = 0.02
-"""Default of how far past either end of its stroke [m] a rod may go before
-:meth:`HydraulicCylinders.step` stops: the give of an end stop. Stiff stops
-(``solreflimit`` 2 ms) hold a stalled rod within 0.5 mm; MuJoCo's default soft
-joint limit lets it sink 9-16 mm; a model with no stop lets it run away."""
-
-FAULTS = ("", "a state became non-finite (or |force| > 1e9 N)", "a chamber volume became non-positive",
-          "the stroke left [0, L] by more than the end stop allows")
-"""Why :func:`run_steps` stopped, by its returned code (0: it did not)."""
-
+__all__ = [
+    "DIVERGED_FORCE_N",
+    "OVERTRAVEL_M",
+    "Cylinder",
+    "ForceProbe",
+    "HydraulicCylinders",
+    "SimulationDiverged",
+    "make_force_actuators",
+    "run_steps",
+]
 
 FRICTION_SOLREF = (0.002, 1.0)
 FRICTION_SOLIMP = (0.999, 0.9999, 0.001, 0.5, 2.0)
@@ -84,8 +74,9 @@ class SimulationDiverged(RuntimeError):
       cylinder: the cylinder's actuator name, if known.
     """
 
-    def __init__(self, message: str, *, step: int | None = None, rig: int | None = None,
-                 cylinder: str | None = None) -> None:
+    def __init__(
+        self, message: str, *, step: int | None = None, rig: int | None = None, cylinder: str | None = None
+    ) -> None:
         super().__init__(message)
         self.step = step
         self.rig = rig
@@ -171,7 +162,9 @@ def check_force_actuator(model: mujoco.MjModel, actuator_id: int) -> None:
         )
 
 
-def resolve_probes(model: mujoco.MjModel, probes: Sequence[ForceProbe], prefixes: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+def resolve_probes(
+    model: mujoco.MjModel, probes: Sequence[ForceProbe], prefixes: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray]:
     """Actuator ids ``(B, M, T)`` and coefficients ``(B, M, T)`` of ``probes`` in each prefixed copy.
 
     T is the most terms of any probe; shorter probes are padded with
@@ -194,193 +187,6 @@ def _actuator_id(model: mujoco.MjModel, name: str) -> int:
         allowed = ", ".join(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu))
         raise ValueError(f"actuator {name!r}: not in the model; actuators: {allowed}")
     return aid
-
-
-_encoder_reading = numba.njit(nogil=True, cache=True)(encoder_reading)  # the sensors' model, compiled for the loop
-
-
-@numba.njit(nogil=True, cache=True)
-def _fault(y: float, force: float, prm: np.ndarray, overtravel: float) -> int:
-    """0 if the cylinder is physical after its step, else the :data:`FAULTS` code.
-
-    A non-finite spool or pressure state makes the force non-finite within
-    the same RK4 step (every stage's flows depend on them), so the force
-    stands for the whole state.
-    """
-    if not abs(force) < DIVERGED_FORCE_N:  # also true for NaN
-        return 1
-    if prm[servo.A1] * y + prm[servo.VLINE] <= 0.0 or prm[servo.A2] * (prm[servo.STROKE] - y) + prm[servo.VLINE] <= 0.0:
-        return 2
-    if not -overtravel <= y <= prm[servo.STROKE] + overtravel:
-        return 3
-    return 0
-
-
-@numba.njit(nogil=True, cache=True)
-def run_steps(
-    model_ptr: int,
-    data_ptr: int,
-    actuator_length: np.ndarray,
-    actuator_velocity: np.ndarray,
-    actuator_force: np.ndarray,
-    ctrl: np.ndarray,
-    cylinder_id: np.ndarray,
-    stroke_offset: np.ndarray,
-    stroke_references: np.ndarray,
-    encoder_offset: np.ndarray,
-    encoder_resolution: float,
-    states: np.ndarray,
-    params: np.ndarray,
-    dt: float,
-    probe_id: np.ndarray,
-    probe_coef: np.ndarray,
-    out_stroke: np.ndarray,
-    out_probe: np.ndarray,
-    wiring: np.ndarray,
-    held_command: np.ndarray,
-    supply_pressure: np.ndarray,
-    supply_setting: np.ndarray,
-    supply_params: np.ndarray,
-    clips: np.ndarray,
-    friction_wiring: np.ndarray,
-    friction_base: np.ndarray,
-    dof_frictionloss: np.ndarray,
-    tendon_frictionloss: np.ndarray,
-    pressure_adr: np.ndarray,
-    sensordata: np.ndarray,
-    overtravel: float,
-) -> tuple:
-    """Advance ``n`` physics steps of every cylinder of every rig, and MuJoCo with them.
-
-    Args:
-      model_ptr, data_ptr: addresses of the MjModel / MjData (``._address``).
-      actuator_length, actuator_velocity, actuator_force, ctrl: MjData's arrays (views).
-      cylinder_id: ``(B, N)`` actuator of each cylinder.
-      stroke_offset: ``(B, N)`` actuator length at y = 0 [m].
-      stroke_references: ``(n, B, N)`` P-loop references on the stroke [m].
-      encoder_offset: ``(B, N)`` error of each position reading [m] (the P loop acts on the reading).
-      encoder_resolution: quantisation of the readings [m] (0: exact).
-      states: ``(B, N, 4)`` valve and chamber states, updated in place.
-      params: ``(B, N, P)`` packed parameter rows.
-      dt: step [s].
-      probe_id, probe_coef: ``(B, M, T)`` force probes (see :class:`ForceProbe`).
-      out_stroke: ``(n, B, N)`` written with y at the start of each step [m].
-      out_probe: ``(n, B, M)`` written with each probe after each step's
-        acceleration stage (the force at the start of the step) [N].
-      wiring: ``(B, N, 4)`` int: [model (0: the paper's RK4 step, 1: the
-        extended model), chamber sub-steps, physics steps per control sample,
-        steps since the last sample (updated)].
-      held_command: ``(B, N)`` the valve command held since the last sample [V] (updated).
-      supply_pressure: ``(B,)`` each rig's supply pressure [Pa] (updated when finite).
-      supply_setting: ``(B,)`` each rig's pump setting [Pa]; supply_params: the
-        packed ``supply.SUPPLY_FIELDS`` row (``pump_flow`` inf: ideal supply).
-      clips: ``(B,)`` chamber-pressure clips at the cavitation floor (incremented).
-      friction_wiring: ``(F, 4)`` int [rig, cylinder, 0 dof / 1 tendon, index] of
-        each cylinder with seal friction; friction_base ``(F, 2)``: [the element's
-        own friction loss, |gear|]; dof_frictionloss, tendon_frictionloss: MjModel's arrays.
-      pressure_adr: ``(B, N, 2)`` sensordata address of each chamber's pressure
-        sensor (-1: none); sensordata: MjData's array.
-      overtravel: how far past [0, L] a stroke may go [m] (the end stops' give).
-
-    Returns:
-      ``(-1, -1, -1, 0)``, or ``(step, rig, cylinder, code)`` of the first
-      cylinder that is no longer physical (:data:`FAULTS`), before its force
-      reaches MuJoCo.
-    """
-    n_steps, n_rigs, n_cyl = stroke_references.shape
-    n_probes, n_terms = probe_id.shape[1], probe_id.shape[2]
-    ideal_supply = not supply_params[supply.QMAX] < math.inf
-    for k in range(n_steps):
-        # Seal friction at the level of the Stribeck curve for the last velocity:
-        # MuJoCo's friction-loss constraint then applies it (stable at any step).
-        for i in range(friction_wiring.shape[0]):
-            b, c, kind, index = friction_wiring[i, 0], friction_wiring[i, 1], friction_wiring[i, 2], friction_wiring[i, 3]
-            level = friction_base[i, 0] + friction_base[i, 1] * servo.friction_level(
-                actuator_velocity[cylinder_id[b, c]], params[b, c])
-            if kind == 0:
-                dof_frictionloss[index] = level
-            else:
-                tendon_frictionloss[index] = level
-        _mj_step1(model_ptr, data_ptr)
-        for b in range(n_rigs):
-            ps = supply_pressure[b]
-            demand = 0.0
-            for c in range(n_cyl):
-                prm = params[b, c]
-                a = cylinder_id[b, c]
-                y = actuator_length[a] - stroke_offset[b, c]
-                out_stroke[k, b, c] = y
-                wire = wiring[b, c]
-                if wire[3] == 0:  # the controller samples, computes and holds its command
-                    measured = _encoder_reading(y, encoder_offset[b, c], encoder_resolution)
-                    held_command[b, c] = servo.quantise(
-                        servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC])
-                wire[3] += 1
-                if wire[3] >= wire[2]:
-                    wire[3] = 0
-                u = held_command[b, c]
-                if wire[0] == 0:
-                    servo.rk4_ram_step(states[b, c], y, actuator_velocity[a], u, prm, dt)
-                else:
-                    clipped, drawn = servo.rk4_full_step(states[b, c], y, actuator_velocity[a], u, prm, dt,
-                                                         prm[servo.PS] if ideal_supply else ps, wire[1])
-                    clips[b] += clipped
-                    demand += drawn
-                f = servo.piston_force(states[b, c], prm)
-                code = _fault(y, f, prm, overtravel)
-                if code:
-                    return k, b, c, code
-                ctrl[a] = f
-            if not ideal_supply:
-                supply_pressure[b] = supply.advance(ps, demand, supply_setting[b], supply_params, dt)
-        _mj_step2(model_ptr, data_ptr)
-        for b in range(n_rigs):
-            for m in range(n_probes):
-                total = 0.0
-                for t in range(n_terms):
-                    total += probe_coef[b, m, t] * actuator_force[probe_id[b, m, t]]
-                out_probe[k, b, m] = total
-            for c in range(n_cyl):  # MuJoCo zeroes user sensors in mj_step2: write after it
-                for j in range(2):
-                    if pressure_adr[b, c, j] >= 0:
-                        sensordata[pressure_adr[b, c, j]] = states[b, c, j]
-    return -1, -1, -1, 0
-
-
-def _drop_stale_kernel_cache() -> None:
-    """Forget ``run_steps``' on-disk cache when a module it compiles in has changed.
-
-    numba invalidates a cached function only when its own file changes; the
-    kernel inlines the valve, supply and sensor functions and MuJoCo's
-    bindings from other files, so their sources are hashed into a stamp
-    beside the cache, and a mismatch deletes the cached kernel (it is then
-    compiled afresh, once).
-    """
-    import hashlib
-    import sys
-    from pathlib import Path
-
-    try:
-        folder = Path(run_steps._cache._cache_path)
-    except AttributeError:  # another numba: nothing cached where we look
-        return
-    sources = [__file__] + [sys.modules[m].__file__ for m in
-                            ("hydromj.hydraulics.servo", "hydromj.hydraulics.supply", "hydromj.hydraulics.parameters",
-                             "hydromj.sensors", "hydromj.mujoco_c")]
-    digest = hashlib.sha256(b"".join(Path(f).read_bytes() for f in sources)).hexdigest()
-    stamp = folder / "cylinder.run_steps.sources"
-    try:
-        if stamp.is_file() and stamp.read_text() == digest:
-            return
-        for cached in folder.glob("cylinder.run_steps-*.nb[ic]"):
-            cached.unlink()
-        folder.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(digest)
-    except OSError:  # a read-only install: numba then caches elsewhere or not at all
-        return
-
-
-_drop_stale_kernel_cache()
 
 
 class HydraulicCylinders:
@@ -462,8 +268,10 @@ class HydraulicCylinders:
         self.supply = supply or SupplyParameters()
         settings = {c.parameters.supply_pressure for c in self.cylinders}
         if not self.supply.ideal and len(settings) > 1:
-            raise ValueError(f"supply.pump_flow={self.supply.pump_flow!r}: one power unit per rig needs one "
-                             f"hydraulics.supply_pressure for all its cylinders (got {sorted(settings)})")
+            raise ValueError(
+                f"supply.pump_flow={self.supply.pump_flow!r}: one power unit per rig needs one "
+                f"hydraulics.supply_pressure for all its cylinders (got {sorted(settings)})"
+            )
         self.supply.validate(max(settings))
         self.supply_setting = np.full(n_rigs, max(settings))
         self.supply_params = self.supply.packed(max(settings))
@@ -471,7 +279,7 @@ class HydraulicCylinders:
         self.pressure_clips = np.zeros(n_rigs, dtype=np.int64)
         self.wiring = np.zeros((n_rigs, n_cyl, 4), dtype=np.int64)
         self.held_command = np.zeros((n_rigs, n_cyl))
-        self._timestep = None
+        self._timestep: float | None = None
         self.friction_wiring, self.friction_base = self._bind_friction()
         self.pressure_adr = self._pressure_sensors()
         self._checked_timestep: float | None = None
@@ -507,7 +315,9 @@ class HydraulicCylinders:
         data.ctrl[self.actuator_id] = 0.0
         mujoco.mj_forward(model, data)
         moment = np.zeros((model.nu, model.nv))
-        mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+        mujoco.mju_sparse2dense(
+            moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind
+        )
         other = data.qfrc_actuator.copy()  # cylinders are at 0: these are the other actuators
         data.qacc[:] = 0.0
         mujoco.mj_inverse(model, data)
@@ -565,20 +375,27 @@ class HydraulicCylinders:
                     model.tendon_solref_fri[index] = FRICTION_SOLREF
                     model.tendon_solimp_fri[index] = FRICTION_SOLIMP
             else:
-                raise ValueError(f"actuator {name!r}: seal friction needs a joint or tendon transmission, "
-                                 f"not {mujoco.mjtTrn(trn).name}")
+                raise ValueError(
+                    f"actuator {name!r}: seal friction needs a joint or tendon transmission, "
+                    f"not {mujoco.mjtTrn(trn).name}"
+                )
             if prm.has_friction:
                 wiring.append((b, c, kind, index))
                 base.append((own, gear))
         return (np.array(wiring, dtype=np.int64).reshape(-1, 4), np.array(base, dtype=np.float64).reshape(-1, 2))
 
     def _pressure_sensors(self) -> np.ndarray:
-        """``(B, N, 2)`` sensordata addresses of user sensors ``<actuator>_cap_pressure`` / ``_rod_pressure`` (-1: none)."""
+        """``(B, N, 2)`` sensordata addresses of user sensors ``<actuator>_cap_pressure`` / ``_rod_pressure``
+        (-1: none).
+        """
         adr = np.full(self.shape + (2,), -1, dtype=np.int64)
         for (b, c), _ in np.ndenumerate(self.actuator_id):
             for j, side in enumerate(("cap", "rod")):
-                sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR,
-                                        f"{self.prefixes[b]}{self.cylinders[c].actuator}_{side}_pressure")
+                sid = mujoco.mj_name2id(
+                    self.model,
+                    mujoco.mjtObj.mjOBJ_SENSOR,
+                    f"{self.prefixes[b]}{self.cylinders[c].actuator}_{side}_pressure",
+                )
                 if sid >= 0:
                     adr[b, c, j] = self.model.sensor_adr[sid]
         return adr
@@ -593,13 +410,17 @@ class HydraulicCylinders:
             if prm.control_period > 0:
                 steps = round(prm.control_period / timestep)
                 if steps < 1 or abs(steps * timestep - prm.control_period) > 1e-9 * prm.control_period:
-                    raise ValueError(f"{cyl.actuator}.control_period={prm.control_period!r}: must be a whole number "
-                                     f"of physics steps of {timestep:g} s")
+                    raise ValueError(
+                        f"{cyl.actuator}.control_period={prm.control_period!r}: must be a whole number "
+                        f"of physics steps of {timestep:g} s"
+                    )
             substeps = prm.hydraulic_substeps(timestep)
             if substeps > MAX_HYDRAULIC_SUBSTEPS:
-                raise ValueError(f"{cyl.actuator}.laminar_pressure={prm.laminar_pressure!r}: needs {substeps} chamber "
-                                 f"sub-steps per physics step of {timestep:g} s, more than {MAX_HYDRAULIC_SUBSTEPS}; "
-                                 f"widen the laminar region or shorten the step")
+                raise ValueError(
+                    f"{cyl.actuator}.laminar_pressure={prm.laminar_pressure!r}: needs {substeps} chamber "
+                    f"sub-steps per physics step of {timestep:g} s, more than {MAX_HYDRAULIC_SUBSTEPS}; "
+                    f"widen the laminar region or shorten the step"
+                )
             self.wiring[:, c, 0] = int(prm.extended or not self.supply.ideal)
             self.wiring[:, c, 1] = substeps
             self.wiring[:, c, 2] = steps
@@ -620,7 +441,7 @@ class HydraulicCylinders:
         for idx, aid in np.ndenumerate(self.actuator_id):
             j[:] = 0.0  # the actuator's moment row, from MuJoCo's sparse storage
             start, count = data.moment_rowadr[aid], data.moment_rownnz[aid]
-            j[0, data.moment_colind[start:start + count]] = data.actuator_moment[start:start + count]
+            j[0, data.moment_colind[start : start + count]] = data.actuator_moment[start : start + count]
             mujoco.mj_solveM(model, data, x, j)
             out[idx] = 1.0 / float(j[0] @ x[0])
         return out
@@ -633,8 +454,9 @@ class HydraulicCylinders:
         and its spool (``CylinderParameters.max_stable_timestep``).
         """
         mass = self.effective_mass(data)
-        return np.array([[c.parameters.max_stable_timestep(float(m)) for c, m in zip(self.cylinders, row)]
-                         for row in mass])
+        return np.array(
+            [[c.parameters.max_stable_timestep(float(m)) for c, m in zip(self.cylinders, row)] for row in mass]
+        )
 
     def max_stable_timestep(self, data: mujoco.MjData) -> float:
         """Largest physics step [s] for the explicit coupling, from each cylinder's effective mass."""
@@ -649,7 +471,8 @@ class HydraulicCylinders:
             raise ValueError(
                 f"cylinder {self.prefixes[b] + self.cylinders[c].actuator!r}: timestep {dt:g} s is past its stable "
                 f"limit {limits[b, c]:.4g} s (max_stable_timestep); shorten model.opt.timestep, or pass "
-                f"check_timestep=False to HydraulicCylinders to run anyway")
+                f"check_timestep=False to HydraulicCylinders to run anyway"
+            )
         self._checked_timestep = dt
 
     def step(
@@ -693,8 +516,11 @@ class HydraulicCylinders:
         n = refs.shape[0]
         stroke = np.empty((n,) + self.shape)
         probe = np.empty((n, self.shape[0], len(self.probes)))
-        offset = self._no_offset if encoder_offset is None else np.ascontiguousarray(
-            np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
+        offset = (
+            self._no_offset
+            if encoder_offset is None
+            else np.ascontiguousarray(np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
+        )
         timestep = float(self.model.opt.timestep)
         if self.check_timestep and timestep != self._checked_timestep:  # set or changed since the last check
             scratch = mujoco.MjData(self.model)
@@ -704,12 +530,37 @@ class HydraulicCylinders:
         model = self.model
         t0 = float(data.time)
         bad_step, bad_rig, bad_cylinder, code = run_steps(
-            model._address, data._address, data.actuator_length, data.actuator_velocity, data.actuator_force,
-            data.ctrl, self.actuator_id, self.stroke_offset, refs, offset, float(encoder_resolution), self.states,
-            self.params, timestep, self.probe_id, self.probe_coef, stroke, probe,
-            self.wiring, self.held_command, self.supply_pressure, self.supply_setting, self.supply_params,
-            self.pressure_clips, self.friction_wiring, self.friction_base, model.dof_frictionloss,
-            model.tendon_frictionloss, self.pressure_adr, data.sensordata, self.overtravel,
+            model._address,
+            data._address,
+            data.actuator_length,
+            data.actuator_velocity,
+            data.actuator_force,
+            data.ctrl,
+            self.actuator_id,
+            self.stroke_offset,
+            refs,
+            offset,
+            float(encoder_resolution),
+            self.states,
+            self.params,
+            timestep,
+            self.probe_id,
+            self.probe_coef,
+            stroke,
+            probe,
+            self.wiring,
+            self.held_command,
+            self.supply_pressure,
+            self.supply_setting,
+            self.supply_params,
+            self.pressure_clips,
+            self.friction_wiring,
+            self.friction_base,
+            model.dof_frictionloss,
+            model.tendon_frictionloss,
+            self.pressure_adr,
+            data.sensordata,
+            self.overtravel,
         )
         if bad_step >= 0:
             name = self.prefixes[bad_rig] + self.cylinders[bad_cylinder].actuator
@@ -717,8 +568,11 @@ class HydraulicCylinders:
             raise SimulationDiverged(
                 f"cylinder {name!r} of rig {bad_rig} at t={t0 + bad_step * timestep:.4f} s: {FAULTS[code]} "
                 f"(stroke {y:.4g} m of [0, {self.cylinders[bad_cylinder].parameters.stroke:g}] m, pressures "
-                f"{self.states[bad_rig, bad_cylinder, servo.P1]:.4g} / {self.states[bad_rig, bad_cylinder, servo.P2]:.4g} Pa)",
-                step=int(bad_step), rig=int(bad_rig), cylinder=name,
+                f"{self.states[bad_rig, bad_cylinder, servo.P1]:.4g} / "
+                f"{self.states[bad_rig, bad_cylinder, servo.P2]:.4g} Pa)",
+                step=int(bad_step),
+                rig=int(bad_rig),
+                cylinder=name,
             )
         return stroke, probe
 
@@ -728,7 +582,10 @@ class HydraulicCylinders:
 
     def forces(self) -> np.ndarray:
         """``(B, N)`` cylinder forces A1 P1 - A2 P2 [N] of the current states."""
-        return self.params[..., servo.A1] * self.states[..., servo.P1] - self.params[..., servo.A2] * self.states[..., servo.P2]
+        return (
+            self.params[..., servo.A1] * self.states[..., servo.P1]
+            - self.params[..., servo.A2] * self.states[..., servo.P2]
+        )
 
 
 def cylinders_from_mapping(

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
+
 from hydromj.errors import ConfigError
 
 # Column order of the packed parameter array handed to the compiled kernel.
@@ -168,18 +169,31 @@ class RamParameters:
                 key = "control.kp" if name == "proportional_gain" else f"{prefix}.{name}"
                 raise ConfigError(f"{key}={value!r}: must be a finite number > 0")
         if self.supply_pressure > MAX_PRESSURE:
-            raise ConfigError(f"{prefix}.supply_pressure={self.supply_pressure!r}: must be at most {MAX_PRESSURE:g} Pa "
-                             f"(no hydraulic component is rated for more)")
+            raise ConfigError(
+                f"{prefix}.supply_pressure={self.supply_pressure!r}: must be at most {MAX_PRESSURE:g} Pa "
+                f"(no hydraulic component is rated for more)"
+            )
         if self.discharge_coefficient > 1.0:
-            raise ConfigError(f"{prefix}.discharge_coefficient={self.discharge_coefficient!r}: must be in (0, 1] "
-                             f"(an orifice passes at most its ideal flow)")
+            raise ConfigError(
+                f"{prefix}.discharge_coefficient={self.discharge_coefficient!r}: must be in (0, 1] "
+                f"(an orifice passes at most its ideal flow)"
+            )
         if not (0 <= self.return_pressure < self.supply_pressure):
             raise ConfigError(
                 f"{prefix}.return_pressure={self.return_pressure!r}: must be in "
                 f"[0, supply_pressure={self.supply_pressure!r})"
             )
-        for name in ("laminar_pressure", "internal_leakage", "external_leakage", "entrained_air", "coulomb_friction",
-                     "static_friction", "viscous_friction", "control_period", "dac_resolution"):
+        for name in (
+            "laminar_pressure",
+            "internal_leakage",
+            "external_leakage",
+            "entrained_air",
+            "coulomb_friction",
+            "static_friction",
+            "viscous_friction",
+            "control_period",
+            "dac_resolution",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigError(f"{prefix}.{name}={value!r}: must be a finite number >= 0")
@@ -187,19 +201,27 @@ class RamParameters:
             if not getattr(self, name) > 0:
                 raise ConfigError(f"{prefix}.{name}={getattr(self, name)!r}: must be > 0 (inf: none)")
         if not math.isfinite(self.spool_overlap) or abs(self.spool_overlap) >= self.spool_gain * self.max_command:
-            raise ConfigError(f"{prefix}.spool_overlap={self.spool_overlap!r}: must be finite and smaller than the full "
-                             f"opening spool_gain * max_command = {self.spool_gain * self.max_command:g} m")
+            raise ConfigError(
+                f"{prefix}.spool_overlap={self.spool_overlap!r}: must be finite and smaller than the full "
+                f"opening spool_gain * max_command = {self.spool_gain * self.max_command:g} m"
+            )
         if not (math.isfinite(self.null_bias) and abs(self.null_bias) < self.max_command):
             raise ConfigError(f"{prefix}.null_bias={self.null_bias!r}: must be a finite voltage below max_command")
         if not self.cavitation_pressure < self.return_pressure:
-            raise ConfigError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be below the return "
-                             f"pressure ({self.return_pressure:g} Pa; -inf: no floor)")
+            raise ConfigError(
+                f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be below the return "
+                f"pressure ({self.return_pressure:g} Pa; -inf: no floor)"
+            )
         if self.cavitation_pressure != -math.inf and self.cavitation_pressure <= -self.atmospheric_pressure:
-            raise ConfigError(f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be above absolute zero "
-                             f"(-atmospheric_pressure = {-self.atmospheric_pressure:g} Pa gauge)")
+            raise ConfigError(
+                f"{prefix}.cavitation_pressure={self.cavitation_pressure!r}: must be above absolute zero "
+                f"(-atmospheric_pressure = {-self.atmospheric_pressure:g} Pa gauge)"
+            )
         if self.static_friction and self.static_friction < self.coulomb_friction:
-            raise ConfigError(f"{prefix}.static_friction={self.static_friction!r}: must be >= coulomb_friction "
-                             f"({self.coulomb_friction:g} N), or 0")
+            raise ConfigError(
+                f"{prefix}.static_friction={self.static_friction!r}: must be >= coulomb_friction "
+                f"({self.coulomb_friction:g} N), or 0"
+            )
 
     @property
     def extended(self) -> bool:
@@ -221,7 +243,9 @@ class RamParameters:
         if self.laminar_pressure <= 0:
             return 1
         c = self.discharge_coefficient * self.orifice_area_gradient * math.sqrt(2.0 / self.fluid_density)
-        opening = min(self.spool_limit, 1.2 * self.spool_gain * (self.max_command + abs(self.null_bias))) + abs(self.spool_overlap)
+        opening = min(self.spool_limit, 1.2 * self.spool_gain * (self.max_command + abs(self.null_bias))) + abs(
+            self.spool_overlap
+        )
         rate = self.bulk_modulus * c * opening / (self.line_volume * math.sqrt(self.laminar_pressure))
         return max(1, math.ceil(rate * timestep / 1.5))
 
@@ -280,10 +304,15 @@ class RamParameters:
         v1 = self.line_volume
         v2 = self.annulus_area * self.stroke + self.line_volume
         zeta, omega_v = self.spool_damping_ratio, self.spool_natural_frequency
-        flow_gain = self.discharge_coefficient * self.orifice_area_gradient * math.sqrt(2.0 * self.supply_pressure
-                                                                                        / self.fluid_density)
+        flow_gain = (
+            self.discharge_coefficient
+            * self.orifice_area_gradient
+            * math.sqrt(2.0 * self.supply_pressure / self.fluid_density)
+        )
         return {
-            "oil column": math.sqrt(self.bulk_modulus * (self.piston_area**2 / v1 + self.annulus_area**2 / v2) / ram_mass),
+            "oil column": math.sqrt(
+                self.bulk_modulus * (self.piston_area**2 / v1 + self.annulus_area**2 / v2) / ram_mass
+            ),
             "spool": omega_v * (zeta + math.sqrt(zeta * zeta - 1.0)) if zeta > 1.0 else omega_v,
             "position loop": self.proportional_gain * self.spool_gain * flow_gain / self.annulus_area,
             "leakage": self.bulk_modulus * (self.internal_leakage + self.external_leakage) / self.line_volume,
@@ -293,8 +322,15 @@ class RamParameters:
 MODE_FIELDS: dict[str, tuple[str, ...]] = {
     "oil column": ("bulk_modulus", "piston_area", "annulus_area", "line_volume", "stroke"),
     "spool": ("spool_natural_frequency", "spool_damping_ratio"),
-    "position loop": ("proportional_gain", "spool_gain", "discharge_coefficient", "orifice_area_gradient",
-                      "supply_pressure", "fluid_density", "annulus_area"),
+    "position loop": (
+        "proportional_gain",
+        "spool_gain",
+        "discharge_coefficient",
+        "orifice_area_gradient",
+        "supply_pressure",
+        "fluid_density",
+        "annulus_area",
+    ),
     "leakage": ("bulk_modulus", "internal_leakage", "external_leakage", "line_volume"),
 }
 """The parameters that set each of :meth:`RamParameters.stiff_modes` (the oil column also the moving mass)."""

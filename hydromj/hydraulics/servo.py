@@ -20,8 +20,40 @@ import numba
 import numpy as np
 
 # Indices into a packed parameter row (see parameters.PACKED_FIELDS).
-(PS, PR, A1, A2, STROKE, VLINE, CV, W, KV, WV, ZV, RHO, BETA, KP, UMAX,
- PT, XO, U0, XMAX, CI, CE, XA, NPOLY, PATM, BHOSE, PCAV, FC, FS, VS, BV, TC, DAC) = range(32)
+(
+    PS,
+    PR,
+    A1,
+    A2,
+    STROKE,
+    VLINE,
+    CV,
+    W,
+    KV,
+    WV,
+    ZV,
+    RHO,
+    BETA,
+    KP,
+    UMAX,
+    PT,
+    XO,
+    U0,
+    XMAX,
+    CI,
+    CE,
+    XA,
+    NPOLY,
+    PATM,
+    BHOSE,
+    PCAV,
+    FC,
+    FS,
+    VS,
+    BV,
+    TC,
+    DAC,
+) = range(32)
 # Indices into a ram state row.
 P1, P2, XV, VV = range(4)
 N_STATE = 4
@@ -55,7 +87,9 @@ def _flows(p1: float, p2: float, spool: float, flow_gain: float, ps: float, pr: 
 
 
 @_jit
-def _derivatives(p1, p2, xv, vv, flow_gain, ps, pr, cap_flow, rod_flow, cap_stiffness, rod_stiffness, wv2, damping, drive):
+def _derivatives(
+    p1, p2, xv, vv, flow_gain, ps, pr, cap_flow, rod_flow, cap_stiffness, rod_stiffness, wv2, damping, drive
+):
     # Eqs. 1c-1f with everything that is constant over a step precomputed.
     q1, q2 = _flows(p1, p2, xv, flow_gain, ps, pr)
     return (
@@ -67,9 +101,7 @@ def _derivatives(p1, p2, xv, vv, flow_gain, ps, pr, cap_flow, rod_flow, cap_stif
 
 
 @_jit
-def ram_rhs(
-    state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, out: np.ndarray
-) -> None:
+def ram_rhs(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, out: np.ndarray) -> None:
     """Time derivative of one ram's fluid and spool state (Eqs. 1c-1f).
 
     Args:
@@ -180,8 +212,9 @@ def full_rhs(p1, p2, xv, vv, y, v, u, prm, ps) -> tuple:
 
 
 @_jit
-def rk4_full_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, dt: float, ps: float,
-                  substeps: int) -> tuple:
+def rk4_full_step(
+    state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, dt: float, ps: float, substeps: int
+) -> tuple:
     """Advance one cylinder's state by ``dt`` [s] in the extended model, in ``substeps`` RK4 steps.
 
     Then the spool stops at +/- spool_limit and the chambers at the cavitation
@@ -191,8 +224,12 @@ def rk4_full_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarr
     p1, p2, xv, vv = state[P1], state[P2], state[XV], state[VV]
     for _ in range(substeps):
         a = full_rhs(p1, p2, xv, vv, y, v, u, prm, ps)
-        b = full_rhs(p1 + 0.5 * h * a[0], p2 + 0.5 * h * a[1], xv + 0.5 * h * a[2], vv + 0.5 * h * a[3], y, v, u, prm, ps)
-        e = full_rhs(p1 + 0.5 * h * b[0], p2 + 0.5 * h * b[1], xv + 0.5 * h * b[2], vv + 0.5 * h * b[3], y, v, u, prm, ps)
+        b = full_rhs(
+            p1 + 0.5 * h * a[0], p2 + 0.5 * h * a[1], xv + 0.5 * h * a[2], vv + 0.5 * h * a[3], y, v, u, prm, ps
+        )
+        e = full_rhs(
+            p1 + 0.5 * h * b[0], p2 + 0.5 * h * b[1], xv + 0.5 * h * b[2], vv + 0.5 * h * b[3], y, v, u, prm, ps
+        )
         f = full_rhs(p1 + h * e[0], p2 + h * e[1], xv + h * e[2], vv + h * e[3], y, v, u, prm, ps)
         w = h / 6.0
         p1 += w * (a[0] + 2.0 * b[0] + 2.0 * e[0] + f[0])
@@ -217,7 +254,7 @@ def rk4_full_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarr
 def friction_level(v: float, prm: np.ndarray) -> float:
     """Seal friction force magnitude [N] at velocity ``v``: F_c + (F_s - F_c) exp(-(v / v_s)^2)."""
     fs = prm[FS] if prm[FS] > 0.0 else prm[FC]
-    return prm[FC] + (fs - prm[FC]) * math.exp(-(v / prm[VS]) ** 2)
+    return prm[FC] + (fs - prm[FC]) * math.exp(-((v / prm[VS]) ** 2))
 
 
 @_jit

@@ -37,6 +37,7 @@ import math
 
 import numba
 import numpy as np
+
 from hydromj.errors import ConfigError
 
 SUPPLY_FIELDS: tuple[str, ...] = (
@@ -91,12 +92,22 @@ class SupplyParameters:
         return math.isinf(self.pump_flow)
 
     def validate(self, supply_pressure: float, prefix: str = "supply") -> None:
-        """Raise :class:`~hydromj.errors.ConfigError` naming the first non-physical value (``supply_pressure``: the pump setting [Pa])."""
+        """Raise :class:`~hydromj.errors.ConfigError` naming the first non-physical value (``supply_pressure``:
+        the pump setting [Pa]).
+        """
         if not (0 <= self.pump_flow <= MAX_PUMP_FLOW or self.pump_flow == math.inf):
-            raise ConfigError(f"{prefix}.pump_flow={self.pump_flow!r}: must be in [0, {MAX_PUMP_FLOW:g}] m^3/s, or inf "
-                             f"(the ideal supply)")
-        for name in ("compensator_band", "relief_override", "line_volume", "bulk_modulus", "gas_polytropic",
-                     "atmospheric_pressure"):
+            raise ConfigError(
+                f"{prefix}.pump_flow={self.pump_flow!r}: must be in [0, {MAX_PUMP_FLOW:g}] m^3/s, or inf "
+                f"(the ideal supply)"
+            )
+        for name in (
+            "compensator_band",
+            "relief_override",
+            "line_volume",
+            "bulk_modulus",
+            "gas_polytropic",
+            "atmospheric_pressure",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"{prefix}.{name}={value!r}: must be a finite number > 0")
@@ -105,11 +116,15 @@ class SupplyParameters:
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigError(f"{prefix}.{name}={value!r}: must be a finite number >= 0")
         if not self.relief_setting(supply_pressure) > supply_pressure:
-            raise ConfigError(f"{prefix}.relief_pressure={self.relief_pressure!r}: must be above the supply setting "
-                             f"hydraulics.supply_pressure={supply_pressure:g} Pa")
+            raise ConfigError(
+                f"{prefix}.relief_pressure={self.relief_pressure!r}: must be above the supply setting "
+                f"hydraulics.supply_pressure={supply_pressure:g} Pa"
+            )
         if self.accumulator_volume > 0 and not self.accumulator_precharge < supply_pressure:
-            raise ConfigError(f"{prefix}.accumulator_precharge={self.accumulator_precharge!r}: must be below the supply "
-                             f"setting {supply_pressure:g} Pa (the accumulator would hold no oil)")
+            raise ConfigError(
+                f"{prefix}.accumulator_precharge={self.accumulator_precharge!r}: must be below the supply "
+                f"setting {supply_pressure:g} Pa (the accumulator would hold no oil)"
+            )
 
     def relief_setting(self, supply_pressure: float) -> float:
         """Cracking pressure [Pa] of the relief valve."""

@@ -1,0 +1,247 @@
+"""The compiled coupled loop: every cylinder of every rig and MuJoCo, stepped without Python.
+
+:func:`run_steps` advances ``n`` physics steps: MuJoCo's position stage
+(``mj_step1``, called by symbol name so the function caches on disk), each
+cylinder's sample-and-hold P loop, valve and chambers (``hydromj.hydraulics.servo``,
+RK4 with stroke and velocity held), the shared supply, the force into the
+actuator, then MuJoCo's acceleration stage (``mj_step2``) and the force probes.
+It stops before MuJoCo gets a force from a cylinder that is no longer physical
+(:data:`FAULTS`). :class:`hydromj.hydraulics.cylinder.HydraulicCylinders` is
+its Python face.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import sys
+from pathlib import Path
+from typing import Any, cast
+
+import numba
+import numpy as np
+
+from hydromj import mujoco_c
+from hydromj.hydraulics import servo, supply
+from hydromj.sensors import encoder_reading
+
+_mj_step1 = mujoco_c.mj_step1_symbol  # by symbol name: run_steps can be cached on disk
+_mj_step2 = mujoco_c.mj_step2_symbol
+
+DIVERGED_FORCE_N = 1e9
+"""A cylinder force beyond this [N] means the integration has blown up (MuJoCo
+itself silently resets the data on controls beyond 1e10)."""
+
+OVERTRAVEL_M = 0.02
+"""Default of how far past either end of its stroke [m] a rod may go before
+:meth:`HydraulicCylinders.step` stops: the give of an end stop. Stiff stops
+(``solreflimit`` 2 ms) hold a stalled rod within 0.5 mm; MuJoCo's default soft
+joint limit lets it sink 9-16 mm; a model with no stop lets it run away."""
+
+FAULTS = (
+    "",
+    "a state became non-finite (or |force| > 1e9 N)",
+    "a chamber volume became non-positive",
+    "the stroke left [0, L] by more than the end stop allows",
+)
+"""Why :func:`run_steps` stopped, by its returned code (0: it did not)."""
+
+
+_encoder_reading = numba.njit(nogil=True, cache=True)(encoder_reading)  # the sensors' model, compiled for the loop
+
+
+@numba.njit(nogil=True, cache=True)
+def _fault(y: float, force: float, prm: np.ndarray, overtravel: float) -> int:
+    """0 if the cylinder is physical after its step, else the :data:`FAULTS` code.
+
+    A non-finite spool or pressure state makes the force non-finite within
+    the same RK4 step (every stage's flows depend on them), so the force
+    stands for the whole state.
+    """
+    if not abs(force) < DIVERGED_FORCE_N:  # also true for NaN
+        return 1
+    if prm[servo.A1] * y + prm[servo.VLINE] <= 0.0 or prm[servo.A2] * (prm[servo.STROKE] - y) + prm[servo.VLINE] <= 0.0:
+        return 2
+    if not -overtravel <= y <= prm[servo.STROKE] + overtravel:
+        return 3
+    return 0
+
+
+@numba.njit(nogil=True, cache=True)
+def run_steps(
+    model_ptr: int,
+    data_ptr: int,
+    actuator_length: np.ndarray,
+    actuator_velocity: np.ndarray,
+    actuator_force: np.ndarray,
+    ctrl: np.ndarray,
+    cylinder_id: np.ndarray,
+    stroke_offset: np.ndarray,
+    stroke_references: np.ndarray,
+    encoder_offset: np.ndarray,
+    encoder_resolution: float,
+    states: np.ndarray,
+    params: np.ndarray,
+    dt: float,
+    probe_id: np.ndarray,
+    probe_coef: np.ndarray,
+    out_stroke: np.ndarray,
+    out_probe: np.ndarray,
+    wiring: np.ndarray,
+    held_command: np.ndarray,
+    supply_pressure: np.ndarray,
+    supply_setting: np.ndarray,
+    supply_params: np.ndarray,
+    clips: np.ndarray,
+    friction_wiring: np.ndarray,
+    friction_base: np.ndarray,
+    dof_frictionloss: np.ndarray,
+    tendon_frictionloss: np.ndarray,
+    pressure_adr: np.ndarray,
+    sensordata: np.ndarray,
+    overtravel: float,
+) -> tuple:
+    """Advance ``n`` physics steps of every cylinder of every rig, and MuJoCo with them.
+
+    Args:
+      model_ptr, data_ptr: addresses of the MjModel / MjData (``._address``).
+      actuator_length, actuator_velocity, actuator_force, ctrl: MjData's arrays (views).
+      cylinder_id: ``(B, N)`` actuator of each cylinder.
+      stroke_offset: ``(B, N)`` actuator length at y = 0 [m].
+      stroke_references: ``(n, B, N)`` P-loop references on the stroke [m].
+      encoder_offset: ``(B, N)`` error of each position reading [m] (the P loop acts on the reading).
+      encoder_resolution: quantisation of the readings [m] (0: exact).
+      states: ``(B, N, 4)`` valve and chamber states, updated in place.
+      params: ``(B, N, P)`` packed parameter rows.
+      dt: step [s].
+      probe_id, probe_coef: ``(B, M, T)`` force probes (see :class:`ForceProbe`).
+      out_stroke: ``(n, B, N)`` written with y at the start of each step [m].
+      out_probe: ``(n, B, M)`` written with each probe after each step's
+        acceleration stage (the force at the start of the step) [N].
+      wiring: ``(B, N, 4)`` int: [model (0: the paper's RK4 step, 1: the
+        extended model), chamber sub-steps, physics steps per control sample,
+        steps since the last sample (updated)].
+      held_command: ``(B, N)`` the valve command held since the last sample [V] (updated).
+      supply_pressure: ``(B,)`` each rig's supply pressure [Pa] (updated when finite).
+      supply_setting: ``(B,)`` each rig's pump setting [Pa]; supply_params: the
+        packed ``supply.SUPPLY_FIELDS`` row (``pump_flow`` inf: ideal supply).
+      clips: ``(B,)`` chamber-pressure clips at the cavitation floor (incremented).
+      friction_wiring: ``(F, 4)`` int [rig, cylinder, 0 dof / 1 tendon, index] of
+        each cylinder with seal friction; friction_base ``(F, 2)``: [the element's
+        own friction loss, |gear|]; dof_frictionloss, tendon_frictionloss: MjModel's arrays.
+      pressure_adr: ``(B, N, 2)`` sensordata address of each chamber's pressure
+        sensor (-1: none); sensordata: MjData's array.
+      overtravel: how far past [0, L] a stroke may go [m] (the end stops' give).
+
+    Returns:
+      ``(-1, -1, -1, 0)``, or ``(step, rig, cylinder, code)`` of the first
+      cylinder that is no longer physical (:data:`FAULTS`), before its force
+      reaches MuJoCo.
+    """
+    n_steps, n_rigs, n_cyl = stroke_references.shape
+    n_probes, n_terms = probe_id.shape[1], probe_id.shape[2]
+    ideal_supply = not supply_params[supply.QMAX] < math.inf
+    for k in range(n_steps):
+        # Seal friction at the level of the Stribeck curve for the last velocity:
+        # MuJoCo's friction-loss constraint then applies it (stable at any step).
+        for i in range(friction_wiring.shape[0]):
+            b, c, kind, index = (
+                friction_wiring[i, 0],
+                friction_wiring[i, 1],
+                friction_wiring[i, 2],
+                friction_wiring[i, 3],
+            )
+            level = friction_base[i, 0] + friction_base[i, 1] * servo.friction_level(
+                actuator_velocity[cylinder_id[b, c]], params[b, c]
+            )
+            if kind == 0:
+                dof_frictionloss[index] = level
+            else:
+                tendon_frictionloss[index] = level
+        _mj_step1(model_ptr, data_ptr)
+        for b in range(n_rigs):
+            ps = supply_pressure[b]
+            demand = 0.0
+            for c in range(n_cyl):
+                prm = params[b, c]
+                a = cylinder_id[b, c]
+                y = actuator_length[a] - stroke_offset[b, c]
+                out_stroke[k, b, c] = y
+                wire = wiring[b, c]
+                if wire[3] == 0:  # the controller samples, computes and holds its command
+                    measured = _encoder_reading(y, encoder_offset[b, c], encoder_resolution)
+                    held_command[b, c] = servo.quantise(
+                        servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC]
+                    )
+                wire[3] += 1
+                if wire[3] >= wire[2]:
+                    wire[3] = 0
+                u = held_command[b, c]
+                if wire[0] == 0:
+                    servo.rk4_ram_step(states[b, c], y, actuator_velocity[a], u, prm, dt)
+                else:
+                    clipped, drawn = servo.rk4_full_step(
+                        states[b, c],
+                        y,
+                        actuator_velocity[a],
+                        u,
+                        prm,
+                        dt,
+                        prm[servo.PS] if ideal_supply else ps,
+                        wire[1],
+                    )
+                    clips[b] += clipped
+                    demand += drawn
+                f = servo.piston_force(states[b, c], prm)
+                code = _fault(y, f, prm, overtravel)
+                if code:
+                    return k, b, c, code
+                ctrl[a] = f
+            if not ideal_supply:
+                supply_pressure[b] = supply.advance(ps, demand, supply_setting[b], supply_params, dt)
+        _mj_step2(model_ptr, data_ptr)
+        for b in range(n_rigs):
+            for m in range(n_probes):
+                total = 0.0
+                for t in range(n_terms):
+                    total += probe_coef[b, m, t] * actuator_force[probe_id[b, m, t]]
+                out_probe[k, b, m] = total
+            for c in range(n_cyl):  # MuJoCo zeroes user sensors in mj_step2: write after it
+                for j in range(2):
+                    if pressure_adr[b, c, j] >= 0:
+                        sensordata[pressure_adr[b, c, j]] = states[b, c, j]
+    return -1, -1, -1, 0
+
+
+def _drop_stale_kernel_cache() -> None:
+    """Forget ``run_steps``' on-disk cache when a module it compiles in has changed.
+
+    numba invalidates a cached function only when its own file changes; the
+    kernel inlines the valve, supply and sensor functions and MuJoCo's
+    bindings from other files, so their sources are hashed into a stamp
+    beside the cache, and a mismatch deletes the cached kernel (it is then
+    compiled afresh, once).
+    """
+
+    try:
+        folder = Path(cast(Any, run_steps)._cache._cache_path)  # numba's private cache object
+    except AttributeError:  # another numba: nothing cached where we look
+        return
+    sources = [__file__] + [
+        cast(str, sys.modules[m].__file__)  # plain .py modules, imported above
+        for m in ("hydromj.hydraulics.servo", "hydromj.hydraulics.supply", "hydromj.sensors", "hydromj.mujoco_c")
+    ]
+    digest = hashlib.sha256(b"".join(Path(f).read_bytes() for f in sources)).hexdigest()
+    stamp = folder / "kernel.run_steps.sources"
+    try:
+        if stamp.is_file() and stamp.read_text() == digest:
+            return
+        for cached in folder.glob("kernel.run_steps-*.nb[ic]"):
+            cached.unlink()
+        folder.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # a read-only install: numba then caches elsewhere or not at all
+        return
+
+
+_drop_stale_kernel_cache()
