@@ -26,7 +26,7 @@ from hydromj.results import default_outdir, mcap_recorder, print_summary, write_
 # The simulator, torch and matplotlib are imported only once the config is
 # valid, so a typo costs a fraction of a second; torch only for the agents
 # built on it.
-TORCH_AGENTS = ("srv", "ppo", "sac")
+TORCH_AGENTS = ("srv", "ppo", "sac", "ippo")
 
 
 def main(argv: list[str] | None = None) -> int:

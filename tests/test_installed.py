@@ -206,6 +206,7 @@ def test_every_shipped_model_and_config_loads():
 EXAMPLE_ARGS = {
     "attach_cylinders.py": ["--out", "arm.png", "--seconds", "1"],
     "sb3_sac.py": ["--steps", "300", "task.baseline_s=1", "task.learn_s=1", "task.exploit_s=1"],
+    "ppo_vec.py": ["--steps", "2048", "--rigs", "4", "task.baseline_s=1", "task.learn_s=1", "task.exploit_s=1"],
 }
 """Short arguments for every script in ``examples/`` (a new example must be added here)."""
 

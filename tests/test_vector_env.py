@@ -150,3 +150,82 @@ def test_policy_agent_acts_as_on_the_env(tmp_path):
     start = int(np.searchsorted(t, 0.3 - 1e-9))
     got = corrections[start::10][:20]
     np.testing.assert_allclose(got, np.array(expected), rtol=1e-6, atol=1e-9)
+
+
+# ------------------------------------------------------------------ independent PPO (one learner per ram)
+
+
+def _tiny_ippo(tmp_path, comm: bool):
+    from hydromj.compare.ippo import SETTINGS, train_ippo
+    from hydromj.compare.training import units
+
+    path = tmp_path / "actors.pt"
+    info = train_ippo(
+        [*SHORT, f"comm={'true' if comm else 'false'}"],
+        seed=3,
+        steps=SETTINGS["num_steps"],
+        path=path,
+        make_units=units,
+    )
+    return path, info
+
+
+@pytest.mark.parametrize("comm", [False, True])
+def test_ippo_actors_act_on_the_native_loop_as_on_the_pettingzoo_env(tmp_path, comm):
+    """Trained through the PettingZoo env, frozen as ``agent=ippo``: the same corrections, ram by ram."""
+    import torch
+
+    from hydromj.agents.ippo import load_actors
+    from hydromj.envs.pettingzoo_env import DualRamParallelEnv
+    from hydromj.runner import run
+
+    path, info = _tiny_ippo(tmp_path, comm)
+    assert info["steps"] == 2048 and info["updates"] == 320 and path.is_file()
+    actors, units, _ = load_actors(path)
+    flag = "true" if comm else "false"
+    env = DualRamParallelEnv([*SHORT, f"comm={flag}"])
+    obs, _ = env.reset()
+    expected = []
+    for _ in range(20):
+        with torch.no_grad():
+            means = [
+                float(a.mean(torch.from_numpy(units.observation(obs[name]).astype(np.float64)))[0])
+                for a, name in zip(actors, env.possible_agents)
+            ]
+        correction = units.action(np.array(means))
+        expected.append(correction)
+        obs, *_ = env.step({name: correction[i : i + 1] for i, name in enumerate(env.possible_agents)})
+    cfg = config.compose(["trials=1", "record.mcap=false", *SHORT, f"comm={flag}", "agent=ippo", f"init_from={path}"])
+    result = run(cfg, progress=False)
+    t = result.trace["t"]
+    got = result.trace["correction"][int(np.searchsorted(t, 0.3 - 1e-9)) :: 10, 0, :][:20]
+    np.testing.assert_allclose(got, np.array(expected), rtol=1e-9, atol=1e-12)
+
+
+def test_each_ipp_learner_learns_only_from_its_own_ram():
+    """The stacked update is N independent learners: changing ram 2's rollout leaves ram 1's update unchanged."""
+    import torch
+
+    from hydromj.compare.ippo import _ppo_update, _Team
+
+    def updated(rewards_ram2: float) -> _Team:
+        torch.manual_seed(0)
+        team = _Team(2, 2)
+        optimizer = torch.optim.Adam(team.parameters(), lr=3e-4, eps=1e-5)
+        gen = torch.Generator().manual_seed(1)
+        obs = torch.randn((2, 256, 2), generator=gen, dtype=torch.float64)
+        actions = torch.randn((2, 256), generator=gen, dtype=torch.float64)
+        with torch.no_grad():
+            logp = team.distribution(obs).log_prob(actions[..., None])[..., 0]
+            values = team.value(obs)
+        returns = torch.randn((2, 256), generator=gen, dtype=torch.float64)
+        returns[1] *= rewards_ram2
+        advantages = returns - values
+        torch.manual_seed(2)  # the same minibatch order in both
+        _ppo_update(team, optimizer, obs, actions, logp, advantages, returns, values)
+        return team
+
+    a, b = updated(1.0), updated(-7.0)
+    for pa, pb in zip(a.parameters(), b.parameters()):
+        torch.testing.assert_close(pa[0], pb[0], rtol=0, atol=0)  # ram 1: bit for bit
+    assert any(not torch.equal(pa[1], pb[1]) for pa, pb in zip(a.parameters(), b.parameters()))  # ram 2 differs

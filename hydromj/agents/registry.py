@@ -31,6 +31,12 @@ def _classical(name: str) -> Callable[[AgentContext], Agent]:
     return make
 
 
+def _ippo(context: AgentContext) -> Agent:
+    from hydromj.agents.ippo import IPPOAgent  # start-up: torch only for the agents built on it
+
+    return IPPOAgent(context)
+
+
 def _policy(context: AgentContext) -> Agent:
     from hydromj.agents.policy import PolicyAgent  # start-up: stable-baselines3 only for a trained policy
 
@@ -44,6 +50,7 @@ _REGISTRY: dict[str, Callable[[AgentContext], Agent]] = {
     "oracle": _classical("oracle"),
     "ppo": _policy,
     "sac": _policy,
+    "ippo": _ippo,
 }
 
 LEARNS_ONLINE = ("srv",)

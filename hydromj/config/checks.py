@@ -320,12 +320,16 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
         null_margin_V=min(p.max_command - abs(p.null_bias) for p in ram_parameters(cfg)),
     )
     admittance_settings(cfg).validate()
-    if cfg.agent in ("ppo", "sac"):
+    if cfg.agent in TRAINED_POLICIES:
         if cfg.init_from is None or not Path(str(cfg.init_from)).expanduser().is_file():
-            raise ConfigError(f"init_from={cfg.init_from}: agent={cfg.agent} needs a saved policy file (.zip)")
+            raise ConfigError(
+                f"init_from={cfg.init_from}: agent={cfg.agent} needs a saved policy file "
+                f"({TRAINED_POLICIES[cfg.agent]})"
+            )
     elif cfg.init_from is not None and cfg.agent != "srv":
         raise ConfigError(
-            f"init_from={cfg.init_from}: agent={cfg.agent} has nothing to load (allowed with agent=srv, ppo, sac)"
+            f"init_from={cfg.init_from}: agent={cfg.agent} has nothing to load "
+            f"(allowed with agent=srv, {', '.join(TRAINED_POLICIES)})"
         )
     elif cfg.init_from is not None:
         from hydromj.checkpoint import check_compatible  # start-up: torch only when weights are loaded
@@ -340,6 +344,10 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
             )
         except (FileNotFoundError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
+
+
+TRAINED_POLICIES = {"ppo": ".zip", "sac": ".zip", "ippo": ".pt"}
+"""Agents that evaluate a saved policy (``init_from=``), and the file each saves."""
 
 
 def check_reference_in_stroke(cfg: DictConfig, rig) -> None:

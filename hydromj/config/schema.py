@@ -290,7 +290,8 @@ class TrainConfig:
     learn: LearnConfig = field(default_factory=LearnConfig)
     agent: str = "srv"
     """Who chooses the corrections in the learning and exploit phases (``hydromj.agents.registry``):
-    srv (the paper's learners) | p_only | admittance | oracle | ppo | sac (a trained policy: init_from=PATH.zip)."""
+    srv (the paper's learners) | p_only | admittance | oracle | ppo | sac (a trained central policy:
+    init_from=PATH.zip) | ippo (trained per-ram policies: init_from=PATH.pt)."""
     admittance: AdmittanceConfig = field(default_factory=AdmittanceConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     comm: CommConfig = field(default_factory=CommConfig)

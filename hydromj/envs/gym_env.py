@@ -45,8 +45,25 @@ class DualRamEnv(RenderMixin, gym.Env):
     penalty (Eqs. 16-17); ``info`` carries the terms: ``force_reward`` and
     ``penalty`` per ram, ``force_N``, ``phase``, ``time_s``.
 
-    ## Episode end
-    Truncation when the protocol's last phase ends; no termination.
+    ## Episode
+    ``reset`` runs the task's P-only baseline (``task.baseline_s``, 10 s of the
+    paper's protocol) and returns the first observation; each ``step`` then holds
+    the action for one control period (10 ms at ``learn.rate_hz=100``) through
+    the learning and exploit phases, 4000 steps for ``task=sine``
+    (``task.learn_s + task.exploit_s``). The episode ends by truncation when the
+    protocol's last phase ends; there is no termination (a runaway force is not an
+    end, the rig goes on). Every reset starts the same rig at rest: trial
+    ``seed``'s sensor-noise streams where the rig has noise.
+
+    ## Units and normalisation
+    Observations are newtons (tens), millimetres and megapascals; actions are
+    metres (millimetres matter). A network should see order-one numbers: the
+    comparison (``python -m hydromj.compare``) trains every deep-RL policy through
+    :class:`hydromj.agents.observation.PolicyUnits` with observations divided by
+    10 and an action of 1 meaning a 5 mm correction, clipped at +/- 50 mm
+    (``hydromj.compare.cases``); ``make_sb3_vec_env(..., units=...)`` applies it,
+    and ``agent=ppo|sac init_from=policy.zip`` evaluates the frozen policy on the
+    native run loop with the same units (read from ``policy.units.json``).
 
     ## Arguments
     ``overrides``: config overrides as for ``python -m hydromj.train``;

@@ -46,6 +46,12 @@ class DualRamParallelEnv(RenderMixin, ParallelEnv):
     carry ``force_reward``, ``penalty``, ``force_N``, ``phase``, ``time_s`` and
     ``baseline_peak_force_N``.
 
+    ## Units and normalisation
+    As for ``hydromj/DualRam-v0``: the per-ram learners of the comparison
+    (``ippo``, ``ippo_comm``: ``hydromj.compare.ippo``) see each entry divided by 10
+    and act in 5 mm units clipped at +/- 50 mm (``PolicyUnits``); ``agent=ippo
+    init_from=actors.pt`` evaluates them frozen on the native run loop.
+
     ## Arguments
     ``overrides``: config overrides as for ``python -m hydromj.train``, e.g.
     ``["task=sine", "comm=true"]``; ``render_mode``: ``None`` or ``"rgb_array"``;

@@ -38,7 +38,8 @@ class SB3VecEnv(VecEnv):
         high = env.single_observation_space.high / self.units.observation_unit
         obs_space = spaces.Box((-high).astype(np.float32), high.astype(np.float32), dtype=np.float32)
         n = env.single_action_space.shape[0]
-        super().__init__(env.num_envs, obs_space, spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32))
+        bound = self.units.action_bound
+        super().__init__(env.num_envs, obs_space, spaces.Box(-bound, bound, shape=(n,), dtype=np.float32))
 
     def reset(self) -> np.ndarray:
         """Reset every rig; the seed set by :meth:`seed` (if any) is used once."""
