@@ -1315,7 +1315,7 @@ MUTANTS: list[Mutant] = [
         "hydromj/compare/report.py",
         "ci_low, ci_high = median_interval(rms, blocks=max(1, policy_seeds))",
         "ci_low, ci_high = median_interval(rms)",
-        ("tests/test_compare.py::test_deep_rl_rows_use_distinct_trials_per_policy_seed",),
+        ("tests/test_compare.py::test_the_interval_of_a_deep_rl_row_resamples_training_seeds",),
     ),
     Mutant(
         "deep-RL aggregate counts every trial as a run",

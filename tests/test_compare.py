@@ -176,8 +176,8 @@ def test_sac_takes_one_gradient_step_per_transition(tmp_path):
 def test_the_aggregate_is_the_interquartile_mean_with_a_stratified_interval():
     from hydromj.compare.report import iqm, stratified_interval
 
-    scores = np.array([[0.0, 10.0], [1.0, 11.0], [2.0, 12.0], [3.0, 13.0]])  # 4 runs x 2 cases
-    # The middle half of the 8 scores: 2, 3, 10, 11 -> 6.5
+    scores = np.array([[0.0, 10.0], [1.0, 11.0], [2.0, 12.0], [3.0, 100.0]])  # 4 runs x 2 cases
+    # The middle half of the 8 scores: 2, 3, 10, 11 -> 6.5 (their mean: 17.4)
     assert iqm(scores) == pytest.approx(6.5)
     low, high = stratified_interval(scores, reps=400)
     assert low <= iqm(scores) <= high
@@ -211,7 +211,7 @@ def test_a_deep_rl_aggregate_counts_training_seeds_as_its_runs():
 
 def test_the_interval_of_a_deep_rl_row_resamples_training_seeds():
     """Five policies, each the same on its 20 noise-free trials: the independent runs are the 5 seeds."""
-    from hydromj.compare.report import median_interval
+    from hydromj.compare.report import median_interval, row
 
     values = np.repeat([1.0, 2.0, 3.0, 4.0, 5.0], 20)
     per_trial = median_interval(values)
@@ -219,6 +219,21 @@ def test_the_interval_of_a_deep_rl_row_resamples_training_seeds():
     assert per_seed == median_interval(np.array([1.0, 2.0, 3.0, 4.0, 5.0]))  # a block is one run
     assert per_seed[0] <= 2.0 and per_seed[1] >= 4.0  # five runs: a wide interval
     assert per_trial[0] >= 2.0 and per_trial[1] <= 4.0  # 100 "runs": far too narrow
+    # A deep-RL row of five training seeds takes the per-seed interval.
+    part = {
+        "rms": values,
+        "p2p": values,
+        "sharing_ok": np.ones(100),
+        "learning_time_s": [],
+        "wall_s": 1.0,
+        "runaways": 0,
+        "trials": list(range(100)),
+        "correction_peak_m": np.zeros(100),
+    }
+    info = {"wall_s": 1.0, "steps": 100, "updates": 1}
+    r = row("ppo", "sine", [part], trained_on="sine", training=[info] * 5)
+    assert (r["exploit_rms_force_N_ci_low"], r["exploit_rms_force_N_ci_high"]) == per_seed
+    assert r["seeds"] == "5x20"
 
 
 def test_learning_time_is_the_first_window_at_twice_the_final_rms():
