@@ -72,30 +72,26 @@ ARM_XML = """
 """
 
 
+def small_cylinder(bore_m: float, rod_m: float) -> hydromj.CylinderParameters:
+    """A 300 mm-stroke cylinder of ``bore_m`` / ``rod_m`` diameters [m] on a 10 MPa supply."""
+    return hydromj.CylinderParameters(
+        supply_pressure=10e6,
+        piston_area=np.pi / 4 * bore_m**2,
+        annulus_area=np.pi / 4 * (bore_m**2 - rod_m**2),
+        stroke=0.30,
+        line_volume=2e-5,
+        proportional_gain=100.0,
+        spool_gain=6e-5,
+    )
+
+
 def build() -> tuple[mujoco.MjModel, hydromj.HydraulicCylinders]:
     """The arm with hydraulic cylinders on both tendon actuators."""
     spec = mujoco.MjSpec.from_string(ARM_XML)
     hydromj.make_force_actuators(spec, ["boom_cylinder", "stick_cylinder"])
     model = spec.compile()
     # A small machine's cylinders: 63 mm bore / 36 mm rod, 10 MPa (boom); 50 / 28 mm (stick).
-    boom = hydromj.CylinderParameters(
-        supply_pressure=10e6,
-        piston_area=np.pi / 4 * 0.063**2,
-        annulus_area=np.pi / 4 * (0.063**2 - 0.036**2),
-        stroke=0.30,
-        line_volume=2e-5,
-        proportional_gain=100.0,
-        spool_gain=6e-5,
-    )
-    stick = hydromj.CylinderParameters(
-        supply_pressure=10e6,
-        piston_area=np.pi / 4 * 0.050**2,
-        annulus_area=np.pi / 4 * (0.050**2 - 0.028**2),
-        stroke=0.30,
-        line_volume=2e-5,
-        proportional_gain=100.0,
-        spool_gain=6e-5,
-    )
+    boom, stick = small_cylinder(0.063, 0.036), small_cylinder(0.050, 0.028)
     # Fully retracted pin distances (the tendon lengths at y = 0), chosen so the home pose sits mid-stroke.
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)

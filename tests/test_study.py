@@ -123,21 +123,27 @@ def test_chunked_multirun_merges_to_single_run(reference, tmp_path, launcher):
     assert (out / "summary.json").read_bytes() == (reference / "summary.json").read_bytes()
 
 
-def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
-    out = tmp_path / "interrupted"
+def _interrupt_after_first_block(args: list[str], out: Path, cwd: Path, poll_s: float) -> tuple[int, str]:
+    """Start ``python -m hydromj.study args``, SIGTERM it once its first block file is in ``out``; (rc, stderr)."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "hydromj.study", *SMALL, "study.workers=1", f"outdir={out}"],
-        cwd=tmp_path,
+        [sys.executable, "-m", "hydromj.study", *args],
+        cwd=cwd,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     deadline = time.time() + 300
     while time.time() < deadline and not list((out / "blocks").glob("*.json")):
-        time.sleep(0.05)
+        time.sleep(poll_s)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, "an interrupted study exits 130 (128 + SIGINT), claiming no success"
+    return proc.returncode, err
+
+
+def test_interrupted_study_resumes_to_same_summary(reference, tmp_path):
+    out = tmp_path / "interrupted"
+    returncode, err = _interrupt_after_first_block([*SMALL, "study.workers=1", f"outdir={out}"], out, tmp_path, 0.05)
+    assert returncode == 130, "an interrupted study exits 130 (128 + SIGINT), claiming no success"
     assert "resume" in err
     done = list((out / "blocks").glob("*.json"))
     assert 1 <= len(done) < 4, "interrupt after the first block and before the last"
@@ -171,19 +177,8 @@ def test_a_sweep_interrupted_in_its_first_condition_resumes_to_the_uninterrupted
     reference = tmp_path / "reference"
     _study(*SWEEP, "study.workers=1", f"outdir={reference}", cwd=tmp_path)
     out = tmp_path / "interrupted"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hydromj.study", *SWEEP, "study.workers=1", f"outdir={out}"],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.time() + 300
-    while time.time() < deadline and not list((out / "blocks").glob("*.json")):
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130 and "resume" in err
+    returncode, err = _interrupt_after_first_block([*SWEEP, "study.workers=1", f"outdir={out}"], out, tmp_path, 0.02)
+    assert returncode == 130 and "resume" in err
     done = sorted(p.name for p in (out / "blocks").glob("*.json"))
     assert 1 <= len(done) < 4 and not (out / "summary.json").exists()
     resumed = _study(*SWEEP, "study.workers=1", f"outdir={out}", cwd=tmp_path)
