@@ -7,6 +7,9 @@ command does the same way:
   meaning (:func:`hydromj.config.describe.help_text`); exit 0;
 * ``--cfg job`` (Hydra's spelling; ``-c job`` too): print the composed config
   as YAML without running; exit 0;
+* ``@FILE``: the ``key: value`` lines of a flat YAML mapping (such as
+  ``hydromj.identify``'s ``identified.yaml``) as overrides in its place, so a
+  later ``key=value`` wins;
 * bad input (a key, a value, an outdir that cannot be written): one line on
   stderr naming the key and what is allowed; exit 2, nothing written;
 * a diverging simulation or an error writing results: one line; exit 1;
@@ -71,6 +74,41 @@ def _without_config_flag(args: list[str]) -> list[str]:
     return out
 
 
+def _scalar(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if value is None:
+        return "null"
+    return str(value)
+
+
+def expand_files(args: Sequence[str]) -> list[str]:
+    """``@FILE`` -> the ``key=value`` overrides of the flat YAML mapping in FILE (``ConfigError`` naming it)."""
+    out: list[str] = []
+    for arg in args:
+        if not arg.startswith("@"):
+            out.append(arg)
+            continue
+        path = Path(arg[1:])
+        try:
+            tree = OmegaConf.to_container(OmegaConf.load(path))
+        except FileNotFoundError:
+            raise config_mod.ConfigError(f"{arg}: no such file") from None
+        except Exception as exc:  # OmegaConf raises YAML errors of several kinds
+            raise config_mod.ConfigError(f"{arg}: not a YAML mapping ({type(exc).__name__})") from None
+        if not isinstance(tree, dict):
+            raise config_mod.ConfigError(f"{arg}: not a mapping of key: value lines")
+        for key, value in tree.items():
+            key = str(key)
+            if isinstance(value, dict):
+                raise config_mod.ConfigError(f"{arg}: {key}: a flat mapping of dotted keys to values is needed")
+            text = "[" + ",".join(_scalar(v) for v in value) + "]" if isinstance(value, list) else _scalar(value)
+            out.append(f"{key}={text}")
+    return out
+
+
 def main(app: App, argv: Sequence[str] | None = None) -> int:
     """Run ``app`` on ``argv`` (default ``sys.argv[1:]``); returns the exit status (see the module docstring)."""
     from hydromj.hydraulics.cylinder import (
@@ -86,7 +124,7 @@ def main(app: App, argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
     show = _wants_config(args)
     try:
-        run = config_mod.load(app.prepare_args(_without_config_flag(args)), app.config_name)
+        run = config_mod.load(app.prepare_args(expand_files(_without_config_flag(args))), app.config_name)
         app.check(run.cfg)
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -11,9 +11,10 @@ trial ``b``:
   [N], position, reference, correction, tracking and actuator errors [m], and the
   learner's reward r, estimate r_hat, exploration sigma [mm], mean mu [mm] and
   communication penalty;
-* ``/trial<b>/cylinder/<actuator>``: once per control period (at its last
-  sample), the cylinder's stroke [m], chamber pressures P1, P2 [Pa] and force
-  A1 P1 - A2 P2 [N].
+* ``/trial<b>/cylinder/<actuator>``: once per control period, stamped at its
+  end (the time its states belong to), the chamber pressures P1, P2 [Pa], the
+  force A1 P1 - A2 P2 [N] and the supply pressure [Pa]; ``stroke_m`` is the
+  stroke one physics step earlier (the period's last sample).
 """
 
 from __future__ import annotations
@@ -102,6 +103,7 @@ class McapRecorder:
         each cylinder, for the per-period cylinder channels (none by default).
       faults: the run's scheduled faults (``hydromj.faults.schedule``): each start and end is a
         message on ``/trial<b>/events`` of every recorded trial it hits.
+      timestep: the physics step [s]: a period's cylinder states are stamped at its last sample plus this.
     """
 
     def __init__(
@@ -114,6 +116,7 @@ class McapRecorder:
         agent_names: tuple[str, ...] | None = None,
         cylinders: tuple[tuple[str, float, float], ...] = (),
         faults=(),
+        timestep: float = 0.0,
     ) -> None:
         from mcap.writer import Writer  # start-up: mcap only when a run records
 
@@ -144,6 +147,7 @@ class McapRecorder:
                 for b in self.trials
                 for c, (name, _, _) in enumerate(self.cylinders)
             }
+        self.timestep = float(timestep)
         self._step = 0
         self.messages = 0
         self._pending = sorted(
@@ -184,7 +188,7 @@ class McapRecorder:
         self._step += n
         if self.cylinders and self.trials and record.pressures is not None:
             assert record.strokes is not None and record.supply_pressure is not None  # set with the pressures
-            t = float(record.t[-1])
+            t = float(record.t[-1]) + self.timestep  # the states are those at the end of the period
             stamp = int(round(t * 1e9))
             for b in self.trials:
                 for c, (_, a1, a2) in enumerate(self.cylinders):

@@ -32,6 +32,39 @@ def sine(times: np.ndarray, *, amplitude: float, frequency_hz: float, offsets: l
     return wave[:, None] + np.asarray(offsets, dtype=np.float64)[None, :]
 
 
+def chirp(
+    times: np.ndarray,
+    *,
+    amplitude: float,
+    sweep_start_hz: float,
+    sweep_end_hz: float,
+    baseline_s: float,
+    offsets: list[float],
+    **_: object,
+) -> np.ndarray:
+    """A linear frequency sweep for identification: every ram the same, from its centre.
+
+    x_d = offset + amplitude sin(phi(t)), the frequency rising linearly from
+    ``sweep_start_hz`` at t = 0 to ``sweep_end_hz`` at ``baseline_s`` (the whole
+    recording of a ``learn=false`` run), then held there (phase continuous).
+
+    Args:
+      times: ``(T,)`` [s].
+      amplitude: [m].
+      sweep_start_hz, sweep_end_hz: the sweep's first and last frequency [Hz].
+      baseline_s: the sweep's duration [s] (``task.baseline_s``).
+      offsets: per-ram centre [m], length N.
+
+    Returns:
+      ``(T, N)`` absolute references [m].
+    """
+    t = np.asarray(times, dtype=np.float64)
+    f0, f1, duration = float(sweep_start_hz), float(sweep_end_hz), float(baseline_s)
+    inside = np.minimum(t, duration)
+    phase = 2.0 * np.pi * (f0 * inside + 0.5 * (f1 - f0) / duration * inside**2 + f1 * (t - inside))
+    return amplitude * np.sin(phase)[:, None] + np.asarray(offsets, dtype=np.float64)[None, :]
+
+
 def minimum_jerk(fraction: np.ndarray) -> np.ndarray:
     """Normalised minimum-jerk move s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1].
 
@@ -146,6 +179,7 @@ def carry_stopstart(
 
 PROFILES: dict[str, Profile] = {
     "sine": sine,
+    "chirp": chirp,
     "stopstart": stopstart,
     "carry": carry,
     "carry_stopstart": carry_stopstart,
@@ -162,7 +196,12 @@ def check_task_arguments(args: dict) -> None:
     for key in ("lift", "tilt"):
         if args.get(key) is not None and not math.isfinite(float(args[key])):
             raise ConfigError(f"task.{key}={args[key]}: must be a finite number")
-    rules = {"amplitude": (0.0, True), "frequency_hz": (0.0, False)}
+    rules = {
+        "amplitude": (0.0, True),
+        "frequency_hz": (0.0, False),
+        "sweep_start_hz": (0.0, False),
+        "sweep_end_hz": (0.0, False),
+    }
     for key, (low, inclusive) in rules.items():
         value = args.get(key)
         if value is None:

@@ -80,6 +80,7 @@ def mcap_recorder(cfg: DictConfig, rig, stage: Path):
         agent_names=rig.agent_names,
         cylinders=tuple((c.actuator, c.parameters.piston_area, c.parameters.annulus_area) for c in rig.cylinders),
         faults=faults.schedule(cfg),
+        timestep=float(cfg.sim.dt),
     )
 
 

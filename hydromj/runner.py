@@ -105,6 +105,8 @@ class Episode:
       rig: the rig, if already built from ``cfg`` (default: built here).
       trial_offset: global index of the first rig's trial (its sensor-noise stream is ``(seed, trial, 2)``).
       threads: step the rigs in this many parallel shards (:class:`~hydromj.simulator.ShardedSimulator`; same results).
+      plan: the references to follow, times ``(n,)`` [s] -> ``(n, N)`` (default: the task's :class:`Plan`;
+        ``hydromj.identify`` replays a recording's).
     """
 
     def __init__(
@@ -117,6 +119,7 @@ class Episode:
         rig: RigDescription | None = None,
         trial_offset: int = 0,
         threads: int = 1,
+        plan=None,
     ) -> None:
         self.cfg = cfg
         self.trial_offset = int(trial_offset)
@@ -131,7 +134,7 @@ class Episode:
         self.n_rams = self.rig.n_rams
         self.n_springs = len(self.rig.springs)
         self.kinematics = self.rig.kinematics
-        self.plan = Plan(cfg, self.rig)
+        self.plan = plan if plan is not None else Plan(cfg, self.rig)
         self.n_sub = config_mod.substeps(cfg)
         self.phases = protocol(cfg)
         self.max_force = self.rig.allowable_force(float(cfg.reward.max_force))  # (N,) per ram
@@ -187,6 +190,17 @@ class Episode:
         self.runaway_time_s = np.full(self.n_rigs, np.nan)
         self._travelled[:] = 0.0
         self._last_stroke = None
+
+    def use_load_cell_filters(self, poles_rad_s: np.ndarray) -> None:
+        """Give rig b's load cells the filter pole ``poles_rad_s[b]`` [rad/s] from the next :meth:`reset` on.
+
+        B candidate sensors in one batch (``hydromj.identify``); the config's
+        ``sensors.load_cell_filter_rad_s`` is every rig's otherwise.
+        """
+        poles = np.asarray(poles_rad_s, dtype=np.float64)
+        if poles.shape != (self.n_rigs,) or not (np.isfinite(poles).all() and (poles > 0).all()):
+            raise ValueError(f"poles_rad_s: need {self.n_rigs} finite poles > 0 [rad/s], got {poles}")
+        self._load_cell = LoadCellFilter(np.repeat(poles, self.n_rams), self.dt, self.n_rigs * self.n_rams)
 
     @property
     def n_periods(self) -> int:

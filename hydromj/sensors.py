@@ -28,14 +28,15 @@ def encoder_reading(position, offset, resolution: float):
 
 
 @numba.njit(cache=True, nogil=True)
-def _filter_samples(samples: np.ndarray, state: np.ndarray, e: float, ade: float, g2: float, out: np.ndarray) -> None:
-    g1 = 1.0 - e
+def _filter_samples(
+    samples: np.ndarray, state: np.ndarray, e: np.ndarray, ade: np.ndarray, g2: np.ndarray, out: np.ndarray
+) -> None:
     for k in range(samples.shape[0]):
         for b in range(samples.shape[1]):
             u = samples[k, b]
             y1, y2 = state[b, 0], state[b, 1]
-            state[b, 0] = e * y1 + g1 * u
-            state[b, 1] = ade * y1 + e * y2 + g2 * u
+            state[b, 0] = e[b] * y1 + (1.0 - e[b]) * u
+            state[b, 1] = ade[b] * y1 + e[b] * y2 + g2[b] * u
             out[k, b] = state[b, 1]
 
 
@@ -43,17 +44,18 @@ class LoadCellFilter:
     """Critically damped low-pass a^2 / (s + a)^2 on B load-cell signals.
 
     Args:
-      pole_rad_s: a [rad/s] (two real poles at -a).
+      pole_rad_s: a [rad/s] (two real poles at -a): one for all signals, or ``(B,)`` one each.
       dt: sample period [s] (the physics step).
       n_signals: B.
     """
 
-    def __init__(self, pole_rad_s: float, dt: float, n_signals: int) -> None:
+    def __init__(self, pole_rad_s: float | np.ndarray, dt: float, n_signals: int) -> None:
+        pole = np.broadcast_to(np.asarray(pole_rad_s, dtype=np.float64), (n_signals,))
         self.pole_rad_s = pole_rad_s
-        e = math.exp(-pole_rad_s * dt)
+        e = np.array([math.exp(-a * dt) for a in pole])  # libm's exp, as for one pole
         self._e = e
-        self._ade = pole_rad_s * dt * e
-        self._g2 = 1.0 - e * (1.0 + pole_rad_s * dt)
+        self._ade = pole * dt * e
+        self._g2 = 1.0 - e * (1.0 + pole * dt)
         self.state = np.zeros((n_signals, 2))
 
     def reset(self, value: np.ndarray) -> None:

@@ -33,11 +33,15 @@ class TaskConfig:
     name: str = "sine"
     """The task's name (its file in ``tasks/``; used in the default outdir and the figures)."""
     profile: str = "sine"
-    """The reference profile (``hydromj.reference.PROFILES``): sine | stopstart | carry | carry_stopstart."""
+    """The reference profile (``hydromj.reference.PROFILES``): sine | chirp | stopstart | carry | carry_stopstart."""
     amplitude: float = 0.2
     """Sine amplitude [m] (Eqs. 11-12: 200 mm)."""
     frequency_hz: float = 0.25
     """Sine frequency [Hz] (0.5 pi rad/s)."""
+    sweep_start_hz: float = 0.2
+    """chirp: the sweep's frequency at t = 0 [Hz]."""
+    sweep_end_hz: float = 8.0
+    """chirp: its frequency at the end of the baseline [Hz] (held after it)."""
     offsets: Optional[list[float]] = None
     """Absolute centre of each ram's reference [m], one per ram; None: the rig's rest positions."""
     baseline_s: float = 10.0

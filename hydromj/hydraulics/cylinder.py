@@ -43,7 +43,7 @@ import numpy as np
 
 from hydromj.hydraulics import servo
 from hydromj.hydraulics.kernel import DIVERGED_FORCE_N, FAULTS, OVERTRAVEL_M, run_steps
-from hydromj.hydraulics.parameters import MAX_HYDRAULIC_SUBSTEPS, RamParameters, pack
+from hydromj.hydraulics.parameters import MAX_HYDRAULIC_SUBSTEPS, CylinderParameters, RamParameters, pack
 from hydromj.hydraulics.supply import SupplyParameters
 
 __all__ = [
@@ -261,6 +261,10 @@ class HydraulicCylinders:
             check_force_actuator(model, int(aid))
         self.stroke_offset = np.array([[c.stroke_offset for c in self.cylinders]] * n_rigs, dtype=np.float64)
         self.params = pack([c.parameters for c in self.cylinders], n_rigs)
+        self.rig_parameters: tuple[tuple[CylinderParameters, ...], ...] = (
+            tuple(c.parameters for c in self.cylinders),
+        ) * n_rigs
+        """Each rig's N cylinder parameters (all the same unless :meth:`use_parameters` set them)."""
         self.states = np.zeros((n_rigs, n_cyl, servo.N_STATE))
         self.probes = tuple(probes)
         self.probe_id, self.probe_coef = resolve_probes(model, self.probes, self.prefixes)
@@ -414,17 +418,53 @@ class HydraulicCylinders:
                         f"{cyl.actuator}.control_period={prm.control_period!r}: must be a whole number "
                         f"of physics steps of {timestep:g} s"
                     )
-            substeps = prm.hydraulic_substeps(timestep)
-            if substeps > MAX_HYDRAULIC_SUBSTEPS:
-                raise ValueError(
-                    f"{cyl.actuator}.laminar_pressure={prm.laminar_pressure!r}: needs {substeps} chamber "
-                    f"sub-steps per physics step of {timestep:g} s, more than {MAX_HYDRAULIC_SUBSTEPS}; "
-                    f"widen the laminar region or shorten the step"
-                )
-            self.wiring[:, c, 0] = int(prm.extended or not self.supply.ideal)
-            self.wiring[:, c, 1] = substeps
+            for b, rig in enumerate(self.rig_parameters):
+                substeps = rig[c].hydraulic_substeps(timestep)
+                if substeps > MAX_HYDRAULIC_SUBSTEPS:
+                    raise ValueError(
+                        f"{cyl.actuator}.laminar_pressure={rig[c].laminar_pressure!r}: needs {substeps} chamber "
+                        f"sub-steps per physics step of {timestep:g} s, more than {MAX_HYDRAULIC_SUBSTEPS}; "
+                        f"widen the laminar region or shorten the step"
+                    )
+                self.wiring[b, c, 0] = int(rig[c].extended or not self.supply.ideal)
+                self.wiring[b, c, 1] = substeps
             self.wiring[:, c, 2] = steps
         self._timestep = timestep
+
+    def use_parameters(self, parameters: Sequence[Sequence[CylinderParameters]]) -> None:
+        """Give each rig its own cylinder parameters from the next :meth:`reset` on (B candidate machines).
+
+        Args:
+          parameters: B sequences of N :class:`CylinderParameters`, rig by rig, cylinder by cylinder.
+
+        Raises:
+          ValueError: the shape is not ``(B, N)``, a parameter set is not physical
+            (``CylinderParameters.validate``), or it changes what the model was built
+            with: seal friction on a cylinder built without it, its viscous friction
+            (MuJoCo's damping), its control period, or one power unit's setting.
+        """
+        rows = tuple(tuple(rig) for rig in parameters)
+        if len(rows) != self.shape[0] or any(len(rig) != self.shape[1] for rig in rows):
+            raise ValueError(f"parameters: need {self.shape[0]} rigs of {self.shape[1]} cylinders")
+        wired = {(int(b), int(c)) for b, c in self.friction_wiring[:, :2]}
+        for b, rig in enumerate(rows):
+            for c, prm in enumerate(rig):
+                name = self.prefixes[b] + self.cylinders[c].actuator
+                prm.validate(prefix=name)
+                built = self.cylinders[c].parameters
+                if prm.has_friction and (b, c) not in wired:
+                    raise ValueError(f"{name}: seal friction needs the cylinder built with friction (it was not)")
+                for fixed in ("viscous_friction", "control_period"):
+                    if getattr(prm, fixed) != getattr(built, fixed):
+                        raise ValueError(f"{name}.{fixed}: fixed when the model was built ({getattr(built, fixed)!r})")
+            settings = {p.supply_pressure for p in rig}
+            if not self.supply.ideal and len(settings) > 1:
+                raise ValueError(f"rig {b}: one power unit needs one supply_pressure for all its cylinders")
+        self.rig_parameters = rows
+        self.params[:] = np.stack([np.stack([p.packed() for p in rig]) for rig in rows])
+        self.supply_setting[:] = [max(p.supply_pressure for p in rig) for rig in rows]
+        self._timestep = None  # re-derive the model choice and sub-steps per rig
+        self._checked_timestep = None
 
     def effective_mass(self, data: mujoco.MjData) -> np.ndarray:
         """``(B, N)`` mass [kg] each cylinder drives through its transmission at ``data``'s configuration.
@@ -455,7 +495,7 @@ class HydraulicCylinders:
         """
         mass = self.effective_mass(data)
         return np.array(
-            [[c.parameters.max_stable_timestep(float(m)) for c, m in zip(self.cylinders, row)] for row in mass]
+            [[p.max_stable_timestep(float(m)) for p, m in zip(rig, row)] for rig, row in zip(self.rig_parameters, mass)]
         )
 
     def max_stable_timestep(self, data: mujoco.MjData) -> float:

@@ -1,0 +1,323 @@
+"""The fit: a batched screen of the bounds, then bounded Gauss-Newton with a batched Jacobian.
+
+The loss is, per signal s (positions, load cells, pressures: those logged and
+chosen), the mean square of (prediction - recording) / sigma_s over its samples
+and channels, summed over the signals: each residual in units of that sensor's
+noise (``identify.sigma_*``, physical units), each signal counting equally
+however densely it was sampled. It is minimised over z, the parameters'
+coordinates (:class:`~hydromj.identify.parameters.FreeParameter`):
+
+1. *screen*: a scrambled Sobol sample of ``identify.population`` points of the
+   box, and the start, simulated as one batch of rigs; the best is the start
+   of step 2;
+2. *refine*: scipy's trust-region-reflective ``least_squares`` within the
+   bounds, each evaluation one batch of 2P + 1 rigs (the point and a central
+   difference along every coordinate), so the Jacobian costs one batched run.
+   The difference step is wide (``identify.step``, 0.1 in z: +/- 10 %): the
+   encoders' quantisation inside the P loops makes the response jump at fine
+   parameter changes, and a 1 % difference measured a derivative 2-6 times
+   too steep there, whose Gauss-Newton steps fell 8 times short.
+
+Uncertainty: the sandwich covariance A^-1 (sum_s q_s tau_s J_s^T J_s) A^-1 of
+the weighted least-squares estimate, A = J^T J, with q_s each signal's residual
+variance and tau_s its residuals' integrated autocorrelation time in samples
+(correlated residuals carry less information than their count suggests).
+A direction A cannot see (an eigenvalue below 1e-9 of the largest) leaves the
+parameters on it without a standard deviation; a parameter is *identified*
+when its standard deviation in z is below ``identify.max_sd`` and it is not
+at a bound.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from hydromj.identify.parameters import Candidate, FreeParameter
+from hydromj.identify.replay import Prediction
+
+RANK_TOLERANCE = 1e-9
+"""Eigenvalues of J^T J below this fraction of the largest are directions the recording does not see."""
+CORRELATED = 0.95
+"""|correlation| above this is reported as a pair the recording does not tell apart."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Signals:
+    """The recorded signals a fit compares: name -> ``(samples, channels)`` values and sigma [their unit]."""
+
+    observed: dict[str, np.ndarray]
+    sigma: dict[str, float]
+
+    def residuals(self, prediction: Prediction) -> np.ndarray:
+        """``(B, m)`` weighted residuals of every candidate (sum of squares = the loss)."""
+        parts = []
+        for name, values in self.observed.items():
+            scale = self.sigma[name] * math.sqrt(values.size)
+            parts.append(((prediction.signal(name) - values[None]) / scale).reshape(prediction.diverged.size, -1))
+        return np.concatenate(parts, axis=1)
+
+    def slices(self) -> dict[str, slice]:
+        """Where each signal's residuals lie in a residual vector."""
+        out, start = {}, 0
+        for name, values in self.observed.items():
+            out[name] = slice(start, start + values.size)
+            start += values.size
+        return out
+
+    def rms(self, prediction: Prediction, b: int = 0) -> dict[str, float]:
+        """Each signal's rms error of candidate ``b`` [its unit]."""
+        return {
+            name: float(np.sqrt(np.mean((prediction.signal(name)[b] - values) ** 2)))
+            for name, values in self.observed.items()
+        }
+
+
+@dataclasses.dataclass
+class FitResult:
+    """What a fit found.
+
+    Attributes:
+      free: the fitted parameters.
+      start, value: their start and fitted values.
+      sd_z: standard deviation of each coordinate (inf: not seen by the recording).
+      correlation: ``(P, P)`` (nan where a standard deviation is inf).
+      identified: per parameter, and ``reasons`` why not.
+      loss_start, loss: the loss at the start and at the fit.
+      evaluations: batched simulations run; rigs: rigs simulated in all.
+      wall_s: seconds.
+      converged: the refinement met its tolerances (False: stopped at ``max_evaluations``).
+      history: the best loss after each batched simulation.
+    """
+
+    free: tuple[FreeParameter, ...]
+    start: np.ndarray
+    value: np.ndarray
+    sd_z: np.ndarray
+    correlation: np.ndarray
+    identified: np.ndarray
+    reasons: list[str]
+    loss_start: float
+    loss: float
+    evaluations: int
+    rigs: int
+    wall_s: float
+    history: list[float]
+    converged: bool = True
+
+    def interval(self, i: int, width: float = 1.96) -> tuple[float, float]:
+        """A ~95 % interval of parameter ``i`` (its coordinate +/- 1.96 sd, back in its unit)."""
+        p, z = self.free[i], float(self.free[i].to_z(self.value[i]))
+        if not math.isfinite(self.sd_z[i]):
+            return (math.nan, math.nan)
+        lo, hi = z - width * self.sd_z[i], z + width * self.sd_z[i]
+        if p.logarithmic:
+            return (math.exp(lo), math.exp(hi))
+        scale = p.upper - p.lower
+        return (lo * scale, hi * scale)
+
+    def sd(self, i: int) -> float:
+        """Standard deviation of parameter ``i`` in its own unit (first order)."""
+        p = self.free[i]
+        return float(self.sd_z[i] * (self.value[i] if p.logarithmic else p.upper - p.lower))
+
+    def table(self) -> list[dict[str, Any]]:
+        """One row per parameter: key, start, value, sd, interval, identified, reason."""
+        rows = []
+        for i, p in enumerate(self.free):
+            lo, hi = self.interval(i)
+            rows.append(
+                {
+                    "key": p.key,
+                    "start": float(self.start[i]),
+                    "value": float(self.value[i]),
+                    "sd": self.sd(i),
+                    "relative_sd": float(self.sd(i) / abs(self.value[i])) if self.value[i] else math.nan,
+                    "ci95": [lo, hi],
+                    "bounds": [p.lower, p.upper],
+                    "identified": bool(self.identified[i]),
+                    "reason": self.reasons[i],
+                }
+            )
+        return rows
+
+
+def autocorrelation_time(series: np.ndarray) -> float:
+    """Integrated autocorrelation time [samples] of a residual series ``(n,)``: 1 + 2 sum rho_k, up to its first
+    drop below 0.05 (1 for white residuals)."""
+    x = np.asarray(series, dtype=np.float64) - np.mean(series)
+    n = x.size
+    var = float(x @ x)
+    if n < 4 or var == 0.0:
+        return 1.0
+    spectrum = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum))[: n // 4] / var
+    below = np.flatnonzero(acf[1:] < 0.05)
+    last = int(below[0]) if below.size else acf.size - 1
+    return float(max(1.0, 1.0 + 2.0 * acf[1 : last + 1].sum()))
+
+
+def covariance(jacobian: np.ndarray, residual: np.ndarray, signals: Signals) -> tuple[np.ndarray, np.ndarray]:
+    """``(covariance (P, P) of z, seen (P,))``: the sandwich estimate (module docstring); ``seen`` False for a
+    parameter on a direction the recording does not see (its row and column of the covariance inf)."""
+    a = jacobian.T @ jacobian
+    eigenvalues, vectors = np.linalg.eigh(a)
+    blind = eigenvalues < RANK_TOLERANCE * max(float(eigenvalues.max()), 1e-300)
+    seen = ~(np.abs(vectors[:, blind]) > 0.1).any(axis=1)
+    inverse = (vectors[:, ~blind] / eigenvalues[~blind]) @ vectors[:, ~blind].T
+    meat = np.zeros_like(a)
+    for name, where in signals.slices().items():
+        r, j = residual[where], jacobian[where]
+        channels = signals.observed[name].shape[1]
+        per_channel = r.reshape(-1, channels)
+        tau = float(np.mean([autocorrelation_time(per_channel[:, c]) for c in range(channels)]))
+        q = float(np.mean(r**2))
+        meat += q * tau * (j.T @ j)
+    cov = inverse @ meat @ inverse
+    cov[~seen, :] = np.inf
+    cov[:, ~seen] = np.inf
+    return cov, seen
+
+
+def fit(
+    free: Sequence[FreeParameter],
+    machine: Callable[[np.ndarray], Candidate],
+    predict: Callable[[list[Candidate]], Prediction],
+    signals: Signals,
+    *,
+    population: int = 24,
+    max_evaluations: int = 30,
+    step: float = 0.1,
+    max_sd: float = 0.1,
+    seed: int = 0,
+    progress: Callable[[str, float], None] | None = None,
+) -> FitResult:
+    """Fit ``free`` so that ``predict`` of the machine matches ``signals`` (module docstring).
+
+    Args:
+      free: the parameters, with bounds and start values.
+      machine: values ``(P,)`` in their units -> the candidate machine.
+      predict: a batch of candidates -> their prediction (one batched simulation).
+      signals: the recorded signals and their sigmas.
+      population: screen points (0: start the refinement at the start values).
+      max_evaluations: most batched evaluations of the refinement.
+      step: central-difference step in z.
+      max_sd: a parameter is identified when its sd in z is below this (not at a bound, the fit converged).
+      seed: the screen's Sobol scramble.
+      progress: called with (stage, loss) after every batched evaluation.
+    """
+    from scipy.optimize import least_squares  # start-up: scipy only when fitting
+    from scipy.stats import qmc  # start-up: scipy only when fitting
+
+    began = time.perf_counter()
+    free = tuple(free)
+    n_params = len(free)
+    low = np.array([p.z_bounds[0] for p in free])
+    high = np.array([p.z_bounds[1] for p in free])
+    z_start = np.array([float(p.to_z(p.start)) for p in free])
+    to_values = lambda z: np.array([float(p.from_z(v)) for p, v in zip(free, z)])  # noqa: E731
+    counters = {"evaluations": 0, "rigs": 0}
+    history: list[float] = []
+
+    def evaluate(points: np.ndarray, stage: str) -> tuple[np.ndarray, np.ndarray]:
+        prediction = predict([machine(to_values(z)) for z in points])
+        r = signals.residuals(prediction)
+        r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
+        counters["evaluations"] += 1
+        counters["rigs"] += len(points)
+        loss = (r**2).sum(axis=1)
+        history.append(float(loss.min()))
+        if progress is not None:
+            progress(stage, float(loss.min()))
+        return r, loss
+
+    z0 = z_start
+    if population > 0:
+        with warnings.catch_warnings():  # balance needs a power of 2 (the default 32 is one)
+            warnings.simplefilter("ignore", UserWarning)
+            sobol = qmc.Sobol(n_params, scramble=True, seed=seed).random(population)
+        points = np.vstack([z_start, low + sobol * (high - low)])
+        _, losses = evaluate(points, "screen")
+        loss_start = float(losses[0])
+        z0 = points[int(np.argmin(losses))]
+    else:
+        loss_start = float("nan")
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def stencil(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = z.tobytes()
+        if key not in cache:
+            h = np.minimum(step, 0.5 * (high - low))
+            plus = np.minimum(z + h, high)  # one-sided where a bound is nearer than h
+            minus = np.maximum(z - h, low)
+            points = np.vstack([z, z + np.diag(plus - z), z + np.diag(minus - z)])
+            r, _ = evaluate(points, "refine")
+            jac = (r[1 : 1 + n_params] - r[1 + n_params :]).T / (plus - minus)
+            cache.clear()
+            cache[key] = (r[0], jac)
+        return cache[key]
+
+    solution = least_squares(
+        lambda z: stencil(z)[0],
+        np.clip(z0, low, high),
+        jac=lambda z: stencil(z)[1],
+        bounds=(low, high),
+        method="trf",
+        max_nfev=max_evaluations,
+        x_scale="jac",
+        xtol=1e-4,
+        ftol=1e-6,
+        gtol=1e-8,
+    )
+    z_fit = solution.x
+    residual, jac = stencil(z_fit)
+    if math.isnan(loss_start):
+        loss_start = float((stencil(z_start)[0] ** 2).sum())
+    cov, seen = covariance(jac, residual, signals)
+    sd_z = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        correlation = cov / np.outer(sd_z, sd_z)
+    correlation[~seen, :] = np.nan
+    correlation[:, ~seen] = np.nan
+    identified = np.zeros(n_params, dtype=bool)
+    reasons = []
+    for i, p in enumerate(free):
+        partners = [free[j].key for j in range(n_params) if j != i and abs(correlation[i, j]) > CORRELATED]
+        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) < 0.5 * step
+        if solution.status <= 0:
+            reasons.append(f"the fit stopped at {max_evaluations} evaluations before converging")
+        elif not seen[i]:
+            blind = [free[j].key for j in range(n_params) if j != i and not seen[j]]
+            reasons.append("not seen by the recording" + (f" (only together with {', '.join(blind)})" if blind else ""))
+        elif at_bound:
+            reasons.append("at a bound")
+        elif sd_z[i] >= max_sd:
+            reasons.append(
+                f"sd {sd_z[i]:.2g} >= {max_sd:g} in {'ln value' if p.logarithmic else 'range'}"
+                + (f"; correlated with {', '.join(partners)}" if partners else "")
+            )
+        else:
+            identified[i] = True
+            reasons.append("")
+    return FitResult(
+        free=free,
+        start=to_values(z_start),
+        value=to_values(z_fit),
+        sd_z=sd_z,
+        correlation=correlation,
+        identified=identified,
+        reasons=reasons,
+        loss_start=loss_start,
+        loss=float((residual**2).sum()),
+        evaluations=counters["evaluations"],
+        rigs=counters["rigs"],
+        wall_s=time.perf_counter() - began,
+        history=history,
+        converged=bool(solution.status > 0),
+    )

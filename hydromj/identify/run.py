@@ -1,0 +1,179 @@
+"""One identification, from a checked config and a recording to the fit and its validation."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import sys
+from collections.abc import Callable
+
+import numpy as np
+from omegaconf import DictConfig
+
+from hydromj import config as config_mod
+from hydromj.errors import ConfigError
+from hydromj.identify import fit as fit_mod
+from hydromj.identify import report
+from hydromj.identify.parameters import Candidate, ConfigCandidates
+from hydromj.identify.recording import SIGNALS, Recording
+from hydromj.identify.replay import Replay
+from hydromj.rig import RigDescription
+
+MAX_CORNERS = 256
+"""The bounds' corners checked for a stable physics step (all of them up to 8 parameters)."""
+
+
+@dataclasses.dataclass
+class Identification:
+    """A fit and what it predicts.
+
+    Attributes:
+      result: the fit.
+      validation: ``{"fit" | "held_out": {"start" | "fitted": {signal: rms}}}``.
+      observed: the recorded signals compared (the whole recording, or the validation one).
+      predicted: ``start`` / ``fitted`` -> signal -> ``(samples, channels)`` on ``observed``.
+      sigma: each signal's sigma.
+      split_s: where the held-out part begins (None: validated on a second recording).
+      notes: what the run noticed (signals not in the recording).
+    """
+
+    result: fit_mod.FitResult
+    validation: dict[str, dict[str, dict[str, float]]]
+    observed: dict[str, tuple[np.ndarray, np.ndarray]]
+    predicted: dict[str, dict[str, np.ndarray]]
+    sigma: dict[str, float]
+    split_s: float | None
+    notes: list[str]
+
+
+def sigmas(cfg: DictConfig) -> dict[str, float]:
+    """Each signal's sigma from ``identify.sigma_*``."""
+    s = cfg.identify
+    return {
+        "position": float(s.sigma_position_m),
+        "load_cell": float(s.sigma_load_cell_N),
+        "pressure": float(s.sigma_pressure_Pa),
+    }
+
+
+def model_rig(rig: RigDescription, machine: Candidate) -> RigDescription:
+    """``rig`` with its cylinders built as ``machine``'s."""
+    cylinders = tuple(dataclasses.replace(c, parameters=p) for c, p in zip(rig.cylinders, machine.cylinders))
+    return dataclasses.replace(rig, cylinders=cylinders)
+
+
+def check_corners(replay: Replay, candidates: ConfigCandidates) -> None:
+    """Refuse bounds that reach a machine past its stable physics step (the component's own check, batched)."""
+    free = candidates.free
+    corners = list(itertools.product(*[(p.lower, p.upper) for p in free]))
+    if len(corners) > MAX_CORNERS:
+        rng = np.random.default_rng(0)
+        corners = [corners[i] for i in rng.choice(len(corners), MAX_CORNERS, replace=False)]
+    machines = [candidates(np.array(c)) for c in corners]
+    try:
+        replay.check(machines)
+    except ValueError as exc:
+        where = ", ".join(f"{p.key}={v:g}" for p, v in zip(free, corners[replay.last_refused]))
+        raise ConfigError(f"identify.params: at the corner {where} of the bounds: {exc}; narrow them") from None
+
+
+def identify(
+    cfg: DictConfig,
+    rig: RigDescription,
+    recording: Recording,
+    *,
+    validation: Recording | None = None,
+    progress: bool = True,
+    log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
+) -> Identification:
+    """Fit ``cfg.identify.params`` of ``rig`` to ``recording``; validate on its held-out end or on ``validation``."""
+    settings = cfg.identify
+    candidates = ConfigCandidates(cfg, list(settings.params), float(settings.bound_factor))
+    replay = Replay(cfg, model_rig(rig, candidates.for_the_model()), recording)
+    check_corners(replay, candidates)
+    split = recording.duration_s if validation is not None else (1.0 - float(settings.holdout)) * recording.duration_s
+    notes = []
+    wanted = [s for s in settings.signals]
+    if "pressure" in wanted and not recording.has_pressures:
+        wanted.remove("pressure")
+        notes.append("no chamber pressures in the recording: fitted on positions and load cells")
+    if not wanted:
+        raise ConfigError(f"identify.signals={list(settings.signals)}: none of them is in the recording")
+    sigma = {k: v for k, v in sigmas(cfg).items() if k in wanted}
+    observed = replay.observed(split)
+    signals = fit_mod.Signals({k: observed[k][1] for k in wanted}, sigma)
+    bar = _progress(1 + int(settings.max_evaluations), progress)
+
+    def tick(stage: str, loss: float) -> None:
+        if bar is not None:
+            bar.set_postfix_str(f"{stage}, loss {loss:.4g}")
+            bar.update(1)
+
+    try:
+        result = fit_mod.fit(
+            candidates.free,
+            candidates,
+            lambda machines: replay.predict(machines, until_s=split),
+            signals,
+            population=int(settings.population),
+            max_evaluations=int(settings.max_evaluations),
+            step=float(settings.step),
+            max_sd=float(settings.max_sd),
+            seed=int(settings.seed),
+            progress=tick,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    log(f"fit: {result.evaluations} batched simulations ({result.rigs} rigs) in {result.wall_s:.1f} s")
+    # Both machines over the whole recording (or the validation one), one batch.
+    target = replay if validation is None else Replay(cfg, replay.rig, validation)
+    machines = [candidates(result.start), candidates(result.value)]
+    prediction = target.predict(machines)
+    every = target.observed()
+    observed = {k: every[k] for k in wanted}
+    predicted = {m: {k: prediction.signal(k)[b] for k in wanted} for b, m in enumerate(("start", "fitted"))}
+    parts: dict[str, dict[str, dict[str, float]]] = {"fit": {}, "held_out": {}}
+    cut = split if validation is None else -math.inf
+    for machine in ("start", "fitted"):
+        for part, values in report.rms_by_part(observed, predicted[machine], cut).items():
+            parts[part][machine] = values
+    return Identification(result, parts, observed, predicted, sigma, split if validation is None else None, notes)
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm  # start-up: tqdm only with a progress bar
+
+    return tqdm(total=total, unit="sim", desc="identifying", disable=None, mininterval=0.5, leave=False)
+
+
+def check(cfg: DictConfig) -> None:
+    """The identification's own keys: one-line ``ConfigError`` naming the key and what is allowed."""
+    s = cfg.identify
+    if cfg.rig.kind != "rams":
+        raise ConfigError(f"rig.kind={cfg.rig.kind}: identification replays ram rigs only; allowed: rams")
+    if cfg.recording is None:
+        raise ConfigError("recording: required: the path of a recording.mcap or a .csv (hydromj.identify.recording)")
+    bad = [v for v in s.signals if v not in SIGNALS]
+    if bad or not s.signals:
+        raise ConfigError(f"identify.signals={list(s.signals)}: allowed: a non-empty list of {', '.join(SIGNALS)}")
+    for key in ("sigma_position_m", "sigma_load_cell_N", "sigma_pressure_Pa", "max_sd", "step"):
+        value = float(s[key])
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"identify.{key}={s[key]}: must be a finite number > 0")
+    if not (0.0 < float(s.step) <= 0.5):
+        raise ConfigError(f"identify.step={s.step}: allowed: (0, 0.5] (a central difference in the fit's coordinates)")
+    if not (math.isfinite(float(s.holdout)) and 0.0 <= float(s.holdout) <= 0.75):
+        raise ConfigError(f"identify.holdout={s.holdout}: allowed: 0 to 0.75 (the fraction held out at the end)")
+    if not (math.isfinite(float(s.bound_factor)) and 1.0 < float(s.bound_factor) <= 1e6):
+        raise ConfigError(f"identify.bound_factor={s.bound_factor}: allowed: a number in (1, 1e6]")
+    for key, low, high in (("population", 0, 4096), ("max_evaluations", 1, 1000), ("trial", 0, 1_000_000)):
+        if not low <= int(s[key]) <= high:
+            raise ConfigError(f"identify.{key}={s[key]}: allowed: {low} to {high}")
+    if s.holdout == 0 and s.validation is None:
+        raise ConfigError("identify.holdout=0: needs identify.validation=PATH (a second recording to validate on)")
+    ConfigCandidates(cfg, list(s.params), float(s.bound_factor))  # the keys and bounds, before any work
+    config_mod.cylinder_names(cfg)
