@@ -439,8 +439,8 @@ class HydraulicCylinders:
 
         Raises:
           ValueError: the shape is not ``(B, N)``, a parameter set is not physical
-            (``CylinderParameters.validate``), or it changes what the model was built
-            with: seal friction on a cylinder built without it, its viscous friction
+            (``CylinderParameters.validate``) or needs too many chamber sub-steps at the
+            model's timestep, or it changes what the model was built with: seal friction on a cylinder built without it, its viscous friction
             (MuJoCo's damping), its control period, or one power unit's setting.
         """
         rows = tuple(tuple(rig) for rig in parameters)
@@ -463,8 +463,9 @@ class HydraulicCylinders:
         self.rig_parameters = rows
         self.params[:] = np.stack([np.stack([p.packed() for p in rig]) for rig in rows])
         self.supply_setting[:] = [max(p.supply_pressure for p in rig) for rig in rows]
-        self._timestep = None  # re-derive the model choice and sub-steps per rig
+        self._timestep = None  # re-derive the model choice and sub-steps per rig, now (a bad one raises here)
         self._checked_timestep = None
+        self._configure(float(self.model.opt.timestep))
 
     def effective_mass(self, data: mujoco.MjData) -> np.ndarray:
         """``(B, N)`` mass [kg] each cylinder drives through its transmission at ``data``'s configuration.

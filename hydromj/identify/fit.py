@@ -16,7 +16,8 @@ coordinates (:class:`~hydromj.identify.parameters.FreeParameter`):
    The difference step is wide (``identify.step``, 0.1 in z: +/- 10 %): the
    encoders' quantisation inside the P loops makes the response jump at fine
    parameter changes, and a 1 % difference measured a derivative 2-6 times
-   too steep there, whose Gauss-Newton steps fell 8 times short.
+   too steep there, whose Gauss-Newton steps fell 8 times short. It stays
+   centred on the point, narrowing near a bound.
 
 Uncertainty: the sandwich covariance A^-1 (sum_s q_s tau_s J_s^T J_s) A^-1 of
 the weighted least-squares estimate, A = J^T J, with q_s each signal's residual
@@ -44,6 +45,10 @@ from hydromj.identify.replay import Prediction
 
 RANK_TOLERANCE = 1e-9
 """Eigenvalues of J^T J below this fraction of the largest are directions the recording does not see."""
+MIN_STEP = 0.05
+"""The Jacobian's step shrinks towards a bound down to this fraction of ``identify.step`` (then one-sided)."""
+BLIND_RISE = 0.01
+"""A direction along which the loss rises by less than this fraction of the fit's loss at 3 alpha is not seen."""
 CORRELATED = 0.95
 """|correlation| above this is reported as a pair the recording does not tell apart."""
 
@@ -94,6 +99,8 @@ class FitResult:
       wall_s: seconds.
       converged: the refinement met its tolerances (False: stopped at ``max_evaluations``).
       history: the best loss after each batched simulation.
+      direction_ratio: per eigen-direction of J^T J (weakest first), the simulated rise of the loss over the
+        rise J predicts (:func:`direction_check`; below 1 the variance along it was divided by it, 0: not seen).
     """
 
     free: tuple[FreeParameter, ...]
@@ -110,6 +117,7 @@ class FitResult:
     wall_s: float
     history: list[float]
     converged: bool = True
+    direction_ratio: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     def interval(self, i: int, width: float = 1.96) -> tuple[float, float]:
         """A ~95 % interval of parameter ``i`` (its coordinate +/- 1.96 sd, back in its unit)."""
@@ -185,6 +193,66 @@ def covariance(jacobian: np.ndarray, residual: np.ndarray, signals: Signals) -> 
     return cov, seen
 
 
+def direction_check(
+    jac: np.ndarray,
+    cov: np.ndarray,
+    z_fit: np.ndarray,
+    loss_fit: float,
+    low: np.ndarray,
+    high: np.ndarray,
+    losses: Callable[[np.ndarray], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """The covariance with each of J^T J's eigen-directions checked by simulation: ``(covariance, ratios)``.
+
+    Along eigen-direction v_k (eigenvalue lambda_k) the fit's point is moved by
+    +/- alpha and +/- 3 alpha, with lambda_k alpha^2 the fit's own loss (alpha at
+    most 0.15; one batch of 4P rigs). Where J is right the loss rises quadratically, by lambda_k alpha^2
+    and 9 times that. A rough response (the encoders' quantisation switching
+    counts) can give J a slope along a direction the recording does not see at
+    all (two parameters entering only as a product): there the loss rises by
+    only the jitter of the counts. A direction along which the loss rises by less
+    than ``BLIND_RISE`` of the fit's loss even at 3 alpha is not seen (its
+    parameters' variances infinite); one that rises less than J predicts at
+    alpha has its variance divided by the ratio (a loss that grows slower than
+    quadratically farther out, as ln(bulk modulus) does, is not penalised).
+    Returns the ratios (simulated over predicted rise at alpha; about 1 where J
+    holds, 0 for a direction not seen).
+    """
+    n = z_fit.size
+    eigenvalues, vectors = np.linalg.eigh(jac.T @ jac)
+    points, moves = [], []
+    target = max(loss_fit, 1e-6)  # a rise as large as the fit's own loss: well above the response's jitter
+    for k in range(n):
+        v = vectors[:, k]
+        alpha = float(np.clip(math.sqrt(target / eigenvalues[k]), 1e-3, 0.15)) if eigenvalues[k] > 0 else 0.15
+        for scale in (1.0, 3.0):
+            for sign in (1.0, -1.0):
+                d = sign * scale * alpha * v
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    room = np.where(d > 0, (high - z_fit) / d, np.where(d < 0, (low - z_fit) / d, np.inf))
+                fraction = float(min(1.0, room.min()))
+                points.append(z_fit + fraction * d)
+                moves.append(fraction * scale * alpha)
+    rise = (losses(np.array(points)) - loss_fit).reshape(n, 2, 2).sum(axis=2)  # (direction, near / far)
+    moved = (np.array(moves) ** 2).reshape(n, 2, 2).sum(axis=2)
+    ratios = np.ones(n)
+    out = cov.copy()
+    for k in range(n):
+        v = vectors[:, k]
+        predicted = moved[k] * eigenvalues[k]
+        if predicted[1] <= 0:
+            continue
+        seen = rise[k, 1] > BLIND_RISE * target
+        ratios[k] = float(rise[k, 0] / predicted[0]) if seen and rise[k, 0] > 0 else 0.0
+        if ratios[k] <= 0.0:
+            blind = np.abs(v) > 0.1
+            out[blind, :] = np.inf
+            out[:, blind] = np.inf
+        elif ratios[k] < 1.0:
+            out = out + (1.0 / ratios[k] - 1.0) * float(v @ cov @ v) * np.outer(v, v)
+    return out, ratios
+
+
 def fit(
     free: Sequence[FreeParameter],
     machine: Callable[[np.ndarray], Candidate],
@@ -253,8 +321,11 @@ def fit(
     def stencil(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = z.tobytes()
         if key not in cache:
-            h = np.minimum(step, 0.5 * (high - low))
-            plus = np.minimum(z + h, high)  # one-sided where a bound is nearer than h
+            # Centred on z always (a lopsided stencil at a bound measures the slope somewhere else, which
+            # breaks the exact degeneracy of parameters that enter only as a product); narrower near a bound.
+            room = np.minimum(z - low, high - z)
+            h = np.minimum(step, np.maximum(room, MIN_STEP * step))
+            plus = np.minimum(z + h, high)
             minus = np.maximum(z - h, low)
             points = np.vstack([z, z + np.diag(plus - z), z + np.diag(minus - z)])
             r, _ = evaluate(points, "refine")
@@ -280,6 +351,13 @@ def fit(
     if math.isnan(loss_start):
         loss_start = float((stencil(z_start)[0] ** 2).sum())
     cov, seen = covariance(jac, residual, signals)
+    loss_fit = float((residual**2).sum())
+    finite = np.isfinite(cov).all()
+    if finite:
+        cov, ratio = direction_check(jac, cov, z_fit, loss_fit, low, high, lambda p: evaluate(p, "check")[1])
+    else:
+        ratio = np.full(n_params, np.nan)
+    seen = seen & np.isfinite(np.diag(cov))
     sd_z = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = cov / np.outer(sd_z, sd_z)
@@ -289,7 +367,7 @@ def fit(
     reasons = []
     for i, p in enumerate(free):
         partners = [free[j].key for j in range(n_params) if j != i and abs(correlation[i, j]) > CORRELATED]
-        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) < 0.5 * step
+        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) < 1e-3 * (high[i] - low[i])
         if solution.status <= 0:
             reasons.append(f"the fit stopped at {max_evaluations} evaluations before converging")
         elif not seen[i]:
@@ -314,10 +392,11 @@ def fit(
         identified=identified,
         reasons=reasons,
         loss_start=loss_start,
-        loss=float((residual**2).sum()),
+        loss=loss_fit,
         evaluations=counters["evaluations"],
         rigs=counters["rigs"],
         wall_s=time.perf_counter() - began,
         history=history,
         converged=bool(solution.status > 0),
+        direction_ratio=ratio,
     )

@@ -136,6 +136,7 @@ class ConfigCandidates:
                 raise ConfigError(f"identify.params: {key} given twice")
             free.append(self._free(key, lower, upper, start, bound_factor))
         self.free = tuple(free)
+        self._check_bounds()
         self._check_effects()
 
     def _free(
@@ -169,6 +170,18 @@ class ConfigCandidates:
             raise ConfigError(f"identify.params: {key}: the filter's pole needs LOWER > 0 [rad/s]")
         begin = min(max(value if value is not None and math.isfinite(value) else lower, lower), upper)
         return FreeParameter(key, float(begin), float(lower), float(upper), field, cylinder)
+
+    def _check_bounds(self) -> None:
+        """Refuse a bound at which a cylinder is not physical (``CylinderParameters.validate``), naming the key."""
+        for i, p in enumerate(self.free):
+            for bound in (p.lower, p.upper):
+                values = self.start.copy()
+                values[i] = bound
+                try:
+                    for name, prm in zip(self._cylinders, self(values).cylinders):
+                        prm.validate(prefix=f"rig.cylinders.{name}")
+                except ConfigError as exc:
+                    raise ConfigError(f"identify.params: {p.key} up to {bound:g}: {exc}") from None
 
     def _check_effects(self) -> None:
         """Refuse a key that moves no cylinder of this rig (every cylinder overrides it)."""

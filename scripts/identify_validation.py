@@ -1,0 +1,462 @@
+"""The three validations of ``python -m hydromj.identify`` (docs/identification.md's tables).
+
+* **recovery**: recordings hydromj makes of the experimental rig's twin on the
+  chirp (``task=chirp``) with hidden parameter values *drawn* per seed, through
+  realistic sensors (load-cell noise and ADC inside the run, encoder positions
+  quantised to 25 um, pressure transducers with 20 kPa of noise); the fit must
+  return the identifiable values within the stated tolerances and flag the
+  parameters the recording cannot tell apart (the discharge coefficient against
+  the two spool gains: the flow gain is their product);
+* **mismatch**: recordings with an effect the fitted model leaves out (seal
+  friction, piston-seal leakage, a laminar orifice region, a pump that sags);
+  the fit must predict the held-out end better than the unfitted defaults, and
+  its residuals must show what is missing: freeing the missing key cuts them;
+* **peer**: a recording of a cylinder on a mass and spring made by another
+  simulator, Exudyn's ``HydraulicActuatorSimple`` (its chambers, orifices and
+  mass; the P loop and the spool run in its pre-step function), with known
+  parameters; hydromj's fitted bulk modulus, orifice coefficient and piston
+  areas must match Exudyn's.
+
+Usage::
+
+    python scripts/identify_validation.py                 # all three tables (~6 min)
+    python scripts/identify_validation.py recovery --seeds 3
+
+``tests/test_identify.py`` runs each at reduced sizes through the functions here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import io
+import math
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hydromj import config
+from hydromj.identify import fit as fit_mod
+from hydromj.identify.app import IdentifyConfig
+from hydromj.identify.parameters import Candidate, FreeParameter
+from hydromj.identify.recording import Recording, load
+from hydromj.identify.replay import Replay
+from hydromj.identify.run import Identification, identify
+
+RIG = ["rig=experimental", "task=chirp"]
+SENSORS = ["sensors.load_cell_noise=0.2", "sensors.load_cell_resolution=0.05"]
+"""The recordings' load cells: 0.2 N of white noise per sample and a 0.05 N ADC, inside the run (before the filter)."""
+ENCODER_M = 2.5e-5
+"""Logged positions are quantised to the experimental rig's encoder counts [m]."""
+PRESSURE_NOISE_PA = 2.0e4
+"""White noise of the logged pressures [Pa]."""
+SIGMAS = ["identify.sigma_position_m=7.2e-6", "identify.sigma_load_cell_N=0.05", "identify.sigma_pressure_Pa=2e4"]
+"""Each signal's sigma: the logged noise (25 um / sqrt(12) for the encoder; the filtered load-cell noise)."""
+
+HIDDEN: dict[str, tuple[str, float, float]] = {
+    "rig.cylinders.ram1_cylinder.spool_gain": ("log", 4.06e-5, 1.5),
+    "rig.cylinders.ram2_cylinder.spool_gain": ("log", 2.64e-5, 1.5),
+    "hydraulics.bulk_modulus": ("log", 689e6, 2.0),
+    "hydraulics.coulomb_friction": ("uniform", 10.0, 80.0),
+    "sensors.load_cell_filter_rad_s": ("log", 25.0, 1.6),
+}
+"""Each hidden parameter: drawn log-uniformly within [value / f, value x f], or uniformly in [low, high]."""
+FIT = [*[k for k in HIDDEN if k != "hydraulics.coulomb_friction"], "hydraulics.coulomb_friction:0:200"]
+CONFOUNDED = "hydraulics.discharge_coefficient:0.3:1"
+"""Added to the fit in the second recovery: it scales both valves' flow exactly as the two spool gains do."""
+TOLERANCE = 0.05
+"""Recovery: an identified parameter within 5 % of its hidden value (relative; the friction within 5 % of 80 N)."""
+
+
+def draw_hidden(seed: int) -> dict[str, float]:
+    """The hidden values of recording ``seed`` (drawn, not chosen)."""
+    rng = np.random.default_rng(np.random.SeedSequence((seed, 25)))
+    out = {}
+    for key, (kind, a, b) in HIDDEN.items():
+        u = rng.uniform(-1.0, 1.0) if kind == "log" else rng.uniform(0.0, 1.0)
+        out[key] = a * b**u if kind == "log" else a + (b - a) * u
+    return out
+
+
+def record(overrides: Sequence[str], folder: Path, seconds: float) -> Path:
+    """A ``learn=false`` chirp run of the twin with ``overrides``; returns its ``recording.mcap``."""
+    from hydromj.train import main as train
+
+    out = folder / "run"
+    args = [*RIG, *SENSORS, "learn=false", f"task.baseline_s={seconds}", "record.rate_hz=200", f"outdir={out}"]
+    with contextlib.redirect_stdout(io.StringIO()):
+        status = train([*args, *overrides])
+    if status != 0:
+        raise RuntimeError(f"recording with {overrides} failed ({status})")
+    return out / "recording.mcap"
+
+
+def logged(path: Path, seed: int) -> Recording:
+    """The recording as its sensors log it: positions quantised to the encoder, pressures with noise."""
+    rec = load(path, n_rams=2, cylinders=["ram1_cylinder", "ram2_cylinder"])
+    return rec.with_noise(
+        position_m=0.0, load_cell_N=0.0, pressure_Pa=PRESSURE_NOISE_PA, position_resolution_m=ENCODER_M, seed=seed
+    )
+
+
+def fit_recording(rec: Recording, params: Sequence[str], extra: Sequence[str] = ()) -> Identification:
+    """``identify`` on the twin's config, fitting ``params``."""
+    config.register("identify_app", IdentifyConfig)
+    overrides = [*RIG, *SENSORS, *SIGMAS, f"identify.params=[{','.join(params)}]", *extra]
+    run = config.load(overrides, "identify_app")
+    assert run.rig is not None
+    return identify(run.cfg, run.rig, rec, progress=False, log=lambda line: None)
+
+
+def recovery(seeds: Sequence[int], seconds: float = 20.0, **fit_options: Any) -> list[dict[str, Any]]:
+    """One row per (seed, parameter, fit): truth, fitted, sd, error, identified."""
+    extra = [f"identify.{k}={v}" for k, v in fit_options.items()]
+    rows = []
+    for seed in seeds:
+        hidden = draw_hidden(seed)
+        with tempfile.TemporaryDirectory() as tmp:
+            rec = logged(record([f"{k}={v!r}" for k, v in hidden.items()], Path(tmp), seconds), seed)
+        for fit_name, params in (("5 keys", FIT), ("with C_v", [*FIT, CONFOUNDED])):
+            found = fit_recording(rec, params, extra)
+            truth = {**hidden, CONFOUNDED.split(":")[0]: 0.6}
+            for row in found.result.table():
+                value, true = row["value"], truth[row["key"].split(":")[0]]
+                scale = 80.0 if "friction" in row["key"] else abs(true)
+                rows.append(
+                    {
+                        "seed": seed,
+                        "fit": fit_name,
+                        "key": row["key"],
+                        "truth": true,
+                        "fitted": value,
+                        "sd": row["sd"],
+                        "error": (value - true) / scale,
+                        "z": (value - true) / row["sd"] if row["sd"] > 0 and math.isfinite(row["sd"]) else math.nan,
+                        "identified": row["identified"],
+                        "reason": row["reason"],
+                        "wall_s": found.result.wall_s,
+                        "evaluations": found.result.evaluations,
+                        "held_out": found.validation["held_out"]["fitted"],
+                    }
+                )
+    return rows
+
+
+MISMATCH: dict[str, tuple[list[str], str | None]] = {
+    "seal friction (60 N)": (["hydraulics.coulomb_friction=60"], "hydraulics.coulomb_friction:0:200"),
+    "piston-seal leakage": (["hydraulics.internal_leakage=5e-12"], "hydraulics.internal_leakage:0:2e-11"),
+    "laminar orifice (5 bar)": (["hydraulics.laminar_pressure=5e5"], "hydraulics.laminar_pressure:2e4:2e6"),
+    "pump sags (6 L/min)": (["supply.pump_flow=1e-4", "supply.accumulator_volume=2e-4",
+                             "supply.accumulator_precharge=5e6"], None),
+}
+"""Each case: what the recording has that the fit leaves out, and the key that would model it (None: no
+fittable key: the power unit is not a cylinder parameter)."""
+MISMATCH_FIT = [k for k in FIT if "friction" not in k]
+
+
+def mismatch(cases: Sequence[str], seconds: float = 20.0, **fit_options: Any) -> list[dict[str, Any]]:
+    """One row per case: held-out rms per signal of the defaults, the fit, and the fit with the missing key."""
+    extra = [f"identify.{k}={v}" for k, v in fit_options.items()]
+    rows = []
+    for seed, case in enumerate(cases):
+        effect, missing = MISMATCH[case]
+        with tempfile.TemporaryDirectory() as tmp:
+            rec = logged(record(effect, Path(tmp), seconds), seed)
+        found = fit_recording(rec, MISMATCH_FIT, extra)
+        freed = fit_recording(rec, [*MISMATCH_FIT, missing], extra) if missing else None
+        rows.append(
+            {
+                "case": case,
+                "start": found.validation["held_out"]["start"],
+                "fitted": found.validation["held_out"]["fitted"],
+                "with_missing": None if freed is None else freed.validation["held_out"]["fitted"],
+                "missing_key": missing,
+                "missing_value": None if freed is None else float(freed.result.value[-1]),
+                "signature": signature(found),
+                "sigma": found.sigma,
+                "wall_s": found.result.wall_s,
+            }
+        )
+    return rows
+
+
+def signature(found: Identification) -> dict[str, float]:
+    """What the fitted residuals correlate with: ram 1's direction of motion (friction), its speed (flow
+    demand: a sagging supply, a laminar region), its chamber pressure difference (leakage)."""
+    t, position = found.observed["position"]
+    residual = found.predicted["fitted"]["load_cell"] - found.observed["load_cell"][1]
+    velocity = np.gradient(position[:, 0], t)
+    out = {
+        "sign(v)": float(np.corrcoef(residual[:, 0], np.sign(velocity))[0, 1]),
+        "|v|": float(np.corrcoef(residual[:, 0], np.abs(velocity))[0, 1]),
+    }
+    if "pressure" in found.observed:
+        tp, p = found.observed["pressure"]
+        rp = found.predicted["fitted"]["pressure"] - p
+        out["P1-P2 (pressure residual)"] = float(np.corrcoef(rp[:, 0], p[:, 0] - p[:, 1])[0, 1])
+    return out
+
+
+# ------------------------------------------------------------------ the peer: Exudyn's hydraulic actuator
+PEER_FIT = ("bulk_modulus", "discharge_coefficient", "piston_area", "annulus_area")
+PEER_DT = 2.5e-4
+"""hydromj's physics step for the peer [s]: stable over the whole box of bounds (its control period is 2 ms)."""
+PEER_EXUDYN_STEP = 5.0e-5
+"""Exudyn's RK4 step [s]; its P loop and spool are updated every step."""
+
+
+def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
+    """Exudyn's recording of the peer cylinder on a chirp, and the rig it was made with.
+
+    The cylinder of ``scripts/peer_exudyn.py`` (Table 1, 10 kg, 350 N s/m, 10 kN/m spring) with its
+    own P loop u = K_p (ref - y) (clipped at +/- max_command) and a second-order spool
+    x_v'' = omega^2 (k_v u - x_v) - 2 zeta omega x_v', advanced in the pre-step function by RK4 with
+    u held; Exudyn integrates the chambers and the mass. The reference is a 5 mm chirp from 0.5 to
+    12 Hz about the start stroke. Logged: reference, stroke, the cylinder force A1 P1 - A2 P2 (the
+    load cell) and both pressures at ``sample_hz``.
+    """
+    import exudyn
+    from exudyn import itemInterface as exi
+    from peer_exudyn import EXUDYN_OFFSET_LENGTH, Rig, flow_coefficient, spool_scale
+
+    from hydromj.reference import chirp
+
+    rig = Rig()
+    prm = rig.parameters
+    scale = spool_scale(prm)
+    plan = lambda t: chirp(  # noqa: E731
+        np.atleast_1d(t), amplitude=0.005, sweep_start_hz=0.5, sweep_end_hz=12.0, baseline_s=seconds,
+        offsets=[rig.start_stroke],
+    )[:, 0]
+    system = exudyn.SystemContainer()
+    mbs = system.AddSystem()
+    ground = mbs.AddObject(exi.ObjectGround())
+    barrel = mbs.AddMarker(exi.MarkerBodyPosition(bodyNumber=ground, localPosition=[-EXUDYN_OFFSET_LENGTH, 0, 0]))
+    node = mbs.AddNode(exi.NodePoint(referenceCoordinates=[0, 0, 0], initialCoordinates=[rig.start_stroke, 0, 0]))
+    mbs.AddObject(exi.MassPoint(mass=rig.mass, nodeNumber=node))
+    rod = mbs.AddMarker(exi.MarkerNodePosition(nodeNumber=node))
+    fixed = mbs.AddNode(exi.NodePointGround())
+    mbs.AddObject(
+        exi.CoordinateSpringDamper(
+            markerNumbers=[
+                mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=fixed, coordinate=0)),
+                mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=node, coordinate=0)),
+            ],
+            stiffness=rig.stiffness,
+            damping=rig.damping,
+            offset=rig.spring_free_stroke,
+        )
+    )
+    load = rig.static_load()
+    total = prm.supply_pressure + prm.return_pressure
+    p1 = (prm.annulus_area * total + load) / (prm.piston_area + prm.annulus_area)
+    chambers = mbs.AddNode(
+        exi.NodeGenericODE1(referenceCoordinates=[0, 0], initialCoordinates=[p1, total - p1], numberOfODE1Coordinates=2)
+    )
+    actuator = mbs.AddObject(
+        exi.HydraulicActuatorSimple(
+            markerNumbers=[barrel, rod],
+            nodeNumbers=[chambers],
+            offsetLength=EXUDYN_OFFSET_LENGTH,
+            strokeLength=prm.stroke,
+            chamberCrossSection0=prm.piston_area,
+            chamberCrossSection1=prm.annulus_area,
+            hoseVolume0=prm.line_volume,
+            hoseVolume1=prm.line_volume,
+            valveOpening0=0.0,
+            valveOpening1=0.0,
+            oilBulkModulus=prm.bulk_modulus,
+            cylinderBulkModulus=0.0,
+            hoseBulkModulus=0.0,
+            nominalFlow=flow_coefficient(prm) * scale,
+            systemPressure=prm.supply_pressure,
+            tankPressure=prm.return_pressure,
+            useChamberVolumeChange=True,
+            visualization=exi.VHydraulicActuatorSimple(show=False),
+        )
+    )
+    spool = np.zeros(2)
+    w, zeta = prm.spool_natural_frequency, prm.spool_damping_ratio
+
+    def spool_rate(s: np.ndarray, target: float) -> np.ndarray:
+        return np.array([s[1], w * w * (target - s[0]) - 2.0 * zeta * w * s[1]])
+
+    def pre_step(mbs, t: float) -> bool:  # t: the end of the step about to be taken
+        y = mbs.GetNodeOutput(node, exudyn.OutputVariableType.Position)[0]
+        u = float(np.clip(prm.proportional_gain * (plan(t - PEER_EXUDYN_STEP)[0] - y), -prm.max_command, prm.max_command))
+        h, target = PEER_EXUDYN_STEP, prm.spool_gain * u
+        k1 = spool_rate(spool, target)
+        k2 = spool_rate(spool + 0.5 * h * k1, target)
+        k3 = spool_rate(spool + 0.5 * h * k2, target)
+        k4 = spool_rate(spool + h * k3, target)
+        spool[:] = spool + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        mbs.SetObjectParameter(actuator, "valveOpening0", spool[0] / scale)
+        mbs.SetObjectParameter(actuator, "valveOpening1", -spool[0] / scale)
+        return True
+
+    mbs.SetPreStepUserFunction(pre_step)
+    sensors = [
+        mbs.AddSensor(exi.SensorNode(nodeNumber=chambers, storeInternal=True,
+                                     outputVariableType=exudyn.OutputVariableType.Coordinates)),
+        mbs.AddSensor(exi.SensorNode(nodeNumber=node, storeInternal=True,
+                                     outputVariableType=exudyn.OutputVariableType.Position)),
+    ]
+    mbs.Assemble()
+    settings = exudyn.SimulationSettings()
+    settings.timeIntegration.numberOfSteps = int(round(seconds / PEER_EXUDYN_STEP))
+    settings.timeIntegration.endTime = seconds
+    settings.timeIntegration.verboseMode = 0
+    settings.solution.file.write = False
+    settings.solution.sensors.writePeriod = PEER_EXUDYN_STEP
+    settings.timeIntegration.explicit.computeEndOfStepAccelerations = False
+    mbs.SolveDynamic(settings, solverType=exudyn.DynamicSolverType.RK44)
+    t = np.arange(int(round(seconds * sample_hz)) + 1) / sample_hz
+    index = np.rint(t / PEER_EXUDYN_STEP).astype(np.int64)
+    pressure = mbs.GetSensorStoredData(sensors[0])[index, 1:3]
+    stroke = mbs.GetSensorStoredData(sensors[1])[index, 1]
+    force = prm.piston_area * pressure[:, 0] - prm.annulus_area * pressure[:, 1]
+    rec = Recording(
+        t=t,
+        reference=plan(t)[:, None],
+        correction=np.zeros((t.size, 1)),
+        position=stroke[:, None],
+        load_cell=force[:, None],
+        pressure_t=t.copy(),
+        pressure=pressure[:, None, :],
+        source="exudyn",
+    )
+    return rec, rig
+
+
+def peer_model(rig):
+    """hydromj's side: the peer's MJCF as a one-cylinder rig (``hydromj.rig.RigDescription``)."""
+    import mujoco
+    from peer_exudyn import ACTUATOR, mjcf
+
+    from hydromj.hydraulics.cylinder import Cylinder, ForceProbe, make_force_actuators
+    from hydromj.rig import LinearKinematics, RigDescription
+
+    spec = mujoco.MjSpec.from_string(mjcf(rig, PEER_DT))
+    make_force_actuators(spec, [ACTUATOR])
+    return RigDescription(
+        name="peer",
+        spec=spec,
+        cylinders=(Cylinder(ACTUATOR, rig.parameters),),
+        load_cells=(ForceProbe("cylinder force", ((ACTUATOR, 1.0),)),),
+        springs=(),
+        spring_tendons=(),
+        kinematics=LinearKinematics(base_x=np.zeros(1), direction=np.ones(1), qpos_index=(0,), nq=1),
+        home=np.array([rig.start_stroke]),
+        cell_springs=(1,),
+    )
+
+
+def peer(seconds: float = 4.0, factor: float = 1.5, **fit_options: Any) -> dict[str, Any]:
+    """Fit the peer's bulk modulus, discharge coefficient and areas, each started ``factor`` off its value."""
+    rec, rig = peer_recording(seconds)
+    model = peer_model(rig)
+    cfg = config.compose([f"sim.dt={PEER_DT}", "learn.rate_hz=500", "task.baseline_s=1"])
+    truth = rig.parameters
+    start = [getattr(truth, f) * (factor if i % 2 == 0 else 1.0 / factor) for i, f in enumerate(PEER_FIT)]
+    bounds = {"discharge_coefficient": (0.2, 1.0)}  # an orifice passes at most its ideal flow
+    free = tuple(
+        FreeParameter(f"hydraulics.{f}", s, *bounds.get(f, (getattr(truth, f) / 2.0, getattr(truth, f) * 2.0)), f)
+        for f, s in zip(PEER_FIT, start)
+    )
+
+    def machine(values: np.ndarray) -> Candidate:
+        return Candidate((dataclasses.replace(truth, **dict(zip(PEER_FIT, map(float, values)))),), None)
+
+    replay = Replay(cfg, model, rec)
+    split = 0.75 * rec.duration_s
+    observed = replay.observed(split)
+    sigma = {"position": 1e-5, "load_cell": 5.0, "pressure": 2e4}
+    signals = fit_mod.Signals({k: observed[k][1] for k in sigma}, sigma)
+    result = fit_mod.fit(free, machine, lambda m: replay.predict(m, until_s=split), signals, **fit_options)
+    rows = [
+        {"key": p.key, "exudyn": getattr(truth, p.field or ""), "start": s, "fitted": v, "sd": result.sd(i),
+         "error": v / getattr(truth, p.field or "") - 1.0, "identified": bool(result.identified[i])}
+        for i, (p, s, v) in enumerate(zip(free, start, result.value))
+    ]
+    both = replay.predict([machine(result.start), machine(result.value)])
+    every = replay.observed()
+    held = {
+        machine_name: {
+            k: float(np.sqrt(np.mean((both.signal(k)[b] - every[k][1])[every[k][0] >= split] ** 2))) for k in sigma
+        }
+        for b, machine_name in enumerate(("start", "fitted"))
+    }
+    return {"rows": rows, "held_out": held, "wall_s": result.wall_s, "evaluations": result.evaluations}
+
+
+# ------------------------------------------------------------------ tables
+def _g(v: float, digits: int = 4) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def recovery_table(rows: Sequence[dict[str, Any]]) -> str:
+    out = ["| seed | fit | key | hidden | fitted | sd | error | identified |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        flag = "yes" if r["identified"] else f"no: {r['reason']}"
+        out.append(
+            f"| {r['seed']} | {r['fit']} | {r['key'].split(':')[0]} | {_g(r['truth'])} | {_g(r['fitted'])} | "
+            f"{_g(r['sd'], 2)} | {100 * r['error']:+.2f} % | {flag} |"
+        )
+    return "\n".join(out)
+
+
+def mismatch_table(rows: Sequence[dict[str, Any]]) -> str:
+    out = [
+        "| recording has | signal | defaults | fitted | fitted + missing key | residual correlates with |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        sig = ", ".join(f"{k} {v:+.2f}" for k, v in r["signature"].items())
+        for i, name in enumerate(r["fitted"]):
+            freed = "-" if r["with_missing"] is None else _g(r["with_missing"][name], 3)
+            case = r["case"] if i == 0 else ""
+            out.append(
+                f"| {case} | {name} | {_g(r['start'][name], 3)} | {_g(r['fitted'][name], 3)} | {freed} | "
+                f"{sig if i == 0 else ''} |"
+            )
+    return "\n".join(out)
+
+
+def peer_table(result: dict[str, Any]) -> str:
+    out = ["| key | Exudyn | start | fitted | sd | error |", "|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        out.append(
+            f"| {r['key']} | {_g(r['exudyn'])} | {_g(r['start'])} | {_g(r['fitted'])} | {_g(r['sd'], 2)} | "
+            f"{100 * r['error']:+.3f} % |"
+        )
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("which", nargs="*", default=["recovery", "mismatch", "peer"])
+    parser.add_argument("--seeds", type=int, default=3)
+    args = parser.parse_args(argv)
+    for which in args.which:
+        began = time.perf_counter()
+        if which == "recovery":
+            print(recovery_table(recovery(range(args.seeds))))
+        elif which == "mismatch":
+            print(mismatch_table(mismatch(list(MISMATCH))))
+        elif which == "peer":
+            result = peer()
+            print(peer_table(result))
+            print(f"held out rms: {result['held_out']}; fit {result['wall_s']:.1f} s, {result['evaluations']} sims")
+        print(f"[{which}: {time.perf_counter() - began:.0f} s]\n", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).parent))  # peer_exudyn beside this script
+    sys.exit(main())
