@@ -19,7 +19,7 @@
 
 Usage::
 
-    python scripts/identify_validation.py                 # all three tables (~6 min)
+    python scripts/identify_validation.py                 # all three tables (~5 min)
     python scripts/identify_validation.py recovery --seeds 3
 
 ``tests/test_identify.py`` runs each at reduced sizes through the functions here.
@@ -151,9 +151,11 @@ def recovery(seeds: Sequence[int], seconds: float = 20.0, **fit_options: Any) ->
 MISMATCH: dict[str, tuple[list[str], str | None]] = {
     "seal friction (60 N)": (["hydraulics.coulomb_friction=60"], "hydraulics.coulomb_friction:0:200"),
     "piston-seal leakage": (["hydraulics.internal_leakage=5e-12"], "hydraulics.internal_leakage:0:2e-11"),
-    "laminar orifice (5 bar)": (["hydraulics.laminar_pressure=5e5"], "hydraulics.laminar_pressure:2e4:2e6"),
-    "pump sags (6 L/min)": (["supply.pump_flow=1e-4", "supply.accumulator_volume=2e-4",
-                             "supply.accumulator_precharge=5e6"], None),
+    "laminar orifice (20 bar)": (["hydraulics.laminar_pressure=2e6"], "hydraulics.laminar_pressure:2e4:5e6"),
+    "pump sags (6 L/min)": (
+        ["supply.pump_flow=1e-4", "supply.accumulator_volume=2e-4", "supply.accumulator_precharge=5e6"],
+        None,
+    ),
 }
 """Each case: what the recording has that the fit leaves out, and the key that would model it (None: no
 fittable key: the power unit is not a cylinder parameter)."""
@@ -178,6 +180,7 @@ def mismatch(cases: Sequence[str], seconds: float = 20.0, **fit_options: Any) ->
                 "with_missing": None if freed is None else freed.validation["held_out"]["fitted"],
                 "missing_key": missing,
                 "missing_value": None if freed is None else float(freed.result.value[-1]),
+                "missing_truth": float(effect[0].split("=")[1]),
                 "signature": signature(found),
                 "sigma": found.sigma,
                 "wall_s": found.result.wall_s,
@@ -186,20 +189,16 @@ def mismatch(cases: Sequence[str], seconds: float = 20.0, **fit_options: Any) ->
     return rows
 
 
-def signature(found: Identification) -> dict[str, float]:
-    """What the fitted residuals correlate with: ram 1's direction of motion (friction), its speed (flow
-    demand: a sagging supply, a laminar region), its chamber pressure difference (leakage)."""
-    t, position = found.observed["position"]
-    residual = found.predicted["fitted"]["load_cell"] - found.observed["load_cell"][1]
-    velocity = np.gradient(position[:, 0], t)
-    out = {
-        "sign(v)": float(np.corrcoef(residual[:, 0], np.sign(velocity))[0, 1]),
-        "|v|": float(np.corrcoef(residual[:, 0], np.abs(velocity))[0, 1]),
-    }
-    if "pressure" in found.observed:
-        tp, p = found.observed["pressure"]
-        rp = found.predicted["fitted"]["pressure"] - p
-        out["P1-P2 (pressure residual)"] = float(np.corrcoef(rp[:, 0], p[:, 0] - p[:, 1])[0, 1])
+def signature(found: Identification) -> dict[str, tuple[float, float]]:
+    """Per signal, the fitted machine's held-out residual: (rms, mean) in units of its sigma. A signal whose rms
+    stays well above 1 holds what the model misses; a mean far from 0 is a bias (a sagging supply lowers
+    every pressure)."""
+    out = {}
+    for name, (t, values) in found.observed.items():
+        assert found.split_s is not None
+        held = t >= found.split_s
+        residual = (found.predicted["fitted"][name] - values)[held] / found.sigma[name]
+        out[name] = (float(np.sqrt(np.mean(residual**2))), float(np.mean(residual)))
     return out
 
 
@@ -207,6 +206,9 @@ def signature(found: Identification) -> dict[str, float]:
 PEER_FIT = ("bulk_modulus", "discharge_coefficient", "piston_area", "annulus_area")
 PEER_DT = 2.5e-4
 """hydromj's physics step for the peer [s]: stable over the whole box of bounds (its control period is 2 ms)."""
+PEER_TOLERANCE = 0.01
+"""Peer: each fitted value within 1 % of Exudyn's at hydromj's 0.25 ms step (measured 0.3-0.8 %); the error
+shrinks at first order with the step (the P loop's sample and hold)."""
 PEER_EXUDYN_STEP = 5.0e-5
 """Exudyn's RK4 step [s]; its P loop and spool are updated every step."""
 
@@ -231,7 +233,11 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
     prm = rig.parameters
     scale = spool_scale(prm)
     plan = lambda t: chirp(  # noqa: E731
-        np.atleast_1d(t), amplitude=0.005, sweep_start_hz=0.5, sweep_end_hz=12.0, baseline_s=seconds,
+        np.atleast_1d(t),
+        amplitude=0.005,
+        sweep_start_hz=0.5,
+        sweep_end_hz=12.0,
+        baseline_s=seconds,
         offsets=[rig.start_stroke],
     )[:, 0]
     system = exudyn.SystemContainer()
@@ -289,7 +295,9 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
 
     def pre_step(mbs, t: float) -> bool:  # t: the end of the step about to be taken
         y = mbs.GetNodeOutput(node, exudyn.OutputVariableType.Position)[0]
-        u = float(np.clip(prm.proportional_gain * (plan(t - PEER_EXUDYN_STEP)[0] - y), -prm.max_command, prm.max_command))
+        u = float(
+            np.clip(prm.proportional_gain * (plan(t - PEER_EXUDYN_STEP)[0] - y), -prm.max_command, prm.max_command)
+        )
         h, target = PEER_EXUDYN_STEP, prm.spool_gain * u
         k1 = spool_rate(spool, target)
         k2 = spool_rate(spool + 0.5 * h * k1, target)
@@ -302,10 +310,14 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
 
     mbs.SetPreStepUserFunction(pre_step)
     sensors = [
-        mbs.AddSensor(exi.SensorNode(nodeNumber=chambers, storeInternal=True,
-                                     outputVariableType=exudyn.OutputVariableType.Coordinates)),
-        mbs.AddSensor(exi.SensorNode(nodeNumber=node, storeInternal=True,
-                                     outputVariableType=exudyn.OutputVariableType.Position)),
+        mbs.AddSensor(
+            exi.SensorNode(
+                nodeNumber=chambers, storeInternal=True, outputVariableType=exudyn.OutputVariableType.Coordinates
+            )
+        ),
+        mbs.AddSensor(
+            exi.SensorNode(nodeNumber=node, storeInternal=True, outputVariableType=exudyn.OutputVariableType.Position)
+        ),
     ]
     mbs.Assemble()
     settings = exudyn.SimulationSettings()
@@ -380,8 +392,15 @@ def peer(seconds: float = 4.0, factor: float = 1.5, **fit_options: Any) -> dict[
     signals = fit_mod.Signals({k: observed[k][1] for k in sigma}, sigma)
     result = fit_mod.fit(free, machine, lambda m: replay.predict(m, until_s=split), signals, **fit_options)
     rows = [
-        {"key": p.key, "exudyn": getattr(truth, p.field or ""), "start": s, "fitted": v, "sd": result.sd(i),
-         "error": v / getattr(truth, p.field or "") - 1.0, "identified": bool(result.identified[i])}
+        {
+            "key": p.key,
+            "exudyn": getattr(truth, p.field or ""),
+            "start": s,
+            "fitted": v,
+            "sd": result.sd(i),
+            "error": v / getattr(truth, p.field or "") - 1.0,
+            "identified": bool(result.identified[i]),
+        }
         for i, (p, s, v) in enumerate(zip(free, start, result.value))
     ]
     both = replay.predict([machine(result.start), machine(result.value)])
@@ -413,17 +432,20 @@ def recovery_table(rows: Sequence[dict[str, Any]]) -> str:
 
 def mismatch_table(rows: Sequence[dict[str, Any]]) -> str:
     out = [
-        "| recording has | signal | defaults | fitted | fitted + missing key | residual correlates with |",
+        "| recording has | signal | defaults | fitted | fitted: rms, mean / sigma | fitted + missing key |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:
-        sig = ", ".join(f"{k} {v:+.2f}" for k, v in r["signature"].items())
         for i, name in enumerate(r["fitted"]):
             freed = "-" if r["with_missing"] is None else _g(r["with_missing"][name], 3)
             case = r["case"] if i == 0 else ""
+            rms, mean = r["signature"][name]
+            start, fitted = _g(r["start"][name], 3), _g(r["fitted"][name], 3)
+            out.append(f"| {case} | {name} | {start} | {fitted} | {rms:.1f}, {mean:+.1f} | {freed} |")
+        if r["missing_key"]:
             out.append(
-                f"| {case} | {name} | {_g(r['start'][name], 3)} | {_g(r['fitted'][name], 3)} | {freed} | "
-                f"{sig if i == 0 else ''} |"
+                f"| | {r['missing_key'].split(':')[0]} fitted | | | | {_g(r['missing_value'], 3)} "
+                f"(true {_g(r['missing_truth'], 3)}) |"
             )
     return "\n".join(out)
 
@@ -450,9 +472,13 @@ def main(argv: list[str] | None = None) -> int:
         elif which == "mismatch":
             print(mismatch_table(mismatch(list(MISMATCH))))
         elif which == "peer":
-            result = peer()
-            print(peer_table(result))
-            print(f"held out rms: {result['held_out']}; fit {result['wall_s']:.1f} s, {result['evaluations']} sims")
+            global PEER_DT
+            for step in (2.5e-4, 1.25e-4):
+                PEER_DT = step
+                result = peer()
+                print(f"hydromj's step {1e3 * step:g} ms:")
+                print(peer_table(result))
+                print(f"held out rms: {result['held_out']}; fit {result['wall_s']:.1f} s, {result['evaluations']} sims")
         print(f"[{which}: {time.perf_counter() - began:.0f} s]\n", flush=True)
     return 0
 

@@ -440,8 +440,9 @@ class HydraulicCylinders:
         Raises:
           ValueError: the shape is not ``(B, N)``, a parameter set is not physical
             (``CylinderParameters.validate``) or needs too many chamber sub-steps at the
-            model's timestep, or it changes what the model was built with: seal friction on a cylinder built without it, its viscous friction
-            (MuJoCo's damping), its control period, or one power unit's setting.
+            model's timestep, or it changes what the model was built with: seal friction
+            on a cylinder built without it, its viscous friction (MuJoCo's damping), its
+            control period, or one power unit's setting.
         """
         rows = tuple(tuple(rig) for rig in parameters)
         if len(rows) != self.shape[0] or any(len(rig) != self.shape[1] for rig in rows):

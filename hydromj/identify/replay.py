@@ -118,7 +118,6 @@ class Replay:
         latest = np.clip(np.searchsorted(recording.t, starts + 0.5 * self.dt, side="right") - 1, 0, None)
         self.corrections = recording.correction[latest]  # (periods, N): held over each period
         self._episodes: dict[int, Episode] = {}
-        self.last_refused = -1
 
     def periods_until(self, t_s: float) -> int:
         """Control periods that cover the recording up to ``t_s`` [s]."""
@@ -130,18 +129,6 @@ class Replay:
         episode = self._episodes[n]
         assert isinstance(episode.sim, RigSimulator)  # one shard: its cylinders take per-rig parameters
         return episode, episode.sim
-
-    def check(self, candidates: Sequence[Candidate]) -> None:
-        """Raise the component's ``ValueError`` if a candidate's physics step is past its stable limit at the
-        recording's start (``last_refused``: the first such candidate)."""
-        episode, sim = self._episode(len(candidates))
-        sim.hydraulics.use_parameters([c.cylinders for c in candidates])
-        try:
-            episode.reset()
-        except ValueError:
-            limits = sim.hydraulics.stable_timesteps(sim.data).min(axis=1)
-            self.last_refused = int(np.argmax(limits < self.dt))
-            raise
 
     def predict(self, candidates: Sequence[Candidate], until_s: float | None = None) -> Prediction:
         """Replay the recording (up to ``until_s``, default its end) on every candidate at once.

@@ -7,6 +7,7 @@ import itertools
 import math
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 from omegaconf import DictConfig
@@ -63,19 +64,26 @@ def model_rig(rig: RigDescription, machine: Candidate) -> RigDescription:
     return dataclasses.replace(rig, cylinders=cylinders)
 
 
-def check_corners(replay: Replay, candidates: ConfigCandidates) -> None:
-    """Refuse bounds that reach a machine past its stable physics step (the component's own check, batched)."""
+def check_corners(cfg: DictConfig, rig: RigDescription, candidates: ConfigCandidates) -> None:
+    """Refuse bounds that reach a machine past its stable physics step: the component's own checks, on the
+    corners of the bounds as one batch of rigs at rest at the rig's home."""
+    from hydromj.simulator import RigSimulator  # start-up: MuJoCo only once the config is valid
+
     free = candidates.free
     corners = list(itertools.product(*[(p.lower, p.upper) for p in free]))
     if len(corners) > MAX_CORNERS:
         rng = np.random.default_rng(0)
         corners = [corners[i] for i in rng.choice(len(corners), MAX_CORNERS, replace=False)]
-    machines = [candidates(np.array(c)) for c in corners]
+    sim = RigSimulator(model_rig(rig, candidates.for_the_model()), len(corners), timestep=float(cfg.sim.dt))
+    where = lambda b: ", ".join(f"{p.key}={v:g}" for p, v in zip(free, corners[b]))  # noqa: E731
     try:
-        replay.check(machines)
+        sim.hydraulics.use_parameters([candidates(np.array(c)).cylinders for c in corners])
+        sim.reset(rig.initial_qpos(rig.home))
     except ValueError as exc:
-        where = ", ".join(f"{p.key}={v:g}" for p, v in zip(free, corners[replay.last_refused]))
-        raise ConfigError(f"identify.params: at the corner {where} of the bounds: {exc}; narrow them") from None
+        limits = sim.hydraulics.stable_timesteps(sim.data).min(axis=1)
+        worst = int(np.argmin(limits)) if (limits < float(cfg.sim.dt)).any() else 0
+        text = str(exc).replace(f"rig{worst}/", "")
+        raise ConfigError(f"identify.params: at the corner {where(worst)} of the bounds: {text}; narrow them") from None
 
 
 def identify(
@@ -91,7 +99,6 @@ def identify(
     settings = cfg.identify
     candidates = ConfigCandidates(cfg, list(settings.params), float(settings.bound_factor))
     replay = Replay(cfg, model_rig(rig, candidates.for_the_model()), recording)
-    check_corners(replay, candidates)
     split = recording.duration_s if validation is not None else (1.0 - float(settings.holdout)) * recording.duration_s
     notes = []
     wanted = [s for s in settings.signals]
@@ -157,6 +164,13 @@ def check(cfg: DictConfig) -> None:
         raise ConfigError(f"rig.kind={cfg.rig.kind}: identification replays ram rigs only; allowed: rams")
     if cfg.recording is None:
         raise ConfigError("recording: required: the path of a recording.mcap or a .csv (hydromj.identify.recording)")
+    for key, path in (("recording", cfg.recording), ("identify.validation", s.validation)):
+        if path is None:
+            continue
+        if Path(str(path)).suffix not in (".mcap", ".csv"):
+            raise ConfigError(f"{key}={path}: allowed: a .mcap (hydromj's recording) or a .csv")
+        if not Path(str(path)).is_file():
+            raise ConfigError(f"{key}={path}: no such file")
     bad = [v for v in s.signals if v not in SIGNALS]
     if bad or not s.signals:
         raise ConfigError(f"identify.signals={list(s.signals)}: allowed: a non-empty list of {', '.join(SIGNALS)}")
@@ -175,5 +189,5 @@ def check(cfg: DictConfig) -> None:
             raise ConfigError(f"identify.{key}={s[key]}: allowed: {low} to {high}")
     if s.holdout == 0 and s.validation is None:
         raise ConfigError("identify.holdout=0: needs identify.validation=PATH (a second recording to validate on)")
-    ConfigCandidates(cfg, list(s.params), float(s.bound_factor))  # the keys and bounds, before any work
-    config_mod.cylinder_names(cfg)
+    candidates = ConfigCandidates(cfg, list(s.params), float(s.bound_factor))  # the keys and bounds first
+    check_corners(cfg, config_mod.rig_description(cfg), candidates)

@@ -1,0 +1,359 @@
+"""System identification (``python -m hydromj.identify``): replay, fit, uncertainty, the three validations.
+
+Reasoning the tests rest on, independent of the fit:
+
+* a recording hydromj made, replayed with the parameters it was made with,
+  must come back exactly (same run loop, same numbers): the replay's alignment
+  of samples, corrections and pressures is tested against that, not against a
+  tolerance;
+* B rigs of one batch with their own parameters must equal B separate runs;
+* the flow gain of the paper's valve is C_v w k_v sqrt(2 / rho): a recording
+  cannot tell the discharge coefficient from the two spool gains, and moving
+  along ln C_v = -ln k_v1 = -ln k_v2 leaves every sample unchanged, so a fit
+  that frees all three must flag them, and the others must still be recovered;
+* a peer simulator (Exudyn) of a cylinder with known parameters: the fitted
+  values must approach the peer's as hydromj's step shrinks.
+
+The validations run at reduced sizes here (10 s recordings, smaller screens);
+``python scripts/identify_validation.py`` gives the full tables of
+docs/identification.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support import paper_rig, reset_at
+
+from hydromj import config
+from hydromj.errors import ConfigError
+from hydromj.hydraulics.parameters import RamParameters
+from hydromj.identify.app import IdentifyConfig
+from hydromj.identify.recording import load, write_csv
+from hydromj.identify.replay import Replay
+from hydromj.reference import chirp
+from hydromj.sensors import LoadCellFilter
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def _load_script(name: str) -> types.ModuleType:
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses resolve annotations through sys.modules
+    spec.loader.exec_module(module)
+    return module
+
+
+validation = _load_script("identify_validation")
+TWIN = ["ram1_cylinder", "ram2_cylinder"]
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def _run(module: str, args: list[str], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", module, *args], cwd=cwd, env=_env(), capture_output=True, text=True, timeout=timeout
+    )
+
+
+@pytest.fixture(scope="module")
+def twin_recording(tmp_path_factory) -> Path:
+    """A 10 s chirp of the experimental twin with drawn hidden values (seed 0), its sensors' noise inside."""
+    folder = tmp_path_factory.mktemp("twin")
+    hidden = validation.draw_hidden(0)
+    path = validation.record([f"{k}={v!r}" for k, v in hidden.items()], folder, 10.0)
+    return path
+
+
+# ------------------------------------------------------------------ pieces
+def test_the_chirp_sweeps_linearly_from_its_start_to_its_end_frequency():
+    """Instantaneous frequency (phase slope / 2 pi, from the zero crossings) rises linearly, then holds."""
+    t = np.arange(0.0, 14.0, 1e-5)
+    x = chirp(t, amplitude=0.01, sweep_start_hz=1.0, sweep_end_hz=5.0, baseline_s=10.0, offsets=[0.3, 0.4])
+    assert np.allclose(x[:, 1] - x[:, 0], 0.1) and x[0, 0] == pytest.approx(0.3)
+    wave = np.sin(np.arcsin(np.clip((x[:, 0] - 0.3) / 0.01, -1, 1)))  # the sweep without its offset
+    positive = wave[1:] > 0
+    crossings = t[1:][1:][positive[1:] != positive[:-1]]
+    mid = 0.5 * (crossings[1:] + crossings[:-1])
+    frequency = 0.5 / np.diff(crossings)  # half a period between crossings
+    sweep = mid < 9.5
+    expected = 1.0 + 4.0 * mid[sweep] / 10.0
+    assert np.abs(frequency[sweep] - expected).max() < 0.02
+    assert np.abs(frequency[mid > 10.5] - 5.0).max() < 1e-3  # held at the end frequency, phase continuous
+
+
+def test_per_rig_load_cell_poles_equal_separate_filters():
+    rng = np.random.default_rng(0)
+    samples = rng.standard_normal((500, 3))
+    together = LoadCellFilter(np.array([10.0, 25.0, 60.0]), 1e-3, 3)(samples)
+    for b, pole in enumerate((10.0, 25.0, 60.0)):
+        alone = LoadCellFilter(pole, 1e-3, 1)(samples[:, b : b + 1])
+        assert np.array_equal(together[:, b], alone[:, 0])
+
+
+def test_each_rig_of_a_batch_runs_its_own_cylinders_as_a_separate_run_would():
+    """Rig b with use_parameters(...)[b] is bit-identical to a one-rig model built with those parameters."""
+    from hydromj.simulator import RigSimulator
+
+    machines = [
+        [RamParameters(), RamParameters(spool_gain=3e-5)],
+        [RamParameters(bulk_modulus=4e8, coulomb_friction=30.0), RamParameters(laminar_pressure=2e5)],
+    ]
+    built = [RamParameters(coulomb_friction=30.0), RamParameters(laminar_pressure=2e5)]  # friction wired
+    batch = RigSimulator(paper_rig(parameters=built), 2, timestep=1e-3)
+    batch.hydraulics.use_parameters(machines)
+    reset_at(batch, [0.24, 0.36])
+    refs = np.broadcast_to(batch.hydraulics.strokes(batch.data) + 0.02, (200, 2, 2))
+    cells, strokes, _ = batch.step(refs)
+    for b, machine in enumerate(machines):
+        alone = RigSimulator(paper_rig(parameters=machine), 1, timestep=1e-3)
+        reset_at(alone, [0.24, 0.36])
+        c, s, _ = alone.step(refs[:, b : b + 1])
+        assert np.array_equal(c[:, 0], cells[:, b]) and np.array_equal(s[:, 0], strokes[:, b])
+    with pytest.raises(ValueError, match="friction"):
+        RigSimulator(paper_rig(), 1, timestep=1e-3).hydraulics.use_parameters([[built[0], RamParameters()]])
+    with pytest.raises(ValueError, match="need 2 rigs"):
+        batch.hydraulics.use_parameters(machines[:1])
+    with pytest.raises(ValueError, match="discharge_coefficient"):
+        batch.hydraulics.use_parameters([machines[0], [RamParameters(discharge_coefficient=2.0)] * 2])
+
+
+def test_a_recording_round_trips_through_the_csv_layout(twin_recording, tmp_path):
+    rec = load(twin_recording, n_rams=2, cylinders=TWIN)
+    assert rec.t[0] == 0.0 and rec.has_pressures and rec.pressure.shape[1:] == (2, 2)
+    write_csv(rec, tmp_path / "log.csv", TWIN)
+    back = load(tmp_path / "log.csv", n_rams=2, cylinders=TWIN)
+    for field in ("t", "reference", "correction", "position", "load_cell", "pressure_t", "pressure"):
+        assert np.array_equal(getattr(back, field), getattr(rec, field)), field
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("t_s,ram1_reference_m\n0,0.1\n", "no column ram1_position_m"),
+        ("", "empty file"),
+        (
+            "t_s,ram1_reference_m,ram1_position_m,ram1_load_cell_N,ram2_reference_m,ram2_position_m,"
+            "ram2_load_cell_N\n" + "".join(f"{t},0,0,0,0,0,0\n" for t in [0, 1, 1, 2, 3, 4, 5, 6, 7, 8, 9]),
+            "times must increase",
+        ),
+        (
+            "t_s,ram1_reference_m,ram1_position_m,ram1_load_cell_N,ram2_reference_m,ram2_position_m,"
+            "ram2_load_cell_N\n0,x,0,0,0,0,0\n",
+            "could not convert",
+        ),
+    ],
+)
+def test_a_bad_csv_is_refused_naming_the_recording(tmp_path, content, message):
+    path = tmp_path / "log.csv"
+    path.write_text(content)
+    with pytest.raises(ConfigError, match=message) as info:
+        load(path, n_rams=2, cylinders=TWIN)
+    assert str(info.value).startswith(f"recording={path}")
+
+
+def test_a_replay_with_the_recorded_parameters_gives_the_recording_back(tmp_path):
+    """A learning run (corrections held per period, filtered load cells, encoder slip, pressures) recorded at every
+    physics step and replayed through the same run loop: every sample equals what was recorded (JSON keeps
+    floats exactly)."""
+    from hydromj.train import main as train
+
+    out = tmp_path / "run"
+    args = [
+        "rig=experimental",
+        "task=sine_rig",
+        "task.baseline_s=0.5",
+        "task.learn_s=1.0",
+        "task.exploit_s=0.5",
+        "record.rate_hz=800",
+        f"outdir={out}",
+    ]
+    assert train(args) == 0
+    run = config.load(args)
+    rec = load(out / "recording.mcap", n_rams=2, cylinders=TWIN)
+    assert np.abs(rec.correction).max() > 1e-4  # the learners did move the references
+    replay = Replay(run.cfg, run.rig, rec)
+    machine = validation_candidates(run.cfg)
+    prediction = replay.predict([machine])
+    observed = replay.observed()
+    for name in ("position", "load_cell", "pressure"):
+        assert observed[name][1].shape[0] > 100, name
+        assert np.allclose(prediction.signal(name)[0], observed[name][1], rtol=1e-12, atol=1e-12), name
+
+
+def validation_candidates(cfg):
+    from hydromj.identify.parameters import ConfigCandidates
+
+    candidates = ConfigCandidates(cfg, ["sensors.load_cell_filter_rad_s"], 2.0)
+    return candidates(candidates.start)
+
+
+# ------------------------------------------------------------------ the three validations
+def test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged(twin_recording):
+    """Seed 0's hidden values, through noisy, quantised sensors: the five keys within the stated tolerance;
+    freeing C_v too flags it and both spool gains (the flow gain is their product) and keeps the rest."""
+    hidden = validation.draw_hidden(0)
+    rec = validation.logged(twin_recording, 0)
+    fast = ["identify.population=16", "identify.max_evaluations=20"]
+    found = validation.fit_recording(rec, validation.FIT, fast)
+    assert found.result.converged
+    for row in found.result.table():
+        key = row["key"].split(":")[0]
+        scale = 80.0 if "friction" in key else hidden[key]
+        assert row["identified"], row
+        assert abs(row["value"] - hidden[key]) <= validation.TOLERANCE * scale, row
+    assert found.validation["held_out"]["fitted"]["position"] < 3 * found.sigma["position"]
+    confounded = validation.fit_recording(rec, [*validation.FIT, validation.CONFOUNDED], fast)
+    flags = {row["key"].split(":")[0]: row["identified"] for row in confounded.result.table()}
+    gains = ["rig.cylinders.ram1_cylinder.spool_gain", "rig.cylinders.ram2_cylinder.spool_gain"]
+    assert not any(flags[k] for k in [*gains, "hydraulics.discharge_coefficient"]), flags
+    assert all(flags[k] for k in ("hydraulics.bulk_modulus", "sensors.load_cell_filter_rad_s")), flags
+    products = [confounded.result.value[i] * confounded.result.value[-1] for i in (0, 1)]
+    assert products == pytest.approx([hidden[k] * 0.6 for k in gains], rel=0.01)  # what the recording does fix
+
+
+def test_a_fit_missing_an_effect_still_predicts_better_and_its_residuals_show_it(tmp_path):
+    """Seal friction in the recording, none in the fitted model: the fit beats the defaults on the held-out end,
+    its position residual stays well above the encoder's noise, and freeing the friction cuts it to the noise."""
+    rows = validation.mismatch(["seal friction (60 N)"], seconds=10.0, population=16, max_evaluations=20)
+    row = rows[0]
+    for name in ("position", "load_cell"):
+        assert row["fitted"][name] < row["start"][name], (name, row)
+    assert row["signature"]["position"][0] > 2.0, row["signature"]  # rms / sigma: structure left
+    assert row["with_missing"]["position"] < 0.5 * row["fitted"]["position"], row
+    assert row["with_missing"]["position"] < 1.5 * row["sigma"]["position"], row
+    assert row["missing_value"] == pytest.approx(60.0, rel=0.05)
+
+
+def test_the_fitted_values_approach_the_exudyn_peers_as_the_step_shrinks():
+    pytest.importorskip("exudyn")
+    _load_script("peer_exudyn")
+    errors = []
+    for step in (2.5e-4, 1.25e-4):
+        validation.PEER_DT = step
+        result = validation.peer(seconds=2.0, population=8, max_evaluations=15)
+        errors.append(np.array([abs(r["error"]) for r in result["rows"]]))
+        assert all(r["identified"] for r in result["rows"]), result["rows"]
+    assert errors[0].max() < validation.PEER_TOLERANCE, errors
+    assert (errors[0] / errors[1]).min() > 1.6, errors  # first order in hydromj's step
+
+
+# ------------------------------------------------------------------ the command
+def test_the_command_fits_writes_and_a_later_run_loads_the_result(twin_recording, tmp_path):
+    out = tmp_path / "fit"
+    res = _run(
+        "hydromj.identify",
+        [
+            f"recording={twin_recording}",
+            "rig=experimental",
+            "task=chirp",
+            f"identify.params=[{','.join(validation.FIT)}]",
+            *validation.SIGMAS,
+            "identify.population=8",
+            "identify.max_evaluations=15",
+            f"outdir={out}",
+        ],
+        cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr
+    assert {p.name for p in out.iterdir()} == {"identified.yaml", "identify.json", "identify.md", "identify.png"}
+    summary = json.loads((out / "identify.json").read_text())
+    fitted = {row["key"].split(":")[0]: row["value"] for row in summary["parameters"]}
+    hidden = validation.draw_hidden(0)
+    for key, value in fitted.items():
+        assert abs(value - hidden[key]) <= validation.TOLERANCE * (80.0 if "friction" in key else hidden[key]), key
+    assert set(summary["validation"]["held_out"]["fitted"]) == {"position", "load_cell", "pressure"}
+    shown = _run(
+        "hydromj.train",
+        ["rig=experimental", "task=sine_rig", f"@{out / 'identified.yaml'}", "--cfg", "job"],
+        cwd=tmp_path,
+    )
+    assert shown.returncode == 0, shown.stderr
+    cfg = __import__("yaml").safe_load(shown.stdout)
+    assert cfg["rig"]["cylinders"]["ram2_cylinder"]["spool_gain"] == fitted["rig.cylinders.ram2_cylinder.spool_gain"]
+    assert cfg["sensors"]["load_cell_filter_rad_s"] == fitted["sensors.load_cell_filter_rad_s"]
+    assert cfg["rig"]["cylinders"]["ram1_cylinder"]["spool_gain"] == fitted["rig.cylinders.ram1_cylinder.spool_gain"]
+    assert cfg["hydraulics"]["coulomb_friction"] == fitted["hydraulics.coulomb_friction"]
+    assert cfg["rig"]["cylinders"]["ram1_cylinder"]["stroke"] == 0.61  # the rest of the rig kept
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["~recording"], "recording: required"),
+        (["recording=/nonexistent.mcap"], "recording=/nonexistent.mcap: no such file"),
+        (["recording=notes.txt"], "recording=notes.txt: allowed: a .mcap"),
+        (["identify.params=[]"], "identify.params: empty"),
+        (["identify.params=[object.stiffness]"], "identify.params: object.stiffness: cannot be fitted; allowed"),
+        (["identify.params=[hydraulics.spool_gain]"], "hydraulics.spool_gain moves no cylinder of this rig"),
+        (["identify.params=[hydraulics.discharge_coefficient]"], "up to 1.8: .*discharge_coefficient"),
+        (["identify.params=[hydraulics.coulomb_friction]"], "is 0.0 in this config: give its bounds"),
+        (["identify.params=[hydraulics.bulk_modulus:2e9:1e8]"], "0 <= LOWER < UPPER"),
+        (["identify.params=[rig.cylinders.ram3_cylinder.spool_gain]"], "no cylinder ram3_cylinder"),
+        (["identify.params=[hydraulics.bulk_modulus:1e8:1e11]"], "at the corner .*bulk_modulus=1e.11.*stable limit"),
+        (["identify.signals=[force]"], "identify.signals=\\['force'\\]: allowed"),
+        (["identify.holdout=0.9"], "identify.holdout=0.9: allowed: 0 to 0.75"),
+        (["identify.step=0"], "identify.step=0.0: must be a finite number > 0"),
+        (["identify.population=-1"], "identify.population=-1: allowed: 0 to 4096"),
+        (["rig=two_arms", "task=carry"], "rig.kind=arms: identification replays ram rigs only"),
+        (["@/nonexistent.yaml"], "@/nonexistent.yaml: no such file"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line_naming_the_key(tmp_path, twin_recording, args, message):
+    import re
+
+    base = [
+        "rig=experimental",
+        "task=chirp",
+        f"recording={twin_recording}",
+        "identify.params=[hydraulics.bulk_modulus]",
+    ]
+    if args == ["~recording"]:
+        base, args = [a for a in base if not a.startswith("recording=")], []
+    (tmp_path / "notes.txt").write_text("not a recording")
+    res = _run("hydromj.identify", [*base, *args], cwd=tmp_path, timeout=120)
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    assert re.search(message, lines[0]), lines[0]
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]  # nothing written
+
+
+def test_every_identify_key_takes_every_class_of_value_or_refuses_it_in_one_line(twin_recording):
+    """Each ``identify.*`` leaf and ``recording`` with valid, zero, tiny, huge, negative, nan, inf, wrong-type and
+    null values: it composes and passes the checks, or raises ConfigError in one line naming that key."""
+    from hydromj.config.schema import Leaf  # noqa: F401  (the leaves are the schema's)
+    from hydromj.identify import run as run_mod
+
+    config.register("identify_app", IdentifyConfig)
+    base = [
+        f"recording={twin_recording}",
+        "rig=experimental",
+        "task=chirp",
+        "identify.params=[hydraulics.bulk_modulus]",
+    ]
+    keys = [f"identify.{f.name}" for f in dataclasses.fields(IdentifyConfig().identify)] + ["recording"]
+    values = ["0", "1e-300", "1e300", "-1", "nan", "inf", "abc", "null", "[1,2]"]
+    for key in keys:
+        for value in values:
+            try:
+                run = config.load([*base, f"{key}={value}"], "identify_app")
+                run_mod.check(run.cfg)
+            except ConfigError as exc:
+                text = str(exc)
+                assert "\n" not in text, (key, value, text)
+                assert key.split(".")[-1] in text or key in text or "recording" in text, (key, value, text)
