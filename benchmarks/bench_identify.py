@@ -22,8 +22,9 @@ HIDDEN = {
     "hydraulics.bulk_modulus": 9.0e8,
     "hydraulics.coulomb_friction": 35.0,
     "sensors.load_cell_filter_rad_s": 30.0,
-    "control.kp": 240.0,
+    "hydraulics.internal_leakage": 5.0e-12,
 }
+"""The recording's values of the fitted keys (each fit's recording sets only its own; the rest stay the config's)."""
 FITS = {
     "4 parameters": [
         "rig.cylinders.ram2_cylinder.spool_gain",
@@ -37,55 +38,38 @@ FITS = {
         "hydraulics.bulk_modulus",
         "hydraulics.coulomb_friction:0:200",
         "sensors.load_cell_filter_rad_s",
-        "control.kp",
+        "hydraulics.internal_leakage:0:2e-11",
     ],
 }
 
 
 def main() -> int:
     rig = ["rig=experimental", "task=chirp"]
-    with tempfile.TemporaryDirectory() as tmp:
-        run = Path(tmp) / "run"
-        hidden = [f"{k}={v!r}" for k, v in HIDDEN.items()]
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "hydromj.train",
+    print("| fit | wall [s] (whole command) | fit [s] | batched sims | rigs | worst error | identified |")
+    print("|---|---|---|---|---|---|---|")
+    for name, params in FITS.items():
+        keys = [p.split(":")[0] for p in params]
+        with tempfile.TemporaryDirectory() as tmp:
+            run, out = Path(tmp) / "run", Path(tmp) / "fit"
+            record = [*rig, "learn=false", "record.rate_hz=200", f"outdir={run}", *[f"{k}={HIDDEN[k]!r}" for k in keys]]
+            subprocess.run([sys.executable, "-m", "hydromj.train", *record], check=True, capture_output=True)
+            fit = [
                 *rig,
-                "learn=false",
-                "record.rate_hz=200",
-                f"outdir={run}",
-                *hidden,
-            ],
-            check=True,
-            capture_output=True,
-        )
-        print("| fit | wall [s] (whole command) | fit [s] | batched sims | rigs | worst error |")
-        print("|---|---|---|---|---|---|")
-        for name, params in FITS.items():
-            out = Path(tmp) / name.replace(" ", "_")
+                f"recording={run / 'recording.mcap'}",
+                f"identify.params=[{','.join(params)}]",
+                f"outdir={out}",
+            ]
             began = time.perf_counter()
-            subprocess.run(
-                [
-                    sys.executable,
-                    "-m",
-                    "hydromj.identify",
-                    *rig,
-                    f"recording={run / 'recording.mcap'}",
-                    f"identify.params=[{','.join(params)}]",
-                    f"outdir={out}",
-                ],
-                check=True,
-                capture_output=True,
-            )
+            subprocess.run([sys.executable, "-m", "hydromj.identify", *fit], check=True, capture_output=True)
             wall = time.perf_counter() - began
             summary = json.loads((out / "identify.json").read_text())
-            worst = max(abs(r["value"] / HIDDEN[r["key"]] - 1.0) for r in summary["parameters"])
-            print(
-                f"| {name} | {wall:.1f} | {summary['fit_wall_s']:.1f} | {summary['evaluations']} | "
-                f"{summary['rigs_simulated']} | {100 * worst:.2f} % |"
-            )
+        worst = max(abs(r["value"] / HIDDEN[r["key"]] - 1.0) for r in summary["parameters"])
+        flags = sum(r["identified"] for r in summary["parameters"])
+        print(
+            f"| {name} | {wall:.1f} | {summary['fit_wall_s']:.1f} | {summary['evaluations']} | "
+            f"{summary['rigs_simulated']} | {100 * worst:.2f} % | {flags} of {len(params)} |",
+            flush=True,
+        )
     return 0
 
 

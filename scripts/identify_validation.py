@@ -180,6 +180,8 @@ def mismatch(cases: Sequence[str], seconds: float = 20.0, **fit_options: Any) ->
                 "with_missing": None if freed is None else freed.validation["held_out"]["fitted"],
                 "missing_key": missing,
                 "missing_value": None if freed is None else float(freed.result.value[-1]),
+                "missing_identified": None if freed is None else bool(freed.result.identified[-1]),
+                "missing_reason": None if freed is None else freed.result.reasons[-1],
                 "missing_truth": float(effect[0].split("=")[1]),
                 "signature": signature(found),
                 "sigma": found.sigma,
@@ -443,9 +445,10 @@ def mismatch_table(rows: Sequence[dict[str, Any]]) -> str:
             start, fitted = _g(r["start"][name], 3), _g(r["fitted"][name], 3)
             out.append(f"| {case} | {name} | {start} | {fitted} | {rms:.1f}, {mean:+.1f} | {freed} |")
         if r["missing_key"]:
+            flag = "identified" if r["missing_identified"] else f"not identified: {r['missing_reason']}"
             out.append(
                 f"| | {r['missing_key'].split(':')[0]} fitted | | | | {_g(r['missing_value'], 3)} "
-                f"(true {_g(r['missing_truth'], 3)}) |"
+                f"(true {_g(r['missing_truth'], 3)}; {flag}) |"
             )
     return "\n".join(out)
 

@@ -73,6 +73,7 @@ STUDY = "tests/test_study.py"
 ENVS = "tests/test_envs.py"
 FLT = "tests/test_faults.py"
 DEP = "tests/test_deploy.py"
+IDT = "tests/test_identify.py"
 FID = "tests/test_fidelity.py"
 CFG = "tests/test_config.py"
 EXP = "tests/test_experimental.py"
@@ -1414,6 +1415,114 @@ MUTANTS: list[Mutant] = [
         "sample = (t1 - t0, packet.deliver - 0.5 * (t0 + t1))",
         "sample = (t1 - t0, packet.deliver - t0)",
         (DEP + "::test_the_clock_offset_is_within_half_the_round_trip_of_the_truth",),
+    ),
+    Mutant(
+        "recording: a period's cylinder states stamped at its last sample, not its end",
+        "hydromj/recording.py",
+        "t = float(record.t[-1]) + self.timestep",
+        "t = float(record.t[-1])",
+        (IDT + "::test_a_replay_with_the_recorded_parameters_gives_the_recording_back",),
+    ),
+    Mutant(
+        "identify: pressures compared one control period late",
+        "hydromj/identify/replay.py",
+        "np.rint(period_end).astype(np.int64) - 1",
+        "np.rint(period_end).astype(np.int64)",
+        (IDT + "::test_a_replay_with_the_recorded_parameters_gives_the_recording_back",),
+    ),
+    Mutant(
+        "identify: the correction held over a period read at its end",
+        "hydromj/identify/replay.py",
+        "starts + 0.5 * self.dt, side=",
+        "starts + self.period_s, side=",
+        (IDT + "::test_a_replay_with_the_recorded_parameters_gives_the_recording_back",),
+    ),
+    Mutant(
+        "identify: recorded samples matched to the next physics step",
+        "hydromj/identify/replay.py",
+        "self.sample_step = np.rint(recording.t / self.dt).astype(np.int64)",
+        "self.sample_step = np.rint(recording.t / self.dt).astype(np.int64) + 1",
+        (IDT + "::test_a_replay_with_the_recorded_parameters_gives_the_recording_back",),
+    ),
+    Mutant(
+        "cylinders: per-rig parameters kept but not packed for the kernel",
+        "hydromj/hydraulics/cylinder.py",
+        "        self.params[:] = np.stack([np.stack([p.packed() for p in rig]) for rig in rows])\n",
+        "",
+        (IDT + "::test_each_rig_of_a_batch_runs_its_own_cylinders_as_a_separate_run_would",),
+    ),
+    Mutant(
+        "cylinders: every rig's sub-steps from rig 0's parameters",
+        "hydromj/hydraulics/cylinder.py",
+        "                substeps = rig[c].hydraulic_substeps(timestep)",
+        "                substeps = self.rig_parameters[0][c].hydraulic_substeps(timestep)",
+        (IDT + "::test_each_rig_of_a_batch_runs_its_own_cylinders_as_a_separate_run_would",),
+    ),
+    Mutant(
+        "sensors: every signal filtered with the first pole",
+        "hydromj/sensors.py",
+        "state[b, 0] = e[b] * y1 + (1.0 - e[b]) * u",
+        "state[b, 0] = e[0] * y1 + (1.0 - e[0]) * u",
+        (IDT + "::test_per_rig_load_cell_poles_equal_separate_filters",),
+    ),
+    Mutant(
+        "runner: candidate load-cell poles laid out ram-major",
+        "hydromj/runner.py",
+        "LoadCellFilter(np.repeat(poles, self.n_rams)",
+        "LoadCellFilter(np.tile(poles, self.n_rams)",
+        (IDT + "::test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged",),
+    ),
+    Mutant(
+        "identify: the Jacobian's central difference upside down",
+        "hydromj/identify/fit.py",
+        "jac = (r[1 : 1 + n_params] - r[1 + n_params :]).T / (plus - minus)",
+        "jac = (r[1 + n_params :] - r[1 : 1 + n_params]).T / (plus - minus)",
+        (IDT + "::test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged",),
+    ),
+    Mutant(
+        "identify: no direction is ever found unseen",
+        "hydromj/identify/fit.py",
+        "BLIND_RISE = 0.01\n",
+        "BLIND_RISE = 0.0\n",
+        (IDT + "::test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged",),
+    ),
+    Mutant(
+        "identify: residual autocorrelation left out of the covariance",
+        "hydromj/identify/fit.py",
+        "        meat += q * tau * (j.T @ j)",
+        "        meat += q * (j.T @ j)",
+        (
+            IDT + "::test_the_autocorrelation_time_of_white_and_ar1_residuals",
+            IDT + "::test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged",
+        ),
+    ),
+    Mutant(
+        "identify: a cylinder's fitted key replaces its other overrides",
+        "hydromj/identify/parameters.py",
+        "entries[p.cylinder] = {**(entries.get(p.cylinder) or {}), p.field: v}",
+        "entries[p.cylinder] = {p.field: v}",
+        (IDT + "::test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged",),
+    ),
+    Mutant(
+        "identify: the bounds' corners not checked",
+        "hydromj/identify/run.py",
+        "corners = list(itertools.product(*[(p.lower, p.upper) for p in free]))",
+        "corners = list(itertools.product(*[(p.start,) for p in free]))",
+        (IDT + "::test_bad_input_exits_2_with_one_line_naming_the_key",),
+    ),
+    Mutant(
+        "reference: the chirp's frequency rises twice as fast",
+        "hydromj/reference.py",
+        "0.5 * (f1 - f0) / duration * inside**2",
+        "(f1 - f0) / duration * inside**2",
+        (IDT + "::test_the_chirp_sweeps_linearly_from_its_start_to_its_end_frequency",),
+    ),
+    Mutant(
+        "cli: an @FILE's values dropped",
+        "hydromj/cli.py",
+        '            out.append(f"{key}={text}")',
+        "            pass",
+        (IDT + "::test_the_command_fits_writes_and_a_later_run_loads_the_result",),
     ),
 ]
 

@@ -96,6 +96,21 @@ def test_the_chirp_sweeps_linearly_from_its_start_to_its_end_frequency():
     assert np.abs(frequency[mid > 10.5] - 5.0).max() < 1e-3  # held at the end frequency, phase continuous
 
 
+def test_the_autocorrelation_time_of_white_and_ar1_residuals():
+    """White noise: 1. AR(1) with coefficient phi: (1 + phi) / (1 - phi) = 9 at phi = 0.8, here summed up to the
+    first lag below 0.05 (lag 14: 1 + 2 sum_{k<14} 0.8^k = 8.56)."""
+    from hydromj.identify.fit import autocorrelation_time
+
+    rng = np.random.default_rng(1)
+    white = rng.standard_normal(200_000)
+    assert autocorrelation_time(white) == pytest.approx(1.0, abs=0.05)
+    ar = np.empty_like(white)
+    ar[0] = white[0]
+    for i in range(1, ar.size):
+        ar[i] = 0.8 * ar[i - 1] + white[i]
+    assert autocorrelation_time(ar) == pytest.approx(1.0 + 2.0 * sum(0.8**k for k in range(1, 14)), rel=0.04)
+
+
 def test_per_rig_load_cell_poles_equal_separate_filters():
     rng = np.random.default_rng(0)
     samples = rng.standard_normal((500, 3))
@@ -216,6 +231,7 @@ def test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged(twin_recordin
         scale = 80.0 if "friction" in key else hidden[key]
         assert row["identified"], row
         assert abs(row["value"] - hidden[key]) <= validation.TOLERANCE * scale, row
+        assert abs(row["value"] - hidden[key]) <= 4.0 * row["sd"], row  # the stated uncertainty covers the truth
     assert found.validation["held_out"]["fitted"]["position"] < 3 * found.sigma["position"]
     confounded = validation.fit_recording(rec, [*validation.FIT, validation.CONFOUNDED], fast)
     flags = {row["key"].split(":")[0]: row["identified"] for row in confounded.result.table()}
