@@ -373,3 +373,30 @@ def test_every_identify_key_takes_every_class_of_value_or_refuses_it_in_one_line
                 text = str(exc)
                 assert "\n" not in text, (key, value, text)
                 assert key.split(".")[-1] in text or key in text or "recording" in text, (key, value, text)
+
+
+def test_an_at_file_expands_to_overrides_in_its_place_and_refuses_what_it_cannot_be(tmp_path):
+    from hydromj.cli import expand_files
+
+    good = tmp_path / "good.yaml"
+    good.write_text(
+        "control.kp: 200.5\nlearn.enabled: false\nimperfections.start_skew_s: [0.0, 0.02]\nsensors.load_cell_filter_rad_s: null\n"
+    )
+    assert expand_files(["rig=experimental", f"@{good}", "control.kp=10"]) == [
+        "rig=experimental",
+        "control.kp=200.5",
+        "learn.enabled=false",
+        "imperfections.start_skew_s=[0.0,0.02]",
+        "sensors.load_cell_filter_rad_s=null",
+        "control.kp=10",
+    ]
+    assert config.compose(expand_files([f"@{good}", "control.kp=10"])).control.kp == 10.0  # the later one wins
+    nested = tmp_path / "nested.yaml"
+    nested.write_text("control:\n  kp: 3\n")
+    for path, message in ((nested, "a flat mapping"), (tmp_path / "absent.yaml", "no such file")):
+        with pytest.raises(ConfigError, match=message):
+            expand_files([f"@{path}"])
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="not a mapping"):
+        expand_files([f"@{listed}"])
