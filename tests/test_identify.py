@@ -269,6 +269,16 @@ def test_the_fitted_values_approach_the_exudyn_peers_as_the_step_shrinks():
 
 
 # ------------------------------------------------------------------ the command
+def test_the_command_has_help_and_cfg_job(twin_recording, tmp_path):
+    helped = _run("hydromj.identify", ["--help"], cwd=tmp_path)
+    assert helped.returncode == 0 and "identify.params=" in helped.stdout and "recording=" in helped.stdout
+    args = ["rig=experimental", "task=chirp", f"recording={twin_recording}", "identify.params=[control.kp]"]
+    shown = _run("hydromj.identify", [*args, "identify.population=5", "--cfg", "job"], cwd=tmp_path)
+    assert shown.returncode == 0, shown.stderr
+    assert "population: 5" in shown.stdout and "- control.kp" in shown.stdout
+    assert list(tmp_path.iterdir()) == []  # ran nothing, wrote nothing
+
+
 def test_the_command_fits_writes_and_a_later_run_loads_the_result(twin_recording, tmp_path):
     out = tmp_path / "fit"
     res = _run(

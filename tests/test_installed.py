@@ -188,7 +188,7 @@ def test_every_shipped_model_and_config_loads():
     rig_tasks = {
         "simulation": ["sine"],
         "chain": ["sine"],
-        "experimental": ["sine_rig", "stiffness", "stopstart"],
+        "experimental": ["sine_rig", "stiffness", "stopstart", "chirp"],
         "two_arms": ["carry", "carry_stopstart"],
     }  # each task on the rig it is written for
     assert sorted(rig_tasks) == config.available_rigs()

@@ -166,10 +166,9 @@ def _first(reference: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.nda
 
 
 def rms_by_part(
-    observed: dict[str, tuple[np.ndarray, np.ndarray]], predicted: np.ndarray | dict[str, np.ndarray], split_s: float
+    observed: dict[str, tuple[np.ndarray, np.ndarray]], predicted: dict[str, np.ndarray], split_s: float
 ) -> dict[str, dict[str, float]]:
     """``{"fit": {signal: rms}, "held_out": {...}}`` of one machine's prediction ``signal -> (samples, channels)``."""
-    assert isinstance(predicted, dict)
     out: dict[str, dict[str, float]] = {"fit": {}, "held_out": {}}
     for name, (t, values) in observed.items():
         error = predicted[name] - values
