@@ -390,7 +390,8 @@ def test_an_at_file_expands_to_overrides_in_its_place_and_refuses_what_it_cannot
 
     good = tmp_path / "good.yaml"
     good.write_text(
-        "control.kp: 200.5\nlearn.enabled: false\nimperfections.start_skew_s: [0.0, 0.02]\nsensors.load_cell_filter_rad_s: null\n"
+        "control.kp: 200.5\nlearn.enabled: false\nimperfections.start_skew_s: [0.0, 0.02]\n"
+        "sensors.load_cell_filter_rad_s: null\n"
     )
     assert expand_files(["rig=experimental", f"@{good}", "control.kp=10"]) == [
         "rig=experimental",
