@@ -30,6 +30,7 @@ import dataclasses
 import functools
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numba
@@ -38,6 +39,9 @@ import numpy as np
 from hydromj import paths
 from hydromj.hydraulics.cylinder import Cylinder, ForceProbe
 from hydromj.hydraulics.parameters import RamParameters
+
+if TYPE_CHECKING:
+    from hydromj.rig import RigDescription, SpringObject
 
 ARM_PREFIXES = ("arm1_", "arm2_")
 JOINTS = ("shoulder", "elbow", "wrist")
@@ -387,12 +391,12 @@ class ArmKinematics:
 def build_two_arms(
     *,
     parameters: Sequence[RamParameters],
-    spring,
+    spring: SpringObject,
     base_distance: float = 2.7,
     grasp_height: float = 0.3,
     name: str = "two_arms",
     xml_path: Path | None = None,
-):
+) -> RigDescription:
     """Build the two-arm rig (see the module docstring) from ``assets/two_arms.xml``.
 
     Args:
@@ -405,7 +409,7 @@ def build_two_arms(
       xml_path: base model (default ``assets/two_arms.xml``).
 
     Returns:
-      A :class:`hydromj.rig.RigDescription` at rest with the bar's centre midway
+      The rig, at rest with the bar's centre midway
       between the bases, level, each cylinder mid-stroke there; joint ranges where
       each cylinder bottoms out.
     """

@@ -125,7 +125,7 @@ class CommDelay(FaultWindow):
 @dataclass
 class CommReorder(FaultWindow):
     spread_s: float = 0.05
-    """Each message is held uniform in [0, spread_s] [s], so later ones can overtake it."""
+    """Each message is held uniformly 0 to spread_s [s], so later ones can overtake it."""
 
 
 @dataclass

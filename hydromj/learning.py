@@ -18,6 +18,8 @@ At every learning instant of the learning and exploit phases, for B trials:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from omegaconf import DictConfig
 
@@ -29,6 +31,9 @@ from hydromj.agents.comm import CommChannel
 from hydromj.agents.reward import reward
 from hydromj.agents.safety import SafetyRule
 from hydromj.protocol import first_correction_s
+
+if TYPE_CHECKING:
+    from hydromj.rig import RigDescription
 
 
 class Coordination:
@@ -126,7 +131,7 @@ def make_agent(
     n_trials: int,
     n_rams: int,
     *,
-    rig=None,
+    rig: RigDescription | None = None,
     trial_offset: int = 0,
     max_force: np.ndarray | None = None,
     respond: Respond | None = None,
@@ -277,7 +282,7 @@ class LearningLoop:
         *,
         trial_offset: int = 0,
         max_force: np.ndarray | None = None,
-        rig=None,
+        rig: RigDescription | None = None,
         agent: Agent | None = None,
         respond: Respond | None = None,
     ) -> None:

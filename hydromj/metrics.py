@@ -41,7 +41,8 @@ class PhaseStatistics:
 
     Args:
       name: phase name (``baseline``, ``learning``, ``exploit``).
-      t_start_s, t_end_s: phase window [s].
+      t_start_s: start of the phase [s].
+      t_end_s: its end [s].
       n_rigs: B.
       n_rams: N.
       n_springs: S (default N - 1).

@@ -32,7 +32,9 @@ def phases(
     """The phases of a run, in ``order`` (baseline first); without ``learning`` only the baseline.
 
     Args:
-      baseline_s, learn_s, exploit_s: durations [s]; a phase of zero length is skipped.
+      baseline_s: the baseline's duration [s]; a phase of zero length is skipped.
+      learn_s: the learning phase's [s].
+      exploit_s: the exploit phase's [s].
       order: the phase names, ``baseline`` first (the stop-start task exploits before it learns more).
       learning: whether the correction phases run at all.
     """

@@ -20,8 +20,9 @@ trial ``b``:
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -115,7 +116,7 @@ class McapRecorder:
         decimation: int,
         agent_names: tuple[str, ...] | None = None,
         cylinders: tuple[tuple[str, float, float], ...] = (),
-        faults=(),
+        faults: Sequence[Any] = (),
         timestep: float = 0.0,
     ) -> None:
         from mcap.writer import Writer  # start-up: mcap only when a run records

@@ -51,7 +51,8 @@ def chirp(
     Args:
       times: ``(T,)`` [s].
       amplitude: [m].
-      sweep_start_hz, sweep_end_hz: the sweep's first and last frequency [Hz].
+      sweep_start_hz: the sweep's first frequency [Hz].
+      sweep_end_hz: its last [Hz].
       baseline_s: the sweep's duration [s] (``task.baseline_s``).
       offsets: per-ram centre [m], length N.
 
@@ -120,7 +121,8 @@ def stopstart(
       times: ``(T,)`` [s].
       offsets: per-ram centre [m], length N.
       waypoints: K positions [m] relative to the centres.
-      move_s, dwell_s: K durations [s] each.
+      move_s: K move durations [s].
+      dwell_s: K dwell durations [s].
 
     Returns:
       ``(T, N)`` absolute references [m].
@@ -148,7 +150,10 @@ def carry(
     Args:
       times: ``(T,)`` [s].
       centre: ``(x_c, z_c)`` [m].
-      amplitude, lift: [m]; tilt: [rad]; frequency_hz: [Hz].
+      amplitude: [m].
+      lift: [m].
+      tilt: [rad].
+      frequency_hz: [Hz].
 
     Returns:
       ``(T, 3)`` poses (x, z, phi) [m, m, rad].

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -119,7 +120,7 @@ class Episode:
         rig: RigDescription | None = None,
         trial_offset: int = 0,
         threads: int = 1,
-        plan=None,
+        plan: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         self.cfg = cfg
         self.trial_offset = int(trial_offset)
@@ -335,7 +336,7 @@ def run(
     trial_offset: int = 0,
     trace_rigs: tuple[int, ...] = (0,),
     rig: RigDescription | None = None,
-    learners=None,
+    learners: Callable[[Episode], Any] | None = None,
 ) -> RunResult:
     """Run ``cfg.trials`` batched trials of the configured task (the native trainer).
 

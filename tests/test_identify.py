@@ -235,8 +235,10 @@ def test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged(twin_recordin
     assert found.validation["held_out"]["fitted"]["position"] < 3 * found.sigma["position"]
     confounded = validation.fit_recording(rec, [*validation.FIT, validation.CONFOUNDED], fast)
     flags = {row["key"].split(":")[0]: row["identified"] for row in confounded.result.table()}
+    reasons = {row["key"].split(":")[0]: row["reason"] for row in confounded.result.table()}
     gains = ["rig.cylinders.ram1_cylinder.spool_gain", "rig.cylinders.ram2_cylinder.spool_gain"]
     assert not any(flags[k] for k in [*gains, "hydraulics.discharge_coefficient"]), flags
+    assert all(reasons[k].startswith("not seen by the recording") for k in gains), reasons  # the simulated check
     assert all(flags[k] for k in ("hydraulics.bulk_modulus", "sensors.load_cell_filter_rad_s")), flags
     products = [confounded.result.value[i] * confounded.result.value[-1] for i in (0, 1)]
     assert products == pytest.approx([hidden[k] * 0.6 for k in gains], rel=0.01)  # what the recording does fix

@@ -16,7 +16,7 @@ import numpy as np
 def flat_observation(per_ram: np.ndarray) -> np.ndarray:
     """``(B, obs)`` the central (Gymnasium) observation of B rigs from the per-ram ones ``(B, N, k)``.
 
-    Order: every ram's force history first, [F1, F1', F2, F2', ...] [N], then
+    Order: every ram's force history first, (F1, F1', F2, F2', ...) [N], then
     each ram's other entries (its messages [mm], then its pressures [MPa]),
     ram 1's first.
     """

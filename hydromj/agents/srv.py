@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from hydromj.agents.base import AgentContext
 from hydromj.agents.settings import SRVSettings
 
 __all__ = ["SRVSettings", "SRVTeam"]
@@ -197,7 +198,7 @@ class SRVAgent:
       context: the run (``context.srv``, ``seed``, ``init_from``: a checkpoint to start from).
     """
 
-    def __init__(self, context) -> None:
+    def __init__(self, context: AgentContext) -> None:
         from hydromj.checkpoint import load_checkpoint  # start-up: torch only when weights are loaded
 
         self.team = SRVTeam(

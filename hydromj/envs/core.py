@@ -11,7 +11,7 @@ ram measures at the next learning instant and the reinforcement of the action.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -22,6 +22,9 @@ from hydromj.agents.observation import per_ram_observation
 from hydromj.learning import Coordination
 from hydromj.records import Observer
 from hydromj.runner import Episode
+
+if TYPE_CHECKING:
+    from hydromj.rig import RigDescription
 
 MAX_CORRECTION_M = 0.05
 """Nominal bound of a correction [m] in the action spaces (actions are applied as given)."""
@@ -56,7 +59,7 @@ class RigCore:
         *,
         observe_pressures: bool = False,
         threads: int = 1,
-        rig=None,
+        rig: RigDescription | None = None,
     ) -> None:
         if not cfg.learn.enabled:
             raise ValueError("learn=false: an environment needs the correction phases (learning/exploit)")
@@ -192,7 +195,7 @@ class RigCore:
         return np.clip(obs, self.low, self.high)
 
     def chamber_pressures_all(self) -> np.ndarray:
-        """``(B, N, 2 C)``: each agent's cylinders' chamber pressures [P1, P2, ...] [MPa] now."""
+        """``(B, N, 2 C)``: each agent's cylinders' chamber pressures (P1, P2, ...) [MPa] now."""
         return self.episode.sim.hydraulics.pressures().reshape(self.n_rigs, self.n_rams, -1) / 1e6
 
     def info_all(self, reinforcement: np.ndarray) -> dict[str, Any]:

@@ -104,8 +104,12 @@ def run_steps(
     """Advance ``n`` physics steps of every cylinder of every rig, and MuJoCo with them.
 
     Args:
-      model_ptr, data_ptr: addresses of the MjModel / MjData (``._address``).
-      actuator_length, actuator_velocity, actuator_force, ctrl: MjData's arrays (views).
+      model_ptr: address of the MjModel (``._address``).
+      data_ptr: address of the MjData.
+      actuator_length: MjData's array (a view); so are the next three.
+      actuator_velocity: MjData's.
+      actuator_force: MjData's.
+      ctrl: MjData's.
       cylinder_id: ``(B, N)`` actuator of each cylinder.
       stroke_offset: ``(B, N)`` actuator length at y = 0 [m].
       stroke_references: ``(n, B, N)`` P-loop references on the stroke [m].
@@ -114,7 +118,8 @@ def run_steps(
       states: ``(B, N, 4)`` valve and chamber states, updated in place.
       params: ``(B, N, P)`` packed parameter rows.
       dt: step [s].
-      probe_id, probe_coef: ``(B, M, T)`` force probes (see :class:`ForceProbe`).
+      probe_id: ``(B, M, T)`` actuators of the force probes' terms (see :class:`ForceProbe`).
+      probe_coef: ``(B, M, T)`` their coefficients.
       out_stroke: ``(n, B, N)`` written with y at the start of each step [m].
       out_probe: ``(n, B, M)`` written with each probe after each step's
         acceleration stage (the force at the start of the step) [N].
