@@ -1480,10 +1480,10 @@ MUTANTS: list[Mutant] = [
         (IDT + "::test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged",),
     ),
     Mutant(
-        "identify: no direction is ever found unseen",
+        "identify: the eigen-directions not checked by simulation",
         "hydromj/identify/fit.py",
-        "BLIND_RISE = 0.01\n",
-        "BLIND_RISE = 0.0\n",
+        "    if finite:\n",
+        "    if False:\n",
         (IDT + "::test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged",),
     ),
     Mutant(
