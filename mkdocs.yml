@@ -42,6 +42,7 @@ nav:
       - Cylinders on your own MuJoCo model: tutorials/cylinders.md
       - Train your RL agent: tutorials/rl.md
   - Guides:
+      - Commands, keys and testing: usage.md
       - Modelling: modelling.md
       - Hydraulics beyond the paper: hydraulics.md
       - The SRV learner: learning.md
@@ -51,6 +52,7 @@ nav:
       - Deployment over UDP: deploy.md
       - Comparison: compare.md
       - System identification: identification.md
+      - Design: design.md
       - Architecture: architecture.md
   - Results:
       - All results: results.md
@@ -64,4 +66,5 @@ nav:
       - agents: reference/agents.md
       - identification: reference/identify.md
       - run loop and task pieces: reference/runner.md
-      - config: reference/config.md
+      - config and base: reference/config.md
+      - commands: reference/apps.md

@@ -375,7 +375,7 @@ def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
         ):
             base = np.asarray(per_trial["baseline.internal_rms_force_N"])
             after = np.asarray(per_trial[f"{cfg.study.metric_phase}.internal_rms_force_N"])
-            per_trial["rms_reduction_pct"] = list(100.0 * (1.0 - after / base))
+            per_trial["rms_reduction_pct"] = (100.0 * (1.0 - after / base)).tolist()
         stats = {}
         for k, v in per_trial.items():
             if k == "runaway":
@@ -507,6 +507,17 @@ def _clean(value: Any) -> Any:
     return value
 
 
+def _cell(x: object) -> str:
+    """A CSV cell: empty for None, 0/1 for a flag, the shortest round-trip text of a number."""
+    if x is None:
+        return ""
+    if isinstance(x, (bool, np.bool_)):
+        return str(int(x))
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    return repr(float(x)) if isinstance(x, (float, np.floating)) else str(x)
+
+
 def _write_csv(path: Path, conditions_: list[dict]) -> None:
     """One row per trial; a per-ram metric becomes one column per ram (``key[1]`` .. ``key[N]``)."""
     keys = sorted({k for c in conditions_ for k in c["per_trial"]})
@@ -527,6 +538,6 @@ def _write_csv(path: Path, conditions_: list[dict]) -> None:
                 cells = v if width[k] else [v]
                 if v is None:
                     cells = [None] * max(width[k], 1)
-                row += ["" if x is None else (str(int(x)) if isinstance(x, bool) else repr(x)) for x in cells]
+                row += [_cell(x) for x in cells]
             lines.append(",".join(row))
     _write_atomic(path, "\n".join(lines) + "\n")

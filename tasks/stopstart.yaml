@@ -3,7 +3,8 @@
 # stopping motions and dwells inside both strokes (the paper does not give its
 # shape; this one dwells at the centre, +50 mm and -50 mm, with minimum-jerk
 # moves, continuous in position, velocity and acceleration; cycle 12 s).
-# Networks pretrained 30 s on the sine: init_from=<a sine_rig run>. Then 15 s
+# Networks pretrained 30 s on the sine: init_from=sine_rig_comm/checkpoint.pt, the checkpoint of
+# `python -m hydromj.train rig=experimental task=sine_rig comm=true trials=20 outdir=sine_rig_comm`. Then 15 s
 # with no learning (exploit), then more learning. Use with rig=experimental
 # (and comm=true, as in the paper).
 task:

@@ -17,9 +17,14 @@ its penalty locally from its own state and the messages it holds
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from hydromj.agents.reward import penalty_n
+
+if TYPE_CHECKING:
+    from hydromj.faults import CommFaults
 
 TOPOLOGIES = ("all", "neighbours")
 """Who hears whom."""
@@ -73,7 +78,7 @@ class CommChannel:
         cap: float,
         topology: str = "all",
         timeout_instants: int | None = None,
-        faults=None,
+        faults: CommFaults | None = None,
     ) -> None:
         self.n_trials = n_trials
         self.n_rams = n_rams

@@ -13,6 +13,7 @@ Training is ``python -m hydromj.compare`` (or any SB3 script on the env).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,7 @@ class PolicyAgent(FixedAgent):
       model: an SB3 model (default: loaded from ``init_from``).
     """
 
-    def __init__(self, context: AgentContext, model=None) -> None:
+    def __init__(self, context: AgentContext, model: Any = None) -> None:
         super().__init__(context)
         if model is None:
             if not context.init_from:

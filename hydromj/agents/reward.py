@@ -63,7 +63,8 @@ def penalty_from_trajectory_errors(
     sum of dx zero).
 
     Args:
-      errors, corrections: ``(..., N)`` [mm].
+      errors: ``(..., N)`` each ram's position error [mm].
+      corrections: ``(..., N)`` each ram's correction [mm].
     """
     e = np.asarray(errors, dtype=np.float64)
     dx = np.asarray(corrections, dtype=np.float64)

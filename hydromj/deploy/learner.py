@@ -78,7 +78,7 @@ class NetworkChannel(CommChannel):
         peers: dict[int, tuple[str, int]],
         mode: str,
         net: tuple[float, float, float],
-        clock,
+        clock: Callable[[], float],
         period_s: float,
         wait_s: float,
         seed: int,

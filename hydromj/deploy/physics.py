@@ -48,6 +48,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -71,6 +72,7 @@ from hydromj.protocol import first_correction_s
 
 if TYPE_CHECKING:
     from hydromj.records import Observer
+    from hydromj.runner import Episode
 
 MODES = ("lockstep", "realtime")
 REDACTED = "***"
@@ -148,11 +150,11 @@ class RemoteLearners:
     def __init__(
         self,
         cfg: DictConfig,
-        episode,
+        episode: Episode,
         endpoint: Endpoint,
         processes: list[subprocess.Popen],
         addresses: list[tuple[str, int]],
-        clock,
+        clock: Callable[[], float],
         heartbeat: Heartbeat,
     ) -> None:
         self.cfg, self.endpoint, self.processes, self.addresses, self.clock = cfg, endpoint, processes, addresses, clock
