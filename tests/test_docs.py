@@ -106,6 +106,20 @@ def test_the_readme_run_command_runs_and_its_test_command_is_the_ci_one(tmp_path
     assert test_command in (ROOT / ".ci" / "run").read_text(), test_command
 
 
+def test_every_command_in_the_readme_prose_composes(tmp_path):
+    """The results table's full-size commands (run by ``scripts/reproduce_paper.py``, minutes each) are valid as
+    written: each composes with ``--cfg job`` (every key and value checked, nothing run)."""
+    prose = BLOCK.sub("", README.read_text())
+    commands = re.findall(r"`(python -m hydromj\.\w+[^`]*)`", prose)
+    assert len(commands) >= 5
+    for command in commands:
+        res = subprocess.run(
+            f"{command} --cfg job", shell=True, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300
+        )
+        assert res.returncode == 0, f"{command}: {res.stderr[-1500:]}"
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_make_figures_writes_what_it_says(tmp_path):
     script = DOCS / "make_figures.py"
     res = subprocess.run(
