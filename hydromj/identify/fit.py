@@ -300,7 +300,8 @@ def fit(
         counters["evaluations"] += 1
         counters["rigs"] += len(points)
         loss = (r**2).sum(axis=1)
-        history.append(float(loss.min()))
+        if stage != "check":  # the direction check's points are moved off the fit on purpose
+            history.append(float(loss.min()))
         if progress is not None:
             progress(stage, float(loss.min()))
         return r, loss
