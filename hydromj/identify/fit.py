@@ -98,7 +98,7 @@ class FitResult:
       evaluations: batched simulations run; rigs: rigs simulated in all.
       wall_s: seconds.
       converged: the refinement met its tolerances (False: stopped at ``max_evaluations``).
-      history: the best loss after each batched simulation.
+      history: the best loss after each batched simulation of the screen and the refinement.
       direction_ratio: per eigen-direction of J^T J (weakest first), the simulated rise of the loss over the
         rise J predicts (:func:`direction_check`; below 1 the variance along it was divided by it, 0: not seen).
     """
