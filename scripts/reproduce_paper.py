@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             values = _values(root / outdir, statistic)
             mean, median = float(np.mean(values)), float(np.median(values))
             print(
-                f"| {figure} | `{command}` | `{output}` | {wall:.0f} | {paper} | {mean:.3g} | {median:.3g} |",
+                f"| {figure} | `{command}` | `{output}` | {wall:.0f} | {paper} | {mean:.4g} | {median:.4g} |",
                 flush=True,
             )
     return 0
