@@ -373,7 +373,7 @@ def run(
             )
         )
     correction = np.zeros((episode.n_rigs, episode.n_rams))
-    bar = _progress(episode.n_periods, progress)
+    bar = progress_bar(episode.n_periods, progress)
     while not episode.done:
         phase = episode.phase
         signals: dict[str, np.ndarray] = {}
@@ -428,9 +428,10 @@ def cell_response(cfg: DictConfig, rig: RigDescription) -> Respond:
     return respond
 
 
-def _progress(total: int, enabled: bool):
+def progress_bar(total: int, enabled: bool, *, unit: str = "period", desc: str = "simulating"):
+    """A tqdm bar on stderr, shown on a terminal only (None when not ``enabled``)."""
     if not enabled:
         return None
     from tqdm import tqdm  # start-up: tqdm only with a progress bar
 
-    return tqdm(total=total, unit="period", desc="simulating", disable=None, mininterval=0.5, leave=False)
+    return tqdm(total=total, unit=unit, desc=desc, disable=None, mininterval=0.5, leave=False)

@@ -227,7 +227,7 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
     """
     import exudyn
     from exudyn import itemInterface as exi
-    from peer_exudyn import EXUDYN_OFFSET_LENGTH, Rig, flow_coefficient, spool_scale
+    from peer_exudyn import Rig, build_exudyn, spool_scale
 
     from hydromj.reference import chirp
 
@@ -242,53 +242,10 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
         baseline_s=seconds,
         offsets=[rig.start_stroke],
     )[:, 0]
-    system = exudyn.SystemContainer()
-    mbs = system.AddSystem()
-    ground = mbs.AddObject(exi.ObjectGround())
-    barrel = mbs.AddMarker(exi.MarkerBodyPosition(bodyNumber=ground, localPosition=[-EXUDYN_OFFSET_LENGTH, 0, 0]))
-    node = mbs.AddNode(exi.NodePoint(referenceCoordinates=[0, 0, 0], initialCoordinates=[rig.start_stroke, 0, 0]))
-    mbs.AddObject(exi.MassPoint(mass=rig.mass, nodeNumber=node))
-    rod = mbs.AddMarker(exi.MarkerNodePosition(nodeNumber=node))
-    fixed = mbs.AddNode(exi.NodePointGround())
-    mbs.AddObject(
-        exi.CoordinateSpringDamper(
-            markerNumbers=[
-                mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=fixed, coordinate=0)),
-                mbs.AddMarker(exi.MarkerNodeCoordinate(nodeNumber=node, coordinate=0)),
-            ],
-            stiffness=rig.stiffness,
-            damping=rig.damping,
-            offset=rig.spring_free_stroke,
-        )
-    )
     load = rig.static_load()
     total = prm.supply_pressure + prm.return_pressure
-    p1 = (prm.annulus_area * total + load) / (prm.piston_area + prm.annulus_area)
-    chambers = mbs.AddNode(
-        exi.NodeGenericODE1(referenceCoordinates=[0, 0], initialCoordinates=[p1, total - p1], numberOfODE1Coordinates=2)
-    )
-    actuator = mbs.AddObject(
-        exi.HydraulicActuatorSimple(
-            markerNumbers=[barrel, rod],
-            nodeNumbers=[chambers],
-            offsetLength=EXUDYN_OFFSET_LENGTH,
-            strokeLength=prm.stroke,
-            chamberCrossSection0=prm.piston_area,
-            chamberCrossSection1=prm.annulus_area,
-            hoseVolume0=prm.line_volume,
-            hoseVolume1=prm.line_volume,
-            valveOpening0=0.0,
-            valveOpening1=0.0,
-            oilBulkModulus=prm.bulk_modulus,
-            cylinderBulkModulus=0.0,
-            hoseBulkModulus=0.0,
-            nominalFlow=flow_coefficient(prm) * scale,
-            systemPressure=prm.supply_pressure,
-            tankPressure=prm.return_pressure,
-            useChamberVolumeChange=True,
-            visualization=exi.VHydraulicActuatorSimple(show=False),
-        )
-    )
+    p1 = (prm.annulus_area * total + load) / (prm.piston_area + prm.annulus_area)  # balanced, A1 P1 - A2 P2 = load
+    system, mbs, node, chambers, actuator = build_exudyn(rig, (p1, total - p1))
     spool = np.zeros(2)
     w, zeta = prm.spool_natural_frequency, prm.spool_damping_ratio
 

@@ -249,21 +249,23 @@ def hermite(t: np.ndarray, knots: np.ndarray, x: np.ndarray, dx: np.ndarray) -> 
     )
 
 
-def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -> Trace:
-    """The same rig in Exudyn, its valve openings following ``driver``'s spool, sampled at ``driver.t``.
+def build_exudyn(
+    rig: Rig, pressures: tuple[float, float], initial_velocity: float = 0.0
+) -> tuple[exudyn.SystemContainer, exudyn.MainSystem, int, int, int]:
+    """The rig in Exudyn: a point mass on a coordinate spring-damper to ground, pushed by a
+    ``HydraulicActuatorSimple`` between ground and the mass, its valve openings closed.
 
     Args:
-      rig: the rig (cylinder, mass, spring, damping, start).
-      driver: hydromj's trace of the same case: its spool position and velocity set the
-        openings, its first sample the initial pressures.
-      case: the case (initial velocity, duration).
-      step: Exudyn's RK4 step [s]; must divide ``driver``'s step.
+      rig: the rig (cylinder, mass, spring, damping, start stroke).
+      pressures: the chambers' initial (P1, P2) [Pa].
+      initial_velocity: the mass's velocity at t = 0 [m/s].
+
+    Returns:
+      ``(system, mbs, node, chambers, actuator)``: keep ``system`` alive while ``mbs`` is used; ``node`` is the
+      mass's node, ``chambers`` the pressures' ODE node, ``actuator`` the actuator object (its
+      ``valveOpening0/1`` set the openings).
     """
     prm = rig.parameters
-    ratio = driver.timestep / step
-    if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ValueError(f"step={step!r}: must divide the driver's step {driver.timestep!r}")
-    scale = spool_scale(prm)
     system = exudyn.SystemContainer()
     mbs = system.AddSystem()
     ground = mbs.AddObject(exi.ObjectGround())
@@ -272,7 +274,7 @@ def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -
         exi.NodePoint(
             referenceCoordinates=[0.0, 0.0, 0.0],
             initialCoordinates=[rig.start_stroke, 0.0, 0.0],
-            initialVelocities=[case.initial_velocity, 0.0, 0.0],
+            initialVelocities=[initial_velocity, 0.0, 0.0],
         )
     )
     mbs.AddObject(exi.MassPoint(mass=rig.mass, nodeNumber=node))
@@ -292,7 +294,7 @@ def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -
     chambers = mbs.AddNode(
         exi.NodeGenericODE1(
             referenceCoordinates=[0.0, 0.0],
-            initialCoordinates=[float(driver.p1[0]), float(driver.p2[0])],
+            initialCoordinates=[float(pressures[0]), float(pressures[1])],
             numberOfODE1Coordinates=2,
         )
     )
@@ -311,12 +313,33 @@ def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -
             oilBulkModulus=prm.bulk_modulus,
             cylinderBulkModulus=0.0,
             hoseBulkModulus=0.0,  # 0: rigid walls
-            nominalFlow=flow_coefficient(prm) * scale,
+            nominalFlow=flow_coefficient(prm) * spool_scale(prm),
             systemPressure=prm.supply_pressure,
             tankPressure=prm.return_pressure,
             useChamberVolumeChange=True,  # V = A y + V-bar, as hydromj's chambers
             visualization=exi.VHydraulicActuatorSimple(show=False),
         )
+    )
+    return system, mbs, node, chambers, actuator
+
+
+def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -> Trace:
+    """The same rig in Exudyn, its valve openings following ``driver``'s spool, sampled at ``driver.t``.
+
+    Args:
+      rig: the rig (cylinder, mass, spring, damping, start).
+      driver: hydromj's trace of the same case: its spool position and velocity set the
+        openings, its first sample the initial pressures.
+      case: the case (initial velocity, duration).
+      step: Exudyn's RK4 step [s]; must divide ``driver``'s step.
+    """
+    prm = rig.parameters
+    ratio = driver.timestep / step
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(f"step={step!r}: must divide the driver's step {driver.timestep!r}")
+    scale = spool_scale(prm)
+    system, mbs, node, chambers, actuator = build_exudyn(
+        rig, (float(driver.p1[0]), float(driver.p2[0])), case.initial_velocity
     )
 
     def pre_step(mbs: exudyn.MainSystem, t: float) -> bool:  # t: the END of the step about to be taken

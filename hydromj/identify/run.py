@@ -20,6 +20,7 @@ from hydromj.identify.parameters import Candidate, ConfigCandidates
 from hydromj.identify.recording import SIGNALS, Recording
 from hydromj.identify.replay import Replay
 from hydromj.rig import RigDescription
+from hydromj.runner import progress_bar
 
 MAX_CORNERS = 256
 """The bounds' corners checked for a stable physics step (all of them up to 8 parameters)."""
@@ -110,7 +111,7 @@ def identify(
     sigma = {k: v for k, v in sigmas(cfg).items() if k in wanted}
     observed = replay.observed(split)
     signals = fit_mod.Signals({k: observed[k][1] for k in wanted}, sigma)
-    bar = _progress(1 + int(settings.max_evaluations), progress)
+    bar = progress_bar(1 + int(settings.max_evaluations), progress, unit="sim", desc="identifying")
 
     def tick(stage: str, loss: float) -> None:
         if bar is not None:
@@ -147,14 +148,6 @@ def identify(
         for part, values in report.rms_by_part(observed, predicted[machine], cut).items():
             parts[part][machine] = values
     return Identification(result, parts, observed, predicted, sigma, split if validation is None else None, notes)
-
-
-def _progress(total: int, enabled: bool):
-    if not enabled:
-        return None
-    from tqdm import tqdm  # start-up: tqdm only with a progress bar
-
-    return tqdm(total=total, unit="sim", desc="identifying", disable=None, mininterval=0.5, leave=False)
 
 
 def check(cfg: DictConfig) -> None:
