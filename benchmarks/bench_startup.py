@@ -28,28 +28,14 @@ Run from the repository root, in the project's environment::
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
-import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # versions.py beside this script
+
+from versions import compare_versions  # noqa: E402
+
 COMMAND = ["-m", "hydromj.train", "task=sine", "learn=false", "task.baseline_s=0.01", "record.mcap=false"]
-
-
-def time_command(source: Path, outdir: Path, extra: list[str]) -> float:
-    """Wall time [s] of one whole P-only command run from ``source`` (its ``hydromj`` first on the path)."""
-    start = time.perf_counter()
-    proc = subprocess.run(
-        [sys.executable, *COMMAND, *extra, f"outdir={outdir}"], cwd=source, capture_output=True, text=True
-    )
-    wall = time.perf_counter() - start
-    if proc.returncode != 0:
-        raise RuntimeError(f"{source}: the command failed:\n{proc.stderr}")
-    return wall
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,38 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp_path = Path(tmp)
-        versions: dict[str, Path] = {}
-        for rev in args.against:
-            tree = tmp_path / f"tree-{len(versions)}"
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree), rev], check=True)
-            versions[rev] = tree
-        versions["working tree"] = ROOT
-        try:
-            times: dict[str, list[float]] = {name: [] for name in versions}
-            for _name, source in versions.items():  # fills each version's numba cache
-                time_command(source, tmp_path / "warm-up", args.rig)
-            for i in range(args.runs):
-                for name, source in versions.items():
-                    times[name].append(time_command(source, tmp_path / f"run-{i}", args.rig))
-                print(
-                    f"run {i + 1}/{args.runs}: " + ", ".join(f"{n} {t[-1]:.2f} s" for n, t in times.items()), flush=True
-                )
-        finally:
-            for _rev, tree in versions.items():
-                if tree != ROOT:
-                    subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
-    reference = statistics.median(times[args.against[0]]) if args.against else None
-    print(f"\n{' '.join(['python', *COMMAND, *args.rig])}, whole command, {args.runs} runs each")
-    rows = []
-    for name, values in times.items():
-        median = statistics.median(values)
-        ratio = f", {median / reference:.3f} x the reference" if reference else ""
-        print(f"  {name:>14}: median {median:.2f} s [{min(values):.2f}-{max(values):.2f}]{ratio}")
-        rows.append({"version": name, "median_s": median, "min_s": min(values), "max_s": max(values), "runs_s": values})
-    if args.json:
-        args.json.write_text(json.dumps({"command": COMMAND + args.rig, "rows": rows}, indent=2))
+    compare_versions([*COMMAND, *args.rig], args.against, args.runs, args.json)
     return 0
 
 
