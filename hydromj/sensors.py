@@ -29,13 +29,19 @@ def encoder_reading(position, offset, resolution: float):
 
 @numba.njit(cache=True, nogil=True)
 def _filter_samples(
-    samples: np.ndarray, state: np.ndarray, e: np.ndarray, ade: np.ndarray, g2: np.ndarray, out: np.ndarray
+    samples: np.ndarray,
+    state: np.ndarray,
+    e: np.ndarray,
+    g1: np.ndarray,
+    ade: np.ndarray,
+    g2: np.ndarray,
+    out: np.ndarray,
 ) -> None:
     for k in range(samples.shape[0]):
         for b in range(samples.shape[1]):
             u = samples[k, b]
             y1, y2 = state[b, 0], state[b, 1]
-            state[b, 0] = e[b] * y1 + (1.0 - e[b]) * u
+            state[b, 0] = e[b] * y1 + g1[b] * u
             state[b, 1] = ade[b] * y1 + e[b] * y2 + g2[b] * u
             out[k, b] = state[b, 1]
 
@@ -54,6 +60,7 @@ class LoadCellFilter:
         self.pole_rad_s = pole_rad_s
         e = np.array([math.exp(-a * dt) for a in pole])  # libm's exp, as for one pole
         self._e = e
+        self._g1 = 1.0 - e
         self._ade = pole * dt * e
         self._g2 = 1.0 - e * (1.0 + pole * dt)
         self.state = np.zeros((n_signals, 2))
@@ -66,5 +73,5 @@ class LoadCellFilter:
     def __call__(self, samples: np.ndarray) -> np.ndarray:
         """Filter ``(n, B)`` samples [N]; returns the filtered ``(n, B)``."""
         out = np.empty_like(samples)
-        _filter_samples(samples, self.state, self._e, self._ade, self._g2, out)
+        _filter_samples(samples, self.state, self._e, self._g1, self._ade, self._g2, out)
         return out

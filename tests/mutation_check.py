@@ -343,8 +343,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "filter second pole term",
         "hydromj/sensors.py",
-        "state[b, 1] = ade * y1 + e * y2 + g2 * u",
-        "state[b, 1] = e * y1 + e * y2 + g2 * u",
+        "state[b, 1] = ade[b] * y1 + e[b] * y2 + g2[b] * u",
+        "state[b, 1] = e[b] * y1 + e[b] * y2 + g2[b] * u",
         (EXP, SENS),
     ),
     Mutant(
@@ -687,8 +687,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "reduction is after / before",
         "hydromj/montecarlo.py",
-        'per_trial["rms_reduction_pct"] = list(100.0 * (1.0 - after / base))',
-        'per_trial["rms_reduction_pct"] = list(100.0 * (after / base))',
+        'per_trial["rms_reduction_pct"] = (100.0 * (1.0 - after / base)).tolist()',
+        'per_trial["rms_reduction_pct"] = (100.0 * (after / base)).tolist()',
         (STUDY,),
     ),
     Mutant(
@@ -1122,8 +1122,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "negative frequencies accepted",
         "hydromj/reference.py",
-        'rules = {"amplitude": (0.0, True), "frequency_hz": (0.0, False)}',
-        'rules = {"amplitude": (0.0, True)}',
+        '        "frequency_hz": (0.0, False),\n',
+        "",
         ("tests/test_cli.py",),
     ),
     # ---------------------------------------------------------- faults
@@ -1461,8 +1461,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "sensors: every signal filtered with the first pole",
         "hydromj/sensors.py",
-        "state[b, 0] = e[b] * y1 + (1.0 - e[b]) * u",
-        "state[b, 0] = e[0] * y1 + (1.0 - e[0]) * u",
+        "state[b, 0] = e[b] * y1 + g1[b] * u",
+        "state[b, 0] = e[0] * y1 + g1[0] * u",
         (IDT + "::test_per_rig_load_cell_poles_equal_separate_filters",),
     ),
     Mutant(
