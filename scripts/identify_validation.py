@@ -227,7 +227,7 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
     """
     import exudyn
     from exudyn import itemInterface as exi
-    from peer_exudyn import Rig, build_exudyn, spool_scale
+    from peer_exudyn import Rig, build_exudyn, solve_rk4, spool_scale
 
     from hydromj.reference import chirp
 
@@ -278,15 +278,7 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
             exi.SensorNode(nodeNumber=node, storeInternal=True, outputVariableType=exudyn.OutputVariableType.Position)
         ),
     ]
-    mbs.Assemble()
-    settings = exudyn.SimulationSettings()
-    settings.timeIntegration.numberOfSteps = int(round(seconds / PEER_EXUDYN_STEP))
-    settings.timeIntegration.endTime = seconds
-    settings.timeIntegration.verboseMode = 0
-    settings.solution.file.write = False
-    settings.solution.sensors.writePeriod = PEER_EXUDYN_STEP
-    settings.timeIntegration.explicit.computeEndOfStepAccelerations = False
-    mbs.SolveDynamic(settings, solverType=exudyn.DynamicSolverType.RK44)
+    solve_rk4(mbs, seconds, PEER_EXUDYN_STEP)
     t = np.arange(int(round(seconds * sample_hz)) + 1) / sample_hz
     index = np.rint(t / PEER_EXUDYN_STEP).astype(np.int64)
     pressure = mbs.GetSensorStoredData(sensors[0])[index, 1:3]

@@ -323,6 +323,20 @@ def build_exudyn(
     return system, mbs, node, chambers, actuator
 
 
+def solve_rk4(mbs: exudyn.MainSystem, duration: float, step: float) -> None:
+    """Assemble ``mbs`` and integrate it to ``duration`` [s] by Exudyn's explicit RK4 at a fixed ``step`` [s],
+    its sensors storing every step."""
+    mbs.Assemble()
+    settings = exudyn.SimulationSettings()
+    settings.timeIntegration.numberOfSteps = int(round(duration / step))
+    settings.timeIntegration.endTime = duration
+    settings.timeIntegration.verboseMode = 0
+    settings.solution.file.write = False
+    settings.solution.sensors.writePeriod = step
+    settings.timeIntegration.explicit.computeEndOfStepAccelerations = False
+    mbs.SolveDynamic(settings, solverType=exudyn.DynamicSolverType.RK44)
+
+
 def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -> Trace:
     """The same rig in Exudyn, its valve openings following ``driver``'s spool, sampled at ``driver.t``.
 
@@ -360,16 +374,7 @@ def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -
     velocity_sensor = mbs.AddSensor(
         exi.SensorNode(nodeNumber=node, storeInternal=True, outputVariableType=exudyn.OutputVariableType.Velocity)
     )
-    mbs.Assemble()
-    settings = exudyn.SimulationSettings()
-    duration = float(driver.t[-1])
-    settings.timeIntegration.numberOfSteps = int(round(duration / step))
-    settings.timeIntegration.endTime = duration
-    settings.timeIntegration.verboseMode = 0
-    settings.solution.file.write = False
-    settings.solution.sensors.writePeriod = step
-    settings.timeIntegration.explicit.computeEndOfStepAccelerations = False
-    mbs.SolveDynamic(settings, solverType=exudyn.DynamicSolverType.RK44)
+    solve_rk4(mbs, float(driver.t[-1]), step)
 
     index = np.rint(driver.t / step).astype(np.int64)
     pressures = mbs.GetSensorStoredData(pressure_sensor)[index]
