@@ -361,21 +361,9 @@ def _frame_cameras(spec: mujoco.MjSpec, centres: np.ndarray) -> None:
     floor.size = [max(1.2, 1.2 * scale), max(0.6, 0.6 * scale), floor.size[2]]
 
 
-def build_batched_model(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjModel:
-    """Compile ``n_rigs`` independent copies of one rig into one MjModel.
-
-    B = 1 goes through the same path (one prefixed copy). The copies share
-    nothing: no contacts, no tendons or equalities between rigs. Keyframes are
-    dropped (their qpos would be one rig's).
-    """
-    if n_rigs < 1:
-        raise ValueError(f"trials={n_rigs}: must be >= 1")
-    rig_spec = rig_spec.copy()
-    for key in list(rig_spec.keys):
-        rig_spec.delete(key)
+def _world_like(rig_spec: mujoco.MjSpec) -> mujoco.MjSpec:
+    """An empty spec with the rig's global options, so attaching the rig raises no conflict."""
     world = mujoco.MjSpec()
-    world.modelname = f"{rig_spec.modelname}_x{n_rigs}"
-    # Same global options as the rig, so attaching raises no conflict.
     world.option.timestep = rig_spec.option.timestep
     world.option.integrator = rig_spec.option.integrator
     world.option.disableflags = rig_spec.option.disableflags
@@ -386,10 +374,82 @@ def build_batched_model(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjModel:
     world.visual.global_.offheight = rig_spec.visual.global_.offheight
     world.compiler.autolimits = rig_spec.compiler.autolimits
     world.copy_during_attach = True
+    return world
+
+
+_PLACEMENT_FRAME = "placement"
+"""Each rig's own frame in a batched spec (``rig<b>/placement``): where its copy sits."""
+
+
+def _aligned_decimal_blocks(n_rigs: int) -> list[tuple[int, int]]:
+    """``[0, n_rigs)`` as ``(start, k)`` blocks of 10**k rigs whose names share the digits of ``start // 10**k``.
+
+    A block starts at a multiple of its size and, but for rigs 0-9, at a
+    number with more digits than its size has zeros, so ``rig<start // 10**k>``
+    followed by every k-digit suffix names exactly its rigs (``rig12`` + ``0``-``9``
+    are rigs 120-129). At most 9 blocks per decimal digit of ``n_rigs``.
+    """
+    blocks, start = [], 0
+    while start < n_rigs:
+        k = 0
+        while start % 10 ** (k + 1) == 0 and start + 10 ** (k + 1) <= n_rigs and (start > 0 or k == 0):
+            k += 1
+        blocks.append((start, k))
+        start += 10**k
+    return blocks
+
+
+def batched_spec(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjSpec:
+    """The spec of ``n_rigs`` independent copies of one rig, rig ``b`` prefixed ``rig_prefix(b)``.
+
+    Built in O(B log B), not the O(B^2) of attaching B copies one after
+    another into one spec (MjSpec's attach cost grows with the spec it
+    attaches into): a spec of 10**k copies is ten attaches of the one of
+    10**(k-1), and ``[0, B)`` is a few such blocks (:func:`_aligned_decimal_blocks`),
+    their prefixes composing into each rig's ``rig<b>/``. Each copy sits in its
+    own frame at ``(0, b RIG_SPACING_M, 0)``; every frame around it is at the
+    origin, so the compiled model is bit-identical to one rig attached B times.
+    Keyframes are dropped (their qpos would be one rig's).
+    """
+    if n_rigs < 1:
+        raise ValueError(f"trials={n_rigs}: must be >= 1")
+    rig_spec = rig_spec.copy()
+    for key in list(rig_spec.keys):
+        rig_spec.delete(key)
+    one = _world_like(rig_spec)
+    one.attach(rig_spec, prefix="/", frame=one.worldbody.add_frame(name="/" + _PLACEMENT_FRAME))
+    powers = [one]  # powers[k]: 10**k copies named "<k digits>/..."
+    world = _world_like(rig_spec)
+    world.modelname = f"{rig_spec.modelname}_x{n_rigs}"
+    for start, k in _aligned_decimal_blocks(n_rigs):
+        while len(powers) <= k:
+            tens = _world_like(rig_spec)
+            for digit in range(10):
+                tens.attach(powers[-1], prefix=str(digit), frame=tens.worldbody.add_frame())
+            powers.append(tens)
+        head = str(start // 10**k) if start > 0 or k == 0 else ""
+        world.attach(powers[k], prefix="rig" + head, frame=world.worldbody.add_frame())
     for b in range(n_rigs):
-        frame = world.worldbody.add_frame(pos=[0.0, RIG_SPACING_M * b, 0.0])
-        world.attach(rig_spec, prefix=rig_prefix(b), frame=frame)
-    return world.compile()
+        world.frame(rig_prefix(b) + _PLACEMENT_FRAME).pos = [0.0, RIG_SPACING_M * b, 0.0]
+    return world
+
+
+def build_batched_model(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjModel:
+    """Compile ``n_rigs`` independent copies of one rig into one MjModel (:func:`batched_spec`).
+
+    B = 1 goes through the same path (one prefixed copy). The copies share
+    nothing: no contacts, no tendons or equalities between rigs. 1000 copies
+    of the paper's rig build in well under a second.
+    """
+    return batched_spec(rig_spec, n_rigs).compile()
+
+
+_QPOS_WIDTH = {
+    int(mujoco.mjtJoint.mjJNT_FREE): 7,
+    int(mujoco.mjtJoint.mjJNT_BALL): 4,
+    int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
+    int(mujoco.mjtJoint.mjJNT_HINGE): 1,
+}
 
 
 def prefixed_qpos_addresses(model: mujoco.MjModel, prefix: str) -> np.ndarray:
@@ -398,23 +458,24 @@ def prefixed_qpos_addresses(model: mujoco.MjModel, prefix: str) -> np.ndarray:
     For rig ``b`` of a batched model (``prefix = rig_prefix(b)``) that is the
     rig's whole qpos, in the order of a lone rig's.
     """
-    widths = {
-        int(mujoco.mjtJoint.mjJNT_FREE): 7,
-        int(mujoco.mjtJoint.mjJNT_BALL): 4,
-        int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
-        int(mujoco.mjtJoint.mjJNT_HINGE): 1,
-    }
     out: list[int] = []
     for j in range(model.njnt):
         if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "").startswith(prefix):
             start = int(model.jnt_qposadr[j])
-            out.extend(range(start, start + widths[int(model.jnt_type[j])]))
+            out.extend(range(start, start + _QPOS_WIDTH[int(model.jnt_type[j])]))
     return np.asarray(out, dtype=np.int64)
 
 
 def rig_qpos_addresses(model: mujoco.MjModel, n_rigs: int) -> np.ndarray:
-    """``(B, nq)``: where each entry of one rig's qpos lives in a batched model."""
-    return np.stack([prefixed_qpos_addresses(model, rig_prefix(b)) for b in range(n_rigs)])
+    """``(B, nq)``: where each entry of one rig's qpos lives in a batched model (one pass over the joints)."""
+    per_rig: list[list[int]] = [[] for _ in range(n_rigs)]
+    for j in range(model.njnt):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or ""
+        head, slash, _ = name.partition("/")
+        if slash and head.startswith("rig") and head[3:].isdigit() and int(head[3:]) < n_rigs:
+            start = int(model.jnt_qposadr[j])
+            per_rig[int(head[3:])].extend(range(start, start + _QPOS_WIDTH[int(model.jnt_type[j])]))
+    return np.asarray(per_rig, dtype=np.int64)
 
 
 def spring_force(model: mujoco.MjModel, data: mujoco.MjData, spring: ForceProbe, prefix: str = "") -> float:

@@ -270,7 +270,7 @@ class ShardedSimulator:
 
 
 MAX_BATCH_RIGS = 5000
-"""Most rigs one run batches into one model: building it grows quadratically with B (about a minute at 1000)."""
+"""Most rigs one run batches into one model (about 0.7 s to build 1000 copies of the paper rig)."""
 
 
 def check_batch(rig: RigDescription, n_rigs: int, key: str = "trials") -> None:
@@ -298,8 +298,7 @@ def check_batch(rig: RigDescription, n_rigs: int, key: str = "trials") -> None:
     advice = "run it as a study (python -m hydromj.study), which batches trials in blocks"
     if n_rigs > MAX_BATCH_RIGS:
         raise ConfigError(
-            f"{key}={n_rigs}: at most {MAX_BATCH_RIGS} rigs in one run (about {need / 2**30:.1f} GiB, "
-            f"and the model build grows quadratically); {advice}"
+            f"{key}={n_rigs}: at most {MAX_BATCH_RIGS} rigs in one run (about {need / 2**30:.1f} GiB); {advice}"
         )
     if available is not None and need > 0.5 * available:
         raise ConfigError(

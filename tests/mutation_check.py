@@ -1594,7 +1594,29 @@ def main(argv: list[str] | None = None) -> int:
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futures = {pool.submit(check, m, m.tests, args.timeout): m for m in chosen}
         for future in concurrent.futures.as_completed(futures):
-            m = futures[future]
+            m = futures[future    # ------------------------------------------------- speed: the batch built in decimal blocks
+    Mutant(
+        "batch: each copy placed one rig further",
+        "hydromj/rig.py",
+        ".pos = [0.0, RIG_SPACING_M * b, 0.0]",
+        ".pos = [0.0, RIG_SPACING_M * (b + 1), 0.0]",
+        (RIG + "::test_the_block_built_batch_is_bit_identical_to_b_attaches",),
+    ),
+    Mutant(
+        "batch: a block of rigs 0-99 named with leading zeros",
+        "hydromj/rig.py",
+        " and (start > 0 or k == 0):",
+        ":",
+        (RIG + "::test_the_block_built_batch_is_bit_identical_to_b_attaches",),
+    ),
+    Mutant(
+        "batch: qpos addresses of the last rig given to rig 0",
+        "hydromj/rig.py",
+        "per_rig[int(head[3:])]",
+        "per_rig[int(head[3:]) % max(1, n_rigs - 1)]",
+        (RIG + "::test_a_thousand_rig_batch_builds_in_one_pass_per_power_of_ten",),
+    ),
+]
             name, rc, wall, tail = future.result()
             verdict = "survived" if rc == 0 else "killed"
             if rc == 0:

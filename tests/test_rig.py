@@ -418,3 +418,54 @@ def test_a_batch_too_large_for_one_model_is_refused_with_its_size():
     check_batch(rig, 100)
     with pytest.raises(ValueError, match=rf"trials={MAX_BATCH_RIGS + 1}: at most {MAX_BATCH_RIGS} rigs .* GiB"):
         check_batch(rig, MAX_BATCH_RIGS + 1)
+
+
+def _one_rig_attached_b_times(rig_spec: mujoco.MjSpec, n_rigs: int) -> mujoco.MjModel:
+    """The plain way to batch: attach the rig B times into one world, each in a frame at (0, 0.3 b, 0)."""
+    from hydromj.rig import RIG_SPACING_M, _world_like
+
+    rig_spec = rig_spec.copy()
+    for key in list(rig_spec.keys):
+        rig_spec.delete(key)
+    world = _world_like(rig_spec)
+    world.modelname = f"{rig_spec.modelname}_x{n_rigs}"
+    for b in range(n_rigs):
+        world.attach(rig_spec, prefix=f"rig{b}/", frame=world.worldbody.add_frame(pos=[0.0, RIG_SPACING_M * b, 0.0]))
+    return world.compile()
+
+
+@pytest.mark.parametrize(
+    "overrides", [["task=sine"], ["task=sine", "rig=chain", "rig.n_rams=3"], ["rig=two_arms", "task=carry"]]
+)
+def test_the_block_built_batch_is_bit_identical_to_b_attaches(overrides):
+    """Every array and name of the model built in decimal blocks equals the one-at-a-time build's."""
+    spec = config.rig_description(config.compose(overrides)).spec
+    for n_rigs in (1, 3, 10, 11, 123):
+        plain, built = _one_rig_attached_b_times(spec, n_rigs), build_batched_model(spec, n_rigs)
+        assert built.names == plain.names, n_rigs
+        differing = [
+            name
+            for name in dir(plain)
+            if not name.startswith("_")
+            and isinstance(getattr(plain, name, None), np.ndarray)
+            and not np.array_equal(getattr(plain, name), getattr(built, name), equal_nan=True)
+        ]
+        assert differing == [], (n_rigs, differing)
+    assert mujoco.mj_id2name(built, mujoco.mjtObj.mjOBJ_ACTUATOR, built.nu - 1).startswith("rig122/")
+
+
+def test_a_thousand_rig_batch_builds_in_one_pass_per_power_of_ten():
+    """1000 rigs: 19 decimal blocks (0-9, 10-90, 100-900), each rig's qpos where its joints are."""
+    from hydromj.rig import _aligned_decimal_blocks, rig_qpos_addresses
+
+    assert _aligned_decimal_blocks(1000) == [(0, 1)] + [(10 * d, 1) for d in range(1, 10)] + [
+        (100 * d, 2) for d in range(1, 10)
+    ]
+    assert _aligned_decimal_blocks(125)[-6:] == [(110, 1), (120, 0), (121, 0), (122, 0), (123, 0), (124, 0)]
+    model = build_batched_model(config.rig_description(config.compose(["task=sine"])).spec, 1000)
+    adr = rig_qpos_addresses(model, 1000)
+    for b in (0, 7, 99, 100, 999):
+        expected = [model.jnt_qposadr[model.joint(f"rig{b}/ram{r}_stroke").id] for r in (1, 2)]
+        assert sorted(adr[b]) == sorted(expected), b
+    for b in (0, 1, 123, 999):  # each copy in its own place, 0.3 m apart, to the last bit
+        assert model.body(f"rig{b}/ram1_mount").pos.tolist() == [0.0, 0.3 * b, 0.0]
