@@ -477,8 +477,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "Eq. 7 without sigma",
         "hydromj/agents/srv.py",
-        'self.weights["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])',
-        'self.weights["w1"].add_(s.output_rate * grads["w1"])',
+        'w["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])',
+        'w["w1"].add_(s.output_rate * grads["w1"])',
         (SRV,),
     ),
     Mutant(
@@ -491,36 +491,36 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "estimator ascends its error",
         "hydromj/agents/srv.py",
-        '- 0.5 * (keep * (r - p["r_hat"]) ** 2).sum()',
-        '+ 0.5 * (keep * (r - p["r_hat"]) ** 2).sum()',
+        '            estimator_error = r - p["r_hat"]\n',
+        '            estimator_error = p["r_hat"] - r\n',
         (SRV,),
     ),
     Mutant(
         "masked rams' estimators still learn",
         "hydromj/agents/srv.py",
-        '- 0.5 * (keep * (r - p["r_hat"]) ** 2).sum()',
-        '- 0.5 * ((r - p["r_hat"]) ** 2).sum()',
+        "                estimator_error = keep * estimator_error\n",
+        "",
         (SRV, SAFE),
     ),
     Mutant(
         "hidden layer reads the bias input twice",
         "hydromj/agents/srv.py",
-        "inputs[..., 0, 2] = previous_force if",
-        "inputs[..., 0, 1] = previous_force if",
+        "inputs[..., 2, 0] = previous_force if",
+        "inputs[..., 1, 0] = previous_force if",
         (SRV,),
     ),
     Mutant(
         "input layer learns at the output rate",
         "hydromj/agents/srv.py",
-        'self.weights["w0"].add_(s.input_rate * grads["w0"])',
-        'self.weights["w0"].add_(s.output_rate * grads["w0"])',
+        'w["w0"].add_(s.input_rate * grads["w0"])',
+        'w["w0"].add_(s.output_rate * grads["w0"])',
         (SRV,),
     ),
     Mutant(
         "estimator hidden layer at the input rate",
         "hydromj/agents/srv.py",
-        'self.weights["v0"].add_(s.estimator_rate * grads["v0"])',
-        'self.weights["v0"].add_(s.input_rate * grads["v0"])',
+        'w["v0"].add_(s.estimator_rate * grads["v0"])',
+        'w["v0"].add_(s.input_rate * grads["v0"])',
         (SRV,),
     ),
     Mutant(
@@ -1524,6 +1524,49 @@ MUTANTS: list[Mutant] = [
         "            pass",
         (IDT + "::test_the_command_fits_writes_and_a_later_run_loads_the_result",),
     ),
+    # ------------------------------------------------- speed: the batch built in decimal blocks
+    Mutant(
+        "batch: each copy placed one rig further",
+        "hydromj/rig.py",
+        ".pos = [0.0, RIG_SPACING_M * b, 0.0]",
+        ".pos = [0.0, RIG_SPACING_M * (b + 1), 0.0]",
+        (RIG + "::test_the_block_built_batch_is_bit_identical_to_b_attaches",),
+    ),
+    Mutant(
+        "batch: a block of rigs 0-99 named with leading zeros",
+        "hydromj/rig.py",
+        " and (start > 0 or k == 0):",
+        ":",
+        (RIG + "::test_the_block_built_batch_is_bit_identical_to_b_attaches",),
+    ),
+    Mutant(
+        "batch: qpos addresses of the last rig given to rig 0",
+        "hydromj/rig.py",
+        "per_rig[int(head[3:])]",
+        "per_rig[int(head[3:]) % max(1, n_rigs - 1)]",
+        (RIG + "::test_a_thousand_rig_batch_builds_in_one_pass_per_power_of_ten",),
+    ),
+    Mutant(
+        "batched step: the spool's sign picks the other ports",
+        "hydromj/hydraulics/kernel.py",
+        "        forward = xv >= 0.0\n",
+        "        forward = xv <= 0.0\n",
+        (H + "::test_the_batched_step_is_the_one_cylinder_step_to_the_last_bit",),
+    ),
+    Mutant(
+        "batched step: the third stage weighted once",
+        "hydromj/hydraulics/kernel.py",
+        "x[i, j] + w * (a[i, j] + 2.0 * b[i, j] + 2.0 * e[i, j] + f[i, j])",
+        "x[i, j] + w * (a[i, j] + 2.0 * b[i, j] + e[i, j] + f[i, j])",
+        (H + "::test_the_batched_step_is_the_one_cylinder_step_to_the_last_bit",),
+    ),
+    Mutant(
+        "batched step: the last column's state left behind",
+        "hydromj/hydraulics/kernel.py",
+        "        for j in range(n_paper):\n            for i in range(servo.N_STATE):\n                states[",
+        "        for j in range(n_paper - 1):\n            for i in range(servo.N_STATE):\n                states[",
+        (RIG + "::test_batch_of_100_steps_one_second_without_warnings",),
+    ),
 ]
 
 
@@ -1594,29 +1637,7 @@ def main(argv: list[str] | None = None) -> int:
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futures = {pool.submit(check, m, m.tests, args.timeout): m for m in chosen}
         for future in concurrent.futures.as_completed(futures):
-            m = futures[future    # ------------------------------------------------- speed: the batch built in decimal blocks
-    Mutant(
-        "batch: each copy placed one rig further",
-        "hydromj/rig.py",
-        ".pos = [0.0, RIG_SPACING_M * b, 0.0]",
-        ".pos = [0.0, RIG_SPACING_M * (b + 1), 0.0]",
-        (RIG + "::test_the_block_built_batch_is_bit_identical_to_b_attaches",),
-    ),
-    Mutant(
-        "batch: a block of rigs 0-99 named with leading zeros",
-        "hydromj/rig.py",
-        " and (start > 0 or k == 0):",
-        ":",
-        (RIG + "::test_the_block_built_batch_is_bit_identical_to_b_attaches",),
-    ),
-    Mutant(
-        "batch: qpos addresses of the last rig given to rig 0",
-        "hydromj/rig.py",
-        "per_rig[int(head[3:])]",
-        "per_rig[int(head[3:]) % max(1, n_rigs - 1)]",
-        (RIG + "::test_a_thousand_rig_batch_builds_in_one_pass_per_power_of_ten",),
-    ),
-]
+            m = futures[future]
             name, rc, wall, tail = future.result()
             verdict = "survived" if rc == 0 else "killed"
             if rc == 0:

@@ -523,6 +523,30 @@ def test_rk4_step_is_classical_rk4_of_the_paper_rhs(prm):
         assert_allclose(got, expected, rtol=1e-11, atol=1e-6)
 
 
+def test_the_batched_step_is_the_one_cylinder_step_to_the_last_bit():
+    """The kernel's many-cylinder RK4 (columns stepped together) gives each column exactly servo's one-cylinder
+    step, whatever its parameters (two sets mixed column by column) or spool sign."""
+    from hydromj.hydraulics import kernel
+
+    rows = []
+    for prm, seed in ((P, 13), (ODD, 14)):
+        states, ys, vs, us = _random_states(prm, 60, seed=seed)
+        rows += [(prm.packed(), state, y, v, u) for state, y, v, u in zip(states, ys, vs, us)]
+    order = np.random.default_rng(15).permutation(len(rows))
+    rows = [rows[i] for i in order]
+    params = np.stack([r[0] for r in rows])[:, None, :]  # (P, 1, fields): one rig per column
+    x = np.stack([r[1] for r in rows], axis=1)  # (4, P)
+    y, v, u = (np.array([r[i] for r in rows]) for i in (2, 3, 4))
+    assert (x[servo.XV] < 0).any() and (x[servo.XV] > 0).any()
+    dt = 1e-3
+    expected = x.T.copy()
+    for j in range(len(rows)):
+        servo.rk4_ram_step(expected[j], y[j], v[j], u[j], params[j, 0], dt)
+    constants = kernel._paper_constants(params, np.arange(len(rows)), np.zeros(len(rows), dtype=np.int64))
+    kernel._paper_rk4(constants, x, y, v, u, dt, np.empty((21, len(rows))))
+    assert np.array_equal(x.T, expected), np.abs(x.T - expected).max()
+
+
 def test_piston_force_and_servo_command():
     """F = A1 P1 - A2 P2 (Eq. 1b); u = Kp (y_ref - y) clipped to +/- max_command on both sides."""
     packed = ODD.packed()

@@ -35,6 +35,7 @@ from hydromj.agents.settings import SRVSettings
 __all__ = ["SRVSettings", "SRVTeam"]
 
 _NOISE_BLOCK = 1024  # learning instants of noise drawn at once per trial
+_HIDDEN = ("w0", "v0")  # the hidden layers' weights, one row of 3 input weights per unit
 
 
 class SRVTeam:
@@ -55,7 +56,15 @@ class SRVTeam:
         self._rngs = [np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b))) for b in range(n_trials)]
         m, n = settings.hidden_control, settings.hidden_estimator
         self.shapes = {"w0": (m, 3), "w1": (m + 1,), "v0": (n, 3), "v1": (n + 1,)}
-        self.weights = {k: torch.zeros((n_trials, n_rams) + s, dtype=torch.float64) for k, s in self.shapes.items()}
+        # The leaves autograd differentiates: the hidden layers' weights stored input-major, (B, N, 3, m),
+        # so each unit's sum over its three inputs runs along a contiguous row of units (a 3-term
+        # reduction along the last axis costs torch several times more). Same numbers either way.
+        self._leaves = {
+            k: torch.zeros((n_trials, n_rams) + (s[::-1] if k in _HIDDEN else s), dtype=torch.float64)
+            for k, s in self.shapes.items()
+        }
+        self.weights = {k: v.transpose(-1, -2) if k in _HIDDEN else v for k, v in self._leaves.items()}
+        """``(B, N) + shapes[k]`` views of the weights (the hidden layers' as ``(m, 3)``), writable."""
         self.reinitialize(np.ones((n_trials, n_rams), dtype=bool))
         self._noise = np.empty((n_trials, 0, n_rams))
         self._noise_pos = 0
@@ -132,20 +141,20 @@ class SRVTeam:
         Returns:
           ``(B, N)`` trajectory corrections dx [m].
         """
-        w = self.weights
+        w = self._leaves
         if not w["w0"].requires_grad:  # leaves of every step's graph from the first action on
             for v in w.values():
                 v.requires_grad_(True)
-        inputs = np.empty(np.shape(force) + (1, 3))
+        inputs = np.empty(np.shape(force) + (3, 1))
         inputs[..., 0, 0] = 1.0
         scale = self.settings.input_scale
-        inputs[..., 0, 1] = force if scale == 1.0 else scale * np.asarray(force)
-        inputs[..., 0, 2] = previous_force if scale == 1.0 else scale * np.asarray(previous_force)
-        x = torch.from_numpy(inputs)  # (B, N, 1, 3): one row against each hidden unit's weights
+        inputs[..., 1, 0] = force if scale == 1.0 else scale * np.asarray(force)
+        inputs[..., 2, 0] = previous_force if scale == 1.0 else scale * np.asarray(previous_force)
+        x = torch.from_numpy(inputs)  # (B, N, 3, 1): each input against its row of hidden-unit weights
         m, n = self.settings.hidden_control, self.settings.hidden_estimator
-        z = torch.sigmoid((w["w0"] * x).sum(-1))  # (B, N, m), Eq. 5 hidden layer
+        z = torch.sigmoid((w["w0"] * x).sum(-2))  # (B, N, m), Eq. 5 hidden layer
         mu = (w["w1"][..., :m] * z).sum(-1) + w["w1"][..., m]
-        h = torch.sigmoid((w["v0"] * x).sum(-1))  # Eq. 6 hidden layer
+        h = torch.sigmoid((w["v0"] * x).sum(-2))  # Eq. 6 hidden layer
         r_hat = torch.sigmoid((w["v1"][..., :n] * h).sum(-1) + w["v1"][..., n])
         with torch.no_grad():
             sigma = self.settings.exploration_scale * (1.0 - r_hat)
@@ -171,20 +180,33 @@ class SRVTeam:
             return
         p = self._pending
         self._pending = None
-        r = torch.from_numpy(np.asarray(reinforcement, dtype=np.float64))
-        keep = torch.ones_like(r) if mask is None else torch.from_numpy(mask.astype(np.float64))
+        r = torch.from_numpy(np.array(reinforcement, dtype=np.float64))  # a copy: the caller may reuse its buffer
         with torch.no_grad():
-            srv_error = torch.sign(r - p["r_hat"]) * (p["action_mm"] - p["mu"]) * keep  # Eq. 8 sign, (dx - mu)
-        # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator.
-        objective = (srv_error * p["mu"]).sum() - 0.5 * (keep * (r - p["r_hat"]) ** 2).sum()
+            srv_error = torch.sign(r - p["r_hat"]) * (p["action_mm"] - p["mu"])  # Eq. 8 sign, (dx - mu)
+            estimator_error = r - p["r_hat"]
+            if mask is not None:
+                keep = torch.from_numpy(mask.astype(np.float64))
+                srv_error = srv_error * keep
+                estimator_error = keep * estimator_error
+        # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator: the
+        # objective's gradients at mu and r_hat are srv_error and (r - r_hat), so the backward pass
+        # starts there (the same numbers as differentiating the objective, with fewer graph nodes).
         names = ("w0", "w1", "v0", "v1")
-        grads = dict(zip(names, torch.autograd.grad(objective, [self.weights[k] for k in names])))
+        w = self._leaves
+        grads = dict(
+            zip(
+                names,
+                torch.autograd.grad(
+                    [p["mu"], p["r_hat"]], [w[k] for k in names], grad_outputs=[srv_error, estimator_error]
+                ),
+            )
+        )
         s = self.settings
         with torch.no_grad():
-            self.weights["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])  # Eq. 7
-            self.weights["w0"].add_(s.input_rate * grads["w0"])
-            self.weights["v0"].add_(s.estimator_rate * grads["v0"])
-            self.weights["v1"].add_(s.estimator_rate * grads["v1"])
+            w["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])  # Eq. 7
+            w["w0"].add_(s.input_rate * grads["w0"])
+            w["v0"].add_(s.estimator_rate * grads["v0"])
+            w["v1"].add_(s.estimator_rate * grads["v1"])
 
 
 class SRVAgent:
