@@ -143,6 +143,8 @@ class Episode:
         self._drift = np.asarray(config_mod.per_cylinder(cfg, "encoder_drift", self.rig), dtype=np.float64)
         self._slip = np.asarray(config_mod.per_cylinder(cfg, "encoder_slip", self.rig), dtype=np.float64)
         self._travelled = np.zeros((self.n_rigs, self.rig.n_cylinders))  # stroke distance so far [m]
+        self._encoder_errors = bool(self._bias.any() or self._drift.any() or self._slip.any())
+        self._no_offset = np.zeros((self.n_rigs, self.rig.n_cylinders))  # what the sum below is without them
         self._last_stroke: np.ndarray | None = None
         self._resolution = float(cfg.sensors.encoder_resolution)
         self._load_cell = None
@@ -256,7 +258,9 @@ class Episode:
         reference = self.kinematics.agent_references(plan)
         stroke_ref = self.kinematics.cylinder_references(plan, correction)
         # The encoders' error, held over the period: bias, drift in time, slip per distance travelled.
-        offset = self._bias + self._drift * times[0] + self._slip * self._travelled  # (B, N)
+        offset = (
+            self._bias + self._drift * times[0] + self._slip * self._travelled if self._encoder_errors else self._no_offset
+        )  # (B, N)
         if self.valve_faults:
             self.valve_faults.apply(self.sim, times[0])
             stroke_ref = self.valve_faults.references(times, stroke_ref, self._strokes)

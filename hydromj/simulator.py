@@ -85,7 +85,8 @@ class RigSimulator:
         self.data.qpos[self.qpos_adr] = np.broadcast_to(qpos, self.qpos_adr.shape)
         self.hydraulics.reset(self.data)
         self.time = 0.0
-        self._warnings = self.data.warning.number.copy()
+        self._warning_counts = self.data.warning.number  # a view of MjData's counters
+        self._warnings = self._warning_counts.copy()
 
     def rig_qpos(self) -> np.ndarray:
         """``(B, nq)`` each rig's joint positions now."""
@@ -145,20 +146,15 @@ class RigSimulator:
             self.time = t0 + exc.step * self.timestep
             raise
         self.time = t0 + stroke.shape[0] * self.timestep
-        cells, springs = probes[..., : self.n_cells], probes[..., self.n_cells :]
-        self._check_finite(cells, t0)
-        return cells, stroke, springs
+        self._check_warnings(t0)
+        return probes[..., : self.n_cells], stroke, probes[..., self.n_cells :]
 
-    def _check_finite(self, cells: np.ndarray, t0: float) -> None:
-        finite = np.isfinite(cells)
-        warned = self.data.warning.number != self._warnings
-        if finite.all() and not warned.any():
-            return
-        if not finite.all():
-            k, b = np.argwhere(~finite)[0][:2]
-            raise SimulationDiverged(f"state became non-finite at t={t0 + k * self.timestep:.3f} s in rig {b}")
-        names = ", ".join(mujoco.mjtWarning(i).name for i in np.flatnonzero(warned))
-        raise SimulationDiverged(f"MuJoCo warned {names} between t={t0:.3f} and {self.time:.3f} s")
+    def _check_warnings(self, t0: float) -> None:
+        """Raise if MuJoCo warned during the steps (the compiled loop checks every probe's finiteness)."""
+        warned = self._warning_counts != self._warnings
+        if warned.any():
+            names = ", ".join(mujoco.mjtWarning(i).name for i in np.flatnonzero(warned))
+            raise SimulationDiverged(f"MuJoCo warned {names} between t={t0:.3f} and {self.time:.3f} s")
 
 
 class _ShardedHydraulics:

@@ -558,11 +558,17 @@ class HydraulicCylinders:
         n = refs.shape[0]
         stroke = np.empty((n,) + self.shape)
         probe = np.empty((n, self.shape[0], len(self.probes)))
-        offset = (
-            self._no_offset
-            if encoder_offset is None
-            else np.ascontiguousarray(np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
-        )
+        if encoder_offset is None:
+            offset = self._no_offset
+        elif (
+            isinstance(encoder_offset, np.ndarray)
+            and encoder_offset.shape == self.shape
+            and encoder_offset.dtype == np.float64
+            and encoder_offset.flags.c_contiguous
+        ):
+            offset = encoder_offset  # as the loop reads it already
+        else:
+            offset = np.ascontiguousarray(np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
         timestep = float(self.model.opt.timestep)
         if self.check_timestep and timestep != self._checked_timestep:  # set or changed since the last check
             scratch = mujoco.MjData(self.model)
@@ -604,6 +610,13 @@ class HydraulicCylinders:
             data.sensordata,
             self.overtravel,
         )
+        if code == 4:
+            probe_name = self.probes[bad_cylinder].name
+            raise SimulationDiverged(
+                f"probe {probe_name!r} of rig {bad_rig} at t={t0 + bad_step * timestep:.4f} s: {FAULTS[code]}",
+                step=int(bad_step),
+                rig=int(bad_rig),
+            )
         if bad_step >= 0:
             name = self.prefixes[bad_rig] + self.cylinders[bad_cylinder].actuator
             y = float(stroke[bad_step, bad_rig, bad_cylinder])
@@ -620,7 +633,7 @@ class HydraulicCylinders:
 
     def pressures(self) -> np.ndarray:
         """``(B, N, 2)`` chamber pressures (P1, P2) [Pa]."""
-        return self.states[..., [servo.P1, servo.P2]].copy()
+        return self.states[..., servo.P1 : servo.P2 + 1].copy()  # P1, P2 are the state's first two entries
 
     def forces(self) -> np.ndarray:
         """``(B, N)`` cylinder forces A1 P1 - A2 P2 [N] of the current states."""

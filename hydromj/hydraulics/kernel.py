@@ -43,8 +43,9 @@ FAULTS = (
     "a state became non-finite (or |force| > 1e9 N)",
     "a chamber volume became non-positive",
     "the stroke left [0, L] by more than the end stop allows",
+    "a force probe read a non-finite force (MuJoCo's state is no longer finite)",
 )
-"""Why :func:`run_steps` stopped, by its returned code (0: it did not)."""
+"""Why :func:`run_steps` stopped, by its returned code (0: it did not; 4: after MuJoCo's step, naming the probe)."""
 
 
 _encoder_reading = numba.njit(nogil=True, cache=True)(encoder_reading)  # the sensors' model, compiled for the loop
@@ -221,7 +222,9 @@ def run_steps(
     Returns:
       ``(-1, -1, -1, 0)``, or ``(step, rig, cylinder, code)`` of the first
       cylinder that is no longer physical (:data:`FAULTS`), before its force
-      reaches MuJoCo.
+      reaches MuJoCo, or ``(step, rig, probe, 4)`` of the first probe that read
+      a non-finite force after MuJoCo's step. The states of the other
+      cylinders in that step are then undefined (they were stepped together).
     """
     n_steps, n_rigs, n_cyl = stroke_references.shape
     n_probes, n_terms = probe_id.shape[1], probe_id.shape[2]
@@ -322,6 +325,8 @@ def run_steps(
                 for t in range(n_terms):
                     total += probe_coef[b, m, t] * actuator_force[probe_id[b, m, t]]
                 out_probe[k, b, m] = total
+                if not math.isfinite(total):
+                    return k, b, m, 4
             for c in range(n_cyl):  # MuJoCo zeroes user sensors in mj_step2: write after it
                 for j in range(2):
                     if pressure_adr[b, c, j] >= 0:
