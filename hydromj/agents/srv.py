@@ -189,18 +189,13 @@ class SRVTeam:
                 srv_error = srv_error * keep
                 estimator_error = keep * estimator_error
         # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator: the
-        # objective's gradients at mu and r_hat are srv_error and (r - r_hat), so the backward pass
-        # starts there (the same numbers as differentiating the objective, with fewer graph nodes).
+        # gradients of that objective at mu and r_hat are srv_error and (r - r_hat), which are exactly
+        # those of this surrogate (both held constant), so autograd back-propagates the same numbers
+        # through fewer graph nodes.
+        surrogate = (p["mu"] * srv_error).sum() + (p["r_hat"] * estimator_error).sum()
         names = ("w0", "w1", "v0", "v1")
         w = self._leaves
-        grads = dict(
-            zip(
-                names,
-                torch.autograd.grad(
-                    [p["mu"], p["r_hat"]], [w[k] for k in names], grad_outputs=[srv_error, estimator_error]
-                ),
-            )
-        )
+        grads = dict(zip(names, torch.autograd.grad(surrogate, [w[k] for k in names])))
         s = self.settings
         with torch.no_grad():
             w["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])  # Eq. 7
