@@ -122,12 +122,37 @@ RIG: list[str] = []
 """Overrides choosing the rig (``--rig``), appended to every composed config."""
 
 
-def _compose(seconds: float, n_trials: int, *, phases: list[str] | None = None):
+def _compose(seconds: float, n_trials: int, *, phases: list[str] | None = None, learn: bool = True):
     base = ["task=sine", "record.mcap=false", f"trials={n_trials}", *RIG]
     if phases is None:
         period = config_mod.learning_period(config_mod.compose(base))
         phases = _phase_overrides(seconds, period)
-    return config_mod.compose(base + phases)
+    cfg = config_mod.compose(base + phases)
+    if learn:
+        return cfg
+    # P control only over the same simulated time (learn=false runs the baseline phase alone).
+    total = float(cfg.task.baseline_s) + float(cfg.task.learn_s) + float(cfg.task.exploit_s)
+    return config_mod.compose(base + phases + ["learn=false", f"task.baseline_s={total:.9g}"])
+
+
+def _learning_overhead(cfg_learn, cfg_plain, row: dict[str, Any], repeat: int) -> dict[str, Any]:
+    """What learning adds: the learning run loop less the same protocol's P-only run loop, per trial-step of the
+    phases with learners (learning + exploit), against the floor's cost per rig-step."""
+    plain_wall, probe = best_run(cfg_plain, repeat)
+    plain_loop = plain_wall - probe.build_s
+    del probe
+    trials, dt = row["trials"], row["dt"]
+    plain_steps = int(round(sum(p.t_end_s - p.t_start_s for p in runner.protocol(cfg_plain)) / dt))
+    if plain_steps != row["steps"]:
+        raise RuntimeError(f"the P-only run has {plain_steps} steps, the learning run {row['steps']}")
+    learner_steps = int(round((row["learn_s"] + row["exploit_s"]) / dt))
+    extra_us = 1e6 * (row["run_loop_s"] - plain_loop) / (trials * learner_steps)
+    floor_us = row["floor_numba_us_per_step_rig"]
+    return {
+        "p_only_run_loop_s": plain_loop,
+        "learning_overhead_us_per_trial_step": extra_us,
+        "learning_overhead_over_floor": extra_us / floor_us,
+    }
 
 
 def _protocol_numbers(cfg) -> dict[str, Any]:
@@ -210,6 +235,7 @@ def bench_one(n_trials: int, seconds: float, breakdown: bool, repeat: int = 1, c
         **proto,
         **run_against_floors(cfg, n_steps=n_steps, n_rigs=n_trials, sim_seconds=proto["sim_seconds"], repeat=repeat),
     }
+    row.update(_learning_overhead(cfg, _compose(seconds, n_trials, learn=False), row, repeat))
     target = TARGETS.get(n_trials)
     row["target_ratio"] = target
     if target is not None:
@@ -256,6 +282,18 @@ def _print_tables(rows: list[dict[str, Any]]) -> None:
         )
     print()
     print_us_per_step_rig(rows, "trials")
+    print()
+    print_table(
+        f"{'B':>5} {'P-only loop[s]':>15} {'learning adds us/trial-step':>28} {'floor us/rig-step':>18} "
+        f"{'ratio':>6} {'target':>7}",
+        (
+            f"{r['trials']:>5} {r['p_only_run_loop_s']:>15.3f} {r['learning_overhead_us_per_trial_step']:>28.3f} "
+            f"{r['floor_numba_us_per_step_rig']:>18.3f} {r['learning_overhead_over_floor']:>6.2f} "
+            f"{'< 0.5' if r['trials'] >= 125 else '-':>7}"
+            for r in rows
+        ),
+    )
+    print("learning adds = (learning run loop - P-only run loop of the same protocol) / (B x steps with learners)")
     if any("breakdown" in r for r in rows):
         print()
         print("where the run loop goes (separate, instrumented run; seconds and % of its loop):")

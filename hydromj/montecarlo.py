@@ -200,6 +200,41 @@ def _worker_init() -> None:
     # The parent decides about interruptions; workers share the cores evenly.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker_threads()
+    import hydromj.runner  # noqa: F401  start-up: the run loop's imports before the first block arrives
+
+
+_prestarted: dict[str, Any] = {}
+
+
+def prestart_workers(workers: int) -> None:
+    """Start the worker processes now, so that their imports (~2 s) overlap the parent composing and checking
+    the config; :func:`run_study` uses them if it needs that many, and they are ended at exit otherwise."""
+    if workers <= 1 or "pool" in _prestarted:
+        return
+    import atexit
+    import multiprocessing as mp  # start-up: only for a study with workers
+
+    _prestarted["pool"] = (workers, mp.get_context("spawn").Pool(workers, initializer=_worker_init))
+    atexit.register(_discard_prestarted)
+
+
+def _discard_prestarted() -> None:
+    held = _prestarted.pop("pool", None)
+    if held is not None:
+        held[1].terminate()
+        held[1].join()
+
+
+def _pool(workers: int):
+    """A pool of ``workers`` processes: the prestarted one if it has as many, else a new one."""
+    held = _prestarted.pop("pool", None)
+    if held is not None and held[0] == workers:
+        return held[1]
+    if held is not None:
+        held[1].terminate()
+    import multiprocessing as mp  # start-up: only for a study with workers
+
+    return mp.get_context("spawn").Pool(workers, initializer=_worker_init)
 
 
 def _worker_threads() -> None:
@@ -316,6 +351,7 @@ def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
     tty = sys.stderr.isatty()
     try:
         if workers <= 1 or len(jobs) <= 1:
+            _discard_prestarted()
             _worker_threads()  # the blocks run in this process
             for job in jobs:
                 result = run_block(job)
@@ -327,9 +363,7 @@ def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
                     )
                 yield result
             return
-        import multiprocessing as mp  # start-up: only for a study with workers
-
-        pool = mp.get_context("spawn").Pool(min(workers, len(jobs)), initializer=_worker_init)
+        pool = _pool(min(workers, len(jobs)))
         try:
             for result in pool.imap_unordered(run_block, jobs):
                 bar.update(1)
@@ -339,11 +373,8 @@ def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
                         f"done in {result['wall_s']:.1f} s"
                     )
                 yield result
-            pool.close()
-        except BaseException:
-            pool.terminate()
-            raise
         finally:
+            pool.terminate()  # every block is back (or the study stops): the idle workers need not wind down
             pool.join()
     finally:
         bar.close()

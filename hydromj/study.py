@@ -37,8 +37,24 @@ def default_outdir(name: str) -> Path:
     return Path("outputs") / f"study-{name}"
 
 
+def _workers_asked(args: list[str]) -> int | None:
+    """The worker count a command line will run with, if it is plain to see (``study.workers=N`` or the default)."""
+    from hydromj.config.schema import StudySpec
+
+    if any(a in ("-h", "--help", "--cfg", "-c") or a.startswith("@") for a in args):
+        return None  # no blocks will run (or the count may come from a file)
+    given = [a.partition("=")[2] for a in args if a.startswith("study.workers=")]
+    if not given:
+        return StudySpec.workers
+    return int(given[-1]) if given[-1].isdigit() else None
+
+
 def _single(args: list[str]) -> int:
     from hydromj import montecarlo  # start-up: the study machinery only once the command runs
+
+    workers = _workers_asked(args)
+    if workers is not None:
+        montecarlo.prestart_workers(workers)
 
     app = cli.App(
         "study_app",

@@ -56,15 +56,27 @@ class SRVTeam:
         self._rngs = [np.random.default_rng(np.random.SeedSequence((seed, trial_offset + b))) for b in range(n_trials)]
         m, n = settings.hidden_control, settings.hidden_estimator
         self.shapes = {"w0": (m, 3), "w1": (m + 1,), "v0": (n, 3), "v1": (n + 1,)}
-        # The leaves autograd differentiates: the hidden layers' weights stored input-major, (B, N, 3, m),
-        # so each unit's sum over its three inputs runs along a contiguous row of units (a 3-term
-        # reduction along the last axis costs torch several times more). Same numbers either way.
-        self._leaves = {
+        # The weights live in four tensors (what ``weights`` shows, checkpoints hold and the safety rule
+        # copies); the hidden layers' stored input-major, (B, N, 3, m), so each unit's sum over its three
+        # inputs runs along a contiguous row of units (a 3-term reduction along the last axis costs torch
+        # several times more). Autograd differentiates six views of them (each output layer's weights and
+        # bias apart, so the backward pass has no slice nodes to undo). The same numbers either way.
+        storage = {
             k: torch.zeros((n_trials, n_rams) + (s[::-1] if k in _HIDDEN else s), dtype=torch.float64)
             for k, s in self.shapes.items()
         }
-        self.weights = {k: v.transpose(-1, -2) if k in _HIDDEN else v for k, v in self._leaves.items()}
+        self.weights = {k: v.transpose(-1, -2) if k in _HIDDEN else v for k, v in storage.items()}
         """``(B, N) + shapes[k]`` views of the weights (the hidden layers' as ``(m, 3)``), writable."""
+        self._leaves = {
+            "w0": storage["w0"][:],
+            "w1": storage["w1"][..., :m],
+            "w1_bias": storage["w1"][..., m],
+            "v0": storage["v0"][:],
+            "v1": storage["v1"][..., :n],
+            "v1_bias": storage["v1"][..., n],
+        }
+        for leaf in self._leaves.values():
+            leaf.requires_grad_(True)
         self.reinitialize(np.ones((n_trials, n_rams), dtype=bool))
         self._noise = np.empty((n_trials, 0, n_rams))
         self._noise_pos = 0
@@ -142,9 +154,6 @@ class SRVTeam:
           ``(B, N)`` trajectory corrections dx [m].
         """
         w = self._leaves
-        if not w["w0"].requires_grad:  # leaves of every step's graph from the first action on
-            for v in w.values():
-                v.requires_grad_(True)
         inputs = np.empty(np.shape(force) + (3, 1))
         inputs[..., 0, 0] = 1.0
         scale = self.settings.input_scale
@@ -153,9 +162,9 @@ class SRVTeam:
         x = torch.from_numpy(inputs)  # (B, N, 3, 1): each input against its row of hidden-unit weights
         m, n = self.settings.hidden_control, self.settings.hidden_estimator
         z = torch.sigmoid((w["w0"] * x).sum(-2))  # (B, N, m), Eq. 5 hidden layer
-        mu = (w["w1"][..., :m] * z).sum(-1) + w["w1"][..., m]
+        mu = (w["w1"] * z).sum(-1) + w["w1_bias"]
         h = torch.sigmoid((w["v0"] * x).sum(-2))  # Eq. 6 hidden layer
-        r_hat = torch.sigmoid((w["v1"][..., :n] * h).sum(-1) + w["v1"][..., n])
+        r_hat = torch.sigmoid((w["v1"] * h).sum(-1) + w["v1_bias"])
         with torch.no_grad():
             sigma = self.settings.exploration_scale * (1.0 - r_hat)
             noise = torch.from_numpy(self._next_noise())
@@ -192,17 +201,18 @@ class SRVTeam:
         # gradients of that objective at mu and r_hat are srv_error and (r - r_hat), which are exactly
         # those of this surrogate (both held constant), so autograd back-propagates the same numbers
         # through fewer graph nodes.
-        surrogate = (p["mu"] * srv_error).sum() + (p["r_hat"] * estimator_error).sum()
-        names = ("w0", "w1", "v0", "v1")
+        surrogate = (p["mu"] * srv_error + p["r_hat"] * estimator_error).sum()
         w = self._leaves
-        grads = dict(zip(names, torch.autograd.grad(surrogate, [w[k] for k in names])))
+        grads = dict(zip(w, torch.autograd.grad(surrogate, list(w.values()))))
         s = self.settings
         with torch.no_grad():
-            w["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])  # Eq. 7
+            output_step = s.output_rate * p["sigma"]  # Eq. 7: the output layer's rate times sigma
+            w["w1"].add_(output_step[..., None] * grads["w1"])
+            w["w1_bias"].add_(output_step * grads["w1_bias"])
             w["w0"].add_(s.input_rate * grads["w0"])
             w["v0"].add_(s.estimator_rate * grads["v0"])
             w["v1"].add_(s.estimator_rate * grads["v1"])
-
+            w["v1_bias"].add_(s.estimator_rate * grads["v1_bias"])
 
 class SRVAgent:
     """The SRV team as an :class:`hydromj.agents.base.Agent` (and :class:`~hydromj.agents.base.Recoverable`).

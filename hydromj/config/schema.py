@@ -334,10 +334,12 @@ class StudySpec:
     """Axis label of the swept value."""
     conditions: Dict[str, Any] = field(default_factory=dict)
     """Named conditions instead of a sweep: ``label -> {config key: value, ...}`` (e.g. one per fault)."""
-    block_trials: int = 125
+    block_trials: int = 250
     """Trials run together as one batch: the unit of work, of resume and of chunks.
-    Larger blocks spread the learners' per-instant overhead over more trials;
-    125 gives a 500-trial study 4 blocks, 2 per core."""
+    Larger blocks spread the learners' and the run loop's per-instant overhead over more trials
+    (what learning adds per trial-step falls from ~0.8x the bare-MuJoCo floor at 125 to ~0.45x at
+    250, benchmarks/bench_learning.py); 250 gives a 500-trial study 2 blocks, one per core, and an
+    interruption costs at most one block per core (~20 s for fig6 here)."""
     workers: int = 2
     """Processes sharing the blocks on this machine."""
     chunk: Optional[int] = None
