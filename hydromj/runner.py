@@ -139,6 +139,7 @@ class Episode:
         self.n_sub = config_mod.substeps(cfg)
         self.phases = protocol(cfg)
         self.max_force = self.rig.allowable_force(float(cfg.reward.max_force))  # (N,) per ram
+        self._least_max_force = float(np.min(self.max_force))  # no sample below it can start a runaway
         self._bias = np.asarray(config_mod.per_cylinder(cfg, "encoder_bias", self.rig), dtype=np.float64)
         self._drift = np.asarray(config_mod.per_cylinder(cfg, "encoder_drift", self.rig), dtype=np.float64)
         self._slip = np.asarray(config_mod.per_cylinder(cfg, "encoder_slip", self.rig), dtype=np.float64)
@@ -302,7 +303,7 @@ class Episode:
             pressure_clips=self.sim.hydraulics.pressure_clips - clips_before,
             supply_pressure=record.supply_pressure,
         )
-        if phase.corrections:
+        if phase.corrections and not self.runaway.all() and np.abs(cell).max() >= self._least_max_force:
             hit = (np.abs(cell) >= self.max_force).any(axis=2)
             new = hit.any(axis=0) & ~self.runaway
             if new.any():
