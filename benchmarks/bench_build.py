@@ -71,7 +71,14 @@ def main(argv: list[str] | None = None) -> int:
             t3 = time.perf_counter()
             plain = plain_build_s(spec, n) if n <= args.plain_up_to else None
             rows.append(
-                {"rig": label, "B": n, "spec_s": t1 - t0, "compile_s": t2 - t1, "simulator_s": t3 - t2, "plain_s": plain}
+                {
+                    "rig": label,
+                    "B": n,
+                    "spec_s": t1 - t0,
+                    "compile_s": t2 - t1,
+                    "simulator_s": t3 - t2,
+                    "plain_s": plain,
+                }
             )
             print(f"{label}, B = {n}: {t2 - t0:.2f} s", flush=True)
     print_table(

@@ -84,14 +84,17 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from common import (
     best_run,
     environment,
+    floor_numba,
     load_average,
     print_table,
     print_us_per_step_rig,
     run_against_floors,
+    timed_run,
     write_results_json,
 )  # noqa: E402
 
@@ -137,21 +140,36 @@ def _compose(seconds: float, n_trials: int, *, phases: list[str] | None = None, 
 
 def _learning_overhead(cfg_learn, cfg_plain, row: dict[str, Any], repeat: int) -> dict[str, Any]:
     """What learning adds: the learning run loop less the same protocol's P-only run loop, per trial-step of the
-    phases with learners (learning + exploit), against the floor's cost per rig-step."""
-    plain_wall, probe = best_run(cfg_plain, repeat)
-    plain_loop = plain_wall - probe.build_s
-    del probe
+    phases with learners (learning + exploit), against the floor's cost per rig-step.
+
+    Timed in rounds (learning run, P-only run, floor of the learning run's model, one after another), the
+    ratio taken within each round and the median over ``max(repeat, 3)`` rounds: the difference of two runs
+    timed minutes apart on this machine is mostly its drift.
+    """
     trials, dt = row["trials"], row["dt"]
     plain_steps = int(round(sum(p.t_end_s - p.t_start_s for p in runner.protocol(cfg_plain)) / dt))
     if plain_steps != row["steps"]:
         raise RuntimeError(f"the P-only run has {plain_steps} steps, the learning run {row['steps']}")
     learner_steps = int(round((row["learn_s"] + row["exploit_s"]) / dt))
-    extra_us = 1e6 * (row["run_loop_s"] - plain_loop) / (trials * learner_steps)
-    floor_us = row["floor_numba_us_per_step_rig"]
+    extra, ratios, plain_loops = [], [], []
+    for _ in range(max(repeat, 3)):
+        learn_wall, probe = timed_run(cfg_learn)
+        learn_loop, sim = learn_wall - probe.build_s, probe.sim
+        del probe
+        plain_wall, probe = timed_run(cfg_plain)
+        plain_loop = plain_wall - probe.build_s
+        del probe
+        floor = floor_numba(sim, cfg_learn, row["steps"])
+        del sim
+        extra_us = 1e6 * (learn_loop - plain_loop) / (trials * learner_steps)
+        extra.append(extra_us)
+        ratios.append(extra_us / (1e6 * floor / (trials * row["steps"])))
+        plain_loops.append(plain_loop)
     return {
-        "p_only_run_loop_s": plain_loop,
-        "learning_overhead_us_per_trial_step": extra_us,
-        "learning_overhead_over_floor": extra_us / floor_us,
+        "p_only_run_loop_s": float(np.median(plain_loops)),
+        "learning_overhead_us_per_trial_step": float(np.median(extra)),
+        "learning_overhead_over_floor": float(np.median(ratios)),
+        "learning_overhead_over_floor_rounds": ratios,
     }
 
 
@@ -293,7 +311,8 @@ def _print_tables(rows: list[dict[str, Any]]) -> None:
             for r in rows
         ),
     )
-    print("learning adds = (learning run loop - P-only run loop of the same protocol) / (B x steps with learners)")
+    print("learning adds = (learning run loop - P-only run loop of the same protocol) / (B x steps with learners);")
+    print("ratio = that over the numba floor per rig-step, timed in rounds (learning, P only, floor), median")
     if any("breakdown" in r for r in rows):
         print()
         print("where the run loop goes (separate, instrumented run; seconds and % of its loop):")

@@ -260,7 +260,9 @@ class Episode:
         stroke_ref = self.kinematics.cylinder_references(plan, correction)
         # The encoders' error, held over the period: bias, drift in time, slip per distance travelled.
         offset = (
-            self._bias + self._drift * times[0] + self._slip * self._travelled if self._encoder_errors else self._no_offset
+            self._bias + self._drift * times[0] + self._slip * self._travelled
+            if self._encoder_errors
+            else self._no_offset
         )  # (B, N)
         if self.valve_faults:
             self.valve_faults.apply(self.sim, times[0])

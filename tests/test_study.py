@@ -296,3 +296,14 @@ def test_interrupt_that_a_library_turns_into_its_own_error_still_means_resume(tm
     assert "resume" in err and "Traceback" not in err and "ConfigKeyError" not in err
     assert len(list((out / "blocks").glob("*.json"))) == 1
     assert signal.getsignal(signal.SIGTERM) is not montecarlo._interrupt, "the handler is put back"
+
+
+def test_workers_are_started_early_only_for_a_command_that_will_run_blocks():
+    """The worker count the parent prestarts: the default, or study.workers=N; none for --help, --cfg or @FILE."""
+    from hydromj.study import _workers_asked
+
+    assert _workers_asked(["study=fig6"]) == 2
+    assert _workers_asked(["study=fig6", "study.workers=3", "trials=8"]) == 3
+    assert _workers_asked(["study=fig6", "study.workers=1"]) == 1
+    for args in (["--help"], ["study=fig6", "--cfg", "job"], ["@identified.yaml"], ["study.workers=x"]):
+        assert _workers_asked(args) is None, args

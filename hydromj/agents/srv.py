@@ -160,7 +160,6 @@ class SRVTeam:
         inputs[..., 1, 0] = force if scale == 1.0 else scale * np.asarray(force)
         inputs[..., 2, 0] = previous_force if scale == 1.0 else scale * np.asarray(previous_force)
         x = torch.from_numpy(inputs)  # (B, N, 3, 1): each input against its row of hidden-unit weights
-        m, n = self.settings.hidden_control, self.settings.hidden_estimator
         z = torch.sigmoid((w["w0"] * x).sum(-2))  # (B, N, m), Eq. 5 hidden layer
         mu = (w["w1"] * z).sum(-1) + w["w1_bias"]
         h = torch.sigmoid((w["v0"] * x).sum(-2))  # Eq. 6 hidden layer
@@ -213,6 +212,7 @@ class SRVTeam:
             w["v0"].add_(s.estimator_rate * grads["v0"])
             w["v1"].add_(s.estimator_rate * grads["v1"])
             w["v1_bias"].add_(s.estimator_rate * grads["v1_bias"])
+
 
 class SRVAgent:
     """The SRV team as an :class:`hydromj.agents.base.Agent` (and :class:`~hydromj.agents.base.Recoverable`).

@@ -558,17 +558,13 @@ class HydraulicCylinders:
         n = refs.shape[0]
         stroke = np.empty((n,) + self.shape)
         probe = np.empty((n, self.shape[0], len(self.probes)))
-        if encoder_offset is None:
+        given = None if encoder_offset is None else np.asarray(encoder_offset)  # an array stays itself
+        if given is None:
             offset = self._no_offset
-        elif (
-            isinstance(encoder_offset, np.ndarray)
-            and encoder_offset.shape == self.shape
-            and encoder_offset.dtype == np.float64
-            and encoder_offset.flags.c_contiguous
-        ):
-            offset = encoder_offset  # as the loop reads it already
+        elif given.shape == self.shape and given.dtype == np.float64 and given.flags.c_contiguous:
+            offset = given  # as the loop reads it already
         else:
-            offset = np.ascontiguousarray(np.broadcast_to(encoder_offset, self.shape), dtype=np.float64)
+            offset = np.ascontiguousarray(np.broadcast_to(given, self.shape), dtype=np.float64)
         timestep = float(self.model.opt.timestep)
         if self.check_timestep and timestep != self._checked_timestep:  # set or changed since the last check
             scratch = mujoco.MjData(self.model)

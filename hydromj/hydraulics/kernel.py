@@ -72,7 +72,9 @@ def _fault(y: float, force: float, prm: np.ndarray, overtravel: float) -> int:
 # contiguous arrays (one column per cylinder), so the RK4 stages are loops over cylinders that the
 # compiler turns into SIMD instructions (four cylinders per instruction), with the arithmetic of
 # servo.rk4_ram_step operation for operation (the same numbers to the last bit).
-(_K_FLOW_GAIN, _K_PS, _K_PR, _K_A1, _K_A2, _K_STROKE, _K_VLINE, _K_BETA, _K_WV2, _K_DAMPING, _K_DRIVE, _K_U0) = range(12)
+(_K_FLOW_GAIN, _K_PS, _K_PR, _K_A1, _K_A2, _K_STROKE, _K_VLINE, _K_BETA, _K_WV2, _K_DAMPING, _K_DRIVE, _K_U0) = range(
+    12
+)
 _N_CONSTANTS = 12
 
 
