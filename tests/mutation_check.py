@@ -185,8 +185,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "sample-and-hold off by one",
         "hydromj/hydraulics/kernel.py",
-        "if wire[3] >= wire[2]:",
-        "if wire[3] > wire[2]:",
+        "if wiring[b, c, 3] >= wiring[b, c, 2]:",
+        "if wiring[b, c, 3] > wiring[b, c, 2]:",
         (FID,),
     ),
     Mutant(
@@ -365,12 +365,12 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "encoder drift not multiplied by time",
         "hydromj/runner.py",
-        "offset = self._bias + self._drift * times[0]",
-        "offset = self._bias + self._drift",
+        "self._bias + self._drift * times[0] + self._slip",
+        "self._bias + self._drift + self._slip",
         (SENS,),
     ),
     Mutant(
-        "encoder slip ignored", "hydromj/runner.py", "+ self._slip * self._travelled  # (B, N)", "  # (B, N)", (SENS,)
+        "encoder slip ignored", "hydromj/runner.py", "+ self._slip * self._travelled if self._encoder_errors", " if self._encoder_errors", (SENS,)
     ),
     Mutant(
         "encoder slip on signed travel",
@@ -477,8 +477,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "Eq. 7 without sigma",
         "hydromj/agents/srv.py",
-        'w["w1"].add_(s.output_rate * p["sigma"][..., None] * grads["w1"])',
-        'w["w1"].add_(s.output_rate * grads["w1"])',
+        'output_step = s.output_rate * p["sigma"]  #',
+        'output_step = s.output_rate + 0.0 * p["sigma"]  #',
         (SRV,),
     ),
     Mutant(
@@ -1523,6 +1523,13 @@ MUTANTS: list[Mutant] = [
         '            out.append(f"{key}={text}")',
         "            pass",
         (IDT + "::test_the_command_fits_writes_and_a_later_run_loads_the_result",),
+    ),
+    Mutant(
+        "runaway watch skipped below twice the allowable force",
+        "hydromj/runner.py",
+        "np.abs(cell).max() >= self._least_max_force",
+        "np.abs(cell).max() >= 2.0 * self._least_max_force",
+        (PROT + "::test_runaway_is_flagged_at_the_first_sample_past_fmax",),
     ),
     # ------------------------------------------------- speed: the batch built in decimal blocks
     Mutant(

@@ -268,7 +268,7 @@ def test_kill_9_at_any_moment_never_leaves_partial_results(tmp_path):
     "module, key, override",
     [
         ("hydromj.train", "task.baseline_s=10.0", "task.baseline_s=3"),
-        ("hydromj.study", "study.block_trials=125", "study.block_trials=7"),
+        ("hydromj.study", "study.block_trials=250", "study.block_trials=7"),
         ("hydromj.compare", "rl_seeds=5", "rl_seeds=3"),
         ("hydromj.deploy", "deploy.max_correction_m=0.1", "deploy.mode=realtime"),
     ],

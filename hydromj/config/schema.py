@@ -337,7 +337,7 @@ class StudySpec:
     block_trials: int = 250
     """Trials run together as one batch: the unit of work, of resume and of chunks.
     Larger blocks spread the learners' and the run loop's per-instant overhead over more trials
-    (what learning adds per trial-step falls from ~0.8x the bare-MuJoCo floor at 125 to ~0.45x at
+    (what learning adds per trial-step falls from ~0.6x the bare-MuJoCo floor at 125 to ~0.4x at
     250, benchmarks/bench_learning.py); 250 gives a 500-trial study 2 blocks, one per core, and an
     interruption costs at most one block per core (~20 s for fig6 here)."""
     workers: int = 2
