@@ -181,7 +181,7 @@ class RamParameters:
         if not (0 <= self.return_pressure < self.supply_pressure):
             raise ConfigError(
                 f"{prefix}.return_pressure={self.return_pressure!r}: must be in "
-                f"[0, supply_pressure={self.supply_pressure!r})"
+                f"[0, {prefix}.supply_pressure={self.supply_pressure!r})"
             )
         for name in (
             "laminar_pressure",
