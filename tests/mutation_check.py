@@ -370,7 +370,7 @@ MUTANTS: list[Mutant] = [
         (SENS,),
     ),
     Mutant(
-        "encoder slip ignored", "hydromj/runner.py", "+ self._slip * self._travelled if self._encoder_errors", " if self._encoder_errors", (SENS,)
+        "encoder slip ignored", "hydromj/runner.py", "times[0] + self._slip * self._travelled\n", "times[0]\n", (SENS,)
     ),
     Mutant(
         "encoder slip on signed travel",
