@@ -13,7 +13,7 @@ between rounds cancels):
 * **moving**: the same split stepping with the actuator controls set, period by
   period, to the forces the run's cylinders produced: MuJoCo moving the rigs as
   the run does, without the hydraulics (at rest MuJoCo has less to do);
-* **hydraulics**: the kernel's batched RK4 of every cylinder (``_paper_rk4``
+* **hydraulics**: the kernel's batched RK4 of every cylinder (``servo.rk4_ram_steps``
   with its constants), strokes and commands held, no MuJoCo: the valve and
   chamber arithmetic alone;
 * **kernel**: the whole compiled loop (``RigSimulator.step`` one control
@@ -46,7 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import environment, floor_numba, print_table, reset_like_run, write_results_json  # noqa: E402
 
 from hydromj import config, mujoco_c, runner  # noqa: E402
-from hydromj.hydraulics import kernel  # noqa: E402
+from hydromj.hydraulics import servo  # noqa: E402
 
 _STEP1, _STEP2 = mujoco_c.mj_step1, mujoco_c.mj_step2
 
@@ -72,7 +72,7 @@ def _replay(model_ptr: int, data_ptr: int, ctrl: np.ndarray, held_ctrl: np.ndarr
 @numba.njit(nogil=True)
 def _hydraulics_alone(constants, x, y, v, u, dt: float, work, n: int) -> None:
     for _ in range(n):
-        kernel._paper_rk4(constants, x, y, v, u, dt, work)
+        servo.rk4_ram_steps(constants, x, y, v, u, dt, work)
 
 
 def profile(n_rigs: int, seconds: float, repeat: int) -> dict[str, float]:
@@ -87,7 +87,7 @@ def profile(n_rigs: int, seconds: float, repeat: int) -> dict[str, float]:
     # Inputs of the hydraulics alone: the run's own cylinders at its start.
     params = sim.hydraulics.params
     rigs, cyls = np.divmod(np.arange(params.shape[0] * params.shape[1]), params.shape[1])
-    constants = kernel._paper_constants(params, rigs, cyls)
+    constants = servo.ram_constants(params, rigs, cyls)
     x0 = np.ascontiguousarray(sim.hydraulics.states.reshape(-1, 4).T)
     y = np.full(rigs.size, 0.24)
     v = np.zeros(rigs.size)

@@ -236,29 +236,29 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "spool drive missing one wv",
         "hydromj/hydraulics/servo.py",
-        "prm[KV] * wv * wv * (u + prm[U0]),",
-        "prm[KV] * wv * (u + prm[U0]),",
+        "prm[KV] * wv * wv,  # spool drive per volt",
+        "prm[KV] * wv,  # spool drive per volt",
         (H,),
     ),
     Mutant(
         "cap volume without line volume doubled",
         "hydromj/hydraulics/servo.py",
-        "prm[BETA] / (prm[A1] * y + prm[VLINE])",
-        "prm[BETA] / (prm[A1] * y + 2.0 * prm[VLINE])",
+        "beta / (a1 * y + vline),",
+        "beta / (a1 * y + 2.0 * vline),",
         (H,),
     ),
     Mutant(
         "rod volume uses L + y",
         "hydromj/hydraulics/servo.py",
-        "prm[BETA] / (prm[A2] * (prm[STROKE] - y)",
-        "prm[BETA] / (prm[A2] * (prm[STROKE] + y)",
+        "beta / (a2 * (stroke - y) + vline),",
+        "beta / (a2 * (stroke + y) + vline),",
         (H,),
     ),
     Mutant(
         "rod swept flow uses A1",
         "hydromj/hydraulics/servo.py",
-        "prm[A2] * v,  # rod side",
-        "prm[A1] * v,  # rod side",
+        "a2 * v,  # rod side",
+        "a1 * v,  # rod side",
         (H,),
     ),
     Mutant(
@@ -285,8 +285,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "RK4 weight of stage 2 is 1",
         "hydromj/hydraulics/servo.py",
-        "state[P1] = p1 + w * (a[0] + 2.0 * b[0]",
-        "state[P1] = p1 + w * (a[0] + b[0]",
+        "x[i, j] = x[i, j] + w * (a[i, j] + 2.0 * b[i, j]",
+        "x[i, j] = x[i, j] + w * (a[i, j] + b[i, j]",
         (H,),
     ),
     Mutant(
@@ -1165,8 +1165,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "null shift ignored by the paper's valve",
         "hydromj/hydraulics/servo.py",
-        "prm[KV] * wv * wv * (u + prm[U0]),",
-        "prm[KV] * wv * wv * u,",
+        "drive_gain * (u + u0),",
+        "drive_gain * u,",
         (FLT,),
     ),
     Mutant(
@@ -1552,20 +1552,6 @@ MUTANTS: list[Mutant] = [
         "per_rig[int(head[3:])]",
         "per_rig[int(head[3:]) % max(1, n_rigs - 1)]",
         (RIG + "::test_a_thousand_rig_batch_builds_in_one_pass_per_power_of_ten",),
-    ),
-    Mutant(
-        "batched step: the spool's sign picks the other ports",
-        "hydromj/hydraulics/kernel.py",
-        "        forward = xv >= 0.0\n",
-        "        forward = xv <= 0.0\n",
-        (H + "::test_the_batched_step_is_the_one_cylinder_step_to_the_last_bit",),
-    ),
-    Mutant(
-        "batched step: the third stage weighted once",
-        "hydromj/hydraulics/kernel.py",
-        "x[i, j] + w * (a[i, j] + 2.0 * b[i, j] + 2.0 * e[i, j] + f[i, j])",
-        "x[i, j] + w * (a[i, j] + 2.0 * b[i, j] + e[i, j] + f[i, j])",
-        (H + "::test_the_batched_step_is_the_one_cylinder_step_to_the_last_bit",),
     ),
     Mutant(
         "batched step: the last column's state left behind",

@@ -523,11 +523,9 @@ def test_rk4_step_is_classical_rk4_of_the_paper_rhs(prm):
         assert_allclose(got, expected, rtol=1e-11, atol=1e-6)
 
 
-def test_the_batched_step_is_the_one_cylinder_step_to_the_last_bit():
-    """The kernel's many-cylinder RK4 (columns stepped together) gives each column exactly servo's one-cylinder
-    step, whatever its parameters (two sets mixed column by column) or spool sign."""
-    from hydromj.hydraulics import kernel
-
+def test_each_column_of_a_batched_step_is_that_cylinder_stepped_alone():
+    """The many-cylinder RK4 (columns stepped together, as the kernel does) gives each column exactly what that
+    cylinder gets stepped alone, whatever the other columns' parameters (two sets mixed) or spool signs."""
     rows = []
     for prm, seed in ((P, 13), (ODD, 14)):
         states, ys, vs, us = _random_states(prm, 60, seed=seed)
@@ -542,8 +540,8 @@ def test_the_batched_step_is_the_one_cylinder_step_to_the_last_bit():
     expected = x.T.copy()
     for j in range(len(rows)):
         servo.rk4_ram_step(expected[j], y[j], v[j], u[j], params[j, 0], dt)
-    constants = kernel._paper_constants(params, np.arange(len(rows)), np.zeros(len(rows), dtype=np.int64))
-    kernel._paper_rk4(constants, x, y, v, u, dt, np.empty((21, len(rows))))
+    rig, cylinder = np.arange(len(rows)), np.zeros(len(rows), dtype=np.int64)
+    servo.rk4_ram_steps(servo.ram_constants(params, rig, cylinder), x, y, v, u, dt, np.empty((21, len(rows))))
     assert np.array_equal(x.T, expected), np.abs(x.T - expected).max()
 
 

@@ -68,88 +68,6 @@ def _fault(y: float, force: float, prm: np.ndarray, overtravel: float) -> int:
     return 0
 
 
-# The paper's cylinders of a call, stepped together: their states and constants as rows of
-# contiguous arrays (one column per cylinder), so the RK4 stages are loops over cylinders that the
-# compiler turns into SIMD instructions (four cylinders per instruction), with the arithmetic of
-# servo.rk4_ram_step operation for operation (the same numbers to the last bit).
-(_K_FLOW_GAIN, _K_PS, _K_PR, _K_A1, _K_A2, _K_STROKE, _K_VLINE, _K_BETA, _K_WV2, _K_DAMPING, _K_DRIVE, _K_U0) = range(
-    12
-)
-_N_CONSTANTS = 12
-
-
-@numba.njit(nogil=True, cache=True)
-def _paper_constants(params: np.ndarray, rig: np.ndarray, cylinder: np.ndarray) -> np.ndarray:
-    """``(12, P)`` what servo's RK4 step computes from each listed cylinder's parameter row, once per call."""
-    out = np.empty((_N_CONSTANTS, rig.shape[0]))
-    for j in range(rig.shape[0]):
-        prm = params[rig[j], cylinder[j]]
-        wv = prm[servo.WV]
-        out[_K_FLOW_GAIN, j] = prm[servo.CV] * prm[servo.W] * math.sqrt(2.0 / prm[servo.RHO])
-        out[_K_PS, j] = prm[servo.PS]
-        out[_K_PR, j] = prm[servo.PR]
-        out[_K_A1, j] = prm[servo.A1]
-        out[_K_A2, j] = prm[servo.A2]
-        out[_K_STROKE, j] = prm[servo.STROKE]
-        out[_K_VLINE, j] = prm[servo.VLINE]
-        out[_K_BETA, j] = prm[servo.BETA]
-        out[_K_WV2, j] = wv * wv
-        out[_K_DAMPING, j] = 2.0 * prm[servo.ZV] * wv
-        out[_K_DRIVE, j] = prm[servo.KV] * wv * wv
-        out[_K_U0, j] = prm[servo.U0]
-    return out
-
-
-@numba.njit(nogil=True, cache=True)
-def _paper_stage(
-    k: np.ndarray, held: np.ndarray, base: np.ndarray, scale: float, slope: np.ndarray, out: np.ndarray
-) -> None:
-    """``out`` = the derivative (servo's Eqs. 1c-1f) at the state ``base + scale * slope``, for every column.
-
-    ``held``: ``(5, P)`` what is constant over the step: piston flows (cap, rod), chamber stiffnesses
-    (cap, rod) and the spool drive.
-    """
-    for j in range(base.shape[1]):
-        p1 = base[0, j] + scale * slope[0, j]
-        p2 = base[1, j] + scale * slope[1, j]
-        xv = base[2, j] + scale * slope[2, j]
-        vv = base[3, j] + scale * slope[3, j]
-        gain = k[_K_FLOW_GAIN, j] * xv
-        forward = xv >= 0.0
-        cap_drop = k[_K_PS, j] - p1 if forward else p1 - k[_K_PR, j]
-        rod_drop = p2 - k[_K_PR, j] if forward else k[_K_PS, j] - p2
-        q1 = gain * math.copysign(math.sqrt(abs(cap_drop)), cap_drop)
-        q2 = gain * math.copysign(math.sqrt(abs(rod_drop)), rod_drop)
-        out[0, j] = held[2, j] * (q1 - held[0, j])
-        out[1, j] = held[3, j] * (held[1, j] - q2)
-        out[2, j] = vv
-        out[3, j] = held[4, j] - k[_K_WV2, j] * xv - k[_K_DAMPING, j] * vv
-
-
-@numba.njit(nogil=True, cache=True)
-def _paper_rk4(
-    k: np.ndarray, x: np.ndarray, y: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float, work: np.ndarray
-) -> None:
-    """Advance the ``(4, P)`` states ``x`` by ``dt`` [s] with strokes ``y``, velocities ``v`` and commands ``u``
-    held (RK4; ``work``: ``(21, P)`` scratch)."""
-    held, a, b, e, f = work[0:5], work[5:9], work[9:13], work[13:17], work[17:21]
-    for j in range(x.shape[1]):
-        held[0, j] = k[_K_A1, j] * v[j]
-        held[1, j] = k[_K_A2, j] * v[j]
-        held[2, j] = k[_K_BETA, j] / (k[_K_A1, j] * y[j] + k[_K_VLINE, j])
-        held[3, j] = k[_K_BETA, j] / (k[_K_A2, j] * (k[_K_STROKE, j] - y[j]) + k[_K_VLINE, j])
-        held[4, j] = k[_K_DRIVE, j] * (u[j] + k[_K_U0, j])
-    h = 0.5 * dt
-    _paper_stage(k, held, x, 0.0, x, a)
-    _paper_stage(k, held, x, h, a, b)
-    _paper_stage(k, held, x, h, b, e)
-    _paper_stage(k, held, x, dt, e, f)
-    w = dt / 6.0
-    for i in range(4):
-        for j in range(x.shape[1]):
-            x[i, j] = x[i, j] + w * (a[i, j] + 2.0 * b[i, j] + 2.0 * e[i, j] + f[i, j])
-
-
 @numba.njit(nogil=True, cache=True)
 def run_steps(
     model_ptr: int,
@@ -231,7 +149,8 @@ def run_steps(
     n_steps, n_rigs, n_cyl = stroke_references.shape
     n_probes, n_terms = probe_id.shape[1], probe_id.shape[2]
     ideal_supply = not supply_params[supply.QMAX] < math.inf
-    # The paper's cylinders (model 0) are stepped together, the others one at a time.
+    # The paper's cylinders (model 0) are stepped together (servo.rk4_ram_steps: SIMD over cylinders),
+    # the others one at a time.
     n_paper = 0
     for b in range(n_rigs):
         for c in range(n_cyl):
@@ -245,7 +164,7 @@ def run_steps(
             if wiring[b, c, 0] == 0:
                 paper_rig[j], paper_cylinder[j], slot[b, c] = b, c, j
                 j += 1
-    constants = _paper_constants(params, paper_rig, paper_cylinder)
+    constants = servo.ram_constants(params, paper_rig, paper_cylinder)
     x = np.empty((servo.N_STATE, n_paper))
     for j in range(n_paper):
         for i in range(servo.N_STATE):
@@ -307,7 +226,7 @@ def run_steps(
                     demand += drawn
             if not ideal_supply:
                 supply_pressure[b] = supply.advance(ps, demand, supply_setting[b], supply_params, dt)
-        _paper_rk4(constants, x, y_held, v_held, u_held, dt, work)
+        servo.rk4_ram_steps(constants, x, y_held, v_held, u_held, dt, work)
         for j in range(n_paper):
             for i in range(servo.N_STATE):
                 states[paper_rig[j], paper_cylinder[j], i] = x[i, j]

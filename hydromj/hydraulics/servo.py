@@ -119,37 +119,123 @@ def ram_rhs(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, ou
 
 
 @_jit
-def _step_constants(y: float, v: float, u: float, prm: np.ndarray) -> tuple:
+def _cylinder_constants(prm: np.ndarray) -> tuple:
+    """What a step needs of one cylinder's parameter row, whatever its stroke, velocity and command."""
     wv = prm[WV]
     return (
         prm[CV] * prm[W] * math.sqrt(2.0 / prm[RHO]),  # orifice flow per (spool * sqrt(Pa))
         prm[PS],
         prm[PR],
-        prm[A1] * v,  # flow swept by the piston, cap side
-        prm[A2] * v,  # rod side
-        prm[BETA] / (prm[A1] * y + prm[VLINE]),  # oil stiffness of the cap chamber
-        prm[BETA] / (prm[A2] * (prm[STROKE] - y) + prm[VLINE]),  # rod chamber
         wv * wv,
         2.0 * prm[ZV] * wv,
-        prm[KV] * wv * wv * (u + prm[U0]),  # U0: null shift (0 in the paper's model)
+        prm[KV] * wv * wv,  # spool drive per volt
+        prm[A1],
+        prm[A2],
+        prm[BETA],
+        prm[VLINE],
+        prm[STROKE],
+        prm[U0],
     )
 
 
 @_jit
-def rk4_ram_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, dt: float) -> None:
-    """Advance one ram's state in place by ``dt`` [s] with y, v, u held (RK4)."""
-    c = _step_constants(y, v, u, prm)
-    p1, p2, xv, vv = state[P1], state[P2], state[XV], state[VV]
+def _held(y: float, v: float, u: float, a1, a2, beta, vline, stroke, drive_gain, u0) -> tuple:
+    """What is constant over a step at stroke y, velocity v and command u: piston flows, chamber stiffnesses, drive."""
+    return (
+        a1 * v,  # flow swept by the piston, cap side
+        a2 * v,  # rod side
+        beta / (a1 * y + vline),  # oil stiffness of the cap chamber
+        beta / (a2 * (stroke - y) + vline),  # rod chamber
+        drive_gain * (u + u0),  # u0: null shift (0 in the paper's model)
+    )
+
+
+@_jit
+def _step_constants(y: float, v: float, u: float, prm: np.ndarray) -> tuple:
+    flow_gain, ps, pr, wv2, damping, drive_gain, a1, a2, beta, vline, stroke, u0 = _cylinder_constants(prm)
+    cap_flow, rod_flow, cap_stiffness, rod_stiffness, drive = _held(
+        y, v, u, a1, a2, beta, vline, stroke, drive_gain, u0
+    )
+    return flow_gain, ps, pr, cap_flow, rod_flow, cap_stiffness, rod_stiffness, wv2, damping, drive
+
+
+# Many cylinders stepped together: their states and constants as rows of contiguous arrays (one
+# column per cylinder), so the RK4 stages are loops over cylinders that the compiler turns into SIMD
+# instructions. One cylinder is the case of one column.
+N_CONSTANTS = 12
+"""Rows of :func:`ram_constants` (those of ``_cylinder_constants``)."""
+
+
+@_jit
+def ram_constants(params: np.ndarray, rig: np.ndarray, cylinder: np.ndarray) -> np.ndarray:
+    """``(12, P)`` the step constants of cylinders ``params[rig[j], cylinder[j]]`` (:func:`rk4_ram_steps`)."""
+    out = np.empty((N_CONSTANTS, rig.shape[0]))
+    for j in range(rig.shape[0]):
+        for i, value in enumerate(_cylinder_constants(params[rig[j], cylinder[j]])):
+            out[i, j] = value
+    return out
+
+
+@_jit
+def _stage(k: np.ndarray, held: np.ndarray, base: np.ndarray, scale: float, slope: np.ndarray, out: np.ndarray) -> None:
+    """``out`` = the derivative (Eqs. 1c-1f) at the states ``base + scale * slope``, column by column."""
+    for j in range(base.shape[1]):
+        d = _derivatives(
+            base[0, j] + scale * slope[0, j],
+            base[1, j] + scale * slope[1, j],
+            base[2, j] + scale * slope[2, j],
+            base[3, j] + scale * slope[3, j],
+            k[0, j],
+            k[1, j],
+            k[2, j],
+            held[0, j],
+            held[1, j],
+            held[2, j],
+            held[3, j],
+            k[3, j],
+            k[4, j],
+            held[4, j],
+        )
+        for i in range(N_STATE):
+            out[i, j] = d[i]
+
+
+@_jit
+def rk4_ram_steps(
+    k: np.ndarray, x: np.ndarray, y: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float, work: np.ndarray
+) -> None:
+    """Advance the ``(4, P)`` states ``x`` of P cylinders by ``dt`` [s] (RK4), column by column.
+
+    Strokes ``y``, velocities ``v`` and commands ``u`` ``(P,)`` are held over the step; ``k``: the
+    cylinders' :func:`ram_constants`; ``work``: ``(21, P)`` scratch.
+    """
+    held, a, b, e, f = work[0:5], work[5:9], work[9:13], work[13:17], work[17:21]
+    for j in range(x.shape[1]):
+        c = _held(y[j], v[j], u[j], k[6, j], k[7, j], k[8, j], k[9, j], k[10, j], k[5, j], k[11, j])
+        for i in range(5):
+            held[i, j] = c[i]
     h = 0.5 * dt
-    a = _derivatives(p1, p2, xv, vv, *c)
-    b = _derivatives(p1 + h * a[0], p2 + h * a[1], xv + h * a[2], vv + h * a[3], *c)
-    e = _derivatives(p1 + h * b[0], p2 + h * b[1], xv + h * b[2], vv + h * b[3], *c)
-    f = _derivatives(p1 + dt * e[0], p2 + dt * e[1], xv + dt * e[2], vv + dt * e[3], *c)
+    _stage(k, held, x, 0.0, x, a)
+    _stage(k, held, x, h, a, b)
+    _stage(k, held, x, h, b, e)
+    _stage(k, held, x, dt, e, f)
     w = dt / 6.0
-    state[P1] = p1 + w * (a[0] + 2.0 * b[0] + 2.0 * e[0] + f[0])
-    state[P2] = p2 + w * (a[1] + 2.0 * b[1] + 2.0 * e[1] + f[1])
-    state[XV] = xv + w * (a[2] + 2.0 * b[2] + 2.0 * e[2] + f[2])
-    state[VV] = vv + w * (a[3] + 2.0 * b[3] + 2.0 * e[3] + f[3])
+    for i in range(N_STATE):
+        for j in range(x.shape[1]):
+            x[i, j] = x[i, j] + w * (a[i, j] + 2.0 * b[i, j] + 2.0 * e[i, j] + f[i, j])
+
+
+@_jit
+def rk4_ram_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarray, dt: float) -> None:
+    """Advance one ram's state in place by ``dt`` [s] with y, v, u held (RK4): :func:`rk4_ram_steps` of one column."""
+    params = prm.reshape((1, 1, prm.shape[0]))
+    index = np.zeros(1, dtype=np.int64)
+    x = np.empty((N_STATE, 1))
+    x[:, 0] = state
+    rk4_ram_steps(
+        ram_constants(params, index, index), x, np.full(1, y), np.full(1, v), np.full(1, u), dt, np.empty((21, 1))
+    )
+    state[:] = x[:, 0]
 
 
 # ------------------------------------------------------------ beyond the paper
