@@ -69,6 +69,19 @@ class SpringObject:
     tension_stiffness: float | None = None
 
 
+def tile_rigs(values: np.ndarray, n_rigs: int) -> np.ndarray:
+    """Per-ram values ``(..., N)`` repeated for ``n_rigs`` rigs: ``(..., B, N)``, contiguous.
+
+    Arithmetic between contiguous ``(..., B, N)`` arrays runs as one loop over
+    all B N elements; broadcasting the ``(..., N)`` original against them makes
+    numpy loop over the N (two or three) trailing elements B times over, which
+    costs several times the arithmetic. The same numbers either way.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    lead = values.shape[:-1]
+    return np.tile(values.reshape(-1, values.shape[-1]), (1, n_rigs)).reshape(lead + (n_rigs, values.shape[-1]))
+
+
 @dataclasses.dataclass(frozen=True)
 class LinearKinematics:
     """Each ram's task coordinate, the absolute rod-end x [m], against its stroke y [m].
@@ -88,6 +101,20 @@ class LinearKinematics:
     direction: np.ndarray
     qpos_index: tuple[int, ...] = ()
     nq: int = 0
+    _per_rig: dict[int, tuple[np.ndarray, np.ndarray]] = dataclasses.field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )  # n_rigs -> base_x, direction tiled (B, N) (:func:`tile_rigs`)
+
+    def _tiled(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """base_x and direction shaped to broadcast against ``values`` ``(..., N)`` in one loop."""
+        if values.ndim < 2:
+            return self.base_x, self.direction
+        n_rigs = values.shape[-2]
+        if n_rigs not in self._per_rig:
+            if len(self._per_rig) >= 4:  # a run uses one or two batch sizes; other callers pass other shapes
+                self._per_rig.clear()
+            self._per_rig[n_rigs] = (tile_rigs(self.base_x, n_rigs), tile_rigs(self.direction, n_rigs))
+        return self._per_rig[n_rigs]
 
     @property
     def n_agents(self) -> int:
@@ -96,11 +123,15 @@ class LinearKinematics:
 
     def to_cylinder(self, x: np.ndarray) -> np.ndarray:
         """Absolute rod-end positions ``(..., N)`` [m] -> strokes [m]."""
-        return (x - self.base_x) * self.direction
+        x = np.asarray(x, dtype=np.float64)
+        base_x, direction = self._tiled(x)
+        return (x - base_x) * direction
 
     def to_task(self, y: np.ndarray) -> np.ndarray:
         """Strokes ``(..., N)`` [m] -> absolute rod-end positions [m]."""
-        return self.base_x + self.direction * y
+        y = np.asarray(y, dtype=np.float64)
+        base_x, direction = self._tiled(y)
+        return base_x + direction * y
 
     # The kinematics interface the run loop uses (``hydromj.arms.ArmKinematics`` has the same).
     def agent_references(self, plan: np.ndarray) -> np.ndarray:
@@ -109,7 +140,9 @@ class LinearKinematics:
 
     def cylinder_references(self, plan: np.ndarray, correction: np.ndarray) -> np.ndarray:
         """``(n, B, N)`` stroke references [m] of the plan ``(n, N)`` with corrections ``(B, N)`` [m] along x."""
-        return self.to_cylinder(plan[:, None, :] + correction[None, :, :])
+        x = tile_rigs(plan, correction.shape[0])
+        x += correction
+        return self.to_cylinder(x)
 
     def agent_positions(self, strokes: np.ndarray, plan: np.ndarray) -> np.ndarray:  # noqa: ARG002
         """``(n, B, N)`` rod-end positions [m] of strokes ``(n, B, N)``."""
@@ -118,7 +151,7 @@ class LinearKinematics:
     def measure(self, plan: np.ndarray, strokes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rod-end positions ``(n, B, N)`` [m] of strokes ``(n, B, N)`` and their distance from the plan."""
         position = self.to_task(strokes)
-        return position, np.abs(plan[:, None, :] - position)
+        return position, np.abs(tile_rigs(plan, position.shape[1]) - position)
 
     def initial_qpos(self, plan_sample: np.ndarray) -> np.ndarray:
         """``(nq,)`` joint positions of one rig with each rod end at ``plan_sample`` ``(N,)`` [m]."""

@@ -29,7 +29,7 @@ from hydromj.metrics import PhaseStatistics
 from hydromj.protocol import Phase
 from hydromj.records import Observer, PeriodRecord, TraceRecorder
 from hydromj.reference import get_profile
-from hydromj.rig import RigDescription
+from hydromj.rig import RigDescription, tile_rigs
 from hydromj.sensors import LoadCellFilter, encoder_reading
 from hydromj.simulator import RigSimulator, ShardedSimulator
 
@@ -55,9 +55,10 @@ class Plan:
         self._args = config_mod.profile_arguments(cfg, rig)
         skew = list(cfg.imperfections.start_skew_s)
         self._skew = np.asarray(skew or [0.0], dtype=np.float64)
+        self._skewed = bool(self._skew.any())
 
     def __call__(self, times: np.ndarray) -> np.ndarray:
-        if not self._skew.any():
+        if not self._skewed:
             return self._profile(times, **self._args)
         return np.stack(
             [self._profile(np.maximum(times - s, 0.0), **self._args)[:, r] for r, s in enumerate(self._skew)], axis=1
@@ -144,7 +145,8 @@ class Episode:
         self._drift = np.asarray(config_mod.per_cylinder(cfg, "encoder_drift", self.rig), dtype=np.float64)
         self._slip = np.asarray(config_mod.per_cylinder(cfg, "encoder_slip", self.rig), dtype=np.float64)
         self._travelled = np.zeros((self.n_rigs, self.rig.n_cylinders))  # stroke distance so far [m]
-        self._encoder_errors = bool(self._bias.any() or self._drift.any() or self._slip.any())
+        self._slipping = bool(self._slip.any())
+        self._encoder_errors = bool(self._bias.any() or self._drift.any() or self._slipping)
         self._no_offset = np.zeros((self.n_rigs, self.rig.n_cylinders))  # what the sum below is without them
         self._last_stroke: np.ndarray | None = None
         self._resolution = float(cfg.sensors.encoder_resolution)
@@ -232,7 +234,7 @@ class Episode:
 
     def _track_travel(self, stroke: np.ndarray) -> None:
         """Add this period's stroke distance ``(n, B, N)`` [m], either direction, to each cylinder's total."""
-        if not self._slip.any():
+        if not self._slipping:
             return
         previous = stroke[:1] if self._last_stroke is None else self._last_stroke[None]
         self._travelled += np.abs(np.diff(np.concatenate([previous, stroke]), axis=0)).sum(axis=0)
@@ -300,7 +302,7 @@ class Episode:
             cell,
             correction,
             springs=springs,
-            tracking_error=reference[:, None, :] - position,
+            tracking_error=tile_rigs(reference, self.n_rigs) - position,
             task_error=task_error,
             pressure_clips=self.sim.hydraulics.pressure_clips - clips_before,
             supply_pressure=record.supply_pressure,

@@ -122,6 +122,31 @@ def test_built_rig_is_rig_xml():
         assert_allclose(object_force(model, data), K_OBJ * (x2 - x1 - L_OBJ), rtol=1e-12)
 
 
+def test_batched_kinematics_are_the_per_ram_formulas_element_by_element():
+    """x = base_x + direction y and its inverse, for every rig and step of a batch: the same numbers as
+    the formulas applied ram by ram (the batched arrays run as one loop: ``tile_rigs``)."""
+    kin = paper_rig().kinematics
+    rng = np.random.default_rng(7)
+    n, n_rigs = 4, 3
+    plan = rng.uniform(0.1, 0.5, (n, 2))
+    correction = rng.uniform(-0.01, 0.01, (n_rigs, 2))
+    strokes = rng.uniform(0.0, 0.4, (n, n_rigs, 2))
+    expect_refs = np.empty((n, n_rigs, 2))
+    expect_x = np.empty((n, n_rigs, 2))
+    for t in range(n):
+        for b in range(n_rigs):
+            for i in range(2):
+                expect_refs[t, b, i] = ((plan[t, i] + correction[b, i]) - kin.base_x[i]) * kin.direction[i]
+                expect_x[t, b, i] = kin.base_x[i] + kin.direction[i] * strokes[t, b, i]
+    np.testing.assert_array_equal(kin.cylinder_references(plan, correction), expect_refs)
+    position, distance = kin.measure(plan, strokes)
+    np.testing.assert_array_equal(position, expect_x)
+    np.testing.assert_array_equal(distance, np.abs(plan[:, None, :] - expect_x))
+    np.testing.assert_array_equal(kin.to_cylinder(expect_x), (expect_x - kin.base_x) * kin.direction)
+    np.testing.assert_array_equal(kin.to_task(strokes[0, 0]), expect_x[0, 0])  # one rig's (N,)
+    assert_allclose(kin.to_cylinder(kin.to_task(strokes)), strokes, atol=1e-15)
+
+
 def test_kinematics_and_effective_mass_read_off_the_model():
     rig = paper_rig()
     assert_allclose(rig.kinematics.base_x, [0.0, X0_RAM2], atol=1e-12)

@@ -46,8 +46,8 @@ def reward(force: np.ndarray, *, shape: str, max_force: float | np.ndarray) -> n
       shape: a key of :data:`REWARD_SHAPES`.
       max_force: F_max [N], where r reaches 0 (or one per ram, broadcast against ``force``).
     """
-    x = np.clip(np.abs(force) / max_force, 0.0, 1.0)
-    return np.clip(REWARD_SHAPES[shape](x), 0.0, 1.0)
+    x = np.maximum(np.minimum(np.abs(force) / max_force, 1.0), 0.0)  # np.clip's numbers (NaN kept), cheaper
+    return np.maximum(np.minimum(REWARD_SHAPES[shape](x), 1.0), 0.0)
 
 
 def penalty_from_trajectory_errors(

@@ -26,6 +26,8 @@ so trial i gives the same result whatever batch it runs in.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import torch
 
@@ -36,6 +38,22 @@ __all__ = ["SRVSettings", "SRVTeam"]
 
 _NOISE_BLOCK = 1024  # learning instants of noise drawn at once per trial
 _HIDDEN = ("w0", "v0")  # the hidden layers' weights, one row of 3 input weights per unit
+
+
+def _copy_rams(destination: np.ndarray, source: np.ndarray, mask: np.ndarray) -> None:
+    """Copy the ``(B, N, ...)`` weights of the rams where ``mask`` ``(B, N)`` is true."""
+    np.copyto(destination, source, where=mask.reshape(mask.shape + (1,) * (destination.ndim - 2)))
+
+
+class _Action(NamedTuple):
+    """One action's forward pass, kept for the update that its reinforcement brings."""
+
+    mu: torch.Tensor  # (B, N) control outputs [mm], in the graph
+    r_hat: torch.Tensor  # (B, N) estimator outputs, in the graph
+    mu_mm: np.ndarray  # their values
+    r_hat_value: np.ndarray
+    sigma: np.ndarray  # (B, N) exploration [mm] (Eq. 4)
+    action_mm: np.ndarray  # (B, N) the sample dx / K_n [mm]
 
 
 class SRVTeam:
@@ -77,10 +95,16 @@ class SRVTeam:
         }
         for leaf in self._leaves.values():
             leaf.requires_grad_(True)
+        # The same memory as numpy arrays: what is not differentiated (exploration, the SRV error, the
+        # weight updates) runs in numpy, whose calls cost a fraction of torch's at these sizes (the same
+        # IEEE operations, so the same numbers).
+        self._leaf_arrays = {k: v.detach().numpy() for k, v in self._leaves.items()}
+        self._leaf_tensors = tuple(self._leaves.values())
+        self._weight_arrays = {k: v.numpy() for k, v in self.weights.items()}
         self.reinitialize(np.ones((n_trials, n_rams), dtype=bool))
         self._noise = np.empty((n_trials, 0, n_rams))
         self._noise_pos = 0
-        self._pending: dict[str, torch.Tensor] | None = None
+        self._pending: _Action | None = None
         self.signals: dict[str, np.ndarray] = {}
 
     # ----------------------------------------------------------------- weights
@@ -102,18 +126,14 @@ class SRVTeam:
 
     def restore(self, saved: dict[str, torch.Tensor], mask: np.ndarray) -> None:
         """Copy ``saved`` weights back for the rams where ``mask`` ``(B, N)`` is true."""
-        rows = torch.from_numpy(mask)
-        with torch.no_grad():
-            for k in self.weights:
-                self.weights[k][rows] = saved[k][rows]
+        for k, weights in self._weight_arrays.items():
+            _copy_rams(weights, saved[k].detach().numpy(), mask)
         self._pending = None
 
     def keep_snapshot(self, saved: dict[str, torch.Tensor], mask: np.ndarray) -> None:
         """Overwrite ``saved`` with the current weights where ``mask`` is true."""
-        rows = torch.from_numpy(mask)
-        with torch.no_grad():
-            for k in self.weights:
-                saved[k][rows] = self.weights[k][rows]
+        for k, weights in self._weight_arrays.items():
+            _copy_rams(saved[k].detach().numpy(), weights, mask)
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         """Weights for a checkpoint."""
@@ -164,17 +184,12 @@ class SRVTeam:
         mu = (w["w1"] * z).sum(-1) + w["w1_bias"]
         h = torch.sigmoid((w["v0"] * x).sum(-2))  # Eq. 6 hidden layer
         r_hat = torch.sigmoid((w["v1"] * h).sum(-1) + w["v1_bias"])
-        with torch.no_grad():
-            sigma = self.settings.exploration_scale * (1.0 - r_hat)
-            noise = torch.from_numpy(self._next_noise())
-            action_mm = mu + sigma * noise if explore else mu.clone()
-        self._pending = {"mu": mu, "r_hat": r_hat, "sigma": sigma, "action_mm": action_mm}
-        self.signals = {
-            "mu_mm": mu.detach().numpy().copy(),
-            "r_hat": r_hat.detach().numpy().copy(),
-            "sigma_mm": sigma.numpy().copy(),
-        }
-        return self.settings.correction_gain * action_mm.numpy()
+        mu_mm, r_hat_value = mu.detach().numpy(), r_hat.detach().numpy()  # fresh each action, never written
+        sigma = self.settings.exploration_scale * (1.0 - r_hat_value)
+        action_mm = mu_mm + sigma * self._next_noise() if explore else mu_mm.copy()
+        self._pending = _Action(mu, r_hat, mu_mm, r_hat_value, sigma, action_mm)
+        self.signals = {"mu_mm": mu_mm, "r_hat": r_hat_value, "sigma_mm": sigma}
+        return self.settings.correction_gain * action_mm
 
     # ---------------------------------------------------------------- learning
     def learn(self, reinforcement: np.ndarray, mask: np.ndarray | None = None) -> None:
@@ -188,30 +203,29 @@ class SRVTeam:
             return
         p = self._pending
         self._pending = None
-        r = torch.from_numpy(np.array(reinforcement, dtype=np.float64))  # a copy: the caller may reuse its buffer
-        with torch.no_grad():
-            srv_error = torch.sign(r - p["r_hat"]) * (p["action_mm"] - p["mu"])  # Eq. 8 sign, (dx - mu)
-            estimator_error = r - p["r_hat"]
-            if mask is not None:
-                keep = torch.from_numpy(mask.astype(np.float64))
-                srv_error = srv_error * keep
-                estimator_error = keep * estimator_error
+        estimator_error = np.asarray(reinforcement, dtype=np.float64) - p.r_hat_value
+        # Eq. 8's sign S{r - r_hat} (0 where r = r_hat, and where it is NaN, as torch.sign) times (dx - mu)
+        srv_error = np.subtract(estimator_error > 0, estimator_error < 0, dtype=np.float64)
+        srv_error *= p.action_mm - p.mu_mm
+        if mask is not None and not mask.all():
+            keep = mask.astype(np.float64)
+            srv_error *= keep
+            estimator_error *= keep
         # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator: the
         # gradients of that objective at mu and r_hat are srv_error and (r - r_hat), which are exactly
         # those of this surrogate (both held constant), so autograd back-propagates the same numbers
         # through fewer graph nodes.
-        surrogate = (p["mu"] * srv_error + p["r_hat"] * estimator_error).sum()
-        w = self._leaves
-        grads = dict(zip(w, torch.autograd.grad(surrogate, list(w.values()))))
+        surrogate = (p.mu * torch.from_numpy(srv_error) + p.r_hat * torch.from_numpy(estimator_error)).sum()
+        w = self._leaf_arrays
+        grads = dict(zip(w, (g.numpy() for g in torch.autograd.grad(surrogate, self._leaf_tensors))))
         s = self.settings
-        with torch.no_grad():
-            output_step = s.output_rate * p["sigma"]  # Eq. 7: the output layer's rate times sigma
-            w["w1"].add_(output_step[..., None] * grads["w1"])
-            w["w1_bias"].add_(output_step * grads["w1_bias"])
-            w["w0"].add_(s.input_rate * grads["w0"])
-            w["v0"].add_(s.estimator_rate * grads["v0"])
-            w["v1"].add_(s.estimator_rate * grads["v1"])
-            w["v1_bias"].add_(s.estimator_rate * grads["v1_bias"])
+        output_step = s.output_rate * p.sigma  # Eq. 7: the output layer's rate times sigma
+        w["w1"] += output_step[..., None] * grads["w1"]
+        w["w1_bias"] += output_step * grads["w1_bias"]
+        w["w0"] += s.input_rate * grads["w0"]
+        w["v0"] += s.estimator_rate * grads["v0"]
+        w["v1"] += s.estimator_rate * grads["v1"]
+        w["v1_bias"] += s.estimator_rate * grads["v1_bias"]
 
 
 class SRVAgent:
