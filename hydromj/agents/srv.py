@@ -20,6 +20,11 @@ forward pass from when it was chosen:
 * estimator: gradient descent on (r - r_hat)^2 / 2 by autograd, rate 0.5 (the
   delta rule dv = 0.5 (r - r_hat) d r_hat / dv).
 
+Torch runs what is differentiated (both forward passes, the backward pass);
+the sample, the errors and the weight updates run in numpy on views of the same
+memory: the same IEEE operations, a fraction of a torch call's cost at these
+sizes.
+
 Randomness is per trial (a numpy ``SeedSequence((seed, trial))`` stream each),
 so trial i gives the same result whatever batch it runs in.
 """
