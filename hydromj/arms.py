@@ -39,6 +39,7 @@ import numpy as np
 from hydromj import paths
 from hydromj.hydraulics.cylinder import Cylinder, ForceProbe
 from hydromj.hydraulics.parameters import RamParameters
+from hydromj.rig import tile_rigs
 
 if TYPE_CHECKING:
     from hydromj.rig import RigDescription, SpringObject
@@ -506,7 +507,9 @@ class CylinderAgentKinematics:
 
     def cylinder_references(self, plan: np.ndarray, correction: np.ndarray) -> np.ndarray:
         """``(n, B, 6)`` planned strokes plus each cylinder's correction ``(B, 6)`` [m]."""
-        return self.agent_references(plan)[:, None, :] + correction[None, :, :]
+        strokes = tile_rigs(self.agent_references(plan), correction.shape[0])
+        strokes += correction
+        return strokes
 
     def agent_positions(self, strokes: np.ndarray, plan: np.ndarray) -> np.ndarray:  # noqa: ARG002
         """``(n, B, 6)`` the strokes themselves [m]."""
@@ -514,7 +517,7 @@ class CylinderAgentKinematics:
 
     def measure(self, plan: np.ndarray, strokes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The strokes ``(n, B, 6)`` [m] and their distance from the planned strokes."""
-        return strokes, np.abs(self.agent_references(plan)[:, None, :] - strokes)
+        return strokes, np.abs(tile_rigs(self.agent_references(plan), strokes.shape[1]) - strokes)
 
     def initial_qpos(self, plan_sample: np.ndarray) -> np.ndarray:
         return self.arms.initial_qpos(plan_sample)

@@ -212,10 +212,15 @@ def prestart_workers(workers: int) -> None:
     if workers <= 1 or "pool" in _prestarted:
         return
     import atexit
+
+    _prestarted["pool"] = (workers, _new_pool(workers))
+    atexit.register(_discard_prestarted)
+
+
+def _new_pool(workers: int):
     import multiprocessing as mp  # start-up: only for a study with workers
 
-    _prestarted["pool"] = (workers, mp.get_context("spawn").Pool(workers, initializer=_worker_init))
-    atexit.register(_discard_prestarted)
+    return mp.get_context("spawn").Pool(workers, initializer=_worker_init)
 
 
 def _discard_prestarted() -> None:
@@ -232,9 +237,7 @@ def _pool(workers: int):
         return held[1]
     if held is not None:
         held[1].terminate()
-    import multiprocessing as mp  # start-up: only for a study with workers
-
-    return mp.get_context("spawn").Pool(workers, initializer=_worker_init)
+    return _new_pool(workers)
 
 
 def _worker_threads() -> None:
