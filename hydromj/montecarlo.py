@@ -315,6 +315,9 @@ def run_study(
             }
         )
     done_before = len(mine) - len(todo)
+    # Whether this invocation completes the study (its figure follows the blocks).
+    running = {b.index for b in todo}
+    completes = all(b.index in running or _block_path(outdir, conds[b.condition], b).exists() for b in all_blocks)
     workers = int(cfg.study.workers if workers is None else workers)
     _say(
         f"study {cfg.study.name}: {len(all_blocks)} blocks of <= {cfg.study.block_trials} trials; "
@@ -325,7 +328,7 @@ def run_study(
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     start = time.perf_counter()
     try:
-        for result in _execute(jobs, workers, progress):
+        for result in _execute(jobs, workers, progress, then_summarise=completes):
             b = all_blocks[result["index"]]
             record = {"fingerprint": stamp, "condition": conds[b.condition].label, **result}
             traces_of_block = record.pop("traces")
@@ -347,7 +350,7 @@ def run_study(
     return summarize(cfg, outdir)
 
 
-def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
+def _execute(jobs: list[dict], workers: int, progress: bool, then_summarise: bool = False) -> Iterable[dict]:
     from tqdm import tqdm  # start-up: tqdm only with a progress bar
 
     bar = tqdm(total=len(jobs), unit="block", desc="study", disable=None if progress else True, leave=False)
@@ -366,9 +369,10 @@ def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
                     )
                 yield result
             return
-        pool = _pool(min(workers, len(jobs)))
+        n_workers = min(workers, len(jobs))
+        pool = _pool(n_workers)
         try:
-            for result in pool.imap_unordered(run_block, jobs):
+            for done, result in enumerate(pool.imap_unordered(run_block, jobs), 1):
                 bar.update(1)
                 if not tty:
                     _say(
@@ -376,6 +380,12 @@ def _execute(jobs: list[dict], workers: int, progress: bool) -> Iterable[dict]:
                         f"done in {result['wall_s']:.1f} s"
                     )
                 yield result
+                if then_summarise and 0 < len(jobs) - done == n_workers - 1:
+                    # The first worker with no block left is idle from here on: the summary figure's
+                    # imports (~0.4 s) take its core instead of following the last block.
+                    from hydromj.plotting import load_matplotlib  # start-up: matplotlib only when a figure is drawn
+
+                    load_matplotlib()
         finally:
             pool.terminate()  # every block is back (or the study stops): the idle workers need not wind down
             pool.join()

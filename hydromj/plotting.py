@@ -17,6 +17,13 @@ from pathlib import Path
 import numpy as np
 
 
+def load_matplotlib() -> None:
+    """Import what drawing and saving a figure needs (~0.4 s), for a caller with time to spare now
+    (a study's parent while its workers compute)."""
+    import matplotlib.backends.backend_agg  # noqa: F401  start-up: matplotlib only when a figure is drawn
+    import matplotlib.figure  # noqa: F401
+
+
 def _figure(rows: int, cols: int, *, constrained: bool = True, **kwargs):
     from matplotlib.figure import Figure  # start-up: matplotlib only when a figure is drawn
 

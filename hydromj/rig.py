@@ -39,8 +39,7 @@ import numpy as np
 
 from hydromj import paths
 from hydromj.hydraulics.cylinder import Cylinder, ForceProbe
-from hydromj.hydraulics.parameters import RamParameters
-from hydromj.hydraulics.supply import SupplyParameters
+from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
 
 RIG_SPACING_M = 0.3
 """Lateral distance between the rigs of a batch [m] (for rendering; they share nothing)."""
@@ -77,9 +76,7 @@ def tile_rigs(values: np.ndarray, n_rigs: int) -> np.ndarray:
     numpy loop over the N (two or three) trailing elements B times over, which
     costs several times the arithmetic. The same numbers either way.
     """
-    values = np.asarray(values, dtype=np.float64)
-    lead = values.shape[:-1]
-    return np.tile(values.reshape(-1, values.shape[-1]), (1, n_rigs)).reshape(lead + (n_rigs, values.shape[-1]))
+    return np.repeat(np.asarray(values, dtype=np.float64)[..., None, :], n_rigs, axis=-2)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -253,8 +253,15 @@ class Episode:
         n = raw.shape[0]
         return self._load_cell(reading.reshape(n, -1)).reshape(raw.shape)
 
-    def advance(self, correction: np.ndarray, agent_signals: dict[str, np.ndarray] | None = None) -> PeriodRecord:
-        """Run one control period with ``correction`` ``(B, N)`` [m] held on the agents' references."""
+    def advance(
+        self, correction: np.ndarray, agent_signals: dict[str, np.ndarray] | None = None
+    ) -> PeriodRecord | None:
+        """Run one control period with ``correction`` ``(B, N)`` [m] held on the agents' references.
+
+        Returns:
+          The period's :class:`~hydromj.records.PeriodRecord`, the one the episode's observers saw; None if it
+          has no observers (then none is built).
+        """
         phase = self.phase
         times = (self.period * self.n_sub + np.arange(self.n_sub)) * self.dt
         plan = self.plan(times)
@@ -284,20 +291,7 @@ class Episode:
         # What each agent's computer believes its position is (for its errors and messages).
         readings = encoder_reading(stroke[-1], offset, self._resolution)
         measured = self.kinematics.agent_positions(readings[None], plan[-1:])[0]
-        record = PeriodRecord(
-            t=times,
-            phase=phase,
-            force=force,
-            springs=springs,
-            position=position,
-            reference=reference,
-            correction=correction,
-            agent=agent_signals or {},
-            qpos=self.sim.rig_qpos(),
-            pressures=self.sim.hydraulics.pressures(),
-            strokes=stroke[-1].copy(),
-            supply_pressure=self.sim.hydraulics.supply_pressure.copy(),
-        )
+        supply_pressure = self.sim.hydraulics.supply_pressure
         self.stats[phase.name].add(
             cell,
             correction,
@@ -305,7 +299,7 @@ class Episode:
             tracking_error=tile_rigs(reference, self.n_rigs) - position,
             task_error=task_error,
             pressure_clips=self.sim.hydraulics.pressure_clips - clips_before,
-            supply_pressure=record.supply_pressure,
+            supply_pressure=supply_pressure,
         )
         if phase.corrections and not self.runaway.all() and np.abs(cell).max() >= self._least_max_force:
             hit = (np.abs(cell) >= self.max_force).any(axis=2)
@@ -313,8 +307,26 @@ class Episode:
             if new.any():
                 self.runaway_time_s[new] = times[hit.argmax(axis=0)[new]]
                 self.runaway |= new
-        for w in self.watchers:
-            w.on_period(record)
+        # What the observers see, built only for them (its copies are work that no one would read).
+        if self.watchers:
+            record = PeriodRecord(
+                t=times,
+                phase=phase,
+                force=force,
+                springs=springs,
+                position=position,
+                reference=reference,
+                correction=correction,
+                agent=agent_signals or {},
+                qpos=self.sim.rig_qpos(),
+                pressures=self.sim.hydraulics.pressures(),
+                strokes=stroke[-1].copy(),
+                supply_pressure=supply_pressure.copy(),
+            )
+            for w in self.watchers:
+                w.on_period(record)
+        else:
+            record = None
         # Readings at the next learning instant: the last sample of this period.
         self.instant = Instant(
             force=force[-1].copy(),

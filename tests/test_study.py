@@ -307,3 +307,17 @@ def test_workers_are_started_early_only_for_a_command_that_will_run_blocks():
     assert _workers_asked(["study=fig6", "study.workers=1"]) == 1
     for args in (["--help"], ["study=fig6", "--cfg", "job"], ["@identified.yaml"], ["study.workers=x"]):
         assert _workers_asked(args) is None, args
+
+
+def test_the_study_command_reaches_its_workers_prestart_without_the_compiled_physics():
+    """``python -m hydromj.study`` starts its workers right after its own module loads: that module (and the
+    config it composes with) must not import numba, MuJoCo or torch first (each worker imports them itself)."""
+    probe = (
+        "import sys; import hydromj.study, hydromj.config, hydromj.hydraulics.parameters; "
+        "print(' '.join(m for m in ('numba', 'mujoco', 'torch', 'matplotlib') if m in sys.modules))"
+    )
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.split()
+    assert loaded == []
+    import hydromj.hydraulics as hydraulics
+
+    assert callable(hydraulics.ram_rhs) and callable(hydraulics.orifice_flows)  # the compiled models, on first use

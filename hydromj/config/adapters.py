@@ -14,8 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from hydromj import paths
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.errors import ConfigError
-from hydromj.hydraulics.parameters import RamParameters
-from hydromj.hydraulics.supply import SupplyParameters
+from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
 from hydromj.protocol import Phase, phases
 
 

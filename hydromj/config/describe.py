@@ -16,8 +16,7 @@ from typing import Any
 
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.config import schema
-from hydromj.hydraulics.parameters import RamParameters
-from hydromj.hydraulics.supply import SupplyParameters
+from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
 
 _MIRRORS: dict[type, tuple[type, ...]] = {
     schema.HydraulicsConfig: (RamParameters,),

@@ -17,8 +17,7 @@ from typing import Any, Dict, Optional
 from hydromj.agents.settings import MAX_HIDDEN as MAX_HIDDEN  # re-exported
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.faults import FaultsConfig
-from hydromj.hydraulics.parameters import RamParameters
-from hydromj.hydraulics.supply import SupplyParameters
+from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
 
 MAX_RAMS = 16
 """Most rams a rig may have (a chain of 15 springs)."""

@@ -1,4 +1,4 @@
-"""Servovalve and cylinder parameters of one hydraulic ram, in SI units.
+"""Servovalve and cylinder parameters of one hydraulic ram, and of a rig's power unit, in SI units.
 
 Rigid-body quantities (piston + rod mass, viscous damping) live in
 ``assets/rig.xml``; MuJoCo has no fluid model, so everything about the oil,
@@ -366,3 +366,99 @@ def pack(parameters: Sequence[RamParameters], n_rigs: int) -> np.ndarray:
     """
     row = np.stack([p.packed() for p in parameters])
     return np.array(np.broadcast_to(row, (n_rigs,) + row.shape))  # a writable copy
+
+
+# ----------------------------------------------------------------- power unit
+SUPPLY_FIELDS: tuple[str, ...] = (
+    "pump_flow",
+    "compensator_band",
+    "relief_pressure",
+    "relief_override",
+    "line_volume",
+    "bulk_modulus",
+    "accumulator_volume",
+    "accumulator_precharge",
+    "gas_polytropic",
+    "atmospheric_pressure",
+)
+
+
+MAX_PUMP_FLOW = 1.0
+"""Largest finite pump flow accepted [m^3/s] (60 000 L/min, some fifty times the largest industrial pumps;
+a larger one is the ideal supply, ``inf``)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SupplyParameters:
+    """One rig's power unit. Defaults: the paper's ideal supply (infinite pump flow)."""
+
+    pump_flow: float = math.inf
+    """Q_max [m^3/s]: the pump's full flow (e.g. 20 L/min = 3.33e-4); inf: ideal supply at constant pressure."""
+    compensator_band: float = 0.5e6
+    """[Pa]: the pump destrokes from full flow to none over this band below its setting."""
+    relief_pressure: float = math.inf
+    """[Pa gauge]: the relief valve cracks here; inf: 1.15 x the supply setting."""
+    relief_override: float = 0.5e6
+    """[Pa]: pressure rise above cracking at which the relief passes the pump's full flow."""
+    line_volume: float = 1.0e-3
+    """V_line [m^3]: oil between the pump, the accumulator and the valves' P ports."""
+    bulk_modulus: float = 1.5e9
+    """beta [Pa]: effective bulk modulus of the supply line (oil and hose walls)."""
+    accumulator_volume: float = 0.0
+    """V_0 [m^3]: the accumulator's gas volume at precharge; 0: no accumulator."""
+    accumulator_precharge: float = 0.0
+    """p_0 [Pa gauge]: the gas precharge (typically 0.6-0.9 x the working pressure)."""
+    gas_polytropic: float = 1.4
+    """n [-]: polytropic exponent of the accumulator gas (1.4: fast cycles, adiabatic)."""
+    atmospheric_pressure: float = 1.013e5
+    """p_atm [Pa]: absolute pressure of gauge zero."""
+
+    @property
+    def ideal(self) -> bool:
+        """Whether this is the paper's ideal supply (constant pressure, unlimited flow)."""
+        return math.isinf(self.pump_flow)
+
+    def validate(self, supply_pressure: float, prefix: str = "supply") -> None:
+        """Raise :class:`~hydromj.errors.ConfigError` naming the first non-physical value (``supply_pressure``:
+        the pump setting [Pa]).
+        """
+        if not (0 <= self.pump_flow <= MAX_PUMP_FLOW or self.pump_flow == math.inf):
+            raise ConfigError(
+                f"{prefix}.pump_flow={self.pump_flow!r}: must be in [0, {MAX_PUMP_FLOW:g}] m^3/s, or inf "
+                f"(the ideal supply)"
+            )
+        for name in (
+            "compensator_band",
+            "relief_override",
+            "line_volume",
+            "bulk_modulus",
+            "gas_polytropic",
+            "atmospheric_pressure",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{prefix}.{name}={value!r}: must be a finite number > 0")
+        for name in ("accumulator_volume", "accumulator_precharge"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"{prefix}.{name}={value!r}: must be a finite number >= 0")
+        if not self.relief_setting(supply_pressure) > supply_pressure:
+            raise ConfigError(
+                f"{prefix}.relief_pressure={self.relief_pressure!r}: must be above the supply setting "
+                f"hydraulics.supply_pressure={supply_pressure:g} Pa"
+            )
+        if self.accumulator_volume > 0 and not self.accumulator_precharge < supply_pressure:
+            raise ConfigError(
+                f"{prefix}.accumulator_precharge={self.accumulator_precharge!r}: must be below the supply "
+                f"setting {supply_pressure:g} Pa (the accumulator would hold no oil)"
+            )
+
+    def relief_setting(self, supply_pressure: float) -> float:
+        """Cracking pressure [Pa] of the relief valve."""
+        return 1.15 * supply_pressure if math.isinf(self.relief_pressure) else self.relief_pressure
+
+    def packed(self, supply_pressure: float) -> np.ndarray:
+        """The parameters as a float64 row in ``SUPPLY_FIELDS`` order (relief resolved against ``supply_pressure``)."""
+        values = dataclasses.asdict(self)
+        values["relief_pressure"] = self.relief_setting(supply_pressure)
+        return np.array([values[f] for f in SUPPLY_FIELDS], dtype=np.float64)
