@@ -20,15 +20,29 @@ command does the same way:
 from __future__ import annotations
 
 import dataclasses
+import gc
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def end_process(status: int) -> NoReturn:
+    """End a command's process with exit ``status``: what a ``python -m`` entry point calls last.
+
+    Everything alive then lives until the process ends, so it is first moved out of the garbage
+    collector's reach (``gc.freeze``): interpreter shutdown then skips its final collections over
+    torch's, MuJoCo's, numba's and matplotlib's objects (~0.5 s of a command's wall time with torch
+    loaded, ~0.2 s without). ``atexit`` handlers still run. Not for a process that goes on.
+    """
+    gc.freeze()
+    sys.exit(status)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -33,7 +33,6 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
-from hydromj.metrics import distribution
 
 # Keys that change how a study is computed, not what it computes.
 _EXECUTION_KEYS = ("outdir", "study.workers", "study.chunk", "study.n_chunks", "study.traces", "record")
@@ -400,6 +399,8 @@ def _say(text: str) -> None:
 # ----------------------------------------------------------------- summary
 def summarize(cfg: DictConfig, outdir: Path) -> dict[str, Any]:
     """Combine all block files into ``summary.json``, ``trials.csv`` and the figure(s)."""
+    from hydromj.metrics import distribution  # start-up: numba (the metrics' compiled loop) after the prestart
+
     conds = conditions(cfg)
     stamp = fingerprint(cfg)
     out_conditions = []

@@ -29,8 +29,6 @@ import numpy as np
 from hydromj import cli
 from hydromj import config as config_mod
 
-config_mod.register("study_app")  # for the Hydra multirun entry point
-
 
 def default_outdir(name: str) -> Path:
     """``outputs/study-<name>``: stable, so that rerunning resumes."""
@@ -143,7 +141,8 @@ def _multirun(args: list[str]) -> int:
         return 2
     hydra_dir = Path(cfg.outdir).resolve() / ".hydra_multirun"
     sys.argv = [sys.argv[0]] + config_mod.expand_switches(args) + [f"hydra.sweep.dir={hydra_dir}"]
-    _hydra_job()
+    config_mod.register("study_app")  # Hydra's own entry point reads the app from its store
+    _make_hydra_job()()
     return 0
 
 
@@ -162,12 +161,11 @@ def _job(cfg) -> None:
 
 
 def _make_hydra_job():
+    # Made when a multirun starts, not at import: the study's workers import this module (as their
+    # parent's main) and need no Hydra. The launchers' job processes get Hydra's store from the parent.
     import hydra  # start-up: Hydra only when a config is composed
 
     return hydra.main(version_base=None, config_path=None, config_name="study_app")(_job)
-
-
-_hydra_job = _make_hydra_job()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -179,4 +177,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.end_process(main())

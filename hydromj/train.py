@@ -105,4 +105,4 @@ def _video_recorder(cfg: DictConfig, rig, stage: Path):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.end_process(main())

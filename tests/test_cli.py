@@ -308,3 +308,15 @@ def test_every_command_has_help_and_cfg_job(tmp_path, module, key, override):
         timeout=120,
     )
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "nope" in bad.stderr
+
+
+def test_a_command_ends_with_its_status_after_its_exit_handlers():
+    """``hydromj.cli.end_process`` (what every ``python -m hydromj.*`` calls last): the status is the process's
+    exit code, and ``atexit`` handlers (temporary folders, recorders) still run."""
+    code = (
+        "import atexit, gc; from hydromj.cli import end_process; "
+        "atexit.register(lambda: print('handler ran, frozen', gc.get_freeze_count() > 0)); end_process(3)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 3
+    assert proc.stdout.strip() == "handler ran, frozen True"

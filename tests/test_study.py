@@ -310,11 +310,12 @@ def test_workers_are_started_early_only_for_a_command_that_will_run_blocks():
 
 
 def test_the_study_command_reaches_its_workers_prestart_without_the_compiled_physics():
-    """``python -m hydromj.study`` starts its workers right after its own module loads: that module (and the
-    config it composes with) must not import numba, MuJoCo or torch first (each worker imports them itself)."""
+    """``python -m hydromj.study`` starts its workers right after its own module and the study machinery load:
+    they must not import numba, MuJoCo or torch first (each worker imports them itself), nor Hydra (the workers
+    import the parent's main module, and only the parent composes)."""
     probe = (
-        "import sys; import hydromj.study, hydromj.config, hydromj.hydraulics.parameters; "
-        "print(' '.join(m for m in ('numba', 'mujoco', 'torch', 'matplotlib') if m in sys.modules))"
+        "import sys; import hydromj.study, hydromj.montecarlo, hydromj.config, hydromj.hydraulics.parameters; "
+        "print(' '.join(m for m in ('numba', 'mujoco', 'torch', 'matplotlib', 'hydra') if m in sys.modules))"
     )
     loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.split()
     assert loaded == []

@@ -1,7 +1,6 @@
 """``python -m hydromj.compare``: see :mod:`hydromj.compare`."""
 
-import sys
-
+from hydromj.cli import end_process
 from hydromj.compare.app import main
 
-sys.exit(main())
+end_process(main())

@@ -1,7 +1,6 @@
 """``python -m hydromj.deploy``: see :mod:`hydromj.deploy.physics`."""
 
-import sys
-
+from hydromj.cli import end_process
 from hydromj.deploy.physics import main
 
-sys.exit(main())
+end_process(main())

@@ -407,4 +407,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from hydromj.cli import end_process
+
+    end_process(main())

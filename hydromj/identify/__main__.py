@@ -1,7 +1,6 @@
 """``python -m hydromj.identify``: see :mod:`hydromj.identify`."""
 
-import sys
-
+from hydromj.cli import end_process
 from hydromj.identify.app import main
 
-sys.exit(main())
+end_process(main())
