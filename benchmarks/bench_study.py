@@ -20,6 +20,10 @@ process, default two workers) for each T in ``--trials``, and reports:
   one core; with ``--rounds R`` the study and its 2-process floor are timed
   R times one after the other and the median of the R ratios is the verdict
   (target 1.8x): this machine's speed drifts by tens of percent over minutes.
+  Each round also shows its slowest block's own run (``wall_s`` in the block
+  files: model build, run loop, metrics) over the same floor; what is left of
+  the whole command is its start-up (imports, config, workers), the merge and
+  the figure.
 
 Linear growth past the fixed costs shows as a constant per-trial time for
 large T. Numbers on a loaded machine are noisy: compare within one run.
@@ -103,9 +107,11 @@ def run_study(trials: int, workdir: Path, extra: list[str]) -> dict:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{stderr}")
     summary = json.loads((out / "summary.json").read_text())
     rms = summary["conditions"][0]["statistics"]["exploit.rms_force_N"]["median"]
+    block_walls = [json.loads(path.read_text())["wall_s"] for path in (out / "blocks").glob("*.json")]
     return {
         "trials": trials,
         "wall_s": wall,
+        "slowest_block_s": max(block_walls),
         "per_trial_s": wall / trials,
         "peak_rss_total_MiB": peak_total / 1024,
         "peak_rss_process_MiB": peak_single / 1024,
@@ -188,14 +194,22 @@ def main(argv: list[str] | None = None) -> int:
             )
     floor = floor_seconds(args.floor_trials, args.extra)
     study = next((r for r in rows if r["trials"] == args.floor_trials), None)
-    rounds = []
+    rounds, block_rounds = [], []
     if study:
         rounds.append(study["wall_s"] / floor["parallel_s"])
+        block_rounds.append(study["slowest_block_s"] / floor["parallel_s"])
         for _ in range(args.rounds - 1):  # study (in a fresh folder: no resuming) and floor again, one after the other
             with tempfile.TemporaryDirectory() as tmp:
-                again = run_study(args.floor_trials, Path(tmp), args.extra)["wall_s"]
-            rounds.append(again / floor_seconds(args.floor_trials, args.extra)["parallel_s"])
+                again = run_study(args.floor_trials, Path(tmp), args.extra)
+            parallel = floor_seconds(args.floor_trials, args.extra)["parallel_s"]
+            rounds.append(again["wall_s"] / parallel)
+            block_rounds.append(again["slowest_block_s"] / parallel)
         print(f"study / 2-process floor in {len(rounds)} rounds: " + ", ".join(f"{r:.2f}x" for r in rounds))
+        print(
+            "of which its slowest block's run (build, run loop, metrics; from the block files): "
+            + ", ".join(f"{r:.2f}x" for r in block_rounds)
+            + "; the rest is start-up (imports, config, workers), merge and figure"
+        )
     print(
         f"\nfloor: bare mj_step of the study's {floor['blocks']} blocks ({args.floor_trials} trials) for its simulated "
         f"time: {floor['parallel_s']:.2f} s in {floor['processes']} processes at once, "
@@ -225,7 +239,10 @@ def main(argv: list[str] | None = None) -> int:
         )
     if args.json:
         args.json.write_text(
-            json.dumps({"environment": env, "rows": rows, "floor_s": floor, "ratios": rounds}, indent=2)
+            json.dumps(
+                {"environment": env, "rows": rows, "floor_s": floor, "ratios": rounds, "block_ratios": block_rounds},
+                indent=2,
+            )
         )
     return 0
 

@@ -382,8 +382,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "input scale ignored on the previous force",
         "hydromj/agents/srv.py",
-        "previous_force if scale == 1.0 else scale * np.asarray(previous_force)",
-        "previous_force",
+        "np.multiply(previous_force, self.settings.input_scale, out=inputs[..., 2, 0])",
+        "np.multiply(previous_force, 1.0, out=inputs[..., 2, 0])",
         (SRV,),
     ),
     Mutant(
@@ -493,6 +493,13 @@ MUTANTS: list[Mutant] = [
         "hydromj/agents/srv.py",
         "estimator_error = np.asarray(reinforcement, dtype=np.float64) - p.r_hat_value",
         "estimator_error = p.r_hat_value - np.asarray(reinforcement, dtype=np.float64)",
+        (SRV,),
+    ),
+    Mutant(
+        "estimator back-propagates the control network's error",
+        "hydromj/agents/srv.py",
+        "grad_outputs=(torch.from_numpy(srv_error), torch.from_numpy(estimator_error)),",
+        "grad_outputs=(torch.from_numpy(srv_error), torch.from_numpy(srv_error)),",
         (SRV,),
     ),
     Mutant(

@@ -181,9 +181,8 @@ class SRVTeam:
         w = self._leaves
         inputs = np.empty(np.shape(force) + (3, 1))
         inputs[..., 0, 0] = 1.0
-        scale = self.settings.input_scale
-        inputs[..., 1, 0] = force if scale == 1.0 else scale * np.asarray(force)
-        inputs[..., 2, 0] = previous_force if scale == 1.0 else scale * np.asarray(previous_force)
+        np.multiply(force, self.settings.input_scale, out=inputs[..., 1, 0])
+        np.multiply(previous_force, self.settings.input_scale, out=inputs[..., 2, 0])
         x = torch.from_numpy(inputs)  # (B, N, 3, 1): each input against its row of hidden-unit weights
         z = torch.sigmoid((w["w0"] * x).sum(-2))  # (B, N, m), Eq. 5 hidden layer
         mu = (w["w1"] * z).sum(-1) + w["w1_bias"]
@@ -217,12 +216,16 @@ class SRVTeam:
             srv_error *= keep
             estimator_error *= keep
         # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator: the
-        # gradients of that objective at mu and r_hat are srv_error and (r - r_hat), which are exactly
-        # those of this surrogate (both held constant), so autograd back-propagates the same numbers
-        # through fewer graph nodes.
-        surrogate = (p.mu * torch.from_numpy(srv_error) + p.r_hat * torch.from_numpy(estimator_error)).sum()
+        # gradients of that objective at mu and r_hat are srv_error and (r - r_hat), so autograd starts
+        # its backward pass from them at the two outputs (the vector-Jacobian product) and propagates
+        # them through both networks to every weight.
         w = self._leaf_arrays
-        grads = dict(zip(w, (g.numpy() for g in torch.autograd.grad(surrogate, self._leaf_tensors))))
+        backward = torch.autograd.grad(
+            (p.mu, p.r_hat),
+            self._leaf_tensors,
+            grad_outputs=(torch.from_numpy(srv_error), torch.from_numpy(estimator_error)),
+        )
+        grads = dict(zip(w, (g.numpy() for g in backward)))
         s = self.settings
         output_step = s.output_rate * p.sigma  # Eq. 7: the output layer's rate times sigma
         w["w1"] += output_step[..., None] * grads["w1"]
