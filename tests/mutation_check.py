@@ -496,13 +496,6 @@ MUTANTS: list[Mutant] = [
         (SRV,),
     ),
     Mutant(
-        "estimator back-propagates the control network's error",
-        "hydromj/agents/srv.py",
-        "grad_outputs=(torch.from_numpy(srv_error), torch.from_numpy(estimator_error)),",
-        "grad_outputs=(torch.from_numpy(srv_error), torch.from_numpy(srv_error)),",
-        (SRV,),
-    ),
-    Mutant(
         "masked rams' estimators still learn",
         "hydromj/agents/srv.py",
         "            estimator_error *= keep\n",

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import torch
@@ -207,3 +210,15 @@ def test_masked_rams_keep_every_weight():
         for b, r in np.ndindex(mask.shape):
             changed = not torch.equal(after[b, r], before[k][b, r])
             assert changed == mask[b, r], (k, b, r)
+
+
+def test_learning_does_not_import_sympy():
+    """torch imports sympy (0.3-0.4 s, in every study worker) for some autograd paths (``grad_outputs``'
+    shape checks); the learners' backward pass avoids them."""
+    code = (
+        "import sys, numpy as np; from hydromj.agents.srv import SRVTeam; from hydromj.agents.settings import "
+        "SRVSettings; team = SRVTeam(3, 2, SRVSettings(), seed=0); team.act(np.ones((3, 2)), np.zeros((3, 2))); "
+        "team.learn(np.full((3, 2), 0.4)); print('sympy' in sys.modules)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False"

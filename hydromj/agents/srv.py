@@ -216,16 +216,13 @@ class SRVTeam:
             srv_error *= keep
             estimator_error *= keep
         # Ascend srv_error * mu for the control net, descend (r - r_hat)^2 / 2 for the estimator: the
-        # gradients of that objective at mu and r_hat are srv_error and (r - r_hat), so autograd starts
-        # its backward pass from them at the two outputs (the vector-Jacobian product) and propagates
-        # them through both networks to every weight.
+        # gradients of that objective at mu and r_hat are srv_error and (r - r_hat), which are exactly
+        # those of this surrogate (both held constant), so autograd back-propagates the same numbers
+        # through fewer graph nodes (and without grad_outputs, whose shape check imports sympy: 0.3-0.4 s
+        # of every process that learns).
+        surrogate = (p.mu * torch.from_numpy(srv_error) + p.r_hat * torch.from_numpy(estimator_error)).sum()
         w = self._leaf_arrays
-        backward = torch.autograd.grad(
-            (p.mu, p.r_hat),
-            self._leaf_tensors,
-            grad_outputs=(torch.from_numpy(srv_error), torch.from_numpy(estimator_error)),
-        )
-        grads = dict(zip(w, (g.numpy() for g in backward)))
+        grads = dict(zip(w, (g.numpy() for g in torch.autograd.grad(surrogate, self._leaf_tensors))))
         s = self.settings
         output_step = s.output_rate * p.sigma  # Eq. 7: the output layer's rate times sigma
         w["w1"] += output_step[..., None] * grads["w1"]
