@@ -505,8 +505,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "hidden layer reads the bias input twice",
         "hydromj/agents/srv.py",
-        "inputs[..., 2, 0] = previous_force if",
-        "inputs[..., 1, 0] = previous_force if",
+        "np.multiply(previous_force, self.settings.input_scale, out=inputs[..., 2, 0])",
+        "np.multiply(previous_force, self.settings.input_scale, out=inputs[..., 1, 0])",
         (SRV,),
     ),
     Mutant(
@@ -1535,8 +1535,9 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "batched kinematics: rigs tiled ram by ram (base and direction interleaved wrongly)",
         "hydromj/rig.py",
-        "return np.tile(values.reshape(-1, values.shape[-1]), (1, n_rigs))",
-        "return np.repeat(values.reshape(-1, values.shape[-1]), n_rigs, axis=-1)",
+        "return np.repeat(np.asarray(values, dtype=np.float64)[..., None, :], n_rigs, axis=-2)",
+        "return np.repeat(np.asarray(values, dtype=np.float64), n_rigs, axis=-1).reshape("
+        "np.shape(values)[:-1] + (n_rigs, np.shape(values)[-1]))",
         (RIG + "::test_batched_kinematics_are_the_per_ram_formulas_element_by_element",),
     ),
     Mutant(
