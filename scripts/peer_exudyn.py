@@ -192,27 +192,25 @@ def build_hydromj(rig: Rig, timestep: float) -> tuple[mujoco.MjModel, mujoco.MjD
 def run_hydromj(rig: Rig, case: Case, timestep: float) -> Trace:
     """Run ``case`` in hydromj at ``timestep`` [s], one physics step at a time, recording every step.
 
-    After step k (from t_k to t_k+1) the cylinder's states (pressures, spool) and MuJoCo's
-    position and velocity all belong to t_k+1; they are sample k + 1.
+    Within step k MuJoCo goes from t_k to t_k+1 while the fluid catches up with it from t_k-1
+    to t_k (``docs/modelling.md``): after the step the cylinder's states (pressures, spool)
+    belong to t_k and MuJoCo's position to t_k+1. Sample k pairs the states after step k with
+    the position before it (and MuJoCo's velocity after it, which stands for t_k + dt / 2).
     """
     model, data, cylinders = build_hydromj(rig, timestep)
     data.qvel[0] = case.initial_velocity
-    n = int(round(case.duration / timestep))
-    t = np.arange(n + 1) * timestep
-    references = rig.start_stroke + np.asarray(case.reference(t), dtype=np.float64) * np.ones(n + 1)
-    out = np.empty((n + 1, 6))
+    n = int(round(case.duration / timestep)) + 1
+    t = np.arange(n) * timestep
+    references = rig.start_stroke + np.asarray(case.reference(t), dtype=np.float64) * np.ones(n)
+    out = np.empty((n, 6))
     reference = np.empty((1, 1, 1))
-
-    def sample(k: int) -> None:
-        state = cylinders.states[0, 0]
-        out[k] = (state[servo.P1], state[servo.P2], data.qpos[0], data.qvel[0], state[servo.XV], state[servo.VV])
-
-    sample(0)
     for k in range(n):
+        y = float(data.qpos[0])
         # valve_closed: the reading is the stroke itself (exact encoder), so u = K_p (y - y) = 0.
-        reference[0, 0, 0] = data.qpos[0] if case.valve_closed else references[k]
+        reference[0, 0, 0] = y if case.valve_closed else references[k]
         cylinders.step(data, reference)
-        sample(k + 1)
+        state = cylinders.states[0, 0]
+        out[k] = (state[servo.P1], state[servo.P2], y, data.qvel[0], state[servo.XV], state[servo.VV])
     return Trace(t, *out.T)
 
 
@@ -409,18 +407,18 @@ def scheme_frequency(rig: Rig, timestep: float) -> float:
     """Frequency [Hz] of the same oil column in hydromj's step at ``timestep`` [s], valve closed.
 
     Linearised about rest, one step maps (F, v, y) (F the cylinder force) as: the chambers
-    advance with v held, F' = F - dt k_oil v (RK4 is exact for a constant rate); MuJoCo's
-    semi-implicit Euler then takes m (v' - v) = dt (F' - k y - b v*), with v* = v' when
-    MuJoCo applies the joint damping implicitly (its Euler default), v* = v otherwise, and
-    y' = y + dt v'. The frequency is the argument of the map's complex eigenvalues / dt.
-    Without damping this is the leapfrog's (2 / dt) asin(omega dt / 2): faster than omega.
+    advance with the mean velocity of the step before, v, F' = F - dt k_oil v (RK4 is exact
+    for a constant rate); MuJoCo's semi-implicit Euler then takes m (v' - v) = dt (F' - k y -
+    b v*), with v* = (v + v') / 2 when MuJoCo applies the joint damping implicitly (its Euler
+    default, which hydromj's step makes the trapezoid), v* = v otherwise, and y' = y + dt v'.
+    The frequency is the argument of the map's complex eigenvalues / dt. Without damping this
+    is the leapfrog's (2 / dt) asin(omega dt / 2): faster than omega.
     """
     k_oil, k, m, d, h = oil_stiffness(rig.parameters, rig.start_stroke), rig.stiffness, rig.mass, rig.damping, timestep
     chambers = np.array([[1.0, -h * k_oil, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    if rig.implicit_damping:  # (m + h d) v' = m v + h (F' - k y)
-        velocity = np.array(
-            [[1.0, 0.0, 0.0], [h / (m + h * d), m / (m + h * d), -h * k / (m + h * d)], [0.0, 0.0, 1.0]]
-        )
+    if rig.implicit_damping:  # (m + h d / 2) v' = (m - h d / 2) v + h (F' - k y)
+        e = m + 0.5 * h * d
+        velocity = np.array([[1.0, 0.0, 0.0], [h / e, (m - 0.5 * h * d) / e, -h * k / e], [0.0, 0.0, 1.0]])
     else:  # m v' = m v + h (F' - k y - d v)
         velocity = np.array([[1.0, 0.0, 0.0], [h / m, 1.0 - h * d / m, -h * k / m], [0.0, 0.0, 1.0]])
     position = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, h, 1.0]])
@@ -494,14 +492,6 @@ class Comparison:
         return float(np.abs(self.hydromj.y - self.exudyn.y).max())
 
     @property
-    def lead_residual(self) -> float:
-        """Largest difference between hydromj's stroke and Exudyn's one step later [m].
-
-        Small against :attr:`position_error` when hydromj's position leads by one step.
-        """
-        return float(np.abs(self.hydromj.y[:-1] - self.exudyn.y[1:]).max())
-
-    @property
     def travel_per_step(self) -> float:
         """One step of travel at the run's top speed, dt max |v| [m] (Exudyn's velocity)."""
         return self.timestep * float(np.abs(self.exudyn.v).max())
@@ -517,31 +507,6 @@ def compare(rig: Rig, case: Case, timestep: float, exudyn_step: float = EXUDYN_S
     """Run ``case`` in hydromj at ``timestep`` [s] and Exudyn on hydromj's spool."""
     driver = run_hydromj(rig, case, timestep)
     return Comparison(rig, case, driver, run_exudyn(rig, driver, case, exudyn_step))
-
-
-def damping_split(implicit: Comparison, explicit: Comparison) -> tuple[float, float]:
-    """Split hydromj's pressure error into its second-order part and the joint damping's first-order part.
-
-    In hydromj's step the chambers see the velocity at the start of the step, which in the
-    coupled scheme stands for the velocity half a step later (the pressures and the velocity
-    form a leapfrog pair, second order). MuJoCo's Euler integrator applies the joint's damping
-    at the end-of-step velocity (implicitly): half a step late, an error + D dt a / 2 in the
-    damping force, i.e. an added mass D dt / 2; with ``eulerdamp`` disabled it uses the start-of-
-    step velocity, half a step early: - D dt a / 2. The mean of the two runs' errors cancels
-    that first-order term and their half-difference is it.
-
-    Args:
-      implicit, explicit: the same rig, case and step with implicit and explicit joint damping.
-
-    Returns:
-      ``(second order, first order)``: the largest |mean| and |half-difference| of the
-      chamber-pressure errors, as fractions of the supply pressure.
-    """
-    if implicit.rig != dataclasses.replace(explicit.rig, implicit_damping=True) or not implicit.rig.implicit_damping:
-        raise ValueError("damping_split: give the implicit-damping comparison first, the same rig otherwise")
-    ps = implicit.rig.parameters.supply_pressure
-    a, b = implicit.pressure_error, explicit.pressure_error
-    return float(np.abs(a + b).max()) / (2.0 * ps), float(np.abs(a - b).max()) / (2.0 * ps)
 
 
 def exudyn_self_error(comparison: Comparison) -> float:
@@ -575,10 +540,8 @@ def measure(rig: Rig, steps: Sequence[float] = STEPS) -> list[dict[str, float]]:
             explicit = compare(dataclasses.replace(rig, implicit_damping=False), case, dt)
             row[f"{case.name}_pressure"] = implicit.max_pressure_error
             row[f"{case.name}_pressure_explicit"] = explicit.max_pressure_error
-            row[f"{case.name}_second_order"], row[f"{case.name}_first_order"] = damping_split(implicit, explicit)
             row[f"{case.name}_position_m"] = implicit.position_error
             row[f"{case.name}_travel_m"] = implicit.travel_per_step
-            row[f"{case.name}_lead_residual_m"] = implicit.lead_residual
         for label, damped in (("oil", rig), ("oil_undamped", dataclasses.replace(rig, damping=0.0))):
             f_hydromj, f_exudyn = oil_column(damped, dt)
             row[f"{label}_hydromj_Hz"], row[f"{label}_exudyn_Hz"] = f_hydromj, f_exudyn
@@ -598,10 +561,9 @@ def markdown(rows: Sequence[dict[str, float]]) -> str:
     out = [head, "|---|" + "---|" * (len(names) + 4)]
     for r in rows:
         cells = [
-            f"{100 * r[f'{n}_pressure']:.3f} % ({100 * r[f'{n}_second_order']:.3f} / {100 * r[f'{n}_first_order']:.3f})"
-            for n in names
+            f"{100 * r[f'{n}_pressure']:.4f} % ({100 * r[f'{n}_pressure_explicit']:.3f} %)" for n in names
         ]
-        cells.append(f"{1e3 * r['step_position_m']:.3f} / {1e3 * r['sine_position_m']:.3f} mm")
+        cells.append(f"{1e6 * r['step_position_m']:.2f} / {1e6 * r['sine_position_m']:.2f} um")
         cells.append(f"{1e3 * r['step_travel_m']:.3f} / {1e3 * r['sine_travel_m']:.3f} mm")
         for label in ("oil", "oil_undamped"):
             fast = r[f"{label}_hydromj_Hz"] / r[f"{label}_exudyn_Hz"] - 1.0
@@ -623,13 +585,6 @@ def main(argv: list[str] | None = None) -> int:
     rows = measure(rig)
     reference = compare(rig, CASES[0], STEPS[0])
     print(markdown(rows))
-    print(
-        "\nwith eulerdamp disabled (explicit joint damping), P error: "
-        + "; ".join(
-            f"{c.name} " + " / ".join(f"{100 * r[f'{c.name}_pressure_explicit']:.3f}" for r in rows) + " %"
-            for c in CASES
-        )
-    )
     undamped = dataclasses.replace(rig, damping=0.0)
     print(
         f"oil column, Exudyn / closed form: {rows[0]['oil_exudyn_Hz']:.3f} / {oil_column_frequency(rig):.3f} Hz "

@@ -12,42 +12,34 @@ the oil column's frequency.
 What hydromj's step is, and so what the tolerances are (measured numbers from the script, on
 this cylinder at the 0.3 m start stroke):
 
-* **Structure.** Within a step the chambers advance with the velocity held at its start-of-step
-  value and MuJoCo then moves the mass with the end-of-step force (semi-implicit Euler). The
-  pressures and the velocity form a leapfrog pair: MuJoCo's velocity at the start of a step
-  stands for the velocity half a step later, so the pressures are second-order accurate, the
-  oil column rings at the leapfrog's (2 / dt) asin(omega dt / 2) (1.52 % fast at 1 ms,
-  omega dt = 0.59), and the position MuJoCo reports is the true one a whole step later.
-* **The joint damping** is first order: MuJoCo's Euler integrator applies it at the end-of-step
-  velocity, half a step late, an error + b dt a / 2 (an added mass b dt / 2: 1.75 % of the
-  10 kg at 1 ms, which slows the oil column by 0.88 %, leaving it 0.61 % fast); with
-  ``eulerdamp`` disabled, half a step early, - b dt a / 2. The mean of the two runs' pressure
-  errors cancels it and must converge at second order; their half-difference must converge at
-  first order. Both are asserted (ratios between successive halvings >= 3, and in [1.6, 2.6];
-  measured 4.0-4.4 and 2.0-2.2). A wrong equation or constant in either simulator leaves an error
-  that does not shrink with the step and fails both.
+* **Structure** (``docs/modelling.md``). Within step k MuJoCo moves the mass from t_k to t_k+1
+  with the force of the pressures at t_k (semi-implicit Euler), and the fluid catches up from
+  t_k-1 to t_k with the stroke at that interval's midpoint and its mean velocity, which is
+  MuJoCo's velocity after step k-1: pressures and velocity form a leapfrog pair, second order,
+  and the oil column rings at the leapfrog's (2 / dt) asin(omega dt / 2) (1.52 % fast at 1 ms,
+  omega dt = 0.59). MuJoCo's Euler applies the joint damping implicitly; hydromj's step halves
+  what goes into its implicit term, so the damping force is the trapezoid's, -b (v + v') / 2,
+  second order too. Asserted: the pressure and the position errors shrink >= 3x per halving of
+  the step (measured 3.9-4.2 and 4.0-4.7). A wrong equation or constant in either simulator
+  leaves an error that does not shrink with the step and fails it.
+* **Damping taken explicitly** (``eulerdamp`` disabled): -b v at the start-of-step velocity, half
+  a step early, an error of first order: larger than the trapezoid's at every step (measured
+  1.5-3.4x).
 * **Pressures at 1 ms** (MuJoCo's default, implicit damping): within 1.1 % of the supply
   pressure. The leading error is the oil column's phase error: a ringing of amplitude A whose
   frequency is off by eps and which decays with tau = 2 m / b = 57 ms reaches at most
-  A eps omega tau / e = 0.076 A at eps = 0.61 % (asserted below). The 10 mm step rings with
-  A ~ 5 % of Ps (measured from Exudyn's pressures less their one-period mean): 0.4 %; the bound
-  leaves a factor ~3. Measured: 0.37 % (step), 0.025 % (sine, A ~ 0.3 %), 0.015 % (near closed,
-  A ~ 0.13 %): loose there, where the convergence checks are the sharp ones.
-* **Position**: hydromj's stroke leads by one step, so at the same instant it differs by one step
-  of travel, dt |v| (0.25 mm for the step, 0.21 mm for the sine at 1 ms), and compared with
-  Exudyn's one step later what is left is the pressure error integrated twice. Asserted at every
-  step: the shifted difference within 0.25 dt max|v| (measured <= 0.10: 2.5 x room) and the
-  difference within 1.1 dt max|v| (measured <= 1.02: it peaks at the top speed, where the
-  lead does, while the residual peaks during the ringing, at <= 0.54 of the top speed, so the
-  two do not add).
+  A eps omega tau / e = 0.19 A at eps = 1.52 %. The 10 mm step rings with A ~ 5 % of Ps: 0.95 %.
+  Measured: 0.86 % (step), 0.048 % (sine), 0.034 % (near closed): loose there, where the
+  convergence checks are the sharp ones.
+* **Position**: both simulators' strokes at the same instant; the difference is the pressure
+  error integrated twice: at 1 ms at most 35 um (measured 29.3 um for the step, 1.9 um for the
+  sine, against 0.25 / 0.21 mm of travel in one step at the top speed).
 * **Oil column**: Exudyn rings at the closed-form damped frequency of m y'' + b y' + (k_oil + k) y
   = 0 (measured within 1e-4 %: RK4 at omega dt = 0.015); hydromj's excess over Exudyn equals the
   excess of its linearised step's eigenvalues (``scheme_frequency``) within 0.03 percentage
-  points (measured <= 0.010: the amplitude's effect on the chamber volumes and the crossings
-  read off samples at dt).
+  points.
 * **Reference**: halving Exudyn's step moves its pressures by < 0.1 x the smallest hydromj
-  error it judges, the near-closed case's second-order part at 0.25 ms (measured 1e-8 of Ps
-  against 2e-5; at most 6e-7 of Ps in any case).
+  error it judges, the near-closed case at 0.25 ms (measured 6e-7 of Ps against 2e-5).
 
 Exudyn is in the ``test`` extra; without it this module skips.
 """
@@ -82,9 +74,7 @@ RIG = peer.Rig()
 CASE_NAMES = [c.name for c in peer.CASES]
 PRESSURE_TOLERANCE_1MS = 0.011  # of the supply pressure, see the module docstring
 SECOND_ORDER_RATIO = 3.0
-FIRST_ORDER_RATIOS = (1.6, 2.6)
-LEAD_TOLERANCE = 1.1  # steps of travel
-LEAD_RESIDUAL = 0.25
+POSITION_TOLERANCE_1MS = 35e-6  # m
 FREQUENCY_EXUDYN = 2e-4  # relative
 FREQUENCY_EXCESS = 3e-4  # relative, of hydromj's excess against the scheme's
 
@@ -123,22 +113,21 @@ def test_chamber_pressures_agree_at_1ms(case_name):
 
 
 @pytest.mark.parametrize("case_name", CASE_NAMES)
-def test_pressure_error_is_second_order_plus_the_joint_dampings_first_order(case_name):
-    split = [peer.damping_split(comparison(case_name, dt, True), comparison(case_name, dt, False)) for dt in peer.STEPS]
-    second, first = zip(*split)
-    for coarse, fine in zip(second, second[1:]):
-        assert coarse / fine >= SECOND_ORDER_RATIO, [f"{100 * e:.4f} %" for e in second]
-    for coarse, fine in zip(first, first[1:]):
-        assert FIRST_ORDER_RATIOS[0] <= coarse / fine <= FIRST_ORDER_RATIOS[1], [f"{100 * e:.4f} %" for e in first]
+def test_pressure_and_position_errors_are_second_order(case_name):
+    runs = [comparison(case_name, dt) for dt in peer.STEPS]
+    pressure = [r.max_pressure_error for r in runs]
+    position = [r.position_error for r in runs]
+    for errors in (pressure, position):
+        for coarse, fine in zip(errors, errors[1:]):
+            assert coarse / fine >= SECOND_ORDER_RATIO, [f"{e:.3e}" for e in errors]
+    assert position[0] <= POSITION_TOLERANCE_1MS, f"{1e6 * position[0]:.2f} um at 1 ms"
 
 
 @pytest.mark.parametrize("case_name", CASE_NAMES)
-def test_position_leads_by_one_step(case_name):
+def test_explicit_damping_is_worse_than_the_trapezoid(case_name):
+    """With ``eulerdamp`` disabled MuJoCo takes -b v at the start-of-step velocity (first order)."""
     for dt in peer.STEPS:
-        run = comparison(case_name, dt)
-        travel = run.travel_per_step
-        assert run.position_error <= LEAD_TOLERANCE * travel, (dt, run.position_error, travel)
-        assert run.lead_residual <= LEAD_RESIDUAL * travel, (dt, run.lead_residual, travel)
+        assert comparison(case_name, dt, False).max_pressure_error > 1.3 * comparison(case_name, dt).max_pressure_error
 
 
 @pytest.mark.parametrize(
@@ -165,7 +154,5 @@ def test_oil_column_frequency(damping, implicit):
 
 def test_exudyn_reference_is_converged():
     """Halving Exudyn's step moves it far less than the smallest hydromj error it is used to judge."""
-    dt = peer.STEPS[-1]
-    run = comparison("near_closed", dt)
-    second, _ = peer.damping_split(run, comparison("near_closed", dt, False))
-    assert peer.exudyn_self_error(run) < 0.1 * second
+    run = comparison("near_closed", peer.STEPS[-1])
+    assert peer.exudyn_self_error(run) < 0.1 * run.max_pressure_error

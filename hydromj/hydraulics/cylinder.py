@@ -65,6 +65,9 @@ stuck rod creeps at v = F R / b, about 1e-7 m/s per newton for a 10 kg rod, wher
 MuJoCo's default soft friction (20 ms, 0.9) creeps 1000 times faster (docs/hydraulics.md)."""
 
 
+_NO_DOFS = np.zeros(0, dtype=np.int64)
+
+
 class SimulationDiverged(RuntimeError):
     """A state became non-finite (or blew up past any physical value).
 
@@ -281,8 +284,9 @@ class HydraulicCylinders:
         self.supply_params = self.supply.packed(max(settings))
         self.supply_pressure = self.supply_setting.copy()
         self.pressure_clips = np.zeros(n_rigs, dtype=np.int64)
-        self.wiring = np.zeros((n_rigs, n_cyl, 4), dtype=np.int64)
+        self.wiring = np.zeros((n_rigs, n_cyl, 5), dtype=np.int64)
         self.held_command = np.zeros((n_rigs, n_cyl))
+        self.previous = np.zeros((n_rigs, n_cyl, 2))
         self._timestep: float | None = None
         self.friction_wiring, self.friction_base = self._bind_friction()
         self.pressure_adr = self._pressure_sensors()
@@ -349,6 +353,7 @@ class HydraulicCylinders:
         self.pressure_clips[:] = 0
         self.held_command[:] = 0.0
         self.wiring[..., 3] = 0
+        self.wiring[..., 4] = 0  # the fluid is at the configuration's instant: nothing to catch up with
         if self.check_timestep:
             self._check_timestep(data)
         return force
@@ -410,7 +415,7 @@ class HydraulicCylinders:
             return
         for c, cyl in enumerate(self.cylinders):
             prm = cyl.parameters
-            steps = 1
+            steps = 0  # a continuous P loop
             if prm.control_period > 0:
                 steps = round(prm.control_period / timestep)
                 if steps < 1 or abs(steps * timestep - prm.control_period) > 1e-9 * prm.control_period:
@@ -594,6 +599,7 @@ class HydraulicCylinders:
             probe,
             self.wiring,
             self.held_command,
+            self.previous,
             self.supply_pressure,
             self.supply_setting,
             self.supply_params,
@@ -602,6 +608,8 @@ class HydraulicCylinders:
             self.friction_base,
             model.dof_frictionloss,
             model.tendon_frictionloss,
+            self._implicitly_damped_dofs(),
+            model.dof_damping,
             self.pressure_adr,
             data.sensordata,
             self.overtravel,
@@ -626,6 +634,17 @@ class HydraulicCylinders:
                 cylinder=name,
             )
         return stroke, probe
+
+    def _implicitly_damped_dofs(self) -> np.ndarray:
+        """The damped degrees of freedom whose damping MuJoCo's integrator takes implicitly (the kernel's trapezoid)."""
+        opt, kinds = self.model.opt, mujoco.mjtIntegrator
+        if opt.integrator == kinds.mjINT_EULER:
+            implicit = not opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+        else:
+            implicit = opt.integrator in (kinds.mjINT_IMPLICIT, kinds.mjINT_IMPLICITFAST)
+        if not implicit:
+            return _NO_DOFS
+        return np.flatnonzero(self.model.dof_damping > 0.0)
 
     def pressures(self) -> np.ndarray:
         """``(B, N, 2)`` chamber pressures (P1, P2) [Pa]."""

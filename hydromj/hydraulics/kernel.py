@@ -90,6 +90,7 @@ def run_steps(
     out_probe: np.ndarray,
     wiring: np.ndarray,
     held_command: np.ndarray,
+    previous: np.ndarray,
     supply_pressure: np.ndarray,
     supply_setting: np.ndarray,
     supply_params: np.ndarray,
@@ -98,6 +99,8 @@ def run_steps(
     friction_base: np.ndarray,
     dof_frictionloss: np.ndarray,
     tendon_frictionloss: np.ndarray,
+    damped_dof: np.ndarray,
+    dof_damping: np.ndarray,
     pressure_adr: np.ndarray,
     sensordata: np.ndarray,
     overtravel: float,
@@ -124,10 +127,13 @@ def run_steps(
       out_stroke: ``(n, B, N)`` written with y at the start of each step [m].
       out_probe: ``(n, B, M)`` written with each probe after each step's
         acceleration stage (the force at the start of the step) [N].
-      wiring: ``(B, N, 4)`` int: [model (0: the paper's RK4 step, 1: the
-        extended model), chamber sub-steps, physics steps per control sample,
-        steps since the last sample (updated)].
+      wiring: ``(B, N, 5)`` int: [model (0: the paper's RK4 step, 1: the
+        extended model), chamber sub-steps, physics steps per control sample
+        (0: a continuous P loop), steps since the last sample (updated), 1 when
+        the fluid has a step to catch up with (0 after a reset; updated)].
       held_command: ``(B, N)`` the valve command held since the last sample [V] (updated).
+      previous: ``(B, N, 2)`` the stroke [m] and stroke reference [m] at the start of the
+        last step (updated).
       supply_pressure: ``(B,)`` each rig's supply pressure [Pa] (updated when finite).
       supply_setting: ``(B,)`` each rig's pump setting [Pa]; supply_params: the
         packed ``supply.SUPPLY_FIELDS`` row (``pump_flow`` inf: ideal supply).
@@ -135,6 +141,9 @@ def run_steps(
       friction_wiring: ``(F, 4)`` int [rig, cylinder, 0 dof / 1 tendon, index] of
         each cylinder with seal friction; friction_base ``(F, 2)``: [the element's
         own friction loss, |gear|]; dof_frictionloss, tendon_frictionloss: MjModel's arrays.
+      damped_dof: ``(D,)`` the degrees of freedom with damping that MuJoCo integrates implicitly
+        (Euler with ``eulerdamp``, implicit, implicitfast); dof_damping: MjModel's array (each of
+        those entries halved during ``mj_step2`` and restored).
       pressure_adr: ``(B, N, 2)`` sensordata address of each chamber's pressure
         sensor (-1: none); sensordata: MjData's array.
       overtravel: how far past [0, L] a stroke may go [m] (the end stops' give).
@@ -191,7 +200,10 @@ def run_steps(
             else:
                 tendon_frictionloss[index] = level
         _mj_step1(model_ptr, data_ptr)
-        # Every controller samples (or holds) its command; the extended model steps here, one cylinder at a time.
+        # The fluid catches up with MuJoCo over the step that just ended, [t - dt, t]: the stroke moved
+        # from its value then to its value now (the chambers see the midpoint and the mean velocity), the
+        # valve got the command held over that step. Then every controller samples (or holds) its command
+        # for the step ahead. The extended model steps here, one cylinder at a time.
         for b in range(n_rigs):
             ps = supply_pressure[b]
             demand = 0.0
@@ -200,36 +212,53 @@ def run_steps(
                 a = cylinder_id[b, c]
                 y = actuator_length[a] - stroke_offset[b, c]
                 out_stroke[k, b, c] = y
-                if wiring[b, c, 3] == 0:  # the controller samples, computes and holds its command
-                    measured = _encoder_reading(y, encoder_offset[b, c], encoder_resolution)
-                    held_command[b, c] = servo.quantise(
-                        servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC]
-                    )
-                wiring[b, c, 3] += 1
-                if wiring[b, c, 3] >= wiring[b, c, 2]:
-                    wiring[b, c, 3] = 0
-                j = slot[b, c]
-                if j >= 0:
-                    y_held[j], v_held[j], u_held[j] = y, actuator_velocity[a], held_command[b, c]
-                else:
-                    clipped, drawn = servo.rk4_full_step(
-                        states[b, c],
-                        y,
-                        actuator_velocity[a],
-                        held_command[b, c],
-                        prm,
-                        dt,
-                        prm[servo.PS] if ideal_supply else ps,
-                        wiring[b, c, 1],
-                    )
-                    clips[b] += clipped
-                    demand += drawn
-            if not ideal_supply:
+                if wiring[b, c, 4]:  # a step is pending: [t - dt, t]
+                    y_then = previous[b, c, 0]
+                    y_mid = 0.5 * (y_then + y)
+                    v_mean = (y - y_then) / dt
+                    if wiring[b, c, 2] == 0:  # a continuous P loop: its command at the step's midpoint
+                        measured = _encoder_reading(y_mid, encoder_offset[b, c], encoder_resolution)
+                        reference = 0.5 * (previous[b, c, 1] + stroke_references[k, b, c])
+                        held_command[b, c] = servo.quantise(
+                            servo.servo_command(reference, measured, prm), prm[servo.DAC]
+                        )
+                    j = slot[b, c]
+                    if j >= 0:
+                        y_held[j], v_held[j], u_held[j] = y_mid, v_mean, held_command[b, c]
+                    else:
+                        clipped, drawn = servo.rk4_full_step(
+                            states[b, c],
+                            y_mid,
+                            v_mean,
+                            held_command[b, c],
+                            prm,
+                            dt,
+                            prm[servo.PS] if ideal_supply else ps,
+                            wiring[b, c, 1],
+                        )
+                        clips[b] += clipped
+                        demand += drawn
+                if wiring[b, c, 2] > 0:  # a sampled P loop: it samples, computes and holds its command
+                    if wiring[b, c, 3] == 0:
+                        measured = _encoder_reading(y, encoder_offset[b, c], encoder_resolution)
+                        held_command[b, c] = servo.quantise(
+                            servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC]
+                        )
+                    wiring[b, c, 3] += 1
+                    if wiring[b, c, 3] >= wiring[b, c, 2]:
+                        wiring[b, c, 3] = 0
+                previous[b, c, 0] = y
+                previous[b, c, 1] = stroke_references[k, b, c]
+            if not ideal_supply and wiring[b, 0, 4]:
                 supply_pressure[b] = supply.advance(ps, demand, supply_setting[b], supply_params, dt)
-        servo.rk4_ram_steps(constants, x, y_held, v_held, u_held, dt, work)
-        for j in range(n_paper):
-            for i in range(servo.N_STATE):
-                states[paper_rig[j], paper_cylinder[j], i] = x[i, j]
+        if n_paper and wiring[paper_rig[0], paper_cylinder[0], 4]:  # pending for all together (reset clears all)
+            servo.rk4_ram_steps(constants, x, y_held, v_held, u_held, dt, work)
+            for j in range(n_paper):
+                for i in range(servo.N_STATE):
+                    states[paper_rig[j], paper_cylinder[j], i] = x[i, j]
+        for b in range(n_rigs):
+            for c in range(n_cyl):
+                wiring[b, c, 4] = 1
         # The end-of-step forces go to MuJoCo, unless a cylinder is no longer physical.
         for b in range(n_rigs):
             for c in range(n_cyl):
@@ -239,7 +268,14 @@ def run_steps(
                 if code:
                     return k, b, c, code
                 ctrl[cylinder_id[b, c]] = f
+        # Joint damping by the trapezoidal rule: mj_step1 applied -D v at the start-of-step velocity;
+        # MuJoCo's implicit Euler then takes h D / 2, not h D, into its mass matrix, so the step's
+        # damping force is -D (v_start + v_end) / 2 (second order; the full D is back before anyone reads it).
+        for i in range(damped_dof.shape[0]):
+            dof_damping[damped_dof[i]] = 0.5 * dof_damping[damped_dof[i]]
         _mj_step2(model_ptr, data_ptr)
+        for i in range(damped_dof.shape[0]):
+            dof_damping[damped_dof[i]] = 2.0 * dof_damping[damped_dof[i]]
         for b in range(n_rigs):
             for m in range(n_probes):
                 total = 0.0
