@@ -366,7 +366,7 @@ def test_defaults_run_the_paper_model():
     model, data, cylinders = single_ram()
     cylinders.step(data, np.full((2, 1, 1), 0.3))
     assert cylinders.wiring[0, 0, 0] == 0  # the paper's RK4 step
-    assert cylinders.wiring[0, 0, 2] == 1  # sampled every step
+    assert cylinders.wiring[0, 0, 2] == 0  # a continuous P loop (no sample-and-hold)
     assert cylinders.friction_wiring.shape[0] == 0
     model, data, cylinders = single_ram(laminar_pressure=2e5)
     cylinders.step(data, np.full((2, 1, 1), 0.3))
