@@ -81,6 +81,8 @@ LRUN = "tests/test_learning_run.py"
 REG = "tests/test_regression.py"
 AGT = "tests/test_agents.py"
 VEC = "tests/test_vector_env.py"
+CPL = "tests/test_coupling.py"
+PEER = "tests/test_peer_exudyn.py"
 
 MUTANTS: list[Mutant] = [
     # ------------------------------------------------- hydraulics beyond the paper
@@ -1588,6 +1590,38 @@ MUTANTS: list[Mutant] = [
         "        for j in range(n_paper):\n            for i in range(servo.N_STATE):\n                states[",
         "        for j in range(n_paper - 1):\n            for i in range(servo.N_STATE):\n                states[",
         (RIG + "::test_batch_of_100_steps_one_second_without_warnings",),
+    ),
+    # ---- issue 35: the second-order coupling
+    Mutant(
+        "chambers at the end-of-step stroke",
+        "hydromj/hydraulics/kernel.py",
+        "y_mid = 0.5 * (y_then + y)",
+        "y_mid = y",
+        (CPL,),
+    ),
+    Mutant(
+        "continuous P loop at the step's end",
+        "hydromj/hydraulics/kernel.py",
+        "reference = 0.5 * (previous[b, c, 1] + stroke_references[k, b, c])",
+        "reference = stroke_references[k, b, c]",
+        (CPL,),
+    ),
+    Mutant(
+        "joint damping left backward Euler",
+        "hydromj/hydraulics/cylinder.py",
+        "return np.flatnonzero(self.model.dof_damping > 0.0)",
+        "return _NO_DOFS",
+        (CPL, f"{PEER}::test_explicit_damping_is_worse_than_the_trapezoid"),
+    ),
+    Mutant(
+        "digital P loop samples before the fluid catches up",
+        "hydromj/hydraulics/kernel.py",
+        "                if wiring[b, c, 4]:  # a step is pending: [t - dt, t]",
+        "                if wiring[b, c, 2] > 0 and wiring[b, c, 3] == 0:\n"
+        "                    held_command[b, c] = servo.quantise(servo.servo_command(stroke_references[k, b, c], "
+        "_encoder_reading(y, encoder_offset[b, c], encoder_resolution), prm), prm[servo.DAC])\n"
+        "                if wiring[b, c, 4]:  # a step is pending: [t - dt, t]",
+        (CPL,),
     ),
 ]
 

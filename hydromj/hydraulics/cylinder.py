@@ -5,14 +5,17 @@ offers (a slide or hinge joint, a tendon such as a spatial tendon between the
 barrel and rod attach points, a slider-crank). Each physics step:
 
 1. MuJoCo's position/velocity stage (``mj_step1``) gives the actuator's length
-   and velocity; the cylinder's stroke is ``y = actuator_length - stroke_offset``
-   (0 = fully retracted) and its velocity ``v = actuator_velocity``;
-2. the valve, chambers and P loop (``hydromj.hydraulics.servo``) advance by RK4
-   over the step with y, v held;
-3. the end-of-step force ``A1 P1 - A2 P2`` goes into the actuator's control,
+   at t_k; the cylinder's stroke is ``y = actuator_length - stroke_offset``
+   (0 = fully retracted);
+2. the valve and chambers (``hydromj.hydraulics.servo``) catch up over the step
+   that just ended, [t_k-1, t_k], by RK4 with the stroke at its midpoint, the
+   mean velocity (y_k - y_k-1) / dt and the command held over it; the P loop then
+   samples y_k for the step ahead (a continuous one acts at each step's midpoint);
+3. the force ``A1 P1 - A2 P2`` at t_k goes into the actuator's control,
    which must be a plain force input (unit gain, no bias, no dynamics, no
    control limits): MuJoCo applies it through the transmission's moment arm;
-4. MuJoCo's acceleration stage and integration (``mj_step2``).
+4. MuJoCo's acceleration stage and integration (``mj_step2``), with the implicit
+   joint damping made the trapezoid (second order; ``docs/modelling.md``).
 
 ``mj_step1`` + ``mj_step2`` is MuJoCo's own split of ``mj_step`` for
 controllers that need the current state, bit-identical to ``mj_step`` with the

@@ -2,9 +2,11 @@
 
 :func:`run_steps` advances ``n`` physics steps: MuJoCo's position stage
 (``mj_step1``, called by symbol name so the function caches on disk), each
-cylinder's sample-and-hold P loop, valve and chambers (``hydromj.hydraulics.servo``,
-RK4 with stroke and velocity held), the shared supply, the force into the
-actuator, then MuJoCo's acceleration stage (``mj_step2``) and the force probes.
+cylinder's valve and chambers catching up over the step just ended
+(``hydromj.hydraulics.servo``, RK4 with the midpoint stroke and mean velocity
+held), the shared supply, the P loops' samples, the force into the actuator,
+then MuJoCo's acceleration stage (``mj_step2``, joint damping as the trapezoid)
+and the force probes: second order in the step (``docs/modelling.md``).
 It stops before MuJoCo gets a force from a cylinder that is no longer physical
 (:data:`FAULTS`). :class:`hydromj.hydraulics.cylinder.HydraulicCylinders` is
 its Python face.

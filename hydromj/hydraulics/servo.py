@@ -3,10 +3,9 @@
 State of one ram, ``(P_1, P_2, x_v, v_v)``: cap- and rod-side chamber
 pressures [Pa], spool displacement [m] and spool velocity [m/s] (paper
 Eqs. 1c-1f). Piston position and velocity belong to MuJoCo; over one physics
-step they are held at the values MuJoCo reports, the fluid and spool states are
-advanced by RK4, and the force from the *end-of-step* pressures is what MuJoCo
-applies during its step (the ordering that is stable at 1 ms, see
-``docs/modelling.md``).
+step they are held at the step's midpoint stroke and mean velocity, the fluid
+and spool states are advanced by RK4 (the kernel staggers them against MuJoCo's
+step: second order, see ``docs/modelling.md``).
 
 All functions are compiled with numba (``nogil``) so that the whole coupled loop
 runs without the interpreter; see ``hydromj.hydraulics.cylinder.run_steps``.
