@@ -33,6 +33,7 @@ class PaperRig:
     discharge_coefficient: float = 0.6
     orifice_area_gradient: float = 0.02075  # m
     spool_gain: float = 4.06e-5  # m/V
+    spool_gain_ratio: tuple[float, float] = (1.0, 1.0)  # each ram's spool gain / spool_gain
     spool_natural_frequency: float = 2 * math.pi * 150.0  # rad/s
     spool_damping_ratio: float = 0.5
     fluid_density: float = 847.0  # kg/m^3
@@ -44,6 +45,7 @@ class PaperRig:
     spring_k: float = 3000.0  # N/m
     spring_free_length: float = 0.12  # m
     base_distance: float = 0.60  # m between the two rams' bases (x2 = D - y2)
+    internal_leakage: float = 0.0  # m^3/(s Pa): laminar leakage across the piston, C_i (P1 - P2)
 
 
 def _ssqrt(z: float) -> float:
@@ -64,12 +66,13 @@ def _rhs(rig: PaperRig, x: np.ndarray, u: tuple[float, float]) -> np.ndarray:
             q1, q2 = c * xv * _ssqrt(ps - p1), c * xv * _ssqrt(p2 - pr)
         else:
             q1, q2 = c * xv * _ssqrt(p1 - pr), c * xv * _ssqrt(ps - p2)
+        leak = rig.internal_leakage * (p1 - p2)
         out[i] = v
         out[2 + i] = (a1 * p1 - a2 * p2 - rig.damping * v + tension) / rig.mass
-        out[4 + 4 * i] = rig.bulk_modulus / (a1 * y + rig.line_volume) * (q1 - a1 * v)
-        out[5 + 4 * i] = rig.bulk_modulus / (a2 * (rig.stroke - y) + rig.line_volume) * (a2 * v - q2)
+        out[4 + 4 * i] = rig.bulk_modulus / (a1 * y + rig.line_volume) * (q1 - a1 * v - leak)
+        out[5 + 4 * i] = rig.bulk_modulus / (a2 * (rig.stroke - y) + rig.line_volume) * (a2 * v - q2 + leak)
         out[6 + 4 * i] = vv
-        out[7 + 4 * i] = wv * wv * (rig.spool_gain * u[i] - xv) - 2.0 * zv * wv * vv
+        out[7 + 4 * i] = wv * wv * (rig.spool_gain * rig.spool_gain_ratio[i] * u[i] - xv) - 2.0 * zv * wv * vv
     return out
 
 
@@ -132,7 +135,7 @@ def simulate(
             (start, stop),
             x,
             method="DOP853",
-            t_eval=np.r_[times[inside], stop],
+            t_eval=np.clip(np.r_[times[inside], stop], start, stop),
             rtol=rtol,
             atol=_ATOL,
         )
