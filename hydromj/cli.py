@@ -9,7 +9,9 @@ command does the same way:
   as YAML without running; exit 0;
 * ``@FILE``: the ``key: value`` lines of a flat YAML mapping (such as
   ``hydromj.identify``'s ``identified.yaml``) as overrides in its place, so a
-  later ``key=value`` wins;
+  later ``key=value`` wins; a file fitted under another physics step or
+  control period than the run's (its ``# fitted under:`` comment) gets one
+  warning line on stderr, and the run goes on;
 * bad input (a key, a value, an outdir that cannot be written): one line on
   stderr naming the key and what is allowed; exit 2, nothing written;
 * a diverging simulation or an error writing results: one line; exit 1;
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -123,6 +126,54 @@ def expand_files(args: Sequence[str]) -> list[str]:
     return out
 
 
+FITTED_UNDER = "# fitted under:"
+"""The comment of an ``@FILE`` (``identified.yaml``) that names the keys its values were fitted under (a comment:
+the file stays a flat mapping of overrides), e.g. ``# fitted under: sim.dt=0.00125 hydraulics.control_period=0.0``."""
+STEP_KEYS = ("sim.dt", "hydraulics.control_period")
+"""The keys a fitted value depends on through the discretisation: the physics step and the P loop's hold [s]."""
+
+
+def fitted_under(cfg: DictConfig) -> dict[str, float]:
+    """``STEP_KEYS`` of ``cfg`` that it has: key -> value [s]."""
+    found = {k: OmegaConf.select(cfg, k, default=None) for k in STEP_KEYS}
+    return {k: float(v) for k, v in found.items() if v is not None}
+
+
+def fitted_under_line(values: dict[str, float]) -> str:
+    """The ``# fitted under:`` comment line of ``values`` (:func:`fitted_under`)."""
+    return FITTED_UNDER + "".join(f" {k}={v!r}" for k, v in values.items())
+
+
+def step_warnings(args: Sequence[str], cfg: DictConfig) -> list[str]:
+    """One line for each ``@FILE`` of ``args`` fitted under other ``STEP_KEYS`` values than ``cfg``'s."""
+    out = []
+    now = fitted_under(cfg)
+    for arg in args:
+        if not arg.startswith("@"):
+            continue
+        try:
+            lines = Path(arg[1:]).read_text().splitlines()
+        except OSError:
+            continue  # expand_files has refused it already
+        for line in (x for x in lines if x.startswith(FITTED_UNDER)):
+            then = {}
+            for item in line[len(FITTED_UNDER) :].split():
+                key, _, value = item.partition("=")
+                try:
+                    then[key] = float(value)
+                except ValueError:
+                    continue
+            differ = [k for k in STEP_KEYS if k in then and k in now and not math.isclose(then[k], now[k])]
+            if differ:
+                out.append(
+                    f"{arg} was fitted at {', '.join(f'{k}={then[k]:g}' for k in differ)}, this run has "
+                    f"{', '.join(f'{k}={now[k]:g}' for k in differ)}: its lag-like values (spool frequency and "
+                    "damping, load-cell filter) absorb the step's discretisation; refit at this step "
+                    "(docs/identification.md)"
+                )
+    return out
+
+
 def main(app: App, argv: Sequence[str] | None = None) -> int:
     """Run ``app`` on ``argv`` (default ``sys.argv[1:]``); returns the exit status (see the module docstring)."""
     from hydromj.hydraulics.cylinder import (
@@ -143,6 +194,8 @@ def main(app: App, argv: Sequence[str] | None = None) -> int:
     except config_mod.ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    for line in step_warnings(args, run.cfg):
+        print(f"warning: {line}", file=sys.stderr)
     if show:
         print(OmegaConf.to_yaml(run.cfg, resolve=True), end="")
         return EXIT_OK

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import json
+import math
 import os
 import subprocess
 import sys
@@ -223,7 +224,9 @@ def test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged(twin_recordin
     freeing C_v too flags it and both spool gains (the flow gain is their product) and keeps the rest."""
     hidden = validation.draw_hidden(0)
     rec = validation.logged(twin_recording, 0)
-    fast = ["identify.population=16", "identify.max_evaluations=20"]
+    # The recording is hydromj's at the fit's own step: the step's discretisation is part of its truth, so the
+    # half-step check (which flags the bulk modulus and friction here) is off; the noise's share is tested.
+    fast = ["identify.population=16", "identify.max_evaluations=20", "identify.half_step_evaluations=0"]
     found = validation.fit_recording(rec, validation.FIT, fast)
     assert found.result.converged
     for row in found.result.table():
@@ -247,7 +250,9 @@ def test_recovery_of_drawn_hidden_values_and_the_flow_gain_flagged(twin_recordin
 def test_a_fit_missing_an_effect_still_predicts_better_and_its_residuals_show_it(tmp_path):
     """Seal friction in the recording, none in the fitted model: the fit beats the defaults on the held-out end,
     its position residual stays well above the encoder's noise, and freeing the friction cuts it to the noise."""
-    rows = validation.mismatch(["seal friction (60 N)"], seconds=10.0, population=16, max_evaluations=20)
+    rows = validation.mismatch(
+        ["seal friction (60 N)"], seconds=10.0, population=16, max_evaluations=20, half_step_evaluations=0
+    )
     row = rows[0]
     for name in ("position", "load_cell"):
         assert row["fitted"][name] < row["start"][name], (name, row)
@@ -317,6 +322,17 @@ def test_the_command_fits_writes_and_a_later_run_loads_the_result(twin_recording
     assert cfg["rig"]["cylinders"]["ram1_cylinder"]["spool_gain"] == fitted["rig.cylinders.ram1_cylinder.spool_gain"]
     assert cfg["hydraulics"]["coulomb_friction"] == fitted["hydraulics.coulomb_friction"]
     assert cfg["rig"]["cylinders"]["ram1_cylinder"]["stroke"] == 0.61  # the rest of the rig kept
+    assert "warning" not in shown.stderr  # loaded at the step it was fitted under
+    assert summary["fitted_under"] == {"sim.dt": 0.00125, "hydraulics.control_period": 0.0}
+    assert all(math.isfinite(row["value_half_step"]) for row in summary["parameters"])  # the step's share checked
+    finer = _run(
+        "hydromj.train",
+        ["rig=experimental", "task=sine_rig", f"@{out / 'identified.yaml'}", "sim.dt=0.000625", "--cfg", "job"],
+        cwd=tmp_path,
+    )
+    assert finer.returncode == 0, finer.stderr  # it still runs, saying so in one line
+    lines = finer.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("warning: @") and "sim.dt=0.00125" in lines[0], finer.stderr
 
 
 @pytest.mark.parametrize(
@@ -413,3 +429,237 @@ def test_an_at_file_expands_to_overrides_in_its_place_and_refuses_what_it_cannot
     listed.write_text("- 1\n- 2\n")
     with pytest.raises(ConfigError, match="not a mapping"):
         expand_files([f"@{listed}"])
+
+
+# ------------------------------------------------------------------ the fit's machinery on closed forms (issue 35)
+# A first-order lag y' = w (u - y), u = sin(omega t), y(0) = 0, has the closed form
+#   y = w / (w^2 + omega^2) (w sin(omega t) - omega cos(omega t) + omega exp(-w t));
+# a model integrating it by explicit Euler at step h, with the input read one step late (a loop acting on the last
+# step's sample), is first order in h and blows up for w h > 2. Fitted to the closed form, its w comes out high
+# (63.4, 55.8, 52.7, 51.3 at h = 4, 2, 1, 0.5 ms for w = 50: the error halves with h).
+LAG_W, LAG_OMEGA, LAG_SIGMA = 50.0, 30.0, 1e-3
+LAG_T = np.arange(0.0, 1.0, 4e-3)  # samples [s]
+
+
+def _lag_exact(w: float, t: np.ndarray) -> np.ndarray:
+    return (
+        w
+        / (w * w + LAG_OMEGA**2)
+        * (w * np.sin(LAG_OMEGA * t) - LAG_OMEGA * np.cos(LAG_OMEGA * t) + LAG_OMEGA * np.exp(-w * t))
+    )
+
+
+def _lag_euler(w: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(y (B, samples), diverged (B,))`` of explicit Euler at step ``h`` for each pole ``w`` (B,)."""
+    n = int(round(LAG_T[-1] / h)) + 1
+    y = np.zeros((w.size, n))
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(n - 1):
+            y[:, k + 1] = y[:, k] + h * w * (np.sin(LAG_OMEGA * max(k - 1, 0) * h) - y[:, k])
+    picks = np.rint(LAG_T / h).astype(int)
+    diverged = ~np.isfinite(y).all(axis=1) | (np.abs(y).max(axis=1) > 1e6)
+    out = y[:, picks]
+    out[diverged] = 0.0  # a stand-in's rows, as the replay gives them
+    return out, diverged
+
+
+def _prediction(values: np.ndarray, diverged: np.ndarray):
+    from hydromj.identify.replay import Prediction
+
+    empty = np.zeros((values.shape[0], 0, 0))
+    return Prediction(position=values[:, :, None], load_cell=empty, pressure=empty, diverged=diverged)
+
+
+def _lag_problem(h: float, lower: float, upper: float, start: float):
+    """The lag's fit: (free, machine, predict at step h, signals, predict at step x) on a noisy closed-form record."""
+    from hydromj.identify.fit import Signals
+    from hydromj.identify.parameters import Candidate, FreeParameter
+
+    rng = np.random.default_rng(3)
+    observed = _lag_exact(LAG_W, LAG_T) + LAG_SIGMA * rng.standard_normal(LAG_T.size)
+    free = (FreeParameter("lag.w", start, lower, upper, None),)
+    machine = lambda values: Candidate((), float(values[0]))  # noqa: E731  (the pole rides as the filter's)
+
+    def at_step(step: float):
+        return lambda machines: _prediction(*_lag_euler(np.array([m.load_cell_pole for m in machines]), step))
+
+    signals = Signals({"position": observed[:, None]}, {"position": LAG_SIGMA})
+    return free, machine, at_step(h), signals, at_step
+
+
+def test_the_step_share_of_a_first_order_scheme_is_twice_its_move_at_half_the_step():
+    """Euler at w h = 0.2 fitted to the closed form: w comes out 27 % high, 5 of its 5 % sds (confidently wrong);
+    refit at h / 2, twice its move is its actual error within 25 % (first order), the sd with the step's share
+    covers the truth, and the key is flagged step-sensitive, not identified."""
+    from hydromj.identify import fit as fit_mod
+
+    h = 0.2 / LAG_W
+    free, machine, predict, signals, at_step = _lag_problem(h, LAG_W / 3, LAG_W * 3, LAG_W * 1.4)
+    result = fit_mod.fit(free, machine, predict, signals, population=8, max_evaluations=20)
+    error = result.value[0] / LAG_W - 1.0
+    assert result.identified[0] and error > 0.2 and math.log(1 + error) > 4 * result.sd_z[0], (
+        result.value,
+        result.sd_z,
+    )
+    checked = fit_mod.step_check(result, machine, at_step(h / 2), signals, h / 2, max_evaluations=5)
+    z_error = math.log(result.value[0] / LAG_W)
+    assert fit_mod.STEP_BIAS_FACTOR * checked.step_shift_z[0] == pytest.approx(z_error, rel=0.25)
+    assert abs(z_error) < 2.0 * checked.sd_z[0] < 4.0 * abs(z_error)  # the truth inside, the sd not inflated
+    assert checked.noise_sd_z[0] == result.sd_z[0]
+    assert not checked.identified[0] and checked.reasons[0].startswith("step-sensitive: "), checked.reasons
+    assert checked.evaluations > result.evaluations and checked.half_step_s == h / 2
+    row = checked.table()[0]
+    assert row["value_half_step"] == pytest.approx(result.value[0] * math.exp(-checked.step_shift_z[0]))
+    assert row["step_bias"] == pytest.approx(result.value[0] * 2.0 * checked.step_shift_z[0])
+
+
+def test_a_candidate_that_diverged_explains_nothing():
+    """A quarter of the box (w h > 2) blows up: those candidates must lose to every other, or the screen would
+    start the refinement there and stop at once (no residual moves around a stand-in's rows)."""
+    from hydromj.identify import fit as fit_mod
+
+    h = 0.2 / LAG_W
+    free, machine, predict, signals, _ = _lag_problem(h, LAG_W / 3, LAG_W * 30, LAG_W * 1.4)
+    assert _lag_euler(np.array([LAG_W * 12, LAG_W * 8]), h)[1].tolist() == [True, False]
+    result = fit_mod.fit(free, machine, predict, signals, population=16, max_evaluations=20)
+    safe = fit_mod.fit(*_lag_problem(h, LAG_W / 3, LAG_W * 3, LAG_W * 1.4)[:4], population=8, max_evaluations=20)
+    assert result.value[0] * h < 2.0 and result.value[0] == pytest.approx(safe.value[0], rel=1e-3), result.value
+    assert result.loss == pytest.approx(safe.loss, rel=1e-3)  # the optimum of a box that never diverges
+
+
+def test_the_refinement_starts_from_the_screens_best_point():
+    """A sinusoid's frequency: the loss has a local minimum every cycle of mismatch, and the start sits 1.3
+    cycles off. The screen lands in the true basin; Gauss-Newton from the start would stop in another."""
+    from hydromj.identify import fit as fit_mod
+    from hydromj.identify.fit import Signals
+    from hydromj.identify.parameters import Candidate, FreeParameter
+
+    t = np.linspace(0.0, 1.0, 400)
+    true = 2 * np.pi * 3.0
+    observed = np.sin(true * t)[:, None]
+    free = (FreeParameter("wave.frequency", 1.45 * true, true / 1.6, true * 1.6, None),)
+
+    def predict(machines):
+        f = np.array([m.load_cell_pole for m in machines])
+        return _prediction(np.sin(f[:, None] * t[None]), np.zeros(f.size, dtype=bool))
+
+    machine = lambda values: Candidate((), float(values[0]))  # noqa: E731
+    signals = Signals({"position": observed}, {"position": 0.01})
+    alone = fit_mod.fit(free, machine, predict, signals, population=0, max_evaluations=20)
+    assert abs(alone.value[0] / true - 1.0) > 0.1  # from the start: another basin (what the screen is for)
+    result = fit_mod.fit(free, machine, predict, signals, population=16, max_evaluations=20)
+    assert result.value[0] == pytest.approx(true, rel=1e-4), (result.value, true)
+
+
+def test_a_direction_flat_near_the_fit_but_rising_farther_out_is_seen_and_widened():
+    """The direction check at alpha (loss rise 0.4 % of the fit's loss: below the blind threshold) and 3 alpha
+    (a clear rise, a dead band's edge passed): seen, its variance divided by the near ratio; a direction that
+    rises by less than 1 % at both (0.04 %, 0.36 %) is not seen (inf)."""
+    from hydromj.identify.fit import BLIND_RISE, direction_check
+
+    jac = np.array([[1.0], [0.0]])  # J^T J = 1: alpha = sqrt(loss) = 0.1
+    loss_fit, cov = 0.01, np.array([[1e-3]])
+    near = 0.004 * loss_fit / (2 * 0.1**2)  # the rise at +/- alpha sums to 0.4 % of the loss
+
+    def losses(kappa: float, slope: float = near):
+        def rise(points: np.ndarray) -> np.ndarray:
+            d = np.abs(points[:, 0] - 0.5)
+            return loss_fit + slope * d**2 + kappa * np.clip(d - 0.15, 0.0, None) ** 2
+
+        return rise
+
+    low, high = np.array([-5.0]), np.array([5.0])
+    out, ratio = direction_check(jac, cov, np.array([0.5]), loss_fit, low, high, losses(1.0))
+    assert 0.004 < BLIND_RISE
+    assert ratio[0] == pytest.approx(0.004 * loss_fit / (2 * 0.1**2), rel=1e-9)
+    assert out[0, 0] == pytest.approx(cov[0, 0] / ratio[0], rel=1e-9)
+    flat, ratio = direction_check(jac, cov, np.array([0.5]), loss_fit, low, high, losses(0.0, near / 10))
+    assert ratio[0] == 0.0 and np.isinf(flat[0, 0])
+
+
+def _result(values, sd_z, free, identified=None, reasons=None):
+    from hydromj.identify.fit import FitResult
+
+    n = len(values)
+    return FitResult(
+        free=tuple(free),
+        start=np.array(values, dtype=float),
+        value=np.array(values, dtype=float),
+        sd_z=np.array(sd_z, dtype=float),
+        correlation=np.eye(n),
+        identified=np.array([True] * n if identified is None else identified),
+        reasons=[""] * n if reasons is None else list(reasons),
+        loss_start=1.0,
+        loss=1.0,
+        evaluations=3,
+        rigs=9,
+        wall_s=0.1,
+        history=[1.0],
+    )
+
+
+def test_the_step_share_widens_every_sd_and_flags_what_moves_beyond_the_noise():
+    """sd = sqrt(noise^2 + (2 move)^2) in z; flagged step-sensitive only past 2 noise sds and 1 %; other flags and
+    not-seen parameters kept."""
+    from hydromj.identify.fit import FreeParameter, with_step_bias
+
+    free = [
+        FreeParameter("a.moves", 100.0, 10.0, 1000.0, None),  # 5 % against a 0.1 % noise sd: flagged
+        FreeParameter("b.little", 100.0, 10.0, 1000.0, None),  # 0.5 %, 50 noise sds: under the 1 % floor
+        FreeParameter("c.noisy", 100.0, 10.0, 1000.0, None),  # 1.5 % against 1 %: within 2 noise sds
+        FreeParameter("d.linear", 40.0, 0.0, 200.0, None),  # z = value / 200: moves 0.03, noise 0.001
+        FreeParameter("e.blind", 1.0, 0.5, 2.0, None),  # not seen: kept as it was
+        FreeParameter("f.wide", 100.0, 10.0, 1000.0, None),  # 2.5 % against 1.26 %: sd 5.2 % >= max_sd 5 %
+    ]
+    z_fit = np.array([math.log(100.0)] * 3 + [40.0 / 200.0, 0.0, math.log(100.0)])
+    shift = np.array([0.05, 0.005, 0.015, 0.03, 0.2, 0.025])
+    noise = np.array([0.001, 1e-4, 0.01, 0.001, np.inf, 0.0126])
+    before = _result([100.0, 100.0, 100.0, 40.0, 1.0, 100.0], noise, free, reasons=[""] * 4 + ["not seen by x"] + [""])
+    before.identified[4] = False
+    after = with_step_bias(before, z_fit - shift, 5e-4, max_sd=0.05)
+    assert after.sd_z[:4] == pytest.approx(np.hypot(noise[:4], 2.0 * shift[:4]), rel=1e-12)
+    assert after.identified.tolist() == [False, True, True, False, False, False], after.reasons
+    assert after.reasons[0].startswith("step-sensitive: +5.1 % from sim.dt=0.001 s to 0.0005 s, 50 noise sds")
+    assert after.reasons[3].startswith("step-sensitive: +6 from sim.dt=0.001 s"), after.reasons[3]
+    assert after.reasons[4] == "not seen by x" and np.isinf(after.sd_z[4])
+    assert after.reasons[5].startswith("sd 0.052 >= 0.05 in ln value"), after.reasons[5]
+    assert after.sd(1) == pytest.approx(100.0 * math.hypot(1e-4, 0.01))
+    assert after.step_shift_z == pytest.approx(shift) and after.noise_sd_z.tolist()[:4] == noise[:4].tolist()
+
+
+def test_identified_yaml_names_the_step_it_was_fitted_under_and_another_step_warns_in_one_line(tmp_path):
+    from hydromj.cli import expand_files, step_warnings
+    from hydromj.identify.fit import FreeParameter
+    from hydromj.identify.report import identified_yaml
+
+    free = [FreeParameter("rig.cylinders.ram2_cylinder.spool_natural_frequency", 500.0, 100.0, 2000.0, None)]
+    path = tmp_path / "identified.yaml"
+    path.write_text(
+        identified_yaml(_result([612.5], [0.01], free), {"sim.dt": 0.00125, "hydraulics.control_period": 0.0})
+    )
+    assert "# fitted under: sim.dt=0.00125 hydraulics.control_period=0.0\n" in path.read_text()
+    assert expand_files([f"@{path}"]) == ["rig.cylinders.ram2_cylinder.spool_natural_frequency=612.5"]  # a comment
+    same = config.compose(["rig=experimental", "task=chirp"])
+    assert step_warnings([f"@{path}"], same) == []
+    for override, named in (
+        ("sim.dt=0.000625", "sim.dt=0.00125, this run has sim.dt=0.000625"),
+        ("hydraulics.control_period=0.0025", "hydraulics.control_period=0, this run has"),
+    ):
+        other = config.compose(["rig=experimental", "task=chirp", override])
+        lines = step_warnings(["rig=experimental", f"@{path}", override], other)
+        assert len(lines) == 1 and "\n" not in lines[0] and lines[0].startswith(f"@{path} was fitted at "), lines
+        assert named in lines[0], lines[0]
+
+
+def test_a_recording_at_a_finer_step_gives_no_confidently_wrong_spool(tmp_path):
+    """The issue's outside recording, made by hydromj itself at sim.dt 0.125 ms with ram 2's spool at 660 rad/s,
+    fitted at the twin's 1.25 ms: the spool's lag absorbs the step (measured: 550 rad/s at a 1.9 % noise sd,
+    identified). It must come out within 5 % of the truth or not flagged identified, and its stated sd (the
+    step's share in) must cover the truth."""
+    key = "rig.cylinders.ram2_cylinder.spool_natural_frequency"
+    rec = validation.logged(validation.record([f"{key}=660.0", "sim.dt=0.000125"], tmp_path, 4.0), 0)
+    found = validation.fit_recording(rec, [key], ["identify.population=8", "identify.max_evaluations=10"])
+    row = found.result.table()[0]
+    assert not row["identified"] or abs(row["value"] / 660.0 - 1.0) < validation.TOLERANCE, row
+    assert abs(row["value"] - 660.0) < 3.0 * row["sd"], row
+    assert row["value_half_step"] == pytest.approx(660.0, rel=0.1), row  # halving the step closes the gap

@@ -50,6 +50,10 @@ class IdentifySettings:
     finer scales."""
     max_sd: float = 0.1
     """A parameter counts as identified when its standard deviation is below this (10 % for a positive one)."""
+    half_step_evaluations: int = 3
+    """Batched simulations (each 2P + 1 machines at twice the physics steps) of a refit from the fitted point at
+    half ``sim.dt``: twice the move estimates each parameter's bias from the step, added to its sd; a parameter
+    that moves by more than 2 noise sds and 1 % is flagged step-sensitive (0: not checked)."""
     seed: int = 0
     """Scramble of the screen's Sobol points."""
 
@@ -87,13 +91,19 @@ def _identify(cfg: DictConfig, rig: Any, outdir: Path) -> int:
     )
     table = report.markdown(found.result, found.validation, found.sigma, recording=str(cfg.recording), window=window)
     with staged_directory(outdir) as stage:
-        (stage / "identified.yaml").write_text(report.identified_yaml(found.result))
+        (stage / "identified.yaml").write_text(report.identified_yaml(found.result, cli.fitted_under(cfg)))
         (stage / "identify.md").write_text(table)
         write_json(
             stage / "identify.json",
             report.summary(
                 found.result,
-                {"validation": found.validation, "sigma": found.sigma, "wall_s": wall, "notes": found.notes},
+                {
+                    "validation": found.validation,
+                    "sigma": found.sigma,
+                    "wall_s": wall,
+                    "notes": found.notes,
+                    "fitted_under": cli.fitted_under(cfg),
+                },
             ),
         )
         plot_reference = (

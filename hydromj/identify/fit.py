@@ -51,6 +51,18 @@ BLIND_RISE = 0.01
 """A direction along which the loss rises by less than this fraction of the fit's loss at 3 alpha is not seen."""
 CORRELATED = 0.95
 """|correlation| above this is reported as a pair the recording does not tell apart."""
+STEP_BIAS_FACTOR = 2.0
+"""A parameter's bias from the physics step h, theta(h) - theta(0), over its move from h to h / 2,
+theta(h) - theta(h / 2): 1 / (1 - 2^-p) for an error of order p in the step, 2 for first order (4/3 for second).
+First order is assumed: the P loop samples the encoder and holds the valve command over a physics step
+(``control_period`` 0), a delay of h / 2 whatever the order of the coupling, and the Exudyn peer's errors halved
+with the step; for a higher order it overstates the bias by at most 1.5 times (on the safe side)."""
+STEP_SENSITIVE_SDS = 2.0
+"""A parameter whose value moves from h to h / 2 by more than this many of its noise sds (and more than
+``STEP_SENSITIVE_FLOOR``) is flagged *step-sensitive*, not identified."""
+STEP_SENSITIVE_FLOOR = 0.01
+"""...and by more than this in the fit's coordinate (1 % of a positive value, 1 % of a linear one's range): a
+smaller move only widens the sd."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,6 +113,10 @@ class FitResult:
       history: the best loss after each batched simulation of the screen and the refinement.
       direction_ratio: per eigen-direction of J^T J (weakest first), the simulated rise of the loss over the
         rise J predicts (:func:`direction_check`; below 1 the variance along it was divided by it, 0: not seen).
+      noise_sd_z: the noise's share of ``sd_z`` (the sandwich, checked by simulation); ``sd_z`` adds the step's
+        (:func:`with_step_bias`; empty: the step not checked, ``sd_z`` is the noise's alone).
+      step_shift_z: theta(h) - theta(h / 2) in z, the fit's point refit at half the physics step (empty: not checked).
+      half_step_s: that half step h / 2 [s] (nan: not checked).
     """
 
     free: tuple[FreeParameter, ...]
@@ -118,6 +134,9 @@ class FitResult:
     history: list[float]
     converged: bool = True
     direction_ratio: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    noise_sd_z: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    step_shift_z: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    half_step_s: float = math.nan
 
     def interval(self, i: int, width: float = 1.96) -> tuple[float, float]:
         """A ~95 % interval of parameter ``i`` (its coordinate +/- 1.96 sd, back in its unit)."""
@@ -132,8 +151,25 @@ class FitResult:
 
     def sd(self, i: int) -> float:
         """Standard deviation of parameter ``i`` in its own unit (first order)."""
+        return self._in_unit(i, float(self.sd_z[i]))
+
+    def _in_unit(self, i: int, dz: float) -> float:
+        """A spread ``dz`` of coordinate ``i`` in the parameter's unit (first order)."""
         p = self.free[i]
-        return float(self.sd_z[i] * (self.value[i] if p.logarithmic else p.upper - p.lower))
+        return float(dz * (self.value[i] if p.logarithmic else p.upper - p.lower))
+
+    def step_rows(self, i: int) -> dict[str, float]:
+        """Parameter ``i``'s discretisation columns: its noise sd, its value refit at ``half_step_s`` and the
+        step's bias estimate (``STEP_BIAS_FACTOR`` times the move) [its unit]; nan where the step was not
+        checked."""
+        if self.step_shift_z.size == 0:
+            return {"noise_sd": self.sd(i), "value_half_step": math.nan, "step_bias": math.nan}
+        p, shift = self.free[i], float(self.step_shift_z[i])
+        return {
+            "noise_sd": self._in_unit(i, float(self.noise_sd_z[i])),
+            "value_half_step": float(p.from_z(p.to_z(self.value[i]) - shift)),
+            "step_bias": self._in_unit(i, STEP_BIAS_FACTOR * shift),
+        }
 
     def table(self) -> list[dict[str, Any]]:
         """One row per parameter: key, start, value, sd, interval, identified, reason."""
@@ -151,6 +187,7 @@ class FitResult:
                     "bounds": [p.lower, p.upper],
                     "identified": bool(self.identified[i]),
                     "reason": self.reasons[i],
+                    **self.step_rows(i),
                 }
             )
         return rows
@@ -253,6 +290,103 @@ def direction_check(
     return out, ratios
 
 
+def z_box(free: Sequence[FreeParameter]) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds of ``free`` in the fit's coordinates: ``(lower (P,), upper (P,))``."""
+    return np.array([p.z_bounds[0] for p in free]), np.array([p.z_bounds[1] for p in free])
+
+
+class Batches:
+    """Points z of the fit's coordinates -> one batched simulation: each point's weighted residuals and loss.
+
+    Counts the batched simulations (``evaluations``) and rigs, and keeps the best loss of each (``history``,
+    not the direction check's, whose points are moved off the fit on purpose).
+    """
+
+    def __init__(
+        self,
+        free: Sequence[FreeParameter],
+        machine: Callable[[np.ndarray], Candidate],
+        predict: Callable[[list[Candidate]], Prediction],
+        signals: Signals,
+        progress: Callable[[str, float], None] | None = None,
+    ) -> None:
+        self.free = tuple(free)
+        self.machine, self.predict, self.signals, self.progress = machine, predict, signals, progress
+        self.evaluations = 0
+        self.rigs = 0
+        self.history: list[float] = []
+
+    def values(self, z: np.ndarray) -> np.ndarray:
+        """The parameters' values (their units) at coordinates ``z`` ``(P,)``."""
+        return np.array([float(p.from_z(v)) for p, v in zip(self.free, z)])
+
+    def __call__(self, points: np.ndarray, stage: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(residuals (B, m), losses (B,))`` of ``points`` ``(B, P)``; ``stage`` names it for ``progress``."""
+        prediction = self.predict([self.machine(self.values(z)) for z in points])
+        r = self.signals.residuals(prediction)
+        r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
+        self.evaluations += 1
+        self.rigs += len(points)
+        loss = (r**2).sum(axis=1)
+        if stage != "check":  # the direction check's points are moved off the fit on purpose
+            self.history.append(float(loss.min()))
+        if self.progress is not None:
+            self.progress(stage, float(loss.min()))
+        return r, loss
+
+
+def refine(
+    evaluate: Batches,
+    z0: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    *,
+    step: float,
+    max_evaluations: int,
+    stage: str = "refine",
+) -> tuple[Any, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]]:
+    """Bounded Gauss-Newton from ``z0``: ``(scipy's OptimizeResult, stencil)``.
+
+    scipy's trust-region-reflective ``least_squares`` within ``[low, high]``, each evaluation one batch of
+    2P + 1 rigs (``stencil(z)``: the residuals at z and the central-difference Jacobian, step ``step`` in z,
+    narrower near a bound; the last one cached).
+    """
+    from scipy.optimize import least_squares  # start-up: scipy only when fitting
+
+    n_params = z0.size
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def stencil(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = z.tobytes()
+        if key not in cache:
+            # Centred on z always (a lopsided stencil at a bound measures the slope somewhere else, which
+            # breaks the exact degeneracy of parameters that enter only as a product); narrower near a bound.
+            room = np.minimum(z - low, high - z)
+            h = np.minimum(step, np.maximum(room, MIN_STEP * step))
+            plus = np.minimum(z + h, high)
+            minus = np.maximum(z - h, low)
+            points = np.vstack([z, z + np.diag(plus - z), z + np.diag(minus - z)])
+            r, _ = evaluate(points, stage)
+            jac = (r[1 : 1 + n_params] - r[1 + n_params :]).T / (plus - minus)
+            cache.clear()
+            cache[key] = (r[0], jac)
+        return cache[key]
+
+    solution = least_squares(
+        lambda z: stencil(z)[0],
+        np.clip(z0, low, high),
+        jac=lambda z: stencil(z)[1],
+        bounds=(low, high),
+        method="trf",
+        max_nfev=max_evaluations,
+        x_scale="jac",
+        xtol=1e-4,
+        ftol=1e-6,
+        gtol=1e-8,
+    )
+    return solution, stencil
+
+
 def fit(
     free: Sequence[FreeParameter],
     machine: Callable[[np.ndarray], Candidate],
@@ -280,31 +414,15 @@ def fit(
       seed: the screen's Sobol scramble.
       progress: called with (stage, loss) after every batched evaluation.
     """
-    from scipy.optimize import least_squares  # start-up: scipy only when fitting
     from scipy.stats import qmc  # start-up: scipy only when fitting
 
     began = time.perf_counter()
     free = tuple(free)
     n_params = len(free)
-    low = np.array([p.z_bounds[0] for p in free])
-    high = np.array([p.z_bounds[1] for p in free])
+    low, high = z_box(free)
     z_start = np.array([float(p.to_z(p.start)) for p in free])
-    to_values = lambda z: np.array([float(p.from_z(v)) for p, v in zip(free, z)])  # noqa: E731
-    counters = {"evaluations": 0, "rigs": 0}
-    history: list[float] = []
-
-    def evaluate(points: np.ndarray, stage: str) -> tuple[np.ndarray, np.ndarray]:
-        prediction = predict([machine(to_values(z)) for z in points])
-        r = signals.residuals(prediction)
-        r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
-        counters["evaluations"] += 1
-        counters["rigs"] += len(points)
-        loss = (r**2).sum(axis=1)
-        if stage != "check":  # the direction check's points are moved off the fit on purpose
-            history.append(float(loss.min()))
-        if progress is not None:
-            progress(stage, float(loss.min()))
-        return r, loss
+    evaluate = Batches(free, machine, predict, signals, progress)
+    to_values = evaluate.values
 
     z0 = z_start
     if population > 0:
@@ -317,36 +435,7 @@ def fit(
         z0 = points[int(np.argmin(losses))]
     else:
         loss_start = float("nan")
-    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
-
-    def stencil(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = z.tobytes()
-        if key not in cache:
-            # Centred on z always (a lopsided stencil at a bound measures the slope somewhere else, which
-            # breaks the exact degeneracy of parameters that enter only as a product); narrower near a bound.
-            room = np.minimum(z - low, high - z)
-            h = np.minimum(step, np.maximum(room, MIN_STEP * step))
-            plus = np.minimum(z + h, high)
-            minus = np.maximum(z - h, low)
-            points = np.vstack([z, z + np.diag(plus - z), z + np.diag(minus - z)])
-            r, _ = evaluate(points, "refine")
-            jac = (r[1 : 1 + n_params] - r[1 + n_params :]).T / (plus - minus)
-            cache.clear()
-            cache[key] = (r[0], jac)
-        return cache[key]
-
-    solution = least_squares(
-        lambda z: stencil(z)[0],
-        np.clip(z0, low, high),
-        jac=lambda z: stencil(z)[1],
-        bounds=(low, high),
-        method="trf",
-        max_nfev=max_evaluations,
-        x_scale="jac",
-        xtol=1e-4,
-        ftol=1e-6,
-        gtol=1e-8,
-    )
+    solution, stencil = refine(evaluate, z0, low, high, step=step, max_evaluations=max_evaluations)
     z_fit = solution.x
     residual, jac = stencil(z_fit)
     if math.isnan(loss_start):
@@ -394,10 +483,98 @@ def fit(
         reasons=reasons,
         loss_start=loss_start,
         loss=loss_fit,
-        evaluations=counters["evaluations"],
-        rigs=counters["rigs"],
+        evaluations=evaluate.evaluations,
+        rigs=evaluate.rigs,
         wall_s=time.perf_counter() - began,
-        history=history,
+        history=evaluate.history,
         converged=bool(solution.status > 0),
         direction_ratio=ratio,
+    )
+
+
+def half_step_refit(
+    result: FitResult,
+    machine: Callable[[np.ndarray], Candidate],
+    predict: Callable[[list[Candidate]], Prediction],
+    signals: Signals,
+    *,
+    step: float = 0.1,
+    max_evaluations: int = 3,
+    progress: Callable[[str, float], None] | None = None,
+) -> tuple[np.ndarray, Batches]:
+    """The fit's parameters refit by ``predict`` (the same replay at half the physics step) from the fit's point,
+    ``max_evaluations`` Gauss-Newton evaluations at most (:func:`refine`): ``(z at h / 2 (P,), its batches)``."""
+    evaluate = Batches(result.free, machine, predict, signals, progress)
+    low, high = z_box(result.free)
+    z_fit = np.array([float(p.to_z(v)) for p, v in zip(result.free, result.value)])
+    solution, _ = refine(evaluate, z_fit, low, high, step=step, max_evaluations=max_evaluations, stage="half step")
+    return np.asarray(solution.x, dtype=np.float64), evaluate
+
+
+def with_step_bias(result: FitResult, z_half: np.ndarray, half_step_s: float, *, max_sd: float = 0.1) -> FitResult:
+    """``result`` with the physics step's share in its uncertainty, from ``z_half``, its parameters refit at
+    half the step ``half_step_s`` [s].
+
+    The move d = z(h) - z(h / 2) estimates the step's bias as ``STEP_BIAS_FACTOR`` d (first order); each sd
+    becomes sqrt(sd_noise^2 + (STEP_BIAS_FACTOR d)^2). An identified parameter that moved by more than
+    ``STEP_SENSITIVE_SDS`` noise sds and ``STEP_SENSITIVE_FLOOR`` is flagged *step-sensitive*: its value is what
+    compensates this step's discretisation (right for runs at this step), not the machine's; one whose total sd
+    reaches ``max_sd`` is flagged as any other. The correlations stay the noise's. Flags for other reasons stay.
+    """
+    z_fit = np.array([float(p.to_z(v)) for p, v in zip(result.free, result.value)])
+    shift = z_fit - np.asarray(z_half, dtype=np.float64)
+    noise = result.sd_z.copy()
+    total = np.sqrt(noise**2 + (STEP_BIAS_FACTOR * shift) ** 2)
+    identified = result.identified.copy()
+    reasons = list(result.reasons)
+    for i, p in enumerate(result.free):
+        if not identified[i]:
+            continue
+        moved = abs(float(shift[i]))
+        if moved > STEP_SENSITIVE_SDS * noise[i] and moved > STEP_SENSITIVE_FLOOR:
+            identified[i] = False
+            half = float(p.from_z(z_fit[i] - shift[i]))
+            move = f"{100 * (result.value[i] / half - 1):+.2g} %" if p.logarithmic else f"{result.value[i] - half:+.3g}"
+            reasons[i] = (
+                f"step-sensitive: {move} from sim.dt={2 * half_step_s:g} s to {half_step_s:g} s, "
+                f"{moved / max(noise[i], 1e-300):.0f} noise sds (the value absorbs this step's discretisation)"
+            )
+        elif total[i] >= max_sd:
+            identified[i] = False
+            unit = "ln value" if p.logarithmic else "range"
+            reasons[i] = f"sd {total[i]:.2g} >= {max_sd:g} in {unit} with the step's share"
+    return dataclasses.replace(
+        result,
+        sd_z=total,
+        identified=identified,
+        reasons=reasons,
+        noise_sd_z=noise,
+        step_shift_z=shift,
+        half_step_s=float(half_step_s),
+    )
+
+
+def step_check(
+    result: FitResult,
+    machine: Callable[[np.ndarray], Candidate],
+    predict: Callable[[list[Candidate]], Prediction],
+    signals: Signals,
+    half_step_s: float,
+    *,
+    step: float = 0.1,
+    max_evaluations: int = 3,
+    max_sd: float = 0.1,
+    progress: Callable[[str, float], None] | None = None,
+) -> FitResult:
+    """:func:`half_step_refit` then :func:`with_step_bias`; its batched simulations and time counted in."""
+    began = time.perf_counter()
+    z_half, batches = half_step_refit(
+        result, machine, predict, signals, step=step, max_evaluations=max_evaluations, progress=progress
+    )
+    checked = with_step_bias(result, z_half, half_step_s, max_sd=max_sd)
+    return dataclasses.replace(
+        checked,
+        evaluations=result.evaluations + batches.evaluations,
+        rigs=result.rigs + batches.rigs,
+        wall_s=result.wall_s + time.perf_counter() - began,
     )

@@ -14,12 +14,22 @@ from hydromj.identify.fit import FitResult
 UNITS = {"position": "m", "load_cell": "N", "pressure": "Pa"}
 
 
-def identified_yaml(result: FitResult) -> str:
-    """A flat mapping from each fitted key (as in ``identify.params``) to its value, loadable as overrides."""
+def identified_yaml(result: FitResult, fitted_under: dict[str, float] | None = None) -> str:
+    """A flat mapping from each fitted key (as in ``identify.params``) to its value, loadable as overrides;
+    ``fitted_under`` (``cli.fitted_under``: the physics step and control period of the fit) as a comment, which
+    a later run at another step warns about."""
+    from hydromj.cli import fitted_under_line  # the line cli.step_warnings reads back
+
     lines = [
         "# Fitted by python -m hydromj.identify; load in a later run as @<this file> (key=value overrides).",
         "# Keys the recording did not identify are kept, marked; see identify.md for their uncertainty.",
     ]
+    if fitted_under:
+        lines += [
+            "# The values hold at this physics step (lag-like ones absorb its discretisation): a run at another",
+            "# step warns.",
+            fitted_under_line(fitted_under),
+        ]
     for row in result.table():
         note = "" if row["identified"] else f"  # not identified: {row['reason']}"
         lines.append(f"{row['key']}: {row['value']!r}{note}")
@@ -63,6 +73,7 @@ def markdown(
             cells.append(_number(truth.get(row["key"], math.nan)))
         cells.append("yes" if row["identified"] else f"no: {row['reason']}")
         out.append("| " + " | ".join(cells) + " |")
+    out += step_table(result)
     keys = [p.key for p in result.free]
     out += ["", "Correlations:", "", "| | " + " | ".join(f"{i + 1}" for i in range(len(keys))) + " |"]
     out.append("|---|" + "---|" * len(keys))
@@ -82,6 +93,28 @@ def markdown(
             cells.append(f"{_number(value, 3)} ({value / sigma[name]:.2f})" if math.isfinite(value) else "-")
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
+
+
+def step_table(result: FitResult) -> list[str]:
+    """The discretisation's share of each sd (``fit.with_step_bias``): markdown lines, none if not checked."""
+    if result.step_shift_z.size == 0:
+        return []
+    from hydromj.identify.fit import STEP_BIAS_FACTOR
+
+    h2 = result.half_step_s
+    out = [
+        "",
+        f"The physics step's share: each value refit at half the step (sim.dt {_number(2 * h2)} -> {_number(h2)} s); "
+        f"its bias at this step estimated as {STEP_BIAS_FACTOR:g} x the move (first order), added to the noise's sd:",
+        "",
+        "| key | fitted | at half the step | bias estimate | noise sd | sd with the step |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in result.table():
+        cells = [row["key"], _number(row["value"]), _number(row["value_half_step"])]
+        cells += [_number(row["step_bias"], 2), _number(row["noise_sd"], 2), _number(row["sd"], 2)]
+        out.append("| " + " | ".join(cells) + " |")
+    return out
 
 
 def plot(

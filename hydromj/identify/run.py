@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from hydromj import config as config_mod
 from hydromj.errors import ConfigError
@@ -111,7 +111,8 @@ def identify(
     sigma = {k: v for k, v in sigmas(cfg).items() if k in wanted}
     observed = replay.observed(split)
     signals = fit_mod.Signals({k: observed[k][1] for k in wanted}, sigma)
-    bar = progress_bar(1 + int(settings.max_evaluations), progress, unit="sim", desc="identifying")
+    expected = 1 + int(settings.max_evaluations) + int(settings.half_step_evaluations)
+    bar = progress_bar(expected, progress, unit="sim", desc="identifying")
 
     def tick(stage: str, loss: float) -> None:
         if bar is not None:
@@ -131,6 +132,8 @@ def identify(
             seed=int(settings.seed),
             progress=tick,
         )
+        if int(settings.half_step_evaluations) > 0:
+            result = half_step_check(cfg, replay, candidates, result, recording, split, sigma, tick)
     finally:
         if bar is not None:
             bar.close()
@@ -148,6 +151,44 @@ def identify(
         for part, values in report.rms_by_part(observed, predicted[machine], cut).items():
             parts[part][machine] = values
     return Identification(result, parts, observed, predicted, sigma, split if validation is None else None, notes)
+
+
+def half_step_config(cfg: DictConfig) -> DictConfig:
+    """``cfg`` at half its physics step ``sim.dt`` (the control period, learning period and all else kept)."""
+    half = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(half, dict)
+    half["sim"]["dt"] = 0.5 * float(cfg.sim.dt)
+    return OmegaConf.create(half)
+
+
+def half_step_check(
+    cfg: DictConfig,
+    replay: Replay,
+    candidates: ConfigCandidates,
+    result: fit_mod.FitResult,
+    recording: Recording,
+    split: float,
+    sigma: dict[str, float],
+    progress: Callable[[str, float], None] | None = None,
+) -> fit_mod.FitResult:
+    """``result`` with the physics step's share in its uncertainty: the same fit window replayed at half
+    ``sim.dt`` and refit from the fit's point (``identify.half_step_evaluations``), :func:`fit.step_check`."""
+    half_cfg = half_step_config(cfg)
+    half = Replay(half_cfg, replay.rig, recording)
+    observed = half.observed(split)
+    signals = fit_mod.Signals({k: observed[k][1] for k in sigma}, sigma)
+    settings = cfg.identify
+    return fit_mod.step_check(
+        result,
+        candidates,
+        lambda machines: half.predict(machines, until_s=split),
+        signals,
+        float(half_cfg.sim.dt),
+        step=float(settings.step),
+        max_evaluations=int(settings.half_step_evaluations),
+        max_sd=float(settings.max_sd),
+        progress=progress,
+    )
 
 
 def check(cfg: DictConfig) -> None:
@@ -177,7 +218,8 @@ def check(cfg: DictConfig) -> None:
         raise ConfigError(f"identify.holdout={s.holdout}: allowed: 0 to 0.75 (the fraction held out at the end)")
     if not (math.isfinite(float(s.bound_factor)) and 1.0 < float(s.bound_factor) <= 1e6):
         raise ConfigError(f"identify.bound_factor={s.bound_factor}: allowed: a number in (1, 1e6]")
-    for key, low, high in (("population", 0, 4096), ("max_evaluations", 1, 1000), ("trial", 0, 1_000_000)):
+    limits = (("population", 0, 4096), ("max_evaluations", 1, 1000), ("half_step_evaluations", 0, 1000))
+    for key, low, high in (*limits, ("trial", 0, 1_000_000)):
         if not low <= int(s[key]) <= high:
             raise ConfigError(f"identify.{key}={s[key]}: allowed: {low} to {high}")
     if s.holdout == 0 and s.validation is None:
