@@ -21,6 +21,7 @@ Usage::
 
     python scripts/identify_validation.py                 # all three tables (~5 min)
     python scripts/identify_validation.py recovery --seeds 3
+    python scripts/identify_validation.py finer           # the step's share: a recording at a tenth of the step
 
 ``tests/test_identify.py`` runs each at reduced sizes through the functions here.
 """
@@ -115,8 +116,9 @@ def fit_recording(rec: Recording, params: Sequence[str], extra: Sequence[str] = 
 
 
 def recovery(seeds: Sequence[int], seconds: float = 20.0, **fit_options: Any) -> list[dict[str, Any]]:
-    """One row per (seed, parameter, fit): truth, fitted, sd, error, identified."""
-    extra = [f"identify.{k}={v}" for k, v in fit_options.items()]
+    """One row per (seed, parameter, fit): truth, fitted, sd, error, identified. The half-step check is off unless
+    asked for (``half_step_evaluations``): the recordings are hydromj's at the fit's own step."""
+    extra = [f"identify.{k}={v}" for k, v in {"half_step_evaluations": 0, **fit_options}.items()]
     rows = []
     for seed in seeds:
         hidden = draw_hidden(seed)
@@ -163,8 +165,9 @@ MISMATCH_FIT = [k for k in FIT if "friction" not in k]
 
 
 def mismatch(cases: Sequence[str], seconds: float = 20.0, **fit_options: Any) -> list[dict[str, Any]]:
-    """One row per case: held-out rms per signal of the defaults, the fit, and the fit with the missing key."""
-    extra = [f"identify.{k}={v}" for k, v in fit_options.items()]
+    """One row per case: held-out rms per signal of the defaults, the fit, and the fit with the missing key (the
+    half-step check off unless asked for, as in :func:`recovery`)."""
+    extra = [f"identify.{k}={v}" for k, v in {"half_step_evaluations": 0, **fit_options}.items()]
     rows = []
     for seed, case in enumerate(cases):
         effect, missing = MISMATCH[case]
@@ -202,6 +205,35 @@ def signature(found: Identification) -> dict[str, tuple[float, float]]:
         residual = (found.predicted["fitted"][name] - values)[held] / found.sigma[name]
         out[name] = (float(np.sqrt(np.mean(residual**2))), float(np.mean(residual)))
     return out
+
+
+# ------------------------------------------------------------------ a finer step's recording: the step's share
+FINER_KEY = "rig.cylinders.ram2_cylinder.spool_natural_frequency"
+FINER_TRUTH = 660.0
+"""Ram 2's spool natural frequency [rad/s] in the finer-step recording (the twin's is 502.655)."""
+FINER_DT = 1.25e-4
+"""The finer recording's physics step [s]: a tenth of the twin's 1.25 ms, which the fit uses."""
+
+
+def finer_step(seconds: float = 6.0, params: Sequence[str] = (FINER_KEY,), **fit_options: Any) -> list[dict[str, Any]]:
+    """The twin recorded at ``FINER_DT`` with ram 2's spool at ``FINER_TRUTH``, fitted at the twin's step with the
+    half-step check: one row per key (truth where known, fitted, at half the step, noise sd, sd, flag)."""
+    extra = [f"identify.{k}={v}" for k, v in {"population": 8, "max_evaluations": 15, **fit_options}.items()]
+    with tempfile.TemporaryDirectory() as tmp:
+        rec = logged(record([f"{FINER_KEY}={FINER_TRUTH}", f"sim.dt={FINER_DT}"], Path(tmp), seconds), 0)
+    found = fit_recording(rec, params, extra)
+    return [
+        {
+            "key": row["key"],
+            "truth": FINER_TRUTH if row["key"] == FINER_KEY else math.nan,
+            "fitted": row["value"],
+            "half_step": row["value_half_step"],
+            "noise_sd": row["noise_sd"],
+            "sd": row["sd"],
+            "flag": "identified" if row["identified"] else row["reason"],
+        }
+        for row in found.result.table()
+    ]
 
 
 # ------------------------------------------------------------------ the peer: Exudyn's hydraulic actuator
@@ -423,6 +455,16 @@ def main(argv: list[str] | None = None) -> int:
             print(recovery_table(recovery(range(args.seeds))))
         elif which == "mismatch":
             print(mismatch_table(mismatch(list(MISMATCH))))
+        elif which == "finer":
+            for params in (
+                (FINER_KEY,),
+                (FINER_KEY, "rig.cylinders.ram2_cylinder.spool_gain", "hydraulics.bulk_modulus"),
+            ):
+                for r in finer_step(params=params):
+                    print(
+                        f"| {r['key']} | {_g(r['truth'])} | {_g(r['fitted'])} | {_g(r['half_step'])} | "
+                        f"{_g(r['noise_sd'], 2)} | {_g(r['sd'], 2)} | {r['flag']} |"
+                    )
         elif which == "peer":
             global PEER_DT
             for step in (2.5e-4, 1.25e-4):

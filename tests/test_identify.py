@@ -651,15 +651,13 @@ def test_identified_yaml_names_the_step_it_was_fitted_under_and_another_step_war
         assert named in lines[0], lines[0]
 
 
-def test_a_recording_at_a_finer_step_gives_no_confidently_wrong_spool(tmp_path):
+def test_a_recording_at_a_finer_step_gives_no_confidently_wrong_spool():
     """The issue's outside recording, made by hydromj itself at sim.dt 0.125 ms with ram 2's spool at 660 rad/s,
-    fitted at the twin's 1.25 ms: the spool's lag absorbs the step (measured: 550 rad/s at a 1.9 % noise sd,
-    identified). It must come out within 5 % of the truth or not flagged identified, and its stated sd (the
-    step's share in) must cover the truth."""
-    key = "rig.cylinders.ram2_cylinder.spool_natural_frequency"
-    rec = validation.logged(validation.record([f"{key}=660.0", "sim.dt=0.000125"], tmp_path, 4.0), 0)
-    found = validation.fit_recording(rec, [key], ["identify.population=8", "identify.max_evaluations=10"])
-    row = found.result.table()[0]
-    assert not row["identified"] or abs(row["value"] / 660.0 - 1.0) < validation.TOLERANCE, row
-    assert abs(row["value"] - 660.0) < 3.0 * row["sd"], row
-    assert row["value_half_step"] == pytest.approx(660.0, rel=0.1), row  # halving the step closes the gap
+    fitted at the twin's 1.25 ms: the spool's lag absorbs the step (measured before the half-step check: 553
+    rad/s at a 2.3 % sd, identified). It must come out within 5 % of the truth or not flagged identified, and its
+    stated sd (the step's share in) must cover the truth."""
+    (row,) = validation.finer_step(seconds=4.0, max_evaluations=10)
+    assert row["flag"] == "identified" or row["flag"].startswith("step-sensitive"), row
+    assert row["flag"] != "identified" or abs(row["fitted"] / row["truth"] - 1.0) < validation.TOLERANCE, row
+    assert abs(row["fitted"] - row["truth"]) < 3.0 * row["sd"], row
+    assert row["half_step"] == pytest.approx(row["truth"], rel=0.1), row  # halving the step closes the gap

@@ -27,6 +27,11 @@ A direction A cannot see (an eigenvalue below 1e-9 of the largest) leaves the
 parameters on it without a standard deviation; a parameter is *identified*
 when its standard deviation in z is below ``identify.max_sd`` and it is not
 at a bound.
+
+The physics step's share (:func:`step_check`): the fit's point refit by the
+same replay at half the step; twice each parameter's move (first order) is
+added to its standard deviation, and one that moves well beyond its noise is
+flagged *step-sensitive* (:func:`with_step_bias`).
 """
 
 from __future__ import annotations
