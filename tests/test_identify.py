@@ -169,7 +169,7 @@ def test_a_recording_round_trips_through_the_csv_layout(twin_recording, tmp_path
         (
             "t_s,ram1_reference_m,ram1_position_m,ram1_load_cell_N,ram2_reference_m,ram2_position_m,"
             "ram2_load_cell_N\n0,x,0,0,0,0,0\n",
-            "could not convert",
+            "line 2: ram1_reference_m=.x. is not a number",
         ),
     ],
 )

@@ -52,6 +52,15 @@ class IdentifySettings:
     """A parameter counts as identified when its standard deviation is below this (10 % for a positive one)."""
     seed: int = 0
     """Scramble of the screen's Sobol points."""
+    drop_nonfinite_rows: bool = False
+    """Drop a CSV recording's rows with a non-finite cell (nan, inf) or no sample instead of refusing them (the
+    reference is then interpolated across them; a note says how many)."""
+    shift_time_origin: bool = False
+    """Take a recording's first sample as t = 0 (absolute time stamps) instead of refusing one that does not
+    start at 0."""
+    drop_off_period_pressures: bool = False
+    """Compare only the chamber pressures logged at the ends of control periods (the run loop reads them
+    there) instead of refusing a recording with others; a note says how many were dropped."""
 
 
 @dataclass
@@ -71,11 +80,16 @@ def _identify(cfg: DictConfig, rig: Any, outdir: Path) -> int:
     from hydromj.outputs import staged_directory, write_json  # start-up: only when results are written
 
     names = [c.actuator for c in rig.cylinders]
-    recording = load(cfg.recording, n_rams=rig.n_rams, cylinders=names, trial=int(cfg.identify.trial))
+    options = {
+        "n_rams": rig.n_rams,
+        "cylinders": names,
+        "trial": int(cfg.identify.trial),
+        "drop_nonfinite_rows": bool(cfg.identify.drop_nonfinite_rows),
+        "shift_time_origin": bool(cfg.identify.shift_time_origin),
+    }
+    recording = load(cfg.recording, **options)
     validation = (
-        None
-        if cfg.identify.validation is None
-        else load(cfg.identify.validation, n_rams=rig.n_rams, cylinders=names, trial=int(cfg.identify.trial))
+        None if cfg.identify.validation is None else load(cfg.identify.validation, key="identify.validation", **options)
     )
     began = time.perf_counter()
     found = run_mod.identify(cfg, rig, recording, validation=validation)
@@ -86,6 +100,7 @@ def _identify(cfg: DictConfig, rig: Any, outdir: Path) -> int:
         else f"0-{found.split_s:.1f} s of {recording.duration_s:.1f} s, the rest held out"
     )
     table = report.markdown(found.result, found.validation, found.sigma, recording=str(cfg.recording), window=window)
+    table += report.samples_markdown(found.samples, held_out=validation is None)
     with staged_directory(outdir) as stage:
         (stage / "identified.yaml").write_text(report.identified_yaml(found.result))
         (stage / "identify.md").write_text(table)
@@ -93,7 +108,13 @@ def _identify(cfg: DictConfig, rig: Any, outdir: Path) -> int:
             stage / "identify.json",
             report.summary(
                 found.result,
-                {"validation": found.validation, "sigma": found.sigma, "wall_s": wall, "notes": found.notes},
+                {
+                    "validation": found.validation,
+                    "sigma": found.sigma,
+                    "samples": found.samples,
+                    "wall_s": wall,
+                    "notes": found.notes,
+                },
             ),
         )
         plot_reference = (

@@ -51,6 +51,8 @@ BLIND_RISE = 0.01
 """A direction along which the loss rises by less than this fraction of the fit's loss at 3 alpha is not seen."""
 CORRELATED = 0.95
 """|correlation| above this is reported as a pair the recording does not tell apart."""
+AT_BOUND = 0.01
+"""A fitted coordinate within this fraction of its bounds' range (in the fit's coordinates) is at a bound."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -368,7 +370,7 @@ def fit(
     reasons = []
     for i, p in enumerate(free):
         partners = [free[j].key for j in range(n_params) if j != i and abs(correlation[i, j]) > CORRELATED]
-        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) < 1e-3 * (high[i] - low[i])
+        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) <= AT_BOUND * (high[i] - low[i])
         if solution.status <= 0:
             reasons.append(f"the fit stopped at {max_evaluations} evaluations before converging")
         elif not seen[i]:

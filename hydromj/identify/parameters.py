@@ -6,14 +6,18 @@ bounds a key ranges over [start / f, start x f] (``identify.bound_factor``
 f) about its value in the rig's config. A key whose range is all positive is
 fitted in log coordinates (z = ln value: a step in z is a relative change);
 one whose range reaches 0 in linear coordinates scaled by the range's width.
+Default bounds are narrowed to where the physics step is stable
+(:meth:`ConfigCandidates.clip_to_stable`); bounds given are not (a corner past
+the stable step is refused, naming ``sim.dt``).
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, cast
 
 import numpy as np
@@ -27,6 +31,10 @@ FIXED_BY_MODEL = ("stroke", "viscous_friction", "control_period")
 """Cylinder fields the model is built with (a joint's range, MuJoCo's damping, the sampling): not fitted."""
 FRICTION = ("coulomb_friction", "static_friction")
 FILTER_KEY = "sensors.load_cell_filter_rad_s"
+CLIP_ITERATIONS = 24
+"""Bisections that narrow a default bound to the stable step (to 6e-8 of its ln range)."""
+MAX_CLIP_CORNERS = 256
+"""Corners of the default bounds checked together when narrowing them (all of them up to 8 such keys)."""
 
 
 def cylinder_fields() -> list[str]:
@@ -52,6 +60,7 @@ class FreeParameter:
       lower, upper: its bounds.
       field: the cylinder field it sets (None for the load-cell filter).
       cylinder: the one cylinder it sets (None: every cylinder it reaches by the config's rules).
+      default_bounds: its bounds are the default [value / f, value x f] (not given as ``KEY:LOWER:UPPER``).
     """
 
     key: str
@@ -60,6 +69,7 @@ class FreeParameter:
     upper: float
     field: str | None
     cylinder: str | None = None
+    default_bounds: bool = False
 
     @property
     def logarithmic(self) -> bool:
@@ -160,6 +170,7 @@ class ConfigCandidates:
             value = getattr(start[self._cylinders.index(cylinder)], field)
         else:
             raise ConfigError(f"identify.params: {key}: cannot be fitted; allowed: {allowed_keys(self._cylinders)}")
+        default = lower is None or upper is None
         if lower is None or upper is None:
             if value is None or not (math.isfinite(value) and value > 0):
                 raise ConfigError(
@@ -169,7 +180,7 @@ class ConfigCandidates:
         if key == FILTER_KEY and lower <= 0:
             raise ConfigError(f"identify.params: {key}: the filter's pole needs LOWER > 0 [rad/s]")
         begin = min(max(value if value is not None and math.isfinite(value) else lower, lower), upper)
-        return FreeParameter(key, float(begin), float(lower), float(upper), field, cylinder)
+        return FreeParameter(key, float(begin), float(lower), float(upper), field, cylinder, default)
 
     def _check_bounds(self) -> None:
         """Refuse a bound at which a cylinder is not physical (``CylinderParameters.validate``), naming the key."""
@@ -196,6 +207,76 @@ class ConfigCandidates:
                 raise ConfigError(
                     f"identify.params: {p.key} moves no cylinder of this rig ({overridden} set it); fit those keys"
                 )
+
+    def clip_to_stable(self, stable_step: Callable[[Candidate], float], dt: float) -> list[str]:
+        """Narrow the default bounds to machines whose physics step ``dt`` [s] is stable; returns a note per key.
+
+        ``stable_step(machine)`` is the machine's largest stable step [s] (its
+        cylinders' ``max_stable_timestep``). Each default bound is first moved
+        towards the start along its own key, then all of them together (in the
+        same fraction of their ln ranges) until every corner of the default
+        bounds is stable, the other keys at their starts. Bounds given as
+        ``KEY:LOWER:UPPER`` are kept (the corner check refuses them). Nothing is
+        narrowed if the start itself is past the limit.
+        """
+        start = self.start
+        if stable_step(self(start)) < dt:
+            return []
+        wide = {i: (p.lower, p.upper) for i, p in enumerate(self.free) if p.default_bounds}
+        kept = {(i, side): 1.0 for i in wide for side in (0, 1)}  # fraction of the ln range from the start kept
+
+        def bound(i: int, side: int, fraction: float) -> float:
+            return float(start[i] * (wide[i][side] / start[i]) ** fraction)
+
+        def stable(values: np.ndarray) -> bool:
+            return stable_step(self(values)) >= dt
+
+        def widest(is_stable: Callable[[float], bool]) -> float:
+            if is_stable(1.0):
+                return 1.0
+            low, high = 0.0, 1.0
+            for _ in range(CLIP_ITERATIONS):
+                middle = 0.5 * (low + high)
+                low, high = (middle, high) if is_stable(middle) else (low, middle)
+            return low
+
+        for i, side in kept:
+
+            def alone(fraction: float, i: int = i, side: int = side) -> bool:
+                values = start.copy()
+                values[i] = bound(i, side, fraction)
+                return stable(values)
+
+            kept[(i, side)] = widest(alone)
+        corners = list(itertools.product(*[(0, 1) for _ in wide]))
+        if len(corners) > MAX_CLIP_CORNERS:
+            rng = np.random.default_rng(0)
+            corners = [corners[j] for j in rng.choice(len(corners), MAX_CLIP_CORNERS, replace=False)]
+
+        def together(scale: float) -> bool:
+            for corner in corners:
+                values = start.copy()
+                for i, side in zip(wide, corner):
+                    values[i] = bound(i, side, scale * kept[(i, side)])
+                if not stable(values):
+                    return False
+            return True
+
+        scale = widest(together)
+        notes = []
+        free = list(self.free)
+        for i, (lower, upper) in wide.items():
+            low, high = bound(i, 0, scale * kept[(i, 0)]), bound(i, 1, scale * kept[(i, 1)])
+            if (low, high) == (lower, upper):
+                continue
+            free[i] = dataclasses.replace(free[i], lower=min(low, start[i]), upper=max(high, start[i]))
+            notes.append(
+                f"identify.params: {free[i].key}'s default bounds [{lower:.4g}, {upper:.4g}] narrowed to "
+                f"[{low:.4g}, {high:.4g}]: past them the physics step sim.dt={dt:g} s is not stable "
+                f"(KEY:LOWER:UPPER gives your own)"
+            )
+        self.free = tuple(free)
+        return notes
 
     @property
     def start(self) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj.identify.parameters import Candidate
-from hydromj.identify.recording import Recording
+from hydromj.identify.recording import Recording, pressure_periods
 from hydromj.records import PeriodRecord
 from hydromj.rig import RigDescription
 from hydromj.runner import Episode
@@ -51,18 +51,42 @@ class Prediction:
 
 
 class _Collect:
-    """An observer keeping every step's load cells and positions and each period's pressures."""
+    """An observer keeping only what the comparison reads: the load cells and positions at the sampled physics
+    steps, the chamber pressures at the ends of the sampled periods, written into ``(B, samples, channels)``
+    arrays as the run goes (memory: the samples compared, not every step of the run).
 
-    def __init__(self) -> None:
-        self.force: list[np.ndarray] = []
-        self.position: list[np.ndarray] = []
-        self.pressure: list[np.ndarray] = []
+    Args:
+      steps: ``(n,)`` the physics steps sampled, non-decreasing.
+      periods: ``(m,)`` the periods whose end pressures are compared, non-decreasing.
+      n_sub: physics steps a period.
+      n_periods: periods run.
+      shape: ``(B, N, 2 C)`` rigs, rams, pressure channels.
+    """
+
+    def __init__(
+        self, steps: np.ndarray, periods: np.ndarray, n_sub: int, n_periods: int, shape: tuple[int, int, int]
+    ) -> None:
+        n_rigs, n_rams, channels = shape
+        self.steps, self.periods, self.n_sub = steps, periods, n_sub
+        self.step_bounds = np.searchsorted(steps, np.arange(n_periods + 1) * n_sub)
+        self.period_bounds = np.searchsorted(periods, np.arange(n_periods + 1))
+        self.force = np.empty((n_rigs, steps.size, n_rams))
+        self.position = np.empty((n_rigs, steps.size, n_rams))
+        self.pressure = np.empty((n_rigs, periods.size, channels))
+        self.period = 0
 
     def on_period(self, record: PeriodRecord) -> None:
-        self.force.append(record.force)
-        self.position.append(record.position)
-        assert record.pressures is not None  # a ram rig's run loop always reports them
-        self.pressure.append(record.pressures.reshape(record.pressures.shape[0], -1))
+        j = self.period
+        lo, hi = self.step_bounds[j], self.step_bounds[j + 1]
+        if hi > lo:
+            local = self.steps[lo:hi] - j * self.n_sub
+            self.force[:, lo:hi] = record.force[local].transpose(1, 0, 2)
+            self.position[:, lo:hi] = record.position[local].transpose(1, 0, 2)
+        lo, hi = self.period_bounds[j], self.period_bounds[j + 1]
+        if hi > lo:
+            assert record.pressures is not None  # a ram rig's run loop always reports them
+            self.pressure[:, lo:hi] = record.pressures.reshape(record.pressures.shape[0], 1, -1)
+        self.period += 1
 
 
 class RecordedPlan:
@@ -111,9 +135,7 @@ class Replay:
         self.plan = RecordedPlan(recording)
         # Where each recorded sample falls in the replay: a physics step, or a period's end.
         self.sample_step = np.rint(recording.t / self.dt).astype(np.int64)
-        period_end = recording.pressure_t / (n_sub * self.dt)
-        self.pressure_period = np.rint(period_end).astype(np.int64) - 1
-        self.pressure_used = np.abs(period_end - np.rint(period_end)) * n_sub <= 0.5 + 1e-9
+        self.pressure_period, self.pressure_used = pressure_periods(recording.pressure_t, self.dt, n_sub)
         starts = np.arange(self.n_periods) * n_sub * self.dt
         latest = np.clip(np.searchsorted(recording.t, starts + 0.5 * self.dt, side="right") - 1, 0, None)
         self.corrections = recording.correction[latest]  # (periods, N): held over each period
@@ -158,21 +180,21 @@ class Replay:
         if poles[0] is not None:
             episode.use_load_cell_filters(np.array(poles, dtype=np.float64))
         episode.reset()
-        collect = _Collect()
+        steps = periods * self.n_sub
+        used = self.pressure_used & (self.pressure_period < periods) & (self.pressure_period >= 0)
+        channels = 2 * self.recording.pressure.shape[1]
+        collect = _Collect(
+            self.sample_step[self.sample_step < steps],
+            self.pressure_period[used],
+            self.n_sub,
+            periods,
+            (len(batch), self.recording.n_rams, channels),
+        )
         episode.watchers = [collect]
         for j in range(periods):
             episode.advance(np.broadcast_to(self.corrections[j], (len(batch), self.recording.n_rams)))
-        force = np.concatenate(collect.force)  # (steps, B, N)
-        position = np.concatenate(collect.position)
-        pressure = np.stack(collect.pressure)  # (periods, B, 2C)
-        steps = force.shape[0]
-        picks = self.sample_step[self.sample_step < steps]
-        used = self.pressure_used & (self.pressure_period < periods) & (self.pressure_period >= 0)
         return Prediction(
-            position=position[picks].transpose(1, 0, 2),
-            load_cell=force[picks].transpose(1, 0, 2),
-            pressure=pressure[self.pressure_period[used]].transpose(1, 0, 2),
-            diverged=diverged.copy(),
+            position=collect.position, load_cell=collect.force, pressure=collect.pressure, diverged=diverged.copy()
         )
 
     def observed(self, until_s: float | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -199,3 +199,27 @@ def one_line(rows: Sequence[dict[str, Any]]) -> str:
         + ("" if r["identified"] else f"   (not identified: {r['reason']})")
         for r in rows
     )
+
+
+def samples_markdown(samples: dict[str, dict[str, int]], *, held_out: bool) -> str:
+    """How many samples of each signal were recorded and compared (``identify.md``).
+
+    Args:
+      samples: :attr:`hydromj.identify.run.Identification.samples`.
+      held_out: validated on the recording's held-out end (False: on a second recording, whose samples are
+        counted after a ``+``).
+    """
+    where = "held out" if held_out else "validation recording"
+    out = [
+        "",
+        "Samples of each signal (sample times; each holds its channels' values):",
+        "",
+        f"| signal | channels | recorded | compared in the fit | compared in the {where} | not compared |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, n in samples.items():
+        recorded = f"{n['recorded']}" + ("" if held_out else f" + {n['validation_recorded']}")
+        out.append(
+            f"| {name} | {n['channels']} | {recorded} | {n['fitted']} | {n['validated']} | {n['not_compared']} |"
+        )
+    return "\n".join(out) + "\n"

@@ -17,7 +17,7 @@ from hydromj.errors import ConfigError
 from hydromj.identify import fit as fit_mod
 from hydromj.identify import report
 from hydromj.identify.parameters import Candidate, ConfigCandidates
-from hydromj.identify.recording import SIGNALS, Recording
+from hydromj.identify.recording import SIGNALS, Recording, check_replay
 from hydromj.identify.replay import Replay
 from hydromj.rig import RigDescription
 from hydromj.runner import progress_bar
@@ -37,7 +37,11 @@ class Identification:
       predicted: ``start`` / ``fitted`` -> signal -> ``(samples, channels)`` on ``observed``.
       sigma: each signal's sigma.
       split_s: where the held-out part begins (None: validated on a second recording).
-      notes: what the run noticed (signals not in the recording).
+      notes: what the run noticed (signals not in the recording, default bounds narrowed, rows dropped).
+      samples: per signal compared, the samples ``recorded`` (times; each holds ``channels`` values), ``fitted``
+        (compared in the fit), ``validated`` (compared in the held-out end or the validation recording; a sample at
+        the split can be in both), ``validation_recorded`` (held by the validation recording, if any) and
+        ``not_compared`` (in either recording).
     """
 
     result: fit_mod.FitResult
@@ -47,6 +51,7 @@ class Identification:
     sigma: dict[str, float]
     split_s: float | None
     notes: list[str]
+    samples: dict[str, dict[str, int]] = dataclasses.field(default_factory=dict)
 
 
 def sigmas(cfg: DictConfig) -> dict[str, float]:
@@ -65,25 +70,59 @@ def model_rig(rig: RigDescription, machine: Candidate) -> RigDescription:
     return dataclasses.replace(rig, cylinders=cylinders)
 
 
+def stable_step(cfg: DictConfig, rig: RigDescription, candidates: ConfigCandidates) -> Callable[[Candidate], float]:
+    """A machine's largest stable physics step [s]: the smallest ``max_stable_timestep`` of its cylinders on their
+    effective masses at rest at the rig's home (the check every run makes of ``sim.dt``)."""
+    from hydromj.simulator import RigSimulator  # start-up: MuJoCo only once the config is valid
+
+    sim = RigSimulator(model_rig(rig, candidates.for_the_model()), 1, timestep=float(cfg.sim.dt))
+    sim.reset(rig.initial_qpos(rig.home))
+    masses = [float(m) for m in sim.hydraulics.effective_mass(sim.data)[0]]
+    return lambda machine: min(p.max_stable_timestep(m) for p, m in zip(machine.cylinders, masses))
+
+
+def candidates_of(cfg: DictConfig, rig: RigDescription) -> tuple[ConfigCandidates, list[str]]:
+    """The free parameters of ``identify.params``, default bounds narrowed to the stable step at ``sim.dt``;
+    and a note per key narrowed."""
+    settings = cfg.identify
+    candidates = ConfigCandidates(cfg, list(settings.params), float(settings.bound_factor))
+    notes = []
+    if any(p.default_bounds for p in candidates.free):
+        notes = candidates.clip_to_stable(stable_step(cfg, rig, candidates), float(cfg.sim.dt))
+    return candidates, notes
+
+
 def check_corners(cfg: DictConfig, rig: RigDescription, candidates: ConfigCandidates) -> None:
-    """Refuse bounds that reach a machine past its stable physics step: the component's own checks, on the
-    corners of the bounds as one batch of rigs at rest at the rig's home."""
+    """Refuse bounds that reach a machine past its stable physics step (naming ``sim.dt``), or that the
+    component's own checks refuse, on the corners of the bounds as one batch of rigs at rest at the rig's home."""
     from hydromj.simulator import RigSimulator  # start-up: MuJoCo only once the config is valid
 
     free = candidates.free
+    dt = float(cfg.sim.dt)
     corners = list(itertools.product(*[(p.lower, p.upper) for p in free]))
     if len(corners) > MAX_CORNERS:
         rng = np.random.default_rng(0)
         corners = [corners[i] for i in rng.choice(len(corners), MAX_CORNERS, replace=False)]
-    sim = RigSimulator(model_rig(rig, candidates.for_the_model()), len(corners), timestep=float(cfg.sim.dt))
     where = lambda b: ", ".join(f"{p.key}={v:g}" for p, v in zip(free, corners[b]))  # noqa: E731
+    limit = stable_step(cfg, rig, candidates)
+    limits = [limit(candidates(np.array(c))) for c in corners]
+    worst = int(np.argmin(limits))
+    if limits[worst] < dt:
+        period = 1.0 / float(cfg.learn.rate_hz)
+        steps = math.ceil(period / limits[worst] - 1e-9)
+        raise ConfigError(
+            f"identify.params: at the corner {where(worst)} of the bounds the physics step's stable limit is "
+            f"{limits[worst]:.4g} s, below sim.dt={cfg.sim.dt}; narrow the bounds, or shorten sim.dt (e.g. "
+            f"{period / steps:g}, a divisor of the control period {period:g} s)"
+        )
+    sim = RigSimulator(model_rig(rig, candidates.for_the_model()), len(corners), timestep=dt)
     try:
         sim.hydraulics.use_parameters([candidates(np.array(c)).cylinders for c in corners])
         sim.reset(rig.initial_qpos(rig.home))
     except ValueError as exc:
-        limits = sim.hydraulics.stable_timesteps(sim.data).min(axis=1)
-        worst = int(np.argmin(limits)) if (limits < float(cfg.sim.dt)).any() else 0
-        text = str(exc).replace(f"rig{worst}/", "")
+        text = str(exc)
+        worst = next((b for b in range(len(corners)) if f"rig{b}/" in text), 0)
+        text = text.replace(f"rig{worst}/", "")
         raise ConfigError(f"identify.params: at the corner {where(worst)} of the bounds: {text}; narrow them") from None
 
 
@@ -98,10 +137,12 @@ def identify(
 ) -> Identification:
     """Fit ``cfg.identify.params`` of ``rig`` to ``recording``; validate on its held-out end or on ``validation``."""
     settings = cfg.identify
-    candidates = ConfigCandidates(cfg, list(settings.params), float(settings.bound_factor))
+    candidates, notes = candidates_of(cfg, rig)
+    recording = replayable(cfg, recording)
+    validation = None if validation is None else replayable(cfg, validation)
+    notes += [*recording.notes, *([] if validation is None else validation.notes)]
     replay = Replay(cfg, model_rig(rig, candidates.for_the_model()), recording)
     split = recording.duration_s if validation is not None else (1.0 - float(settings.holdout)) * recording.duration_s
-    notes = []
     wanted = [s for s in settings.signals]
     if "pressure" in wanted and not recording.has_pressures:
         wanted.remove("pressure")
@@ -147,7 +188,33 @@ def identify(
     for machine in ("start", "fitted"):
         for part, values in report.rms_by_part(observed, predicted[machine], cut).items():
             parts[part][machine] = values
-    return Identification(result, parts, observed, predicted, sigma, split if validation is None else None, notes)
+    samples = {
+        name: {
+            "recorded": int(recording.signal(name)[0].size),
+            "channels": int(signals.observed[name].shape[1]),
+            "fitted": int(signals.observed[name].shape[0]),
+            "validated": int((observed[name][0] >= cut).sum()),
+            "not_compared": int(recording.signal(name)[0].size)
+            - (int(signals.observed[name].shape[0]) if validation is not None else int(observed[name][0].size))
+            + (0 if validation is None else int(validation.signal(name)[0].size - observed[name][0].size)),
+            **({} if validation is None else {"validation_recorded": int(validation.signal(name)[0].size)}),
+        }
+        for name in wanted
+    }
+    return Identification(
+        result, parts, observed, predicted, sigma, split if validation is None else None, notes, samples
+    )
+
+
+def replayable(cfg: DictConfig, recording: Recording) -> Recording:
+    """``recording`` checked against the run config (:func:`hydromj.identify.recording.check_replay`)."""
+    return check_replay(
+        recording,
+        dt=float(cfg.sim.dt),
+        rate_hz=float(cfg.learn.rate_hz),
+        sigma_position_m=float(cfg.identify.sigma_position_m),
+        drop_off_period_pressures=bool(cfg.identify.drop_off_period_pressures),
+    )
 
 
 def check(cfg: DictConfig) -> None:
@@ -182,5 +249,5 @@ def check(cfg: DictConfig) -> None:
             raise ConfigError(f"identify.{key}={s[key]}: allowed: {low} to {high}")
     if s.holdout == 0 and s.validation is None:
         raise ConfigError("identify.holdout=0: needs identify.validation=PATH (a second recording to validate on)")
-    candidates = ConfigCandidates(cfg, list(s.params), float(s.bound_factor))  # the keys and bounds first
-    check_corners(cfg, config_mod.rig_description(cfg), candidates)
+    rig = config_mod.rig_description(cfg)
+    check_corners(cfg, rig, candidates_of(cfg, rig)[0])  # the keys and bounds first
