@@ -413,3 +413,262 @@ def test_an_at_file_expands_to_overrides_in_its_place_and_refuses_what_it_cannot
     listed.write_text("- 1\n- 2\n")
     with pytest.raises(ConfigError, match="not a mapping"):
         expand_files([f"@{listed}"])
+
+
+# ------------------------------------------------------------------ recordings checked like inputs, usable bounds
+REST = (0.485, 0.705)
+"""The experimental twin's rams at rest [m] (where its recordings start)."""
+
+
+def _synthetic_rows(rate_hz: float = 400.0, seconds: float = 2.0, top_hz: float = 2.0, pressure_every: int = 5):
+    """A CSV table of the twin: a 0.2 -> ``top_hz`` chirp of 4 mm about the rest positions, positions lagging it
+    by 20 ms from rest, zero load cells, pressures every ``pressure_every``-th row (0: none); ``(header, rows)``."""
+    t = np.arange(int(round(seconds * rate_hz)) + 1) / rate_hz
+    phase = 2 * np.pi * (0.2 * t + (top_hz - 0.2) * t**2 / (2 * seconds))
+    header = ["t_s"]
+    columns = [t]
+    for k, rest in enumerate(REST, start=1):
+        reference = rest + 0.004 * np.sin(phase)
+        position = np.interp(t - 0.02, t, reference)  # left of 0: the first reference (at rest)
+        header += [f"ram{k}_reference_m", f"ram{k}_position_m", f"ram{k}_load_cell_N"]
+        columns += [reference, position, np.zeros_like(t)]
+    table = np.stack(columns, axis=1)
+    rows = [[repr(float(v)) for v in row] for row in table]
+    if pressure_every:
+        header += [f"{c}_{side}_pressure_Pa" for c in TWIN for side in ("cap", "rod")]
+        for i, row in enumerate(rows):
+            row += ["3e6", "2e6", "3e6", "2e6"] if i > 0 and i % pressure_every == 0 else ["", "", "", ""]
+    return header, rows
+
+
+def _write(path: Path, header, rows) -> Path:
+    path.write_text("\n".join(",".join(r) for r in [header, *rows]) + "\n")
+    return path
+
+
+def _case(name: str):
+    """``(header, rows)`` of each refused recording (issue 35's list)."""
+    header, rows = _synthetic_rows()
+    if name == "nan rows":
+        for row in rows[100:150]:
+            row[1:] = ["nan"] * (len(row) - 1)
+    elif name == "empty rows":
+        for row in rows[100:103]:
+            row[1:] = [""] * (len(row) - 1)
+    elif name == "aliased":
+        header, rows = _synthetic_rows(rate_hz=20.0, seconds=4.0, top_hz=9.0, pressure_every=0)
+    elif name == "milliseconds":
+        for row in rows:
+            row[0] = repr(float(row[0]) * 1000)
+    elif name == "epoch":
+        for row in rows:
+            row[0] = repr(float(row[0]) + 1.7e9)
+    elif name == "not at rest":
+        header, rows = _synthetic_rows(seconds=4.0)
+        rows = rows[400:]
+        for row in rows:
+            row[0] = repr(float(row[0]) - 1.0)
+    elif name == "moving start":
+        for k in (2, 5):  # the positions' columns: at the reference first, 1 mm off the next sample
+            rows[1][k] = repr(float(rows[0][k]) + 1e-3)
+    elif name == "ragged":
+        rows[3] = rows[3][:-1]
+    elif name == "header only":
+        rows = []
+    elif name == "partial row":
+        rows[7][2] = ""
+    elif name == "pressures between periods":
+        header, rows = _synthetic_rows(pressure_every=2)  # 200 Hz: half of them between the 80 Hz periods' ends
+    return header, rows
+
+
+RECORDING_CASES = [
+    (
+        "nan rows",
+        "line 102: ram1_reference_m='nan' is not finite; .*identify.drop_nonfinite_rows=true drops the 50 rows",
+    ),
+    ("empty rows", "line 102: no sample: every cell but t_s is empty; .*identify.drop_nonfinite_rows=true"),
+    (
+        "aliased",
+        "ram1_reference_m: 99 % of its velocity's power lies below 9.\\d* Hz, but it was sampled at 20 Hz; "
+        "allowed: at least 10 x",
+    ),
+    ("milliseconds", "t_s: samples 2.5 s apart \\(median\\) over 2000 s; allowed: at most 0.05 s apart .*milliseconds"),
+    ("epoch", "line 2: t_s=1700000000.0 at the first sample; allowed: 0 .*identify.shift_time_origin=true"),
+    (
+        "not at rest",
+        "line 2: ram1_position_m is [-+]\\d.*m from ram1_reference_m at the first sample; allowed: within 5 "
+        "identify.sigma_position_m",
+    ),
+    ("moving start", "line 3: ram1_position_m moved 0.001.* m over the first interval"),
+    ("ragged", "line 5: 10 fields; the header \\(line 1\\) has 11"),
+    ("header only", "no samples: the file holds only its header \\(line 1\\)"),
+    ("partial row", "line 9: ram1_position_m is empty but ram1_reference_m is not; a row holds all the ram columns"),
+    (
+        "pressures between periods",
+        "line 4: a pressure sample at t=0.005 s is not at the end of a control period "
+        "\\(learn.rate_hz=80: every 0.0125 s.*320 of 400 pressure samples are not.*drop_off_period_pressures=true "
+        "compares the 80",
+    ),
+]
+
+
+@pytest.mark.parametrize(("case", "message"), RECORDING_CASES, ids=[c for c, _ in RECORDING_CASES])
+def test_a_bad_recording_exits_2_with_one_line_naming_its_line_or_column(tmp_path, capsys, case, message):
+    """Each of issue 35's recordings: exit 2, one line naming the file's line, column or key and what is allowed,
+    nothing written (run in process: the refusal comes before any simulation)."""
+    import re
+
+    from hydromj.identify.app import main
+
+    path = _write(tmp_path / "log.csv", *_case(case))
+    out = tmp_path / "fit"
+    status = main(
+        [
+            "rig=experimental",
+            "task=chirp",
+            f"recording={path}",
+            "identify.params=[control.kp]",
+            "identify.population=2",
+            "identify.max_evaluations=2",
+            f"outdir={out}",
+        ]
+    )
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 2, lines
+    assert len(lines) == 1 and lines[0].startswith(f"error: recording={path}: "), lines
+    assert re.search(message, lines[0]), lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]  # nothing written
+
+
+def test_explicit_keys_accept_what_they_name_with_a_note(tmp_path):
+    """identify.drop_nonfinite_rows drops exactly the bad rows, identify.shift_time_origin moves t to 0 from the
+    first row, identify.drop_off_period_pressures keeps exactly the samples at the periods' ends."""
+    from hydromj.identify.recording import check_replay
+
+    clean = load(_write(tmp_path / "clean.csv", *_synthetic_rows()), n_rams=2, cylinders=TWIN)
+    dropped = load(_write(tmp_path / "nan.csv", *_case("nan rows")), n_rams=2, cylinders=TWIN, drop_nonfinite_rows=True)
+    keep = np.r_[0:100, 150 : clean.t.size]  # rows 100-149 of the table (lines 102-151) gone
+    assert np.array_equal(dropped.t, clean.t[keep]) and np.array_equal(dropped.position, clean.position[keep])
+    assert dropped.notes[0].startswith("recording: 50 rows with a non-finite cell or no sample dropped (lines 102-151")
+    shifted = load(_write(tmp_path / "epoch.csv", *_case("epoch")), n_rams=2, cylinders=TWIN, shift_time_origin=True)
+    assert shifted.t[0] == 0.0 and np.allclose(shifted.t, clean.t, atol=1e-6) and "shifted" in shifted.notes[0]
+    assert np.allclose(shifted.pressure_t, clean.pressure_t, atol=1e-6)
+    half = load(_write(tmp_path / "p.csv", *_case("pressures between periods")), n_rams=2, cylinders=TWIN)
+    assert half.pressure_t.size == 400
+    kept = check_replay(half, dt=1.25e-3, rate_hz=80.0, sigma_position_m=1e-5, drop_off_period_pressures=True)
+    assert np.allclose(kept.pressure_t, np.arange(1, 81) * 0.025)  # every 2nd row of 2.5 ms, at 12.5 ms period ends
+    assert kept.notes[0].startswith("recording: 320 of 400 pressure samples dropped")
+
+
+def test_the_report_counts_the_samples_of_each_signal_it_compared(tmp_path):
+    """A 2 s recording at 400 Hz (801 ram samples) whose pressures (every 2nd row, 400) fall half between the
+    80 Hz periods' ends, accepted with identify.drop_off_period_pressures: identify.md and identify.json say
+    how many of each were recorded, fitted, held out and not compared."""
+    from hydromj.identify.app import main
+
+    path = _write(tmp_path / "log.csv", *_case("pressures between periods"))
+    out = tmp_path / "fit"
+    status = main(
+        [
+            "rig=experimental",
+            "task=chirp",
+            f"recording={path}",
+            "identify.params=[sensors.load_cell_filter_rad_s]",
+            "identify.population=2",
+            "identify.max_evaluations=2",
+            "identify.drop_off_period_pressures=true",
+            f"outdir={out}",
+        ]
+    )
+    assert status == 0
+    summary = json.loads((out / "identify.json").read_text())
+    samples = summary["samples"]
+    assert samples["position"]["recorded"] == 801 and samples["pressure"]["recorded"] == 400
+    for name in ("position", "load_cell"):
+        n = samples[name]
+        # 600 before the split at 1.5 s, and those of the period that covers it (12.5 ms: 5); 201 from 1.5 s on
+        assert 600 <= n["fitted"] <= 605 and n["validated"] == 201 and n["not_compared"] == 0, n
+    p = samples["pressure"]
+    assert p["fitted"] + p["validated"] in (80, 81) and p["not_compared"] == 320, p  # one at the split in both
+    assert any("320 of 400 pressure samples dropped" in note for note in summary["notes"])
+    table = (out / "identify.md").read_text()
+    assert "| position | 2 | 801 |" in table and "| pressure | 4 | 400 |" in table
+
+
+def test_default_bounds_are_narrowed_to_the_stable_step_and_explicit_ones_refused_naming_sim_dt(twin_recording):
+    """rig=simulation (sim.dt 1 ms): the bulk modulus' default x/÷ 3 reaches past the stable step; the upper bound
+    becomes the widest stable one (stable at it, not 0.1 % past it), the lower one stays; bounds given past it are
+    refused naming sim.dt."""
+    from hydromj.identify import run as run_mod
+
+    config.register("identify_app", IdentifyConfig)
+    base = ["rig=simulation", f"recording={twin_recording}"]
+    run = config.load([*base, "identify.params=[hydraulics.bulk_modulus]"], "identify_app")
+    run_mod.check(run.cfg)  # accepted
+    candidates, notes = run_mod.candidates_of(run.cfg, run.rig)
+    p = candidates.free[0]
+    value = float(run.cfg.hydraulics.bulk_modulus)
+    assert p.lower == pytest.approx(value / 3) and value < p.upper < 3 * value
+    limit = run_mod.stable_step(run.cfg, run.rig, candidates)
+    assert limit(candidates([p.upper])) >= 1e-3 > limit(candidates([p.upper * 1.001]))
+    assert "narrowed" in notes[0] and "sim.dt=0.001" in notes[0]
+    explicit = config.load([*base, "identify.params=[hydraulics.bulk_modulus:1e8:1e10]"], "identify_app")
+    with pytest.raises(
+        ConfigError, match="stable limit is .* below sim.dt=0.001; narrow the bounds, or shorten sim.dt"
+    ):
+        run_mod.check(explicit.cfg)
+
+
+def _one_key_fit(optimum_fraction: float):
+    """A fit of one log-coordinate key in [0.5, 2] whose loss is least ``optimum_fraction`` of the bounds' range
+    (in ln value) above the lower bound: a made-up linear response, no simulation."""
+    from hydromj.identify import fit as fit_mod
+    from hydromj.identify.parameters import FreeParameter
+    from hydromj.identify.replay import Prediction
+
+    p = FreeParameter("x", 1.0, 0.5, 2.0, None)
+    best = float(np.exp(np.log(0.5) + optimum_fraction * np.log(4.0)))
+    basis = np.sin(np.linspace(0, 20, 400))[:, None]
+    noise = 1e-3 * np.random.default_rng(0).standard_normal(basis.shape)
+
+    def predict(machines):
+        x = np.array([float(m[0]) for m in machines])
+        zeros = np.zeros((x.size, 400, 1))
+        return Prediction(x[:, None, None] * basis[None], zeros, zeros[:, :0], np.zeros(x.size, dtype=bool))
+
+    signals = fit_mod.Signals({"position": best * basis + noise}, {"position": 1e-3})
+    return fit_mod.fit(
+        [p], lambda v: v, predict, signals, population=0, max_evaluations=20, step=0.1, max_sd=0.1, seed=0
+    )
+
+
+def test_at_a_bound_is_judged_relative_to_the_bounds_range():
+    """Stopped 0.2 % of the range from the lower bound: at a bound, not identified; 5 % from it: identified."""
+    near = _one_key_fit(0.002)
+    assert near.converged and near.value[0] == pytest.approx(np.exp(np.log(0.5) + 0.002 * np.log(4.0)), rel=1e-3)
+    assert not near.identified[0] and near.reasons[0] == "at a bound"
+    inside = _one_key_fit(0.05)
+    assert inside.identified[0], inside.reasons
+
+
+def test_a_long_recordings_replay_keeps_only_the_samples_it_compares(tmp_path):
+    """The replay's memory is what it compares, not every physics step: 8 rigs over 10 s sampled at 40 Hz
+    (8,000 steps of 1.25 ms) allocate well under the whole run's steps."""
+    import tracemalloc
+
+    path = _write(tmp_path / "slow.csv", *_synthetic_rows(rate_hz=40.0, seconds=10.0, top_hz=0.5, pressure_every=0))
+    run = config.load(
+        ["rig=experimental", "task=chirp", f"recording={path}", "identify.params=[control.kp]"], "identify_app"
+    )
+    rec = load(path, n_rams=2, cylinders=TWIN)
+    replay = Replay(run.cfg, run.rig, rec)
+    machine = validation_candidates(run.cfg)
+    replay.predict([machine] * 8, until_s=0.5)  # built and compiled outside the measurement
+    tracemalloc.start()
+    prediction = replay.predict([machine] * 8)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    whole_run = 2 * 8 * replay.n_periods * replay.n_sub * 2 * 8  # forces and positions of every step [bytes]
+    assert prediction.position.shape == (8, 401, 2)
+    assert peak < 0.25 * whole_run, (peak, whole_run)

@@ -57,6 +57,8 @@ ORIGIN_TOLERANCE_S = 1e-9
 """The first ram sample's time must be 0 within this [s] (or ``identify.shift_time_origin=true``)."""
 BANDWIDTH_POWER = 0.99
 """A reference's bandwidth: the frequency below which this fraction of its velocity's power lies."""
+TAPER = 0.05
+"""The fraction of a reference tapered at each end before its spectrum (a Tukey window)."""
 RATE_FACTOR = 10.0
 """The ram samples' rate must be at least this times the references' bandwidth: the replay interpolates the
 references with a cubic spline, off by ~A (2 pi f / rate)^4 / 384 (8 um for 8 mm at a tenth of the rate)."""
@@ -215,7 +217,7 @@ def _check(rec: Recording, shift_time_origin: bool) -> Recording:
     if rec.pressure_t.size and rec.pressure_t[0] < -ORIGIN_TOLERANCE_S:
         raise rec.refuse(f"{rec.where(0, True)}: a pressure sample at t={rec.pressure_t[0]:.6g} s, before the start")
     interval = float(np.median(np.diff(rec.t)))
-    if interval > MAX_INTERVAL_S:
+    if interval > MAX_INTERVAL_S * (1 + 1e-9):
         raise rec.refuse(
             f"t_s: samples {interval:.4g} s apart (median) over {rec.duration_s:.6g} s; allowed: at most "
             f"{MAX_INTERVAL_S:g} s apart (t_s is in seconds: milliseconds or microseconds?)"
@@ -235,20 +237,30 @@ def _check(rec: Recording, shift_time_origin: bool) -> Recording:
 
 def reference_bandwidth(t: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """``(N,)`` each reference's bandwidth [Hz]: the frequency below which :data:`BANDWIDTH_POWER` of the power of
-    its velocity lies (its samples' differences on their median interval, Hann-windowed; 0: it does not move).
+    its velocity lies (0: it does not move): the differences on a uniform grid of the samples' median interval
+    (the samples linearly interpolated onto it), the first and last :data:`TAPER` tapered, the difference's
+    sinc response divided out.
 
     Args:
       t: ``(n,)`` sample times [s].
       reference: ``(n, N)`` references [m].
     """
     interval = float(np.median(np.diff(t)))
-    step = np.diff(np.asarray(reference, dtype=np.float64), axis=0)
+    grid = np.arange(int(np.floor((t[-1] - t[0]) / interval)) + 1) * interval + t[0]
+    reference = np.asarray(reference, dtype=np.float64)
+    uniform = np.stack([np.interp(grid, t, reference[:, k]) for k in range(reference.shape[1])], axis=1)
+    step = np.diff(uniform, axis=0)
     out = np.zeros(step.shape[1])
     if step.shape[0] < 4:
         return out
-    step = (step - step.mean(axis=0)) * np.hanning(step.shape[0])[:, None]
-    power = np.cumsum(np.abs(np.fft.rfft(step, axis=0)) ** 2, axis=0)
+    taper = max(1, int(TAPER * step.shape[0]))  # a Tukey window: a chirp's ends keep their weight
+    window = np.ones(step.shape[0])
+    window[:taper] = 0.5 * (1.0 - np.cos(np.pi * np.arange(taper) / taper))
+    window[-taper:] = window[:taper][::-1]
+    step = (step - step.mean(axis=0)) * window[:, None]
     frequencies = np.fft.rfftfreq(step.shape[0], interval)
+    # A difference over h passes a velocity at f by sinc(f h): undone, so the power is the velocity's.
+    power = np.cumsum((np.abs(np.fft.rfft(step, axis=0)) / np.sinc(frequencies * interval)[:, None]) ** 2, axis=0)
     for k in range(step.shape[1]):
         if power[-1, k] > 0:
             out[k] = frequencies[

@@ -138,6 +138,8 @@ def identify(
     """Fit ``cfg.identify.params`` of ``rig`` to ``recording``; validate on its held-out end or on ``validation``."""
     settings = cfg.identify
     candidates, notes = candidates_of(cfg, rig)
+    logged = {name: int(recording.signal(name)[0].size) for name in SIGNALS}  # before any samples are dropped
+    logged_validation = {name: 0 if validation is None else int(validation.signal(name)[0].size) for name in SIGNALS}
     recording = replayable(cfg, recording)
     validation = None if validation is None else replayable(cfg, validation)
     notes += [*recording.notes, *([] if validation is None else validation.notes)]
@@ -188,19 +190,21 @@ def identify(
     for machine in ("start", "fitted"):
         for part, values in report.rms_by_part(observed, predicted[machine], cut).items():
             parts[part][machine] = values
-    samples = {
-        name: {
-            "recorded": int(recording.signal(name)[0].size),
+    samples = {}
+    for name in wanted:
+        fitted, validated = int(signals.observed[name].shape[0]), int((observed[name][0] >= cut).sum())
+        compared = int(observed[name][0].size)  # the whole recording's (a sample at the split counted once)
+        samples[name] = {
+            "recorded": logged[name],
             "channels": int(signals.observed[name].shape[1]),
-            "fitted": int(signals.observed[name].shape[0]),
-            "validated": int((observed[name][0] >= cut).sum()),
-            "not_compared": int(recording.signal(name)[0].size)
-            - (int(signals.observed[name].shape[0]) if validation is not None else int(observed[name][0].size))
-            + (0 if validation is None else int(validation.signal(name)[0].size - observed[name][0].size)),
-            **({} if validation is None else {"validation_recorded": int(validation.signal(name)[0].size)}),
+            "fitted": fitted,
+            "validated": validated,
+            "not_compared": logged[name] - compared
+            if validation is None
+            else logged[name] - fitted + logged_validation[name] - validated,
         }
-        for name in wanted
-    }
+        if validation is not None:
+            samples[name]["validation_recorded"] = logged_validation[name]
     return Identification(
         result, parts, observed, predicted, sigma, split if validation is None else None, notes, samples
     )
