@@ -1425,7 +1425,7 @@ MUTANTS: list[Mutant] = [
     ),
     Mutant(
         "identify: pressures compared one control period late",
-        "hydromj/identify/replay.py",
+        "hydromj/identify/recording.py",
         "np.rint(period_end).astype(np.int64) - 1",
         "np.rint(period_end).astype(np.int64)",
         (IDT + "::test_a_replay_with_the_recorded_parameters_gives_the_recording_back",),
@@ -1588,6 +1588,135 @@ MUTANTS: list[Mutant] = [
         "        for j in range(n_paper):\n            for i in range(servo.N_STATE):\n                states[",
         "        for j in range(n_paper - 1):\n            for i in range(servo.N_STATE):\n                states[",
         (RIG + "::test_batch_of_100_steps_one_second_without_warnings",),
+    ),
+    # ---- issue 35: recordings and bounds
+    *[
+        Mutant(
+            name,
+            "hydromj/identify/recording.py",
+            old,
+            new,
+            (IDT + f"::test_a_bad_recording_exits_2_with_one_line_naming_its_line_or_column[{case}]",),
+        )
+        for name, case, old, new in (
+            (
+                "identify: non-finite rows dropped without a word",
+                "nan rows",
+                "        if not drop_nonfinite_rows:",
+                "        if False:",
+            ),
+            (
+                "identify: a reference faster than its sample rate accepted",
+                "aliased",
+                "    if rate < RATE_FACTOR * bandwidth[k]:",
+                "    if rate < bandwidth[k]:",
+            ),
+            (
+                "identify: time stamps in milliseconds accepted",
+                "milliseconds",
+                "    if interval > MAX_INTERVAL_S * (1 + 1e-9):",
+                "    if interval > 1e9:",
+            ),
+            (
+                "identify: a recording not starting at t = 0 accepted",
+                "epoch",
+                "    if abs(origin) > ORIGIN_TOLERANCE_S:",
+                "    if False:",
+            ),
+            (
+                "identify: a start away from the reference accepted",
+                "not at rest",
+                "        if abs(off) > tolerance:",
+                "        if False:",
+            ),
+            (
+                "identify: a start already moving accepted",
+                "moving start",
+                "        if moved > planned + tolerance:",
+                "        if moved > planned + 1.0:",
+            ),
+            (
+                "identify: a ragged row not caught",
+                "ragged",
+                "            if len(row) != width:",
+                "            if False:",
+            ),
+            ("identify: a header-only file not caught", "header only", "    if not values:", "    if False:"),
+            (
+                "identify: a row with some ram cells empty accepted",
+                "partial row",
+                "        if partial.size:",
+                "        if False:",
+            ),
+            (
+                "identify: pressures between periods' ends dropped without a word",
+                "pressures between periods",
+                "    if not drop_off_period_pressures:",
+                "    if False:",
+            ),
+            (
+                "identify: messages count data rows, not the file's lines",
+                "partial row",
+                "            lines.append(reader.line_num)",
+                "            lines.append(len(values))",
+            ),
+        )
+    ],
+    Mutant(
+        "identify: identify.drop_nonfinite_rows drops only the first bad row",
+        "hydromj/identify/recording.py",
+        "        dropped[bad_rows] = True",
+        "        dropped[bad_rows[:1]] = True",
+        (IDT + "::test_explicit_keys_accept_what_they_name_with_a_note",),
+    ),
+    Mutant(
+        "identify: identify.shift_time_origin shifts the pressures only",
+        "hydromj/identify/recording.py",
+        "            t=rec.t - origin,",
+        "            t=rec.t,",
+        (IDT + "::test_explicit_keys_accept_what_they_name_with_a_note",),
+    ),
+    Mutant(
+        "identify: the report counts the samples left after a drop as recorded",
+        "hydromj/identify/run.py",
+        '"recorded": logged[name],',
+        '"recorded": int(recording.signal(name)[0].size),',
+        (IDT + "::test_the_report_counts_the_samples_of_each_signal_it_compared",),
+    ),
+    Mutant(
+        "identify: default bounds not narrowed to the stable step",
+        "hydromj/identify/run.py",
+        "    if any(p.default_bounds for p in candidates.free):",
+        "    if False:",
+        (IDT + "::test_default_bounds_are_narrowed_to_the_stable_step_and_explicit_ones_refused_naming_sim_dt",),
+    ),
+    Mutant(
+        "identify: default bounds narrowed on both sides alike",
+        "hydromj/identify/parameters.py",
+        "            kept[(i, side)] = widest(alone)",
+        "            kept[(i, side)] = 1.0",
+        (IDT + "::test_default_bounds_are_narrowed_to_the_stable_step_and_explicit_ones_refused_naming_sim_dt",),
+    ),
+    Mutant(
+        "identify: explicit bounds past the stable step refused with the component's hint, not sim.dt",
+        "hydromj/identify/run.py",
+        "    if limits[worst] < dt:",
+        "    if False:",
+        (IDT + "::test_default_bounds_are_narrowed_to_the_stable_step_and_explicit_ones_refused_naming_sim_dt",),
+    ),
+    Mutant(
+        "identify: at a bound only within 0.1 % of the range",
+        "hydromj/identify/fit.py",
+        "AT_BOUND = 0.01",
+        "AT_BOUND = 1e-3",
+        (IDT + "::test_at_a_bound_is_judged_relative_to_the_bounds_range",),
+    ),
+    Mutant(
+        "identify: the replay keeps every physics step's load cells",
+        "hydromj/identify/replay.py",
+        "        self.force = np.empty((n_rigs, steps.size, n_rams))",
+        "        self.force = np.empty((n_rigs, n_periods * n_sub, n_rams))",
+        (IDT + "::test_a_long_recordings_replay_keeps_only_the_samples_it_compares",),
     ),
 ]
 
