@@ -14,6 +14,14 @@ Gauss-Newton, each evaluation one batched simulation of many candidate machines
 (``hydromj.identify.fit``). The last ``identify.holdout`` of the recording is
 held out and predicted to validate the fit.
 
+A recording is checked like any input (exit 2, one line naming the file's
+line, column or key): ragged rows, non-numbers, non-finite cells
+(``identify.drop_nonfinite_rows=true`` drops those rows), a first time other
+than 0 (``identify.shift_time_origin=true``), time stamps not in seconds, a
+reference too fast for its sample rate, a start not at rest, pressures off the
+control periods' ends (``identify.drop_off_period_pressures=true``). Default
+bounds are narrowed to where ``sim.dt`` is stable.
+
 Writes to ``outdir``: ``identified.yaml`` (each fitted key and its value: give
 it to a later run as ``@DIR/identified.yaml``), ``identify.json`` (values,
 uncertainties, correlations, validation), ``identify.md`` (the tables) and

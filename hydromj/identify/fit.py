@@ -51,6 +51,8 @@ BLIND_RISE = 0.01
 """A direction along which the loss rises by less than this fraction of the fit's loss at 3 alpha is not seen."""
 CORRELATED = 0.95
 """|correlation| above this is reported as a pair the recording does not tell apart."""
+BATCH_BYTES = 4.0e8
+"""Most bytes of predictions and residuals one batched simulation holds at once (more rigs: run in turns)."""
 AT_BOUND = 0.01
 """A fitted coordinate within this fraction of its bounds' range (in the fit's coordinates) is at a bound."""
 
@@ -69,6 +71,11 @@ class Signals:
             scale = self.sigma[name] * math.sqrt(values.size)
             parts.append(((prediction.signal(name) - values[None]) / scale).reshape(prediction.diverged.size, -1))
         return np.concatenate(parts, axis=1)
+
+    @property
+    def size(self) -> int:
+        """Residuals a candidate has (every sample's every channel)."""
+        return int(sum(values.size for values in self.observed.values()))
 
     def slices(self) -> dict[str, slice]:
         """Where each signal's residuals lie in a residual vector."""
@@ -296,12 +303,23 @@ def fit(
     history: list[float] = []
 
     def evaluate(points: np.ndarray, stage: str) -> tuple[np.ndarray, np.ndarray]:
-        prediction = predict([machine(to_values(z)) for z in points])
-        r = signals.residuals(prediction)
-        r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
+        # In batches of at most BATCH_BYTES of predictions and residuals; the screen and the direction check
+        # keep only the losses (a long recording's residuals of 33 rigs are GBs).
+        machines = [machine(to_values(z)) for z in points]
+        size = max(1, int(BATCH_BYTES // (16 * max(1, signals.size))))
+        parts, losses = [], []
+        for first in range(0, len(machines), size):
+            prediction = predict(machines[first : first + size])
+            r = signals.residuals(prediction)
+            r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
+            del prediction
+            losses.append((r**2).sum(axis=1))
+            if stage == "refine":
+                parts.append(r)
+        r = np.concatenate(parts) if parts else np.zeros((len(machines), 0))
         counters["evaluations"] += 1
         counters["rigs"] += len(points)
-        loss = (r**2).sum(axis=1)
+        loss = np.concatenate(losses)
         if stage != "check":  # the direction check's points are moved off the fit on purpose
             history.append(float(loss.min()))
         if progress is not None:

@@ -36,6 +36,7 @@ pressures logged between control periods' ends.
 
 from __future__ import annotations
 
+import array
 import csv
 import dataclasses
 import json
@@ -343,22 +344,32 @@ def check_replay(
 def _load_mcap(path: Path, *, n_rams: int, cylinders: Sequence[str], trial: int) -> Recording:
     from mcap.reader import make_reader  # start-up: mcap only when a recording is read
 
-    rams: dict[int, list[dict]] = {k: [] for k in range(n_rams)}
-    pressures: dict[int, list[dict]] = {c: [] for c in range(len(cylinders))}
+    # Each field kept as packed doubles as it is read (a list of 600,000 decoded messages a ram is ~1 GB).
+    ram_fields = ("t_s", "reference_m", "correction_m", "position_m", "load_cell_N")
+    cylinder_fields = ("t_s", "cap_pressure_Pa", "rod_pressure_Pa")
+    rams = {k: {f: array.array("d") for f in ram_fields} for k in range(n_rams)}
+    pressures = {c: {f: array.array("d") for f in cylinder_fields} for c in range(len(cylinders))}
     topics_seen: set[str] = set()
     ram_topics = {f"/trial{trial}/ram{k + 1}": k for k in range(n_rams)}
     cyl_topics = {f"/trial{trial}/cylinder/{name}": c for c, name in enumerate(cylinders)}
+
+    def keep(columns: dict[str, array.array], data: bytes) -> None:
+        row = json.loads(data)
+        for field, values in columns.items():
+            value = row.get(field)
+            values.append(math.nan if value is None else value)
+
     try:
         with open(path, "rb") as f:
             for _, channel, message in make_reader(f).iter_messages():
                 topics_seen.add(channel.topic)
                 if channel.topic in ram_topics:
-                    rams[ram_topics[channel.topic]].append(json.loads(message.data))
+                    keep(rams[ram_topics[channel.topic]], message.data)
                 elif channel.topic in cyl_topics:
-                    pressures[cyl_topics[channel.topic]].append(json.loads(message.data))
+                    keep(pressures[cyl_topics[channel.topic]], message.data)
     except Exception as exc:  # the reader raises many kinds on a damaged file
         raise ConfigError(f"recording={path}: not a readable MCAP file ({type(exc).__name__})") from None
-    missing = [t for t, k in ram_topics.items() if not rams[k]]
+    missing = [t for t, k in ram_topics.items() if not len(rams[k]["t_s"])]
     if missing:
         trials = sorted({t.split("/")[1] for t in topics_seen if t.startswith("/trial")})
         raise ConfigError(
@@ -366,16 +377,16 @@ def _load_mcap(path: Path, *, n_rams: int, cylinders: Sequence[str], trial: int)
             f"{', '.join(trials) or 'no trials'}"
         )
 
-    def column(rows: list[dict], field: str) -> np.ndarray:
-        return np.array([math.nan if r.get(field) is None else r[field] for r in rows], dtype=np.float64)
+    def column(columns: dict[str, array.array], field: str) -> np.ndarray:
+        return np.frombuffer(columns[field], dtype=np.float64).copy()
 
     t = column(rams[0], "t_s")
     for k in range(1, n_rams):
-        if len(rams[k]) != t.size or not np.allclose(column(rams[k], "t_s"), t):
+        if len(rams[k]["t_s"]) != t.size or not np.allclose(column(rams[k], "t_s"), t):
             raise ConfigError(f"recording={path}: ram{k + 1}'s samples are not at ram1's times")
     stack = lambda field: np.stack([column(rams[k], field) for k in range(n_rams)], axis=1)  # noqa: E731
     pressure_t, pressure = np.zeros(0), np.zeros((0, len(cylinders), 2))
-    if all(pressures.values()):
+    if all(len(columns["t_s"]) for columns in pressures.values()):
         pressure_t = column(pressures[0], "t_s")
         pressure = np.stack(
             [
