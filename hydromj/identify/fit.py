@@ -59,15 +59,19 @@ CORRELATED = 0.95
 STEP_BIAS_FACTOR = 2.0
 """A parameter's bias from the physics step h, theta(h) - theta(0), over its move from h to h / 2,
 theta(h) - theta(h / 2): 1 / (1 - 2^-p) for an error of order p in the step, 2 for first order (4/3 for second).
-First order is assumed: the P loop samples the encoder and holds the valve command over a physics step
-(``control_period`` 0), a delay of h / 2 whatever the order of the coupling, and the Exudyn peer's errors halved
-with the step; for a higher order it overstates the bias by at most 1.5 times (on the safe side)."""
+First order is assumed although the coupled loop converges at second order (``docs/modelling.md``: 4/3 would do
+there): parts of a machine stay first order (a tendon's damping, MuJoCo's soft end stops and friction-loss
+constraints), and for a second-order error the factor 2 overstates the bias 1.5 times, on the safe side."""
 STEP_SENSITIVE_SDS = 2.0
 """A parameter whose value moves from h to h / 2 by more than this many of its noise sds (and more than
 ``STEP_SENSITIVE_FLOOR``) is flagged *step-sensitive*, not identified."""
 STEP_SENSITIVE_FLOOR = 0.01
 """...and by more than this in the fit's coordinate (1 % of a positive value, 1 % of a linear one's range): a
 smaller move only widens the sd."""
+BATCH_BYTES = 4.0e8
+"""Most bytes of predictions and residuals one batched simulation holds at once (more rigs: run in turns)."""
+AT_BOUND = 0.01
+"""A fitted coordinate within this fraction of its bounds' range (in the fit's coordinates) is at a bound."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,6 +88,11 @@ class Signals:
             scale = self.sigma[name] * math.sqrt(values.size)
             parts.append(((prediction.signal(name) - values[None]) / scale).reshape(prediction.diverged.size, -1))
         return np.concatenate(parts, axis=1)
+
+    @property
+    def size(self) -> int:
+        """Residuals a candidate has (every sample's every channel)."""
+        return int(sum(values.size for values in self.observed.values()))
 
     def slices(self) -> dict[str, slice]:
         """Where each signal's residuals lie in a residual vector."""
@@ -326,13 +335,27 @@ class Batches:
         return np.array([float(p.from_z(v)) for p, v in zip(self.free, z)])
 
     def __call__(self, points: np.ndarray, stage: str) -> tuple[np.ndarray, np.ndarray]:
-        """``(residuals (B, m), losses (B,))`` of ``points`` ``(B, P)``; ``stage`` names it for ``progress``."""
-        prediction = self.predict([self.machine(self.values(z)) for z in points])
-        r = self.signals.residuals(prediction)
-        r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
+        """``(residuals (B, m), losses (B,))`` of ``points`` ``(B, P)``; ``stage`` names it for ``progress``.
+
+        Simulated in turns of at most ``BATCH_BYTES`` of predictions and residuals; the screen and the
+        direction check keep only the losses (their residuals are ``(B, 0)``: a long recording's residuals
+        of 33 rigs are GBs).
+        """
+        machines = [self.machine(self.values(z)) for z in points]
+        size = max(1, int(BATCH_BYTES // (16 * max(1, self.signals.size))))
+        parts, losses = [], []
+        for first in range(0, len(machines), size):
+            prediction = self.predict(machines[first : first + size])
+            r = self.signals.residuals(prediction)
+            r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
+            del prediction
+            losses.append((r**2).sum(axis=1))
+            if stage not in ("screen", "check"):
+                parts.append(r)
+        r = np.concatenate(parts) if parts else np.zeros((len(machines), 0))
         self.evaluations += 1
         self.rigs += len(points)
-        loss = (r**2).sum(axis=1)
+        loss = np.concatenate(losses)
         if stage != "check":  # the direction check's points are moved off the fit on purpose
             self.history.append(float(loss.min()))
         if self.progress is not None:
@@ -462,7 +485,7 @@ def fit(
     reasons = []
     for i, p in enumerate(free):
         partners = [free[j].key for j in range(n_params) if j != i and abs(correlation[i, j]) > CORRELATED]
-        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) < 1e-3 * (high[i] - low[i])
+        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) <= AT_BOUND * (high[i] - low[i])
         if solution.status <= 0:
             reasons.append(f"the fit stopped at {max_evaluations} evaluations before converging")
         elif not seen[i]:
