@@ -12,9 +12,9 @@ trial ``b``:
   learner's reward r, estimate r_hat, exploration sigma [mm], mean mu [mm] and
   communication penalty;
 * ``/trial<b>/cylinder/<actuator>``: once per control period, stamped at its
-  end (the time its states belong to), the chamber pressures P1, P2 [Pa], the
-  force A1 P1 - A2 P2 [N] and the supply pressure [Pa]; ``stroke_m`` is the
-  stroke one physics step earlier (the period's last sample).
+  last sample (the start of its last physics step, the time its states belong
+  to), the chamber pressures P1, P2 [Pa], the force A1 P1 - A2 P2 [N], the
+  supply pressure [Pa] and ``stroke_m``, the stroke at the same instant.
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ class McapRecorder:
         self._step += n
         if self.cylinders and self.trials and record.pressures is not None:
             assert record.strokes is not None and record.supply_pressure is not None  # set with the pressures
-            t = float(record.t[-1]) + self.timestep  # the states are those at the end of the period
+            t = float(record.t[-1])  # the states are those of the period's last sample
             stamp = int(round(t * 1e9))
             for b in self.trials:
                 for c, (_, a1, a2) in enumerate(self.cylinders):

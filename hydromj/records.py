@@ -30,9 +30,10 @@ class PeriodRecord:
       correction: ``(B, N)`` corrections [m] held over the period.
       agent: per-ram learner signals ``name -> (B, N)`` (empty without learning).
       qpos: ``(B, nq)`` each rig's joint positions at the end of the period.
-      pressures: ``(B, C, 2)`` each cylinder's chamber pressures P1, P2 [Pa] at the end of the period.
+      pressures: ``(B, C, 2)`` each cylinder's chamber pressures P1, P2 [Pa] at the period's last sample (the
+        start of its last physics step: the fluid catches up with MuJoCo one step behind, docs/modelling.md).
       strokes: ``(B, C)`` each cylinder's stroke [m] at the period's last sample.
-      supply_pressure: ``(B,)`` each rig's supply pressure [Pa] at the end of the period.
+      supply_pressure: ``(B,)`` each rig's supply pressure [Pa] at the period's last sample.
     """
 
     t: np.ndarray
@@ -85,7 +86,7 @@ class TraceRecorder:
             "position": record.position[:, rigs].copy(),
             "reference": record.reference,
             "correction": record.correction[None, rigs].copy(),  # one row per period
-            "pressures": record.pressures[None, rigs].copy(),  # (1, R, C, 2), at the period's end
+            "pressures": record.pressures[None, rigs].copy(),  # (1, R, C, 2), at the period's last sample
         }
         for key, value in rows.items():
             self._chunks.setdefault(key, []).append(value)

@@ -313,16 +313,19 @@ def peer_recording(seconds: float = 4.0, sample_hz: float = 500.0):
     solve_rk4(mbs, seconds, PEER_EXUDYN_STEP)
     t = np.arange(int(round(seconds * sample_hz)) + 1) / sample_hz
     index = np.rint(t / PEER_EXUDYN_STEP).astype(np.int64)
-    pressure = mbs.GetSensorStoredData(sensors[0])[index, 1:3]
     stroke = mbs.GetSensorStoredData(sensors[1])[index, 1]
-    force = prm.piston_area * pressure[:, 0] - prm.annulus_area * pressure[:, 1]
+    chambers_log = mbs.GetSensorStoredData(sensors[0])
+    force = prm.piston_area * chambers_log[index, 1] - prm.annulus_area * chambers_log[index, 2]
+    # The pressures where the run loop reads them: a control period's last sample, one physics step before its end.
+    pressure_t = np.r_[0.0, t[1:] - PEER_DT]
+    pressure = chambers_log[np.rint(pressure_t / PEER_EXUDYN_STEP).astype(np.int64), 1:3]
     rec = Recording(
         t=t,
         reference=plan(t)[:, None],
         correction=np.zeros((t.size, 1)),
         position=stroke[:, None],
         load_cell=force[:, None],
-        pressure_t=t.copy(),
+        pressure_t=pressure_t,
         pressure=pressure[:, None, :],
         source="exudyn",
     )

@@ -6,14 +6,15 @@ rtol 1e-10 interval by interval under a digital P loop at 1 kHz. Some values are
 identification (the machine differs from Table 1): ram 1's spool gain x1.35, ram 2's x0.72, the bulk
 modulus x0.55, an internal leakage of 4e-12 m^3/(s Pa), the spool's natural frequency x0.7 (660 rad/s).
 The excitation is ``task=chirp``'s sweep (8 mm, 0.2 -> 8 Hz over 20 s, every ram the same about its
-rest position); the log is 200 Hz with sensor noise and quantisation, written in the CSV layout of
+rest position); the log is 200 Hz (the pressures 1 kHz, on their own rows) with sensor noise and
+quantisation, written in the CSV layout of
 ``docs/identification.md`` (positions and references along the rig's x, the load cells, both cylinders'
 chamber pressures). Usage::
 
-    python scripts/outside_recording.py runs/outside.csv          # ~1-2 min
-    python -m hydromj.identify recording=runs/outside.csv hydraulics.control_period=0.001 \\
-        'identify.params=[rig.cylinders.ram1_cylinder.spool_gain,rig.cylinders.ram2_cylinder.spool_gain,\\
-        hydraulics.bulk_modulus,hydraulics.internal_leakage:0:1e-11,hydraulics.spool_natural_frequency]'
+    python scripts/outside_recording.py runs/outside.csv          # ~2-4 min
+    python -m hydromj.identify recording=runs/outside.csv task=chirp hydraulics.control_period=0.001 \\
+        identify.drop_off_period_pressures=true \\
+        'identify.params=[rig.cylinders.ram1_cylinder.spool_gain,rig.cylinders.ram2_cylinder.spool_gain,hydraulics.bulk_modulus,hydraulics.internal_leakage:0:1e-11,hydraulics.spool_natural_frequency]'
 
 ``TRUTH`` below holds the hidden values (the fit's answer key).
 """
@@ -49,6 +50,7 @@ TRUTH = {
 """The hidden values [SI], by the identification's keys."""
 
 RATE_HZ = 200.0
+PRESSURE_RATE_HZ = 1000.0
 CONTROL_PERIOD = 1e-3  # s: the digital P loop
 AMPLITUDE, F0, F1, DURATION = 0.008, 0.2, 8.0, 20.0  # task=chirp
 NOISE = {"position": 2e-6, "encoder_step": 1e-6, "load_cell": 0.2, "adc_N": 0.01, "pressure": 0.02e6}
@@ -69,7 +71,9 @@ def record(path: Path, seed: int = 0) -> None:
         s = sweep(t)
         return rest[0] + s, rest[1] - s  # both rods move the same way along x; ram 2 is mirrored
 
-    x = simulate(HIDDEN, references, rest, times, control_period=CONTROL_PERIOD)
+    p_times = np.arange(round(DURATION * PRESSURE_RATE_HZ) + 1) / PRESSURE_RATE_HZ
+    xp = simulate(HIDDEN, references, rest, p_times, control_period=CONTROL_PERIOD)
+    x = xp[:: round(PRESSURE_RATE_HZ / RATE_HZ)]
     rng = np.random.default_rng(seed)
     d = HIDDEN.base_distance
 
@@ -88,14 +92,20 @@ def record(path: Path, seed: int = 0) -> None:
         "ram1_load_cell_N": cell,
         "ram2_load_cell_N": cell,
     }
+    # The pressures on their own rows, logged at PRESSURE_RATE_HZ (a DAQ's analogue channels).
+    pressures = {}
     for i in range(2):
         for side, j in (("cap", 4), ("rod", 5)):
-            columns[f"ram{i + 1}_cylinder_{side}_pressure_Pa"] = x[:, j + 4 * i] + rng.normal(
-                0.0, NOISE["pressure"], len(times)
+            pressures[f"ram{i + 1}_cylinder_{side}_pressure_Pa"] = xp[:, j + 4 * i] + rng.normal(
+                0.0, NOISE["pressure"], len(p_times)
             )
+    header = list(columns) + list(pressures)
+    rows = [(t, [f"{v[k]:.9g}" for v in columns.values()] + [""] * len(pressures)) for k, t in enumerate(times)]
+    rows += [(t, [""] * len(columns) + [f"{v[k]:.9g}" for v in pressures.values()]) for k, t in enumerate(p_times)]
+    rows.sort(key=lambda row: (row[0], row[1][0] == ""))  # by time; at a shared time the ram row first
+    lines = [",".join(header)] + [",".join([f"{t:.9g}", *cells[1:]]) for t, cells in rows]
     path.parent.mkdir(parents=True, exist_ok=True)
-    table = np.column_stack(list(columns.values()))
-    np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="", fmt="%.9g")
+    path.write_text("\n".join(lines) + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1616,11 +1616,9 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "digital P loop samples before the fluid catches up",
         "hydromj/hydraulics/kernel.py",
-        "                if wiring[b, c, 4]:  # a step is pending: [t - dt, t]",
-        "                if wiring[b, c, 2] > 0 and wiring[b, c, 3] == 0:\n"
-        "                    held_command[b, c] = servo.quantise(servo.servo_command(stroke_references[k, b, c], "
-        "_encoder_reading(y, encoder_offset[b, c], encoder_resolution), prm), prm[servo.DAC])\n"
-        "                if wiring[b, c, 4]:  # a step is pending: [t - dt, t]",
+        "                    u = held_command[b, c]  # a sampled P loop: what it held over the step",
+        "                    u = servo.quantise(servo.servo_command(stroke_references[k, b, c], "
+        "_encoder_reading(y, encoder_offset[b, c], encoder_resolution), prm), prm[servo.DAC])",
         (CPL,),
     ),
     # ---- issue 35: identification uncertainty

@@ -666,9 +666,11 @@ REST = (0.485, 0.705)
 """The experimental twin's rams at rest [m] (where its recordings start)."""
 
 
-def _synthetic_rows(rate_hz: float = 400.0, seconds: float = 2.0, top_hz: float = 2.0, pressure_every: int = 5):
+def _synthetic_rows(rate_hz: float = 800.0, seconds: float = 2.0, top_hz: float = 2.0, pressure_every: int = 10):
     """A CSV table of the twin: a 0.2 -> ``top_hz`` chirp of 4 mm about the rest positions, positions lagging it
-    by 20 ms from rest, zero load cells, pressures every ``pressure_every``-th row (0: none); ``(header, rows)``."""
+    by 20 ms from rest, zero load cells, pressures on every ``pressure_every``-th row, those whose time plus one
+    row is a multiple of ``pressure_every`` rows (0: none; 800 Hz and 10: at the 80 Hz periods' last samples,
+    a sim.dt of 1.25 ms before each period's end); ``(header, rows)``."""
     t = np.arange(int(round(seconds * rate_hz)) + 1) / rate_hz
     phase = 2 * np.pi * (0.2 * t + (top_hz - 0.2) * t**2 / (2 * seconds))
     header = ["t_s"]
@@ -683,7 +685,7 @@ def _synthetic_rows(rate_hz: float = 400.0, seconds: float = 2.0, top_hz: float 
     if pressure_every:
         header += [f"{c}_{side}_pressure_Pa" for c in TWIN for side in ("cap", "rod")]
         for i, row in enumerate(rows):
-            row += ["3e6", "2e6", "3e6", "2e6"] if i > 0 and i % pressure_every == 0 else ["", "", "", ""]
+            row += ["3e6", "2e6", "3e6", "2e6"] if (i + 1) % pressure_every == 0 else ["", "", "", ""]
     return header, rows
 
 
@@ -711,7 +713,7 @@ def _case(name: str):
             row[0] = repr(float(row[0]) + 1.7e9)
     elif name == "not at rest":
         header, rows = _synthetic_rows(seconds=4.0)
-        rows = rows[400:]
+        rows = rows[800:]
         for row in rows:
             row[0] = repr(float(row[0]) - 1.0)
     elif name == "moving start":
@@ -724,7 +726,7 @@ def _case(name: str):
     elif name == "partial row":
         rows[7][2] = ""
     elif name == "pressures between periods":
-        header, rows = _synthetic_rows(pressure_every=2)  # 200 Hz: half of them between the 80 Hz periods' ends
+        header, rows = _synthetic_rows(pressure_every=4)  # 200 Hz: 4 in 5 of them off the 80 Hz periods' last samples
     return header, rows
 
 
@@ -739,7 +741,7 @@ RECORDING_CASES = [
         "ram1_reference_m: 99 % of its velocity's power lies below 9.\\d* Hz, but it was sampled at 20 Hz; "
         "allowed: at least 10 x",
     ),
-    ("milliseconds", "t_s: samples 2.5 s apart \\(median\\) over 2000 s; allowed: at most 0.05 s apart .*milliseconds"),
+    ("milliseconds", "t_s: samples 1.25 s apart \\(median\\) over 2000 s; allowed: at most 0.05 s apart .*milliseconds"),
     ("epoch", "line 2: t_s=1700000000.0 at the first sample; allowed: 0 .*identify.shift_time_origin=true"),
     (
         "not at rest",
@@ -752,7 +754,7 @@ RECORDING_CASES = [
     ("partial row", "line 9: ram1_position_m is empty but ram1_reference_m is not; a row holds all the ram columns"),
     (
         "pressures between periods",
-        "line 4: a pressure sample at t=0.005 s is not at the end of a control period "
+        "line 5: a pressure sample at t=0.00375 s is not at a control period's last sample "
         "\\(learn.rate_hz=80: every 0.0125 s.*320 of 400 pressure samples are not.*drop_off_period_pressures=true "
         "compares the 80",
     ),
@@ -803,13 +805,13 @@ def test_explicit_keys_accept_what_they_name_with_a_note(tmp_path):
     half = load(_write(tmp_path / "p.csv", *_case("pressures between periods")), n_rams=2, cylinders=TWIN)
     assert half.pressure_t.size == 400
     kept = check_replay(half, dt=1.25e-3, rate_hz=80.0, sigma_position_m=1e-5, drop_off_period_pressures=True)
-    assert np.allclose(kept.pressure_t, np.arange(1, 81) * 0.025)  # every 2nd row of 2.5 ms, at 12.5 ms period ends
+    assert np.allclose(kept.pressure_t, np.arange(1, 81) * 0.025 - 1.25e-3)  # every 25 ms, at a period's last sample
     assert kept.notes[0].startswith("recording: 320 of 400 pressure samples dropped")
 
 
 def test_the_report_counts_the_samples_of_each_signal_it_compared(tmp_path):
-    """A 2 s recording at 400 Hz (801 ram samples) whose pressures (every 2nd row, 400) fall half between the
-    80 Hz periods' ends, accepted with identify.drop_off_period_pressures: identify.md and identify.json say
+    """A 2 s recording at 800 Hz (1601 ram samples) whose pressures (every 4th row, 400) fall 4 in 5 off the
+    80 Hz periods' last samples, accepted with identify.drop_off_period_pressures: identify.md and identify.json say
     how many of each were recorded, fitted, held out and not compared."""
     from hydromj.identify.app import main
 
@@ -830,16 +832,16 @@ def test_the_report_counts_the_samples_of_each_signal_it_compared(tmp_path):
     assert status == 0
     summary = json.loads((out / "identify.json").read_text())
     samples = summary["samples"]
-    assert samples["position"]["recorded"] == 801 and samples["pressure"]["recorded"] == 400
+    assert samples["position"]["recorded"] == 1601 and samples["pressure"]["recorded"] == 400
     for name in ("position", "load_cell"):
         n = samples[name]
-        # 600 before the split at 1.5 s, and those of the period that covers it (12.5 ms: 5); 201 from 1.5 s on
-        assert 600 <= n["fitted"] <= 605 and n["validated"] == 201 and n["not_compared"] == 0, n
+        # 1200 before the split at 1.5 s, and those of the period that covers it (12.5 ms: 10); 401 from 1.5 s on
+        assert 1200 <= n["fitted"] <= 1210 and n["validated"] == 401 and n["not_compared"] == 0, n
     p = samples["pressure"]
     assert p["fitted"] + p["validated"] in (80, 81) and p["not_compared"] == 320, p  # one at the split in both
     assert any("320 of 400 pressure samples dropped" in note for note in summary["notes"])
     table = (out / "identify.md").read_text()
-    assert "| position | 2 | 801 |" in table and "| pressure | 4 | 400 |" in table
+    assert "| position | 2 | 1601 |" in table and "| pressure | 4 | 400 |" in table
 
 
 def test_default_bounds_are_narrowed_to_the_stable_step_and_explicit_ones_refused_naming_sim_dt(twin_recording):

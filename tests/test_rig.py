@@ -295,11 +295,13 @@ def test_batched_rigs_equal_separate_runs():
 def test_simulator_loop_equals_python_reference_loop():
     """The compiled loop does what its docstring says, index for index.
 
-    Python re-implementation of one step, by names and with ``mujoco.mj_step``:
-    y, v from each ram joint; RK4 of the fluid/spool with u = Kp (y_ref - y)
-    clipped to +/- max_command; end-of-step force into the ram's cylinder
-    actuator; mujoco.mj_step; the object force (the banks' forces) after the
-    step. The kernel's mj_step1/mj_step2 split must give the same numbers.
+    Python re-implementation of one step, by names, with ``mujoco.mj_step1`` / ``mj_step2``:
+    y from each ram joint after the position stage; from the second step on, RK4 of the
+    fluid/spool over the step that just ended with the midpoint stroke, the mean velocity and
+    the continuous P loop's command at the midpoint, u = Kp (mean reference - midpoint y)
+    clipped to +/- max_command; the force of those pressures into the ram's cylinder
+    actuator; the acceleration stage with half of the joints' damping in MuJoCo's implicit
+    term; the object force (the banks' forces) after the step.
     """
     sim = make_sim(2)
     starts = np.array([[0.24, 0.36], [0.22, 0.38]])
@@ -315,20 +317,28 @@ def test_simulator_loop_equals_python_reference_loop():
     refs = np.stack([shipped_stroke(sine_abs(np.arange(n) * DT, a)) for a in (0.2, 0.1)], axis=1)
     f_sim, s_sim, springs = sim.step(refs)
 
+    damping = model.dof_damping.copy()
+    previous = np.empty((2, 2))
     f_ref = np.empty((n, 2))
     for k in range(n):
+        mujoco.mj_step1(model, data)
         for b in range(2):
             for r in range(2):
                 joint = model.joint(f"rig{b}/ram{r + 1}_stroke")
                 y = data.qpos[joint.qposadr[0]]
-                v = data.qvel[joint.dofadr[0]]
                 assert y == s_sim[k, b, r]
-                u = np.clip(PRM.proportional_gain * (refs[k, b, r] - y), -PRM.max_command, PRM.max_command)
-                servo.rk4_ram_step(states[b, r], y, v, u, params, DT)
+                if k > 0:
+                    y_mid = 0.5 * (previous[b, r] + y)
+                    reference = 0.5 * (refs[k - 1, b, r] + refs[k, b, r])
+                    u = np.clip(PRM.proportional_gain * (reference - y_mid), -PRM.max_command, PRM.max_command)
+                    servo.rk4_ram_step(states[b, r], y_mid, (y - previous[b, r]) / DT, u, params, DT)
+                previous[b, r] = y
                 data.actuator(f"rig{b}/ram{r + 1}_cylinder").ctrl = (
                     PRM.piston_area * states[b, r, 0] - PRM.annulus_area * states[b, r, 1]
                 )
-        mujoco.mj_step(model, data)
+        model.dof_damping[:] = 0.5 * damping
+        mujoco.mj_step2(model, data)
+        model.dof_damping[:] = damping
         for b in range(2):
             f_ref[k, b] = object_force(model, data, f"rig{b}/")
     assert_allclose(f_sim[..., 0], f_ref, rtol=0, atol=0)
@@ -336,6 +346,7 @@ def test_simulator_loop_equals_python_reference_loop():
     assert_allclose(springs[..., 0], f_ref, rtol=0, atol=0)
     assert_allclose(sim.data.qpos, data.qpos, rtol=0, atol=0)
     assert_allclose(sim.states, states, rtol=0, atol=0)
+    assert_allclose(sim.model.dof_damping, damping, rtol=0, atol=0)  # the full damping back after every step
 
 
 # -------------------------------------------------------------------------- 10

@@ -133,7 +133,8 @@ def run_steps(
         extended model), chamber sub-steps, physics steps per control sample
         (0: a continuous P loop), steps since the last sample (updated), 1 when
         the fluid has a step to catch up with (0 after a reset; updated)].
-      held_command: ``(B, N)`` the valve command held since the last sample [V] (updated).
+      held_command: ``(B, N)`` the valve command sampled at the last sample [V] (a continuous P loop's:
+        at the start of the last step; the fluid gets it at each step's midpoint; updated).
       previous: ``(B, N, 2)`` the stroke [m] and stroke reference [m] at the start of the
         last step (updated).
       supply_pressure: ``(B,)`` each rig's supply pressure [Pa] (updated when finite).
@@ -218,21 +219,20 @@ def run_steps(
                     y_then = previous[b, c, 0]
                     y_mid = 0.5 * (y_then + y)
                     v_mean = (y - y_then) / dt
+                    u = held_command[b, c]  # a sampled P loop: what it held over the step
                     if wiring[b, c, 2] == 0:  # a continuous P loop: its command at the step's midpoint
                         measured = _encoder_reading(y_mid, encoder_offset[b, c], encoder_resolution)
                         reference = 0.5 * (previous[b, c, 1] + stroke_references[k, b, c])
-                        held_command[b, c] = servo.quantise(
-                            servo.servo_command(reference, measured, prm), prm[servo.DAC]
-                        )
+                        u = servo.quantise(servo.servo_command(reference, measured, prm), prm[servo.DAC])
                     j = slot[b, c]
                     if j >= 0:
-                        y_held[j], v_held[j], u_held[j] = y_mid, v_mean, held_command[b, c]
+                        y_held[j], v_held[j], u_held[j] = y_mid, v_mean, u
                     else:
                         clipped, drawn = servo.rk4_full_step(
                             states[b, c],
                             y_mid,
                             v_mean,
-                            held_command[b, c],
+                            u,
                             prm,
                             dt,
                             prm[servo.PS] if ideal_supply else ps,
@@ -240,12 +240,13 @@ def run_steps(
                         )
                         clips[b] += clipped
                         demand += drawn
-                if wiring[b, c, 2] > 0:  # a sampled P loop: it samples, computes and holds its command
-                    if wiring[b, c, 3] == 0:
-                        measured = _encoder_reading(y, encoder_offset[b, c], encoder_resolution)
-                        held_command[b, c] = servo.quantise(
-                            servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC]
-                        )
+                # The controller samples y now (a continuous one every step: its command at this instant).
+                if wiring[b, c, 3] == 0:
+                    measured = _encoder_reading(y, encoder_offset[b, c], encoder_resolution)
+                    held_command[b, c] = servo.quantise(
+                        servo.servo_command(stroke_references[k, b, c], measured, prm), prm[servo.DAC]
+                    )
+                if wiring[b, c, 2] > 0:
                     wiring[b, c, 3] += 1
                     if wiring[b, c, 3] >= wiring[b, c, 2]:
                         wiring[b, c, 3] = 0

@@ -271,11 +271,17 @@ def reference_bandwidth(t: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 
 def pressure_periods(pressure_t: np.ndarray, dt: float, n_sub: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(period (m,), at_end (m,))``: the control period whose end each pressure sample is at (-1: the start),
-    and whether it is there within half a physics step ``dt`` [s] (``n_sub`` steps a period): the run loop sees
-    the chamber pressures only at the ends of control periods."""
-    period_end = np.asarray(pressure_t, dtype=np.float64) / (n_sub * dt)
-    return np.rint(period_end).astype(np.int64) - 1, np.abs(period_end - np.rint(period_end)) * n_sub <= 0.5 + 1e-9
+    """``(period (m,), at_end (m,))``: the control period whose last sample each pressure sample is at (-1: the
+    start), and whether it is there within half a physics step ``dt`` [s] (``n_sub`` steps a period): the run
+    loop sees the chamber pressures once a period, at its last sample, the start of its last physics step
+    (t = j n_sub dt - dt for period j - 1: the fluid catches up one step behind MuJoCo, docs/modelling.md)."""
+    t = np.asarray(pressure_t, dtype=np.float64)
+    period_end = (t + dt) / (n_sub * dt)
+    period = np.rint(period_end).astype(np.int64) - 1
+    there = np.abs(period_end - np.rint(period_end)) * n_sub <= 0.5 + 1e-9
+    start = np.abs(t) <= (0.5 + 1e-9) * dt  # the reset state
+    period[start], there[start] = -1, True
+    return period, there
 
 
 def check_replay(
@@ -323,10 +329,10 @@ def check_replay(
     if not drop_off_period_pressures:
         i = int(off_end[0])
         raise rec.refuse(
-            f"{rec.where(i, True)}: a pressure sample at t={rec.pressure_t[i]:.6g} s is not at the end of a control "
-            f"period (learn.rate_hz={rate_hz:g}: every {n_sub * dt:g} s, within half of sim.dt={dt:g}); "
-            f"{off_end.size} of {at_end.size} pressure samples are not: the run loop reads the pressures at the "
-            f"periods' ends; identify.drop_off_period_pressures=true compares the {at_end.size - off_end.size} that are"
+            f"{rec.where(i, True)}: a pressure sample at t={rec.pressure_t[i]:.6g} s is not at a control "
+            f"period's last sample (learn.rate_hz={rate_hz:g}: every {n_sub * dt:g} s less one sim.dt={dt:g}, within "
+            f"half of it); {off_end.size} of {at_end.size} pressure samples are not: the run loop reads the pressures "
+            f"there; identify.drop_off_period_pressures=true compares the {at_end.size - off_end.size} that are"
         )
     return dataclasses.replace(
         rec,
@@ -335,8 +341,8 @@ def check_replay(
         pressure_lines=rec.pressure_lines[at_end] if rec.pressure_lines.size else rec.pressure_lines,
         notes=(
             *rec.notes,
-            f"{rec.key}: {off_end.size} of {at_end.size} pressure samples dropped, not at the end of a control "
-            "period (identify.drop_off_period_pressures)",
+            f"{rec.key}: {off_end.size} of {at_end.size} pressure samples dropped, not at a control "
+            "period's last sample (identify.drop_off_period_pressures)",
         ),
     )
 
