@@ -560,9 +560,7 @@ def markdown(rows: Sequence[dict[str, float]]) -> str:
     )
     out = [head, "|---|" + "---|" * (len(names) + 4)]
     for r in rows:
-        cells = [
-            f"{100 * r[f'{n}_pressure']:.4f} % ({100 * r[f'{n}_pressure_explicit']:.3f} %)" for n in names
-        ]
+        cells = [f"{100 * r[f'{n}_pressure']:.4f} % ({100 * r[f'{n}_pressure_explicit']:.3f} %)" for n in names]
         cells.append(f"{1e6 * r['step_position_m']:.2f} / {1e6 * r['sine_position_m']:.2f} um")
         cells.append(f"{1e3 * r['step_travel_m']:.3f} / {1e3 * r['sine_travel_m']:.3f} mm")
         for label in ("oil", "oil_undamped"):

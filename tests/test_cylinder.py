@@ -308,7 +308,7 @@ def test_a_blow_up_stops_with_the_cylinder_and_time_instead_of_garbage():
 )
 def test_a_rod_past_its_end_stop_stops_the_step_but_a_stop_that_holds_does_not(overtravel, reason):
     """A reference far past the stroke: stiff stops hold the rod; with no stop it runs out and step says so."""
-    for stops, overtravel, reason in ((False, overtravel, reason),):
+    for stops in (False,):
         model = _slide(10.0, 0.001, stops=stops)
         cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)], overtravel=overtravel)
         data = mujoco.MjData(model)

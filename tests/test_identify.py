@@ -661,6 +661,8 @@ def test_a_recording_at_a_finer_step_gives_no_confidently_wrong_spool():
     assert row["flag"] != "identified" or abs(row["fitted"] / row["truth"] - 1.0) < validation.TOLERANCE, row
     assert abs(row["fitted"] - row["truth"]) < 3.0 * row["sd"], row
     assert row["half_step"] == pytest.approx(row["truth"], rel=0.1), row  # halving the step closes the gap
+
+
 # ------------------------------------------------------------------ recordings checked like inputs, usable bounds
 REST = (0.485, 0.705)
 """The experimental twin's rams at rest [m] (where its recordings start)."""
@@ -741,7 +743,10 @@ RECORDING_CASES = [
         "ram1_reference_m: 99 % of its velocity's power lies below 9.\\d* Hz, but it was sampled at 20 Hz; "
         "allowed: at least 10 x",
     ),
-    ("milliseconds", "t_s: samples 1.25 s apart \\(median\\) over 2000 s; allowed: at most 0.05 s apart .*milliseconds"),
+    (
+        "milliseconds",
+        "t_s: samples 1.25 s apart \\(median\\) over 2000 s; allowed: at most 0.05 s apart .*milliseconds",
+    ),
     ("epoch", "line 2: t_s=1700000000.0 at the first sample; allowed: 0 .*identify.shift_time_origin=true"),
     (
         "not at rest",

@@ -2,8 +2,9 @@
 
 ``fixtures/paper_rig_100_trials.json`` holds the per-trial metrics of
 ``python -m hydromj.train task=sine comm=false|true trials=100`` (seeds
-(0, 0..99)) as computed by the second-order coupling (the README's numbers; it was
-re-derived once, when the coupling became second order: ``python tests/test_regression.py --write``). Every later change must reproduce them: the P-only
+(0, 0..99)) as computed by the second-order coupling (the README's numbers; it
+was re-derived once, when the coupling became second order:
+``python tests/test_regression.py --write``). Every later change must reproduce them: the P-only
 baseline (16.855 N rms, 24.486 N peak) and each trial's learning metrics.
 The learning dynamics are chaotic (the sign of r - r_hat decides each
 update), so reproducing them means computing the same floating-point numbers.
