@@ -218,7 +218,10 @@ FINER_DT = 1.25e-4
 def finer_step(seconds: float = 6.0, params: Sequence[str] = (FINER_KEY,), **fit_options: Any) -> list[dict[str, Any]]:
     """The twin recorded at ``FINER_DT`` with ram 2's spool at ``FINER_TRUTH``, fitted at the twin's step with the
     half-step check: one row per key (truth where known, fitted, at half the step, noise sd, sd, flag)."""
-    extra = [f"identify.{k}={v}" for k, v in {"population": 8, "max_evaluations": 15, **fit_options}.items()]
+    # Its pressures are logged at its own periods' last samples, a finer step before each period's end: not
+    # where the fit's run loop reads them (a coarser step before it), so only positions and load cells compare.
+    options = {"population": 8, "max_evaluations": 15, "drop_off_period_pressures": "true", **fit_options}
+    extra = [f"identify.{k}={v}" for k, v in options.items()]
     with tempfile.TemporaryDirectory() as tmp:
         rec = logged(record([f"{FINER_KEY}={FINER_TRUTH}", f"sim.dt={FINER_DT}"], Path(tmp), seconds), 0)
     found = fit_recording(rec, params, extra)
@@ -240,9 +243,9 @@ def finer_step(seconds: float = 6.0, params: Sequence[str] = (FINER_KEY,), **fit
 PEER_FIT = ("bulk_modulus", "discharge_coefficient", "piston_area", "annulus_area")
 PEER_DT = 2.5e-4
 """hydromj's physics step for the peer [s]: stable over the whole box of bounds (its control period is 2 ms)."""
-PEER_TOLERANCE = 0.01
-"""Peer: each fitted value within 1 % of Exudyn's at hydromj's 0.25 ms step (measured 0.3-0.8 %); the error
-shrinks at first order with the step (the P loop's sample and hold)."""
+PEER_TOLERANCE = 0.001
+"""Peer: each fitted value within 0.1 % of Exudyn's at hydromj's 0.25 and 0.125 ms steps (measured <= 0.015 %
+and <= 0.032 %, the fit's floor; with the first-order coupling they were 0.8-1.2 % and 0.4-0.6 %)."""
 PEER_EXUDYN_STEP = 5.0e-5
 """Exudyn's RK4 step [s]; its P loop and spool are updated every step."""
 

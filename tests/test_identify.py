@@ -262,17 +262,18 @@ def test_a_fit_missing_an_effect_still_predicts_better_and_its_residuals_show_it
     assert row["missing_value"] == pytest.approx(60.0, rel=0.05)
 
 
-def test_the_fitted_values_approach_the_exudyn_peers_as_the_step_shrinks():
+def test_the_fitted_values_match_the_exudyn_peers_at_either_step():
+    """Fitted to Exudyn's recording of the peer cylinder, every value within 0.1 % of Exudyn's at 0.25 and
+    0.125 ms (measured <= 0.015 % and <= 0.032 %: at the fit's floor, no longer shrinking with the step; with
+    the first-order coupling they were 0.8-1.2 % and 0.4-0.6 %, halving with it)."""
     pytest.importorskip("exudyn")
     _load_script("peer_exudyn")
-    errors = []
     for step in (2.5e-4, 1.25e-4):
         validation.PEER_DT = step
         result = validation.peer(seconds=2.0, population=8, max_evaluations=15)
-        errors.append(np.array([abs(r["error"]) for r in result["rows"]]))
+        errors = np.array([abs(r["error"]) for r in result["rows"]])
         assert all(r["identified"] for r in result["rows"]), result["rows"]
-    assert errors[0].max() < validation.PEER_TOLERANCE, errors
-    assert (errors[0] / errors[1]).min() > 1.6, errors  # first order in hydromj's step
+        assert errors.max() < validation.PEER_TOLERANCE, (step, errors)
 
 
 # ------------------------------------------------------------------ the command
