@@ -14,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 PHASE_KEYS = {
@@ -320,3 +321,52 @@ def test_a_command_ends_with_its_status_after_its_exit_handlers():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 3
     assert proc.stdout.strip() == "handler ran, frozen True"
+
+
+def test_dash_h_is_help():
+    """``-h`` is ``--help``: the same text, exit 0, nothing run or written."""
+    runs = {
+        flag: subprocess.run(
+            [sys.executable, "-m", "hydromj.train", flag], env=_env(), capture_output=True, text=True, timeout=120
+        )
+        for flag in ("-h", "--help")
+    }
+    assert runs["-h"].returncode == 0, runs["-h"].stderr
+    assert runs["-h"].stdout == runs["--help"].stdout and "Keys (key=default" in runs["-h"].stdout
+
+
+def test_a_diverging_simulation_exits_1_not_2(tmp_path, capsys):
+    """A run whose simulation diverges is a runtime failure (exit 1, one line naming the cylinder), not bad input.
+
+    No valid config diverges (the checks refuse what would), so the command here steps a real cylinder past
+    its stable timestep (3 ms on 20 kg, the check turned off) through the entry routine every command uses.
+    """
+    import mujoco
+
+    import hydromj
+    from hydromj import cli
+
+    spec = mujoco.MjSpec.from_string("""
+<mujoco><option timestep="0.003"><flag contact="disable" gravity="disable"/></option>
+  <worldbody><body name="rod"><joint name="slide" type="slide" axis="1 0 0" damping="350" limited="false"/>
+    <geom type="box" size="0.05 0.05 0.05" mass="20"/></body></worldbody>
+  <actuator><general name="ram" joint="slide"/></actuator></mujoco>""")
+    hydromj.make_force_actuators(spec, ["ram"])
+    model = spec.compile()
+
+    def diverge(cfg, rig, outdir) -> int:  # noqa: ARG001
+        cylinders = hydromj.HydraulicCylinders(
+            model, [hydromj.Cylinder("ram", hydromj.CylinderParameters())], check_timestep=False
+        )
+        data = mujoco.MjData(model)
+        data.qpos[0] = 0.24
+        cylinders.reset(data)
+        t = np.arange(3000) * 0.003
+        cylinders.step(data, (0.24 + 0.2 * np.sin(0.5 * np.pi * t))[:, None, None])
+        return 0
+
+    app = cli.App("train", "usage", diverge, lambda cfg: tmp_path / "out")
+    status = cli.main(app, ["task=sine", f"outdir={tmp_path / 'out'}"])
+    err = capsys.readouterr().err
+    assert status == 1
+    assert err.startswith("error: simulation diverged: cylinder 'ram' of rig 0 at t=") and err.count("\n") == 1

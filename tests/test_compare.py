@@ -170,7 +170,8 @@ def test_sac_takes_one_gradient_step_per_transition(tmp_path):
 
     info = train_policy("sac", compare.CASES["sine"], 100, 320, str(tmp_path / "sac.zip"))
     assert info["steps"] == 320
-    assert info["updates"] >= 320 - 100 - compare.cases.RL_ENVS  # one vector step of 16 rigs: 16 updates
+    # One vector step of 16 rigs: 16 transitions and 16 updates (so the count is a transition's, within one step).
+    assert abs(info["updates"] - (320 - 100)) <= compare.cases.RL_ENVS
 
 
 def test_the_aggregate_is_the_interquartile_mean_with_a_stratified_interval():
@@ -258,3 +259,31 @@ def test_an_outdir_that_cannot_be_written_is_one_line_and_exit_2(command, tmp_pa
     assert proc.returncode == 2
     assert proc.stderr.strip().startswith("error: outdir=/proc/hydromj/out: cannot write there")
     assert "Traceback" not in proc.stderr
+
+
+def test_a_policys_units_reload_with_their_action_limit(tmp_path):
+    """Saved beside a policy and read back (as ``agent=ppo init_from=...`` does): the same clip of its actions."""
+    from hydromj.agents.observation import PolicyUnits
+    from hydromj.agents.policy import units_path
+    from hydromj.compare.cases import ACTION_LIMIT_M, ACTION_UNIT_M
+
+    assert ACTION_LIMIT_M != ACTION_UNIT_M  # the limit is not the default of one unit
+    saved = PolicyUnits(np.array([10.0, 20.0]), ACTION_UNIT_M, ACTION_LIMIT_M)
+    path = units_path(tmp_path / "policy.zip")
+    saved.save(path)
+    loaded = PolicyUnits.load(path)
+    assert loaded.action_limit_m == ACTION_LIMIT_M and loaded.action_bound == saved.action_bound
+    far = np.array([-1e3, -0.5, 0.5, 1e3])
+    assert np.array_equal(loaded.action(far), saved.action(far))
+    assert np.array_equal(loaded.action(far)[[0, 3]], [-ACTION_LIMIT_M, ACTION_LIMIT_M])
+
+
+def test_the_stratified_bootstrap_resamples_each_case_on_its_own():
+    """Two cases whose runs rank oppositely: resampling the same runs for both keeps every pair (a, 3 - a), whose
+    IQM is always 1.5; resampling each case on its own does not."""
+    from hydromj.compare.report import iqm, stratified_interval
+
+    scores = np.array([[0.0, 3.0], [1.0, 2.0], [2.0, 1.0], [3.0, 0.0]])
+    assert iqm(scores) == pytest.approx(1.5)
+    low, high = stratified_interval(scores, reps=400)
+    assert low < 1.0 and high > 2.0

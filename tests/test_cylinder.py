@@ -10,6 +10,7 @@ hinge driven at moment arm r.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -402,3 +403,59 @@ def test_a_cylinder_that_moves_two_joints_holds_the_arm_still():
     assert np.linalg.norm(data.site("tip").xpos - tip) < 1e-4
     # Without the transpose the stick would push the boom: the same forces do not hold it.
     assert np.abs(jac @ force - tau).max() > 10.0
+
+
+def test_a_nan_state_stops_the_step_before_mujoco_gets_its_force():
+    """A non-finite chamber pressure makes the force NaN: step names the fault on that step and MuJoCo's data
+    (its control, its state, its clock) never sees it."""
+    model = _slide(20.0, 0.001)
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", PRM)])
+    data = mujoco.MjData(model)
+    data.qpos[0] = 0.3
+    cylinders.reset(data)
+    cylinders.step(data, [[0.3]], n_steps=10)
+    ctrl, qpos, qvel, t = data.ctrl.copy(), data.qpos.copy(), data.qvel.copy(), float(data.time)
+    cylinders.states[0, 0, servo.P1] = np.nan
+    with pytest.raises(hydromj.SimulationDiverged, match="a state became non-finite") as err:
+        cylinders.step(data, [[0.3]], n_steps=10)
+    assert err.value.step == 0 and err.value.cylinder == "ram"
+    assert np.array_equal(data.ctrl, ctrl) and np.array_equal(data.qpos, qpos) and np.array_equal(data.qvel, qvel)
+    assert data.time == t
+
+
+def test_use_parameters_refuses_what_the_model_was_built_with():
+    """MuJoCo's damping holds the viscous seal friction of the build: another value would be silently ignored."""
+    prm = hydromj.CylinderParameters(viscous_friction=200.0)
+    model = _slide(20.0, 0.001)
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("ram", prm)])
+    assert model.dof_damping[0] == pytest.approx(350.0 + 200.0)
+    for changed in ({"viscous_friction": 900.0}, {"viscous_friction": 0.0}, {"control_period": 0.002}):
+        (key,) = changed
+        with pytest.raises(ValueError, match=rf"ram\.{key}: fixed when the model was built"):
+            cylinders.use_parameters([[dataclasses.replace(prm, **changed)]])
+    cylinders.use_parameters([[dataclasses.replace(prm, spool_gain=2 * prm.spool_gain)]])  # anything else may change
+    assert model.dof_damping[0] == pytest.approx(350.0 + 200.0)
+
+
+def test_seal_friction_on_a_tendon_is_coulomb_plus_viscous():
+    """A cylinder on a tendon along a slide (damping 350 N s/m) extending steadily at v: its force is
+    F_c + (350 + b_s) v, as on the joint itself (the seal's viscous part in the tendon's damping)."""
+    v, f_c, b_s = 0.05, 400.0, 200.0
+    spec = mujoco.MjSpec.from_string("""
+    <mujoco><option timestep="0.001"/><worldbody>
+      <site name="a" pos="0 0 0"/>
+      <body name="rod" pos="0.3 0 0"><joint name="s" type="slide" axis="1 0 0" damping="350"/>
+        <geom size="0.02" mass="10"/><site name="b"/></body>
+    </worldbody>
+    <tendon><spatial name="line"><site site="a"/><site site="b"/></spatial></tendon>
+    <actuator><general name="cyl" tendon="line"/></actuator></mujoco>""")
+    hydromj.make_force_actuators(spec, ["cyl"])
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    prm = hydromj.CylinderParameters(coulomb_friction=f_c, viscous_friction=b_s)
+    cylinders = hydromj.HydraulicCylinders(model, [hydromj.Cylinder("cyl", prm)])
+    cylinders.reset(data)
+    t = np.arange(3000) * 1e-3
+    stroke, _ = cylinders.step(data, (0.3 + v * t)[:, None, None])
+    assert_allclose(np.gradient(stroke[:, 0, 0], 1e-3)[2000:], v, rtol=1e-3)
+    assert cylinders.forces()[0, 0] == pytest.approx(f_c + (350.0 + b_s) * v, rel=1e-3)

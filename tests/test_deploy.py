@@ -36,7 +36,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 from hydromj.agents.comm import CommChannel
-from hydromj.deploy.learner import ACT_DELAY_ENV, NetworkChannel, clock_offset
+from hydromj.deploy.learner import ACT_DELAY_ENV, NetworkChannel, clock_offset, physics_clock
 from hydromj.deploy.physics import RemoteLearners
 from hydromj.deploy.wire import (
     HEADER,
@@ -648,3 +648,25 @@ def test_realtime_reports_round_trips_late_corrections_and_the_bound(tmp_path):
             if c.topic in ("/trial0/ram1", "/trial0/ram2")
         ]
     assert dx and max(abs(x) for x in dx) <= 0.002 and max(abs(x) for x in dx) > 0.0
+
+
+def test_the_learner_reads_the_physics_clock_within_half_the_round_trip():
+    """The estimated offset applied to the learner's own clock reads the physics' clock (123.25 s behind it)."""
+    delays = [(0.004, 0.001), (0.0005, 0.0015), (0.003, 0.003)]
+    fake = FakePhysics(-123.25, delays)
+    offset, round_trip = clock_offset(fake, ("127.0.0.1", 1), ram=0, rounds=len(delays), clock=fake.clock)
+    clock = physics_clock(offset, fake.clock)
+    for _ in range(3):
+        fake.t += 1.7  # time goes on: the reading follows it
+        assert abs(clock() - (fake.t - 123.25)) <= 0.5 * round_trip
+
+
+def test_another_runs_datagrams_fail_under_the_same_user_key():
+    """The tag key is the run's (user key and token): a datagram of another run with the same key does not verify."""
+    p = Packet("act", 2, seq=7, sent_s=1.5, values=np.linspace(-1.0, 1.0, 3 * TRIALS))
+    this_run, other_run = run_key(SECRET, "ab" * 16), run_key(SECRET, "cd" * 16)
+    assert Packet.decode(p.encode(this_run), this_run) is not None
+    assert Packet.decode(p.encode(other_run), this_run) is None
+    gate = Gate("ab" * 16, this_run, physics_expects(RAMS, TRIALS, running=True), peers={2: ("127.0.0.1", 4000)})
+    assert gate.admit(p.encode(other_run), ("127.0.0.1", 4000)) is None and gate.rejected == 1
+    assert gate.admit(p.encode(this_run), ("127.0.0.1", 4000)) is not None  # the same datagram of this run

@@ -230,8 +230,11 @@ def test_a_supply_dip_slows_the_rig_and_ends():
     )
     t = clean.trace["t"]
     during = (t >= 2.0) & (t < 4.0)
-    err = lambda r: np.abs(r.trace["tracking_error"][during, 0]).max()  # noqa: E731
-    assert err(faulty) > 1.2 * err(clean)  # both rams lag: the pressure drop across the ports is lower
+    after = t >= 5.0
+    err = lambda r, when, ram: np.abs(r.trace["tracking_error"][when, 0, ram]).max()  # noqa: E731
+    for ram in (0, 1):  # the dip is named on ram 1 but the rig's one power unit feeds both: both lag ...
+        assert err(faulty, during, ram) > 1.2 * err(clean, during, ram), ram
+        assert err(faulty, after, ram) == pytest.approx(err(clean, after, ram), rel=0.05), ram  # ... until it ends
 
 
 def test_an_end_stop_fault_drives_the_ram_into_its_stop_and_the_run_finishes():

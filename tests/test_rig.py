@@ -494,3 +494,16 @@ def test_a_thousand_rig_batch_builds_in_one_pass_per_power_of_ten():
         assert sorted(adr[b]) == sorted(expected), b
     for b in (0, 1, 123, 999):  # each copy in its own place, 0.3 m apart, to the last bit
         assert model.body(f"rig{b}/ram1_mount").pos.tolist() == [0.0, 0.3 * b, 0.0]
+
+
+def test_sim_dt_is_refused_past_half_the_springs_stable_limit():
+    """The springs' bare limit is 2 / sqrt(k / m_eff) (m_eff = 5 kg); the servo loops add their own dynamics,
+    so a run needs sim.dt within half of it: k for a bare limit of 1.5 sim.dt is refused, 2.5 sim.dt is not."""
+    dt = 1e-3
+    stiffness = lambda ratio: 5.0 * (2.0 / (ratio * dt)) ** 2  # noqa: E731  (bare limit = ratio * dt)
+    soft = config.compose(["task=sine", f"sim.dt={dt}", f"object.stiffness={stiffness(2.5)}"])
+    assert soft.object.stiffness == pytest.approx(stiffness(2.5))
+    with pytest.raises(
+        config.ConfigError, match=r"object\.stiffness=.*: the object's springs need sim\.dt <= 0\.00075"
+    ):
+        config.compose(["task=sine", f"sim.dt={dt}", f"object.stiffness={stiffness(1.5)}"])

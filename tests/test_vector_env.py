@@ -229,3 +229,39 @@ def test_each_ipp_learner_learns_only_from_its_own_ram():
     for pa, pb in zip(a.parameters(), b.parameters()):
         torch.testing.assert_close(pa[0], pb[0], rtol=0, atol=0)  # ram 1: bit for bit
     assert any(not torch.equal(pa[1], pb[1]) for pa, pb in zip(a.parameters(), b.parameters()))  # ram 2 differs
+
+
+def test_each_ippo_learner_is_trained_on_its_own_rams_reward(monkeypatch, tmp_path):
+    """The rollout's returns and advantages (generalised advantage estimation over the stored values) unroll to
+    the rewards the env gave each ram, ram by ram: on a chain of 3 the middle ram's reward is not the ends'."""
+    import hydromj.compare.ippo as ippo
+    from hydromj.compare.training import units
+
+    given: list[tuple[list[float], bool]] = []
+    rollouts: list[tuple] = []
+
+    class Recorded(ippo.DualRamParallelEnv):
+        def step(self, actions):
+            out = super().step(actions)
+            given.append(([float(out[1][a]) for a in self.possible_agents], any(out[3].values())))
+            return out
+
+    def recorded_update(team, optimizer, obs, actions, logp, advantages, returns, values):  # noqa: ARG001
+        rollouts.append((advantages.clone(), values.clone()))
+        return 0
+
+    monkeypatch.setattr(ippo, "DualRamParallelEnv", Recorded)
+    monkeypatch.setattr(ippo, "_ppo_update", recorded_update)
+    monkeypatch.setitem(ippo.SETTINGS, "num_steps", 256)  # one short rollout (a few episodes) is enough
+    steps = 256
+    ippo.train_ippo(
+        ["rig=chain", "rig.n_rams=3", *SHORT], seed=3, steps=steps, path=tmp_path / "a.pt", make_units=units
+    )
+    (advantages, values), gamma, lam = rollouts[0], ippo.SETTINGS["gamma"], ippo.SETTINGS["gae_lambda"]
+    rewards = np.array([r for r, _ in given[:steps]]).T  # (N, T)
+    done = np.array([d for _, d in given[:steps]])
+    a, v = advantages.numpy(), values.numpy()
+    t = np.flatnonzero(~done[:-1])  # within an episode: A_t = r_t + gamma V_t+1 - V_t + gamma lambda A_t+1
+    unrolled = a[:, t] - gamma * lam * a[:, t + 1] - gamma * v[:, t + 1] + v[:, t]
+    assert len(t) > steps // 2 and np.abs(rewards[1] - rewards[0]).max() > 0.01  # the rams' rewards differ
+    np.testing.assert_allclose(unrolled, rewards[:, t], rtol=1e-9, atol=1e-9)

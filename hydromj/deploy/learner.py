@@ -226,6 +226,16 @@ def clock_offset(
     return (best[1], best[0]) if best is not None else (0.0, None)
 
 
+def physics_clock(offset_s: float, clock: Callable[[], float] = time.monotonic) -> Callable[[], float]:
+    """This process's reading of the physics process's clock [s]: its own ``clock`` plus ``offset_s``
+    (the physics clock minus this process's, as :func:`clock_offset` estimates it)."""
+
+    def now() -> float:
+        return clock() + offset_s
+
+    return now
+
+
 def _act_delay_s(ram: int) -> float:
     """The test hook's delay for ``ram`` [s] (0 without it)."""
     delays = [d for d in os.environ.get(ACT_DELAY_ENV, "").split(",") if d.strip()]
@@ -276,11 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     physics = sender
     info = packet.info
     offset, round_trip_s = clock_offset(endpoint, physics, ram)
-
-    def clock() -> float:
-        """Time on the physics process's clock [s]."""
-        return time.monotonic() + offset
-
+    clock = physics_clock(offset)
     n_trials, n_rams = int(info["trials"]), int(info["rams"])
     gate.peers.update({int(j) + 1: (str(a[0]), int(a[1])) for j, a in info["peers"].items() if int(j) != ram})
     gate.expect = learner_expects(ram, n_rams, n_trials, running=True)
