@@ -670,3 +670,20 @@ def test_another_runs_datagrams_fail_under_the_same_user_key():
     gate = Gate("ab" * 16, this_run, physics_expects(RAMS, TRIALS, running=True), peers={2: ("127.0.0.1", 4000)})
     assert gate.admit(p.encode(other_run), ("127.0.0.1", 4000)) is None and gate.rejected == 1
     assert gate.admit(p.encode(this_run), ("127.0.0.1", 4000)) is not None  # the same datagram of this run
+
+
+def test_a_lockstep_learner_stops_waiting_for_a_peer_the_physics_found_lost():
+    """Ram 1 waits (up to 0.5 s) for ram 0's message of an instant that never comes; the physics' heartbeat
+    saying ram 0 is lost ends the wait at once, and the message is not counted missing (nobody waits for it)."""
+    channels, ends = _pair("lockstep")
+    physics = Endpoint("127.0.0.1")
+    waiting = channels[1]
+    waiting._now = 0
+    threading.Timer(0.05, lambda: physics.send(Packet("beat", 0, values=np.array([0.0, 1.0])), ends[1].address)).start()
+    started = time.monotonic()
+    waiting._wait_for(0)
+    assert time.monotonic() - started < 0.3 and waiting.missing == 0
+    assert list(waiting.alive) == [False, True]
+    assert [p.kind for p in waiting.inbox] == ["beat"]  # the learner's loop still sees the physics is alive
+    for e in [*ends, physics]:
+        e.close()

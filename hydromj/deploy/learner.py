@@ -147,16 +147,16 @@ class NetworkChannel(CommChannel):
             )
 
     def _wait_for(self, instant: int) -> None:
-        expected = {j for j in self.peers if self.links[self.ram, j] and self.alive[j]}
+        linked = {j for j in self.peers if self.links[self.ram, j]}
         for old in [s for s in self._arrived if s < instant]:
             del self._arrived[old]
         seen = self._arrived.setdefault(instant, set())
         deadline = time.monotonic() + self.wait_s
-        while expected - seen:
+        while expected := {j for j in linked if self.alive[j]} - seen:  # a peer found lost meanwhile drops out
             left = deadline - time.monotonic()
             if left <= 0:
                 if self.mode == "lockstep":
-                    self.missing += len(expected - seen)
+                    self.missing += len(expected)
                 self._drain(0.0)
                 return
             packet, _ = self.endpoint.receive(left)
@@ -171,11 +171,20 @@ class NetworkChannel(CommChannel):
             self._dispatch(packet)
 
     def _dispatch(self, packet: Packet) -> None:
-        """A message is held for delivery; anything else goes to the learner's loop."""
+        """A message is held for delivery; a heartbeat says who is alive (then goes on, as anything else, to
+        the learner's loop)."""
         if packet.kind == "msg":
             self.on_packet(packet)
-        else:
-            self.inbox.append(packet)
+            return
+        if packet.kind == "beat":
+            self.take_alive(packet)
+        self.inbox.append(packet)
+
+    def take_alive(self, packet: Packet) -> None:
+        """The physics' word on who is alive (a sense's head or a heartbeat): a lost peer is not waited for."""
+        assert packet.values is not None  # the gate admits beats and senses with their values
+        flags = packet.values[1 : 1 + self.n_rams] if packet.kind == "sense" else packet.values
+        self.alive = self.alive & (flags > 0.5)  # a lost learner never comes back
 
     def _deliver(self, instant: int) -> None:
         now = instant if self.mode == "lockstep" else self.clock()
@@ -339,18 +348,20 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if packet.kind in ("beat", "sense"):
             silence = timeout
+        if packet.kind == "beat" and channel is not None:
+            channel.take_alive(packet)
         if packet.kind == "msg" and channel is not None:
             channel.on_packet(packet)
         elif packet.kind == "sense":
             received = time.monotonic()
             v = packet.values
             assert v is not None  # sense packets carry values
-            update, alive = bool(v[0]), v[1 : 1 + n_rams] > 0.5
+            update = bool(v[0])
             force, previous, error, baseline = (
                 v[1 + n_rams + k * n_trials : 1 + n_rams + (k + 1) * n_trials] for k in range(4)
             )
             if channel is not None:
-                channel.alive = alive
+                channel.take_alive(packet)
             columns = []
             for own in (force, previous, error, baseline):
                 full = zeros.copy()

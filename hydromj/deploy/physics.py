@@ -75,6 +75,8 @@ if TYPE_CHECKING:
     from hydromj.runner import Episode
 
 MODES = ("lockstep", "realtime")
+EXIT_POLL_S = 0.02
+"""How often the physics checks, while it waits for corrections, whether a learner's process has ended [s]."""
 REDACTED = "***"
 """What the outputs show for a ``deploy.key`` that is set."""
 
@@ -167,6 +169,9 @@ class RemoteLearners:
         self.refused = np.zeros(self.n_rams, dtype=np.int64)
         """Corrections refused per ram (non-finite or beyond ``deploy.max_correction_m``)."""
         self.alive = np.ones(self.n_rams, dtype=bool)
+        """Which learners are still in the run (the heartbeats carry it to the others)."""
+        if heartbeat is not None:  # (None: a unit test of the corrections alone)
+            heartbeat.alive = self.alive
         self.dx = np.zeros((self.n_trials, self.n_rams))
         self._interventions = np.zeros((self.n_trials, self.n_rams))
         self._nonfinite = np.zeros((self.n_trials, self.n_rams))
@@ -202,6 +207,7 @@ class RemoteLearners:
         assert self._baseline is not None and self.endpoint.gate is not None  # start() first; a gated endpoint
         k = self.instant
         self.instant += 1
+        self._lose_ended(k)  # a learner that died since the last instant gets no readings, and its peers know it
         sent = time.monotonic()
         head = np.concatenate([[1.0 if update else 0.0], self.alive.astype(np.float64)])
         for live in np.flatnonzero(self.alive):
@@ -216,7 +222,9 @@ class RemoteLearners:
             left = deadline - time.monotonic()
             if left <= 0:
                 break
-            packet, _ = self.endpoint.receive(min(left, self.heartbeat.every_s))
+            packet, _ = self.endpoint.receive(min(left, EXIT_POLL_S))
+            if self._lose_ended(k):  # its peers stop waiting for its messages: they answer in time
+                waiting &= set(np.flatnonzero(self.alive).tolist())
             self.heartbeat.maybe()
             if packet is None:
                 continue
@@ -229,21 +237,29 @@ class RemoteLearners:
                 self.round_trips_s.append(time.monotonic() - sent)
             else:
                 self.late_acts += 1
+        self._lose_ended(k)
         now = time.monotonic()
-        for r in range(self.n_rams):
-            exited = self.processes[r].poll() is not None
-            if self.alive[r] and (exited or now - self._last_heard[r] > self.timeout_s):
-                self.alive[r] = False
-                self.dx[:, r] = 0.0  # held on P control from now on
-                t = self.first_instant_s + k / float(self.cfg.learn.rate_hz)
-                why = (
-                    f"exited with status {self.processes[r].returncode}"
-                    if exited
-                    else f"silent for {self.timeout_s:g} s"
-                )
-                self.events.append({"kind": "learner_lost", "ram": r + 1, "t_s": t, "why": why})
-                print(f"learner {r + 1} lost at t = {t:.2f} s ({why}); its ram holds on P control", file=sys.stderr)
+        for silent in np.flatnonzero(self.alive).tolist():
+            if now - self._last_heard[silent] > self.timeout_s:
+                self._lose(silent, k, f"silent for {self.timeout_s:g} s")
         return self.dx.copy()
+
+    def _lose_ended(self, k: int) -> bool:
+        """Lose every live learner whose process has ended (at instant ``k``); True if there was one."""
+        ended = [r for r in np.flatnonzero(self.alive).tolist() if self.processes[r].poll() is not None]
+        for r in ended:
+            self._lose(r, k, f"exited with status {self.processes[r].returncode}")
+        return bool(ended)
+
+    def _lose(self, r: int, k: int, why: str) -> None:
+        """Learner ``r`` (0-based) is out of the run from instant ``k``: its ram holds on P control, the event is
+        recorded, and the others are told at once (a heartbeat carries who is alive)."""
+        self.alive[r] = False
+        self.dx[:, r] = 0.0  # held on P control from now on
+        t = self.first_instant_s + k / float(self.cfg.learn.rate_hz)
+        self.events.append({"kind": "learner_lost", "ram": r + 1, "t_s": t, "why": why})
+        print(f"learner {r + 1} lost at t = {t:.2f} s ({why}); its ram holds on P control", file=sys.stderr)
+        self.heartbeat.beat()
 
     def _take(self, packet: Packet, r: int) -> None:
         """Take ram ``r``'s corrections [m] and counts; a correction that is non-finite or beyond the bound
@@ -296,10 +312,16 @@ class RemoteLearners:
 
 
 class Heartbeat:
-    """Observer that tells the learners the physics is alive while they have nothing to do (the baseline)."""
+    """Observer that tells the learners the physics is alive while they have nothing to do (the baseline).
+
+    Each beat carries which learners are alive (1.0 / 0.0, ram order), so that a learner waiting for a lost
+    peer's message stops waiting as soon as the physics knows (:meth:`RemoteLearners.step`).
+    """
 
     def __init__(self, endpoint: Endpoint, addresses: list[tuple[str, int]], every_s: float) -> None:
         self.endpoint, self.addresses, self.every_s, self._last = endpoint, addresses, every_s, time.monotonic()
+        self.alive = np.ones(len(addresses), dtype=bool)
+        """Which learners are alive (shared with :class:`RemoteLearners`)."""
 
     def on_period(self, record) -> None:  # noqa: ARG002
         self.maybe()
@@ -307,9 +329,14 @@ class Heartbeat:
     def maybe(self) -> None:
         """Send a heartbeat if the last one is ``every_s`` old (also while waiting for a lost learner)."""
         if time.monotonic() - self._last >= self.every_s:
-            self._last = time.monotonic()
-            for a in self.addresses:
-                self.endpoint.send(Packet("beat", 0), a)
+            self.beat()
+
+    def beat(self) -> None:
+        """Send a heartbeat, with who is alive, to every live learner now."""
+        self._last = time.monotonic()
+        flags = self.alive.astype(np.float64)
+        for r in np.flatnonzero(self.alive):
+            self.endpoint.send(Packet("beat", 0, values=flags), self.addresses[r])
 
 
 class Pacer:

@@ -255,7 +255,7 @@ def learner_expects(ram: int, n_rams: int = 0, n_trials: int = 0, *, running: bo
         }
     peers = tuple(j + 1 for j in range(n_rams) if j != ram)
     return {
-        "beat": Expect((0,)),
+        "beat": Expect((0,), n_rams),  # who is alive, ram order
         "stop": Expect((0,)),
         "sense": Expect((0,), 1 + n_rams + 4 * n_trials, ordered=True),
         "msg": Expect(peers, n_trials, ordered=True),
