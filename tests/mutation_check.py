@@ -1681,6 +1681,13 @@ MUTANTS: list[Mutant] = [
         'if any(a in ("--help",) for a in args):',
         ("tests/test_cli.py::test_dash_h_is_help",),
     ),
+    Mutant(
+        "survivor: a lock-step learner keeps waiting for a peer the physics found lost",
+        "hydromj/deploy/learner.py",
+        '        if packet.kind == "beat":\n            self.take_alive(packet)\n        self.inbox.append(packet)',
+        "        self.inbox.append(packet)",
+        (DEP + "::test_a_lockstep_learner_stops_waiting_for_a_peer_the_physics_found_lost",),
+    ),
 ]
 
 
