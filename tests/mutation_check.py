@@ -1587,8 +1587,10 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "batched step: the last column's state left behind",
         "hydromj/hydraulics/kernel.py",
-        "            for j in range(n_paper):\n                for i in range(servo.N_STATE):\n                    states[",
-        "            for j in range(n_paper - 1):\n                for i in range(servo.N_STATE):\n                    states[",
+        "            for j in range(n_paper):\n                for i in range(servo.N_STATE):\n"
+        "                    states[",
+        "            for j in range(n_paper - 1):\n                for i in range(servo.N_STATE):\n"
+        "                    states[",
         (RIG + "::test_batch_of_100_steps_one_second_without_warnings",),
     ),
     # ---- issue 35: the second-order coupling

@@ -127,7 +127,7 @@ class Recording:
     def signal(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """``(times (m,), values (m, channels))`` of ``position``, ``load_cell`` or ``pressure``."""
         if name == "pressure":
-            return self.pressure_t, self.pressure.reshape(self.pressure.shape[0], -1)
+            return self.pressure_t, self.pressure.reshape(self.pressure.shape[0], 2 * self.pressure.shape[1])
         return self.t, getattr(self, name)
 
     def with_noise(
