@@ -520,8 +520,12 @@ def test_a_bad_recording_exits_2_with_one_line_naming_its_line_or_column(tmp_pat
     import re
 
     from hydromj.identify.app import main
+    from hydromj.identify.recording import check_replay
 
     path = _write(tmp_path / "log.csv", *_case(case))
+    with pytest.raises(ConfigError, match=message):  # first the library's checks (a miss fails fast here)
+        rec = load(path, n_rams=2, cylinders=TWIN)
+        check_replay(rec, dt=1.25e-3, rate_hz=80.0, sigma_position_m=1e-5)
     out = tmp_path / "fit"
     status = main(
         [
@@ -657,6 +661,7 @@ def test_a_long_recordings_replay_keeps_only_the_samples_it_compares(tmp_path):
     (8,000 steps of 1.25 ms) allocate well under the whole run's steps."""
     import tracemalloc
 
+    config.register("identify_app", IdentifyConfig)
     path = _write(tmp_path / "slow.csv", *_synthetic_rows(rate_hz=40.0, seconds=10.0, top_hz=0.5, pressure_every=0))
     run = config.load(
         ["rig=experimental", "task=chirp", f"recording={path}", "identify.params=[control.kp]"], "identify_app"
