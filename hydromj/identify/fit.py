@@ -51,7 +51,7 @@ BLIND_RISE = 0.01
 """A direction along which the loss rises by less than this fraction of the fit's loss at 3 alpha is not seen."""
 CORRELATED = 0.95
 """|correlation| above this is reported as a pair the recording does not tell apart."""
-BATCH_BYTES = 4.0e8
+BATCH_BYTES = 3.0e8
 """Most bytes of predictions and residuals one batched simulation holds at once (more rigs: run in turns)."""
 AT_BOUND = 0.01
 """A fitted coordinate within this fraction of its bounds' range (in the fit's coordinates) is at a bound."""
@@ -65,12 +65,15 @@ class Signals:
     sigma: dict[str, float]
 
     def residuals(self, prediction: Prediction) -> np.ndarray:
-        """``(B, m)`` weighted residuals of every candidate (sum of squares = the loss)."""
-        parts = []
-        for name, values in self.observed.items():
-            scale = self.sigma[name] * math.sqrt(values.size)
-            parts.append(((prediction.signal(name) - values[None]) / scale).reshape(prediction.diverged.size, -1))
-        return np.concatenate(parts, axis=1)
+        """``(B, m)`` weighted residuals of every candidate (sum of squares = the loss), written in place (no
+        temporaries of their size)."""
+        out = np.empty((prediction.diverged.size, self.size))
+        for (name, values), where in zip(self.observed.items(), self.slices().values()):
+            view = out[:, where].reshape(out.shape[0], *values.shape)
+            assert np.shares_memory(view, out)  # a view: the columns of one signal are contiguous per row
+            np.subtract(prediction.signal(name), values[None], out=view)
+            view /= self.sigma[name] * math.sqrt(values.size)
+        return out
 
     @property
     def size(self) -> int:
@@ -313,10 +316,10 @@ def fit(
             r = signals.residuals(prediction)
             r[prediction.diverged] = 1e3  # a machine that blows up explains nothing
             del prediction
-            losses.append((r**2).sum(axis=1))
+            losses.append(np.einsum("ij,ij->i", r, r))
             if stage == "refine":
                 parts.append(r)
-        r = np.concatenate(parts) if parts else np.zeros((len(machines), 0))
+        r = (parts[0] if len(parts) == 1 else np.concatenate(parts)) if parts else np.zeros((len(machines), 0))
         counters["evaluations"] += 1
         counters["rigs"] += len(points)
         loss = np.concatenate(losses)

@@ -361,7 +361,14 @@ def _load_mcap(path: Path, *, n_rams: int, cylinders: Sequence[str], trial: int)
 
     try:
         with open(path, "rb") as f:
-            for _, channel, message in make_reader(f).iter_messages():
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            if summary is not None:
+                topics_seen.update(c.topic for c in summary.channels.values())
+            # Only the topics read (the reader then skips the others' chunks); in time order, which streams
+            # chunk by chunk (the file's order reads the whole file into memory first: 1.2 GB for 10 minutes).
+            wanted = None if summary is None else [*ram_topics, *cyl_topics]
+            for _, channel, message in reader.iter_messages(topics=wanted):
                 topics_seen.add(channel.topic)
                 if channel.topic in ram_topics:
                     keep(rams[ram_topics[channel.topic]], message.data)
