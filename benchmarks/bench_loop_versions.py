@@ -2,11 +2,11 @@
 
     python benchmarks/bench_loop_versions.py --against c1c7dcb            # B = 125, 10 s, 5 runs each
 
-Each run is a fresh process that builds B paper rigs (``tests/support.py``), steps 0.1 s to compile and warm,
-resets, then times 10 s of the paper's sine under P control in chunks of 10 physics steps (a control period,
-as the run loop steps it). Only that loop is timed (no start-up); the versions alternate so that the machine's
-drift affects both alike. Reported: each version's median, and the working tree's as a ratio to the
-revision's (per pair too).
+Each version runs once first (its numba cache). Each run is a fresh process that builds B paper rigs
+(``tests/support.py``), steps 0.1 s to warm, resets, then times 10 s of the paper's sine under P control in
+chunks of 10 physics steps (a control period, as the run loop steps it). Only that loop is timed (no
+start-up); the versions alternate so that the machine's drift affects both alike. Reported: each version's
+median, and the working tree's as a ratio to the revision's (per pair too).
 """
 
 from __future__ import annotations
@@ -59,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(add, check=True)
         try:
             times: dict[str, list[float]] = {"old": [], "new": []}
+            for tree in (old, ROOT):  # each version's numba cache filled first
+                time_loop(tree, args.rigs)
             for _ in range(args.runs):
                 times["old"].append(time_loop(old, args.rigs))
                 times["new"].append(time_loop(ROOT, args.rigs))
