@@ -86,6 +86,8 @@ class Signals:
         temporaries of their size)."""
         out = np.empty((prediction.diverged.size, self.size))
         for (name, values), where in zip(self.observed.items(), self.slices().values()):
+            if values.size == 0:  # a signal with no sample compared: no residuals
+                continue
             view = out[:, where].reshape(out.shape[0], *values.shape)
             assert np.shares_memory(view, out)  # a view: the columns of one signal are contiguous per row
             np.subtract(prediction.signal(name), values[None], out=view)

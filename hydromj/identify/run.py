@@ -247,7 +247,10 @@ def half_step_check(
     half_cfg = half_step_config(cfg)
     half = Replay(half_cfg, replay.rig, recording)
     observed = half.observed(split)
-    signals = fit_mod.Signals({k: observed[k][1] for k in sigma}, sigma)
+    # The run loop reads the pressures at a period's last sample, half a step later at h / 2 than at h: the
+    # recorded ones (at h's instants) fall off the half-step replay's, which then compares the other signals.
+    there = [k for k in sigma if observed[k][1].size]
+    signals = fit_mod.Signals({k: observed[k][1] for k in there}, {k: sigma[k] for k in there})
     settings = cfg.identify
     return fit_mod.step_check(
         result,
