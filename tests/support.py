@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import mujoco
 import numpy as np
 
 from hydromj.hydraulics.parameters import RamParameters
@@ -47,3 +48,16 @@ def shipped_stroke(x_abs):
     """Absolute rod ends -> own strokes for the paper's mirrored mounting (x1 = y1, x2 = 0.60 - y2)."""
     x_abs = np.asarray(x_abs, dtype=np.float64)
     return np.stack([x_abs[..., 0], X0_RAM2 - x_abs[..., 1]], axis=-1)
+
+
+def tendon_slide_spec() -> mujoco.MjSpec:
+    """A 10 kg rod on a slide (damping 350 N s/m) pulled along x by a spatial tendon from the origin, its actuator
+    ``cyl`` a plain motor on the tendon: a cylinder mounted on a tendon."""
+    return mujoco.MjSpec.from_string("""
+    <mujoco><option timestep="0.001"/><worldbody>
+      <site name="a" pos="0 0 0"/>
+      <body name="rod" pos="0.3 0 0"><joint name="s" type="slide" axis="1 0 0" damping="350"/>
+        <geom size="0.02" mass="10"/><site name="b"/></body>
+    </worldbody>
+    <tendon><spatial name="line"><site site="a"/><site site="b"/></spatial></tendon>
+    <actuator><motor name="cyl" tendon="line"/></actuator></mujoco>""")

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from support import tendon_slide_spec
 from test_hydraulics import closed_form_steady_state
 
 import hydromj
@@ -454,14 +455,7 @@ def test_seal_friction_on_a_tendon_is_coulomb_plus_viscous():
     """A cylinder on a tendon along a slide (damping 350 N s/m) extending steadily at v: its force is
     F_c + (350 + b_s) v, as on the joint itself (the seal's viscous part in the tendon's damping)."""
     v, f_c, b_s = 0.05, 400.0, 200.0
-    spec = mujoco.MjSpec.from_string("""
-    <mujoco><option timestep="0.001"/><worldbody>
-      <site name="a" pos="0 0 0"/>
-      <body name="rod" pos="0.3 0 0"><joint name="s" type="slide" axis="1 0 0" damping="350"/>
-        <geom size="0.02" mass="10"/><site name="b"/></body>
-    </worldbody>
-    <tendon><spatial name="line"><site site="a"/><site site="b"/></spatial></tendon>
-    <actuator><general name="cyl" tendon="line"/></actuator></mujoco>""")
+    spec = tendon_slide_spec()
     hydromj.make_force_actuators(spec, ["cyl"])
     model = spec.compile()
     data = mujoco.MjData(model)

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from support import tendon_slide_spec
 
 from hydromj import paths
 from hydromj.hydraulics import servo, supply
@@ -192,15 +193,7 @@ def test_sliding_friction_is_coulomb_plus_viscous():
 
 
 def test_friction_on_a_tendon_and_refused_on_a_slider_crank():
-    spec = mujoco.MjSpec.from_string("""
-    <mujoco><option timestep="0.001"/><worldbody>
-      <site name="a" pos="0 0 0"/>
-      <body name="rod" pos="0.3 0 0"><joint name="s" type="slide" axis="1 0 0" damping="350"/>
-        <geom size="0.02" mass="10"/><site name="b"/></body>
-    </worldbody>
-    <tendon><spatial name="line"><site site="a"/><site site="b"/></spatial></tendon>
-    <actuator><motor name="cyl" tendon="line"/></actuator></mujoco>""")
-    model = spec.compile()
+    model = tendon_slide_spec().compile()
     data = mujoco.MjData(model)
     cylinders = HydraulicCylinders(model, [Cylinder("cyl", RamParameters(coulomb_friction=400.0))])
     cylinders.reset(data)
