@@ -493,6 +493,7 @@ def test_the_step_share_of_a_first_order_scheme_is_twice_its_move_at_half_the_st
     refit at h / 2, twice its move is its actual error within 25 % (first order), the sd with the step's share
     covers the truth, and the key is flagged step-sensitive, not identified."""
     from hydromj.identify import fit as fit_mod
+    from hydromj.identify import step_share
 
     h = 0.2 / LAG_W
     free, machine, predict, signals, at_step = _lag_problem(h, LAG_W / 3, LAG_W * 3, LAG_W * 1.4)
@@ -502,7 +503,7 @@ def test_the_step_share_of_a_first_order_scheme_is_twice_its_move_at_half_the_st
         result.value,
         result.sd_z,
     )
-    checked = fit_mod.step_check(result, machine, at_step(h / 2), signals, h / 2, max_evaluations=5)
+    checked = step_share.step_check(result, machine, at_step(h / 2), signals, h / 2, max_evaluations=5)
     z_error = math.log(result.value[0] / LAG_W)
     assert fit_mod.STEP_BIAS_FACTOR * checked.step_shift_z[0] == pytest.approx(z_error, rel=0.25)
     assert abs(z_error) < 2.0 * checked.sd_z[0] < 4.0 * abs(z_error)  # the truth inside, the sd not inflated
@@ -602,7 +603,8 @@ def _result(values, sd_z, free, identified=None, reasons=None):
 def test_the_step_share_widens_every_sd_and_flags_what_moves_beyond_the_noise():
     """sd = sqrt(noise^2 + (2 move)^2) in z; flagged step-sensitive only past 2 noise sds and 1 %; other flags and
     not-seen parameters kept."""
-    from hydromj.identify.fit import FreeParameter, with_step_bias
+    from hydromj.identify.fit import FreeParameter
+    from hydromj.identify.step_share import with_step_bias
 
     free = [
         FreeParameter("a.moves", 100.0, 10.0, 1000.0, None),  # 5 % against a 0.1 % noise sd: flagged

@@ -96,7 +96,7 @@ def markdown(
 
 
 def step_table(result: FitResult) -> list[str]:
-    """The discretisation's share of each sd (``fit.with_step_bias``): markdown lines, none if not checked."""
+    """The discretisation's share of each sd (``step_share.with_step_bias``): markdown lines, none if not checked."""
     if result.step_shift_z.size == 0:
         return []
     from hydromj.identify.fit import STEP_BIAS_FACTOR

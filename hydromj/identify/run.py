@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from hydromj import config as config_mod
 from hydromj.errors import ConfigError
 from hydromj.identify import fit as fit_mod
-from hydromj.identify import report
+from hydromj.identify import report, step_share
 from hydromj.identify.parameters import Candidate, ConfigCandidates
 from hydromj.identify.recording import SIGNALS, Recording, check_replay
 from hydromj.identify.replay import Replay
@@ -243,7 +243,7 @@ def half_step_check(
     progress: Callable[[str, float], None] | None = None,
 ) -> fit_mod.FitResult:
     """``result`` with the physics step's share in its uncertainty: the same fit window replayed at half
-    ``sim.dt`` and refit from the fit's point (``identify.half_step_evaluations``), :func:`fit.step_check`."""
+    ``sim.dt`` and refit from the fit's point (``identify.half_step_evaluations``), :func:`step_share.step_check`."""
     half_cfg = half_step_config(cfg)
     half = Replay(half_cfg, replay.rig, recording)
     observed = half.observed(split)
@@ -252,7 +252,7 @@ def half_step_check(
     there = [k for k in sigma if observed[k][1].size]
     signals = fit_mod.Signals({k: observed[k][1] for k in there}, {k: sigma[k] for k in there})
     settings = cfg.identify
-    return fit_mod.step_check(
+    return step_share.step_check(
         result,
         candidates,
         lambda machines: half.predict(machines, until_s=split),
