@@ -19,7 +19,7 @@ line, column or key): ragged rows, non-numbers, non-finite cells
 (``identify.drop_nonfinite_rows=true`` drops those rows), a first time other
 than 0 (``identify.shift_time_origin=true``), time stamps not in seconds, a
 reference too fast for its sample rate, a start not at rest, pressures off the
-control periods' ends (``identify.drop_off_period_pressures=true``). Default
+control periods' last samples (``identify.drop_off_period_pressures=true``). Default
 bounds are narrowed to where ``sim.dt`` is stable.
 
 Writes to ``outdir``: ``identified.yaml`` (each fitted key and its value: give

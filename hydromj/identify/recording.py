@@ -31,7 +31,7 @@ absolute time stamps), samples more than :data:`MAX_INTERVAL_S` apart
 (milliseconds?), a reference whose motion is too fast for its sample rate
 (:func:`reference_bandwidth`: the replay interpolates it), and, once the run
 config is known (:func:`check_replay`), a start not at rest at the reference and
-pressures logged between control periods' ends.
+pressures logged off control periods' last samples.
 """
 
 from __future__ import annotations
@@ -287,7 +287,7 @@ def pressure_periods(pressure_t: np.ndarray, dt: float, n_sub: int) -> tuple[np.
 def check_replay(
     rec: Recording, *, dt: float, rate_hz: float, sigma_position_m: float, drop_off_period_pressures: bool = False
 ) -> Recording:
-    """The checks that need the run config: the start at rest, the pressures at control periods' ends.
+    """The checks that need the run config: the start at rest, the pressures at control periods' last samples.
 
     Args:
       dt: the physics step (``sim.dt``) [s].

@@ -8,8 +8,8 @@ Rig b of the batch is candidate b (``HydraulicCylinders.use_parameters``,
 ``Episode.use_load_cell_filters``). What is predicted is what the recording
 holds, at its times: each sample at time t is compared with the physics step
 starting at the nearest multiple of ``sim.dt`` (positions and load cells, as
-hydromj records them) and the chamber pressures at the ends of control periods
-(the states the run loop sees), with recorded pressures within half a step of
+hydromj records them) and the chamber pressures at control periods' last samples
+(the states the run loop sees, one step before each period's end), with recorded pressures within half a step of
 one. Sensor noise is not simulated: the prediction is the noiseless reading.
 """
 
