@@ -63,8 +63,9 @@ class IdentifySettings:
     """Take a recording's first sample as t = 0 (absolute time stamps) instead of refusing one that does not
     start at 0."""
     drop_off_period_pressures: bool = False
-    """Compare only the chamber pressures logged at control periods' last samples (the run loop reads
-    them there, one physics step before each period's end) instead of refusing a recording with others; a note says how many were dropped."""
+    """Compare only the chamber pressures logged at control periods' last samples (the run loop reads them
+    there, one physics step before each period's end) instead of refusing a recording with others; a note
+    says how many were dropped."""
 
 
 @dataclass
