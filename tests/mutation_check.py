@@ -1796,6 +1796,13 @@ MUTANTS: list[Mutant] = [
         (IDT + "::test_the_report_counts_the_samples_of_each_signal_it_compared",),
     ),
     Mutant(
+        "identify: identify.fit_window_s read but the whole fit part replayed",
+        "hydromj/identify/run.py",
+        "        split = window\n",
+        "",
+        (IDT + "::test_a_long_recording_is_fitted_on_its_first_window_and_validated_on_the_rest",),
+    ),
+    Mutant(
         "identify: default bounds not narrowed to the stable step",
         "hydromj/identify/run.py",
         "    if any(p.default_bounds for p in candidates.free):",

@@ -856,6 +856,38 @@ def test_the_report_counts_the_samples_of_each_signal_it_compared(tmp_path):
     assert "| position | 2 | 1601 |" in table and "| pressure | 4 | 400 |" in table
 
 
+@pytest.mark.parametrize("window, fitted", [("1", 800), ("0", 1200), ("60", 1200)])
+def test_a_long_recording_is_fitted_on_its_first_window_and_validated_on_the_rest(tmp_path, window, fitted):
+    """identify.fit_window_s bounds the seconds the fit replays: on a 2 s recording at 800 Hz a 1 s window
+    compares the first 800 ram samples (and those of the period at the split) in the fit and validates the rest,
+    with a note; 0 (no limit) and a window longer than the fit part leave the held-out quarter as it was."""
+    from hydromj.identify.app import main
+
+    path = _write(tmp_path / "log.csv", *_synthetic_rows())
+    out = tmp_path / "fit"
+    status = main(
+        [
+            "rig=experimental",
+            "task=chirp",
+            f"recording={path}",
+            "identify.params=[sensors.load_cell_filter_rad_s]",
+            "identify.population=2",
+            "identify.max_evaluations=2",
+            "identify.half_step_evaluations=0",
+            f"identify.fit_window_s={window}",
+            f"outdir={out}",
+        ]
+    )
+    assert status == 0
+    summary = json.loads((out / "identify.json").read_text())
+    n = summary["samples"]["position"]
+    assert fitted <= n["fitted"] <= fitted + 10 and n["validated"] == 1601 - fitted and n["not_compared"] == 0, n
+    windowed = [note for note in summary["notes"] if "identify.fit_window_s" in note]
+    assert len(windowed) == (window == "1"), summary["notes"]
+    if window == "1":
+        assert "first 1 s of 2 s" in windowed[0] and "the rest is validated" in windowed[0]
+
+
 def test_default_bounds_are_narrowed_to_the_stable_step_and_explicit_ones_refused_naming_sim_dt(twin_recording):
     """rig=simulation (sim.dt 1 ms): the bulk modulus' default x/÷ 3 reaches past the stable step; the upper bound
     becomes the widest stable one (stable at it, not 0.1 % past it), the lower one stays; bounds given past it are

@@ -12,7 +12,9 @@ what the simulated machine reads. The parameters in ``identify.params`` (config
 keys, optionally ``KEY:LOWER:UPPER``) are fitted by a batched screen and bounded
 Gauss-Newton, each evaluation one batched simulation of many candidate machines
 (``hydromj.identify.fit``). The last ``identify.holdout`` of the recording is
-held out and predicted to validate the fit.
+held out and predicted to validate the fit; a recording longer than
+``identify.fit_window_s`` (60 s) is fitted on its first 60 s and validated on
+the rest.
 
 A recording is checked like any input (exit 2, one line naming the file's
 line, column or key): ragged rows, non-numbers, non-finite cells

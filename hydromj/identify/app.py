@@ -32,6 +32,11 @@ class IdentifySettings:
     """A second recording to validate on (default: the held-out end of ``recording``)."""
     holdout: float = 0.25
     """Fraction of the recording held out at its end and predicted to validate the fit (0 with ``validation``)."""
+    fit_window_s: float = 60.0
+    """The most seconds of the recording the fit replays, from its start [s] (0: no limit). A longer recording's
+    rest is validated with the held-out end: the replay starts from rest, so only a recording's start can be
+    replayed (a machine's state later, its pressures, spools and encoders' slip, is not in the recording), and
+    every fitted second costs every candidate machine a simulated second."""
     signals: list[str] = field(default_factory=lambda: list(SIGNALS))
     """Recorded signals the loss compares: position | load_cell | pressure (those logged)."""
     sigma_position_m: float = 1.0e-5

@@ -145,6 +145,13 @@ def identify(
     notes += [*recording.notes, *([] if validation is None else validation.notes)]
     replay = Replay(cfg, model_rig(rig, candidates.for_the_model()), recording)
     split = recording.duration_s if validation is not None else (1.0 - float(settings.holdout)) * recording.duration_s
+    window = float(settings.fit_window_s)
+    if 0.0 < window < split:
+        notes.append(
+            f"fitted on the recording's first {window:.4g} s of {recording.duration_s:.4g} s (identify.fit_window_s); "
+            + ("the rest is not compared" if validation is not None else "the rest is validated")
+        )
+        split = window
     wanted = [s for s in settings.signals]
     if "pressure" in wanted and not recording.has_pressures:
         wanted.remove("pressure")
@@ -290,6 +297,9 @@ def check(cfg: DictConfig) -> None:
         raise ConfigError(f"identify.step={s.step}: allowed: (0, 0.5] (a central difference in the fit's coordinates)")
     if not (math.isfinite(float(s.holdout)) and 0.0 <= float(s.holdout) <= 0.75):
         raise ConfigError(f"identify.holdout={s.holdout}: allowed: 0 to 0.75 (the fraction held out at the end)")
+    window = float(s.fit_window_s)
+    if not (math.isfinite(window) and (window == 0.0 or 1.0 <= window <= 1e6)):
+        raise ConfigError(f"identify.fit_window_s={s.fit_window_s}: allowed: 0 (no limit) or 1 to 1e6 [s]")
     if not (math.isfinite(float(s.bound_factor)) and 1.0 < float(s.bound_factor) <= 1e6):
         raise ConfigError(f"identify.bound_factor={s.bound_factor}: allowed: a number in (1, 1e6]")
     limits = (("population", 0, 4096), ("max_evaluations", 1, 1000), ("half_step_evaluations", 0, 1000))
