@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Optional, overload
 
@@ -263,9 +264,19 @@ def _plain(value: Any) -> Any:
 
 
 def check(
-    cfg, *, n_agents: int, n_cylinders: int, duration_s: float, learning_agent: bool, null_margin_V: float = math.inf
+    cfg,
+    *,
+    n_agents: int,
+    n_cylinders: int,
+    duration_s: float,
+    learning_agent: bool,
+    learning_agents: Sequence[str],
+    null_margin_V: float = math.inf,
 ) -> None:
     """Raise :class:`~hydromj.errors.ConfigError` (one line naming the key) for a fault that cannot be scheduled.
+
+    ``learning_agent``: the run's agent learns online (it has weights to corrupt); ``learning_agents``: the
+    agents that do, named in the message when it does not.
 
     ``null_margin_V``: how far the valves' null may shift before it reaches their amplifier's limit
     (the least ``max_command - |null_bias|`` of the cylinders) [V].
@@ -316,7 +327,8 @@ def check(
             raise ConfigError(f"{key}.enabled=true: needs comm=true (there are no messages to disturb)")
         if kind == "weights_nonfinite" and not learning_agent:
             raise ConfigError(
-                f"{key}.enabled=true: agent={cfg.agent} has no weights to corrupt; allowed with agent=srv"
+                f"{key}.enabled=true: agent={cfg.agent} has no weights to corrupt; "
+                f"allowed with agent={', '.join(learning_agents)} and learn=true"
             )
 
 

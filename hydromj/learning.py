@@ -25,7 +25,7 @@ from omegaconf import DictConfig
 
 from hydromj import config as config_mod
 from hydromj import faults
-from hydromj.agents import registry
+from hydromj.agents import get_spec
 from hydromj.agents.base import Agent, AgentContext, Observation, Recoverable, Respond
 from hydromj.agents.comm import CommChannel
 from hydromj.agents.reward import reward
@@ -146,6 +146,7 @@ def make_agent(
     forces = (
         np.full(n_rams, float(cfg.reward.max_force)) if max_force is None else np.asarray(max_force, dtype=np.float64)
     )
+    spec = get_spec(str(cfg.agent))
     context = AgentContext(
         rig=rig,
         n_trials=n_trials,
@@ -156,11 +157,10 @@ def make_agent(
         seed=int(cfg.seed),
         name=str(cfg.agent),
         init_from=None if cfg.init_from is None else str(cfg.init_from),
-        srv=config_mod.srv_settings(cfg),
-        admittance=config_mod.admittance_settings(cfg),
+        settings=config_mod.agent_settings(cfg, spec),
         respond=respond,
     )
-    return registry.load(str(cfg.agent), context)
+    return spec.factory(context)
 
 
 class GuardedAgent:

@@ -20,13 +20,13 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from hydromj import cli
+from hydromj.agents import get_spec
 from hydromj.outputs import staged_directory
 from hydromj.results import default_outdir, mcap_recorder, print_summary, write_results
 
 # The simulator, torch and matplotlib are imported only once the config is
 # valid, so a typo costs a fraction of a second; torch only for the agents
-# built on it.
-TORCH_AGENTS = ("srv", "ppo", "sac", "ippo")
+# built on it (their AgentSpec's needs_torch).
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
 def _train(cfg: DictConfig, rig, outdir: Path, plotter) -> int:
     from hydromj.runner import run  # start-up: the run loop (MuJoCo, numba) only once the config is valid
 
-    if cfg.learn.enabled and cfg.agent in TORCH_AGENTS:
+    if cfg.learn.enabled and get_spec(str(cfg.agent)).needs_torch:
         import torch  # ~1 s to import: only for the agents that use it
 
         # The networks are tiny: intra-op threads only add overhead (and suffer

@@ -80,6 +80,7 @@ EXP = "tests/test_experimental.py"
 LRUN = "tests/test_learning_run.py"
 REG = "tests/test_regression.py"
 AGT = "tests/test_agents.py"
+SPEC = "tests/test_agent_specs.py"
 VEC = "tests/test_vector_env.py"
 CPL = "tests/test_coupling.py"
 PEER = "tests/test_peer_exudyn.py"
@@ -1330,8 +1331,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "SAC back to one gradient step per vector step",
         "hydromj/compare/training.py",
-        '"sac": {"train_freq": 1, "gradient_steps": -1},',
-        '"sac": {"train_freq": 1, "gradient_steps": 1},',
+        '"SAC": {"train_freq": 1, "gradient_steps": -1},',
+        '"SAC": {"train_freq": 1, "gradient_steps": 1},',
         ("tests/test_compare.py::test_sac_takes_one_gradient_step_per_transition",),
     ),
     Mutant(
@@ -1897,8 +1898,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "survivor: SAC's updates multiplied by the envs",
         "hydromj/compare/training.py",
-        'if algorithm == "ppo" else 1)',
-        'if algorithm == "ppo" else RL_ENVS)',
+        "// model.batch_size if on_policy else 1)",
+        "// model.batch_size if on_policy else RL_ENVS)",
         ("tests/test_compare.py::test_sac_takes_one_gradient_step_per_transition",),
     ),
     Mutant(
@@ -1928,6 +1929,49 @@ MUTANTS: list[Mutant] = [
         'if any(a in ("-h", "--help") for a in args):',
         'if any(a in ("--help",) for a in args):',
         ("tests/test_cli.py::test_dash_h_is_help",),
+    ),
+    # ------------------------------------------------- agents: what an agent is lives on its spec
+    Mutant(
+        "agents: a weight fault accepted for an agent that does not learn online",
+        "hydromj/config/checks.py",
+        "learning_agent=spec.learns_online and bool(cfg.learn.enabled),",
+        "learning_agent=bool(cfg.learn.enabled),",
+        (SPEC + "::test_the_checks_read_capabilities_not_names",),
+    ),
+    Mutant(
+        "agents: init_from accepted for an agent with nothing to load",
+        "hydromj/config/checks.py",
+        "elif cfg.init_from is not None and not spec.loads_checkpoint:",
+        "elif False:",
+        (SPEC + "::test_the_checks_read_capabilities_not_names",),
+    ),
+    Mutant(
+        "agents: a saved policy required only of the agents that need torch",
+        "hydromj/config/checks.py",
+        "    if spec.policy_suffix is not None:\n",
+        "    if spec.needs_torch and spec.policy_suffix is not None:\n",
+        (SPEC + "::test_the_checks_read_capabilities_not_names",),
+    ),
+    Mutant(
+        "agents: deploy judged by the agent's name again",
+        "hydromj/deploy/physics.py",
+        "if not cfg.learn.enabled or not get_spec(str(cfg.agent)).deployable:",
+        'if not cfg.learn.enabled or cfg.agent != "srv":',
+        (SPEC,),
+    ),
+    Mutant(
+        "agents: an entry point's spec read but not registered",
+        "hydromj/agents/spec.py",
+        "        _REGISTRY.setdefault(spec.name, spec)  # a built-in name keeps its built-in agent",
+        "        pass",
+        (SPEC + "::test_a_distributions_agent_works_in_train_study_compare_and_deploy",),
+    ),
+    Mutant(
+        "agents: an entry point's object not checked to be a spec",
+        "hydromj/agents/spec.py",
+        "        if not isinstance(spec, AgentSpec):\n",
+        "        if False:\n",
+        (SPEC + "::test_a_broken_entry_point_is_one_line_naming_it",),
     ),
     Mutant(
         "survivor: a lock-step learner keeps waiting for a peer the physics found lost",

@@ -22,7 +22,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from hydromj import config
-from hydromj.agents import registry
+from hydromj.agents import get_spec, names, registry
 from hydromj.agents.base import Agent, AgentContext, FixedAgent, Observation, Recoverable
 from hydromj.agents.classical import AdmittanceAgent, OracleAgent, cell_sensitivity
 from hydromj.agents.safety import SafetyRule
@@ -32,9 +32,12 @@ SHORT = ["task=sine", "task.baseline_s=1", "task.learn_s=2", "task.exploit_s=2",
 K_SIM = 3000.0
 
 
-def _context(cfg, n_trials=1, n_rams=2, rig=None):
-    """The typed context the run loop would build (no config inside: settings and callables)."""
+def _context(cfg, n_trials=1, n_rams=2, rig=None, agent=None):
+    """The typed context the run loop would build for ``agent`` (default ``cfg.agent``): no config inside, the
+    agent's own settings and callables."""
     from hydromj.runner import cell_response
+
+    name = str(cfg.agent) if agent is None else agent
 
     return AgentContext(
         rig=rig,
@@ -44,18 +47,17 @@ def _context(cfg, n_trials=1, n_rams=2, rig=None):
         max_force=np.full(n_rams, 100.0),
         period_s=1.0 / float(cfg.learn.rate_hz),
         seed=int(cfg.seed),
-        name=str(cfg.agent),
-        srv=config.srv_settings(cfg),
-        admittance=config.admittance_settings(cfg),
+        name=name,
+        settings=config.agent_settings(cfg, get_spec(name)) if name in names() else None,
         respond=cell_response(cfg, rig) if rig is not None else None,
     )
 
 
 def test_registry_refuses_unknown_names_and_lists_the_known():
     cfg = config.compose(SHORT)
-    with pytest.raises(ValueError, match="agent=nope: allowed: srv, p_only, admittance, oracle, ppo, sac"):
+    with pytest.raises(ValueError, match="agent=nope: allowed: p_only, admittance, oracle, srv, ppo, sac, ippo"):
         registry.load("nope", _context(cfg))
-    with pytest.raises(config.ConfigError, match="agent=nope: allowed: srv"):
+    with pytest.raises(config.ConfigError, match="agent=nope: allowed: p_only, admittance, oracle, srv"):
         config.compose([*SHORT, "agent=nope"])
 
 
@@ -64,7 +66,7 @@ def test_cli_refuses_a_bad_agent_with_exit_2(tmp_path):
         [sys.executable, "-m", "hydromj.train", *SHORT, "agent=pid"], capture_output=True, text=True, cwd=tmp_path
     )
     assert proc.returncode == 2
-    assert "agent=pid: allowed: srv, p_only, admittance, oracle" in proc.stderr
+    assert "agent=pid: allowed: p_only, admittance, oracle, srv" in proc.stderr
     assert not any(tmp_path.iterdir())
 
 
@@ -78,7 +80,7 @@ def test_init_from_is_refused_for_agents_with_nothing_to_load(tmp_path):
 def test_agents_satisfy_the_protocols():
     cfg = config.compose(SHORT)
     srv = registry.load("srv", _context(cfg))
-    oracle = registry.load("oracle", _context(cfg))
+    oracle = registry.load("oracle", _context(cfg, agent="oracle"))
     assert isinstance(srv, Agent) and isinstance(srv, Recoverable)
     assert isinstance(oracle, Agent) and not isinstance(oracle, Recoverable)
 
@@ -138,7 +140,7 @@ def test_cell_sensitivity_is_the_spring_law(overrides, expected):
 def test_admittance_law_and_its_filter():
     """dx = -s K_f y with y_k = a y_{k-1} + (1 - a) F_k, a = exp(-T / tau): a constant F gives y = F (1 - a^k)."""
     cfg = config.compose([*SHORT, "admittance.gain=1e-3", "admittance.time_constant_s=0.05"])
-    agent = AdmittanceAgent(_context(cfg), sensitivity=np.array([-K_SIM, K_SIM]))
+    agent = AdmittanceAgent(_context(cfg, agent="admittance"), sensitivity=np.array([-K_SIM, K_SIM]))
     a = math.exp(-0.01 / 0.05)
     force = np.array([[10.0, 10.0]])
     obs = Observation(force=force, previous_force=force, trajectory_error=np.zeros((1, 2)), correction=np.zeros((1, 2)))

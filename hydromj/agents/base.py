@@ -18,11 +18,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
-
-from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 
 Respond = Callable[[np.ndarray, float], np.ndarray]
 """``respond(corrections, seconds)``: the rig's load cells ``(K, N)`` [N] after K copies of it have held
@@ -43,8 +41,8 @@ class AgentContext:
       seed: the run's root seed; trial b's streams derive from ``(seed, trial_offset + b)``.
       name: the agent's registered name (``agent=``).
       init_from: a checkpoint or saved policy to start from (``init_from=``), or None.
-      srv: the SRV learners' settings (``learn.*``).
-      admittance: the admittance comparator's settings (``admittance.*``).
+      settings: the agent's own settings (an instance of its :class:`hydromj.agents.AgentSpec`'s ``settings``,
+        read from its ``config_section``), or None for an agent without any.
       respond: how the rig's load cells answer held corrections (see :data:`Respond`), or None.
     """
 
@@ -57,9 +55,26 @@ class AgentContext:
     seed: int = 0
     name: str = "srv"
     init_from: str | None = None
-    srv: SRVSettings = dataclasses.field(default_factory=SRVSettings)
-    admittance: AdmittanceSettings = dataclasses.field(default_factory=AdmittanceSettings)
+    settings: Any = None
     respond: Respond | None = None
+
+
+SettingsT = TypeVar("SettingsT")
+
+
+def settings_of(context: AgentContext, kind: type[SettingsT]) -> SettingsT:
+    """``context.settings`` as the agent's settings dataclass ``kind``: its defaults when there are none.
+
+    Raises:
+      TypeError: settings of another kind (another agent's).
+    """
+    if context.settings is None:
+        return kind()
+    if not isinstance(context.settings, kind):
+        raise TypeError(
+            f"agent={context.name}: its settings are a {kind.__name__}, not a {type(context.settings).__name__}"
+        )
+    return context.settings
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-from hydromj.agents.base import AgentContext, FixedAgent, Observation
+from hydromj.agents.base import AgentContext, FixedAgent, Observation, settings_of
+from hydromj.agents.settings import AdmittanceSettings
 
 MAX_CORRECTION_M = 0.05
 """The admittance law's corrections are clipped to +/- this [m] (the envs' nominal action bound)."""
@@ -64,14 +65,15 @@ class AdmittanceAgent(FixedAgent):
     """dx_i = -s_i K_f H(s) F_i on each ram's own load cell (no communication, nothing learned).
 
     Args:
-      context: the run (``context.admittance``: K_f [m/N] and tau [s]).
+      context: the run (``context.settings``: an :class:`AdmittanceSettings`, K_f [m/N] and tau [s]).
       sensitivity: ``(N,)`` dF_i / dx_i [N/m] (default: :func:`cell_sensitivity` of the rig).
     """
 
     def __init__(self, context: AgentContext, sensitivity: np.ndarray | None = None) -> None:
         super().__init__(context)
-        self.gain = float(context.admittance.gain)
-        tau = float(context.admittance.time_constant_s)
+        settings = settings_of(context, AdmittanceSettings)
+        self.gain = float(settings.gain)
+        tau = float(settings.time_constant_s)
         self.pole = math.exp(-context.period_s / tau) if tau > 0 else 0.0
         measured = cell_sensitivity(context) if sensitivity is None else np.asarray(sensitivity, dtype=np.float64)
         if not np.all(np.abs(measured) > 0):

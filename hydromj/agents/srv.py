@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from hydromj.agents.base import AgentContext
+from hydromj.agents.base import AgentContext, settings_of
 from hydromj.agents.settings import SRVSettings
 
 __all__ = ["SRVSettings", "SRVTeam"]
@@ -241,14 +241,19 @@ class SRVAgent:
     reinforcement (Eqs. 16-17), not as an input.
 
     Args:
-      context: the run (``context.srv``, ``seed``, ``init_from``: a checkpoint to start from).
+      context: the run (``context.settings``: an :class:`SRVSettings`; ``seed``; ``init_from``: a checkpoint to
+        start from).
     """
 
     def __init__(self, context: AgentContext) -> None:
         from hydromj.checkpoint import load_checkpoint  # start-up: torch only when weights are loaded
 
         self.team = SRVTeam(
-            context.n_trials, context.n_rams, context.srv, seed=int(context.seed), trial_offset=context.trial_offset
+            context.n_trials,
+            context.n_rams,
+            settings_of(context, SRVSettings),
+            seed=int(context.seed),
+            trial_offset=context.trial_offset,
         )
         if context.init_from:
             self.team.load_state_dict(load_checkpoint(context.init_from)["weights"])

@@ -24,6 +24,7 @@ from hydromj.compare.cases import (
     METHODS,
     ONLINE,
     SRV_CURVE_S,
+    method_agent,
 )
 from hydromj.compare.evaluation import evaluate
 from hydromj.compare.training import train_policy
@@ -53,7 +54,8 @@ class CompareConfig:
     curve_trials: int = 20
     """Evaluation trials of each point of the learning curves (the checkpoints, the SRV learning lengths)."""
     methods: str = ",".join(METHODS)
-    """Comma-separated subset of the methods: p_only, admittance, oracle, srv, srv_comm, ppo, sac, ippo, ippo_comm."""
+    """Comma-separated subset of the methods: p_only, admittance, oracle, srv, srv_comm, ppo, sac, ippo, ippo_comm (and
+    any installed agent the comparison can run, hydromj.agents.AgentSpec.compared)."""
     cases: str = ",".join(CASES)
     """Comma-separated subset of the cases: sine, stiffness, stopstart, chain3, two_arms."""
     jobs: int = 2
@@ -114,9 +116,10 @@ def run_comparison(opts: dict[str, Any], stage: Path, log=print) -> tuple[list[d
     with concurrent.futures.ProcessPoolExecutor(max_workers=int(opts["jobs"])) as pool:
         training = {}
         for method in [m for m in methods if m in DEEP_RL]:
-            steps = int(opts[f"{'ippo' if method in INDEPENDENT_RL else method}_steps"])
+            agent = method_agent(method)[0]
+            steps = int(opts[f"{agent.name}_steps"])
             for case in [c for c in cases if _trains_on(method, c)]:
-                suffix = ".pt" if method in INDEPENDENT_RL else ".zip"
+                suffix = agent.policy_suffix
                 paths = [str(stage / "policies" / f"{method}_{case}_seed{100 + s}{suffix}") for s in range(rl_seeds)]
                 training[(method, case)] = [
                     pool.submit(train_policy, method, CASES[case], 100 + s, steps, p, CHECKPOINTS)

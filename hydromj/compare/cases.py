@@ -4,25 +4,49 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-METHODS = ("p_only", "admittance", "oracle", "srv", "srv_comm", "ppo", "sac", "ippo", "ippo_comm")
-CENTRAL_RL = ("ppo", "sac")
+from hydromj.agents import AgentSpec, specs
+
+
+def _methods(*compared: str) -> tuple[str, ...]:
+    """The methods of the agents compared as one of ``compared`` (each agent's own and its ``_comm`` one)."""
+    return tuple(m for spec in specs() if spec.compared in compared for m in spec.methods)
+
+
+METHODS = _methods("fixed", "online", "central", "independent")
+"""Every method: each compared agent (:attr:`hydromj.agents.AgentSpec.compared`), and ``NAME_comm`` for those
+compared with messages, in the agents' registration order."""
+CENTRAL_RL = _methods("central")
 """One central Stable-Baselines3 policy over every ram, through the Gymnasium vector env."""
-INDEPENDENT_RL = ("ippo", "ippo_comm")
+INDEPENDENT_RL = _methods("independent")
 """One PPO policy per ram (no parameter sharing) through the PettingZoo env: the SRV learners' deep-RL analogue."""
 DEEP_RL = CENTRAL_RL + INDEPENDENT_RL
-ONLINE = ("srv", "srv_comm")
+ONLINE = _methods("online")
 """Learners that learn online, in the run's learning phase."""
-METHOD_OVERRIDES: dict[str, list[str]] = {
-    "p_only": ["agent=p_only"],
-    "admittance": ["agent=admittance"],
-    "oracle": ["agent=oracle"],
-    "srv": ["agent=srv", "comm=false"],
-    "srv_comm": ["agent=srv", "comm=true"],
-    "ppo": ["agent=ppo", "comm=false"],
-    "sac": ["agent=sac", "comm=false"],
-    "ippo": ["agent=ippo", "comm=false"],
-    "ippo_comm": ["agent=ippo", "comm=true"],
-}
+
+
+BENCHMARK = "p_only"
+"""The method every other is measured against: the position loops alone (its level is each plot's dashed line)."""
+BOUND = "oracle"
+"""The method that knows the plan: the level a learner can reach (each plot's dotted line)."""
+
+
+def method_agent(method: str) -> tuple[AgentSpec, bool]:
+    """The agent a method runs and whether with messages (``comm=true``)."""
+    for spec in specs():
+        if method in spec.methods:
+            return spec, method != spec.name
+    raise ValueError(f"method {method}: allowed: {', '.join(METHODS)}")
+
+
+def method_overrides(method: str) -> list[str]:
+    """The run-config overrides of a method: its agent, and ``comm=`` for an agent compared with and without."""
+    spec, comm = method_agent(method)
+    if not spec.compared_with_messages and spec.compared == "fixed":
+        return [f"agent={spec.name}"]
+    return [f"agent={spec.name}", f"comm={'true' if comm else 'false'}"]
+
+
+METHOD_OVERRIDES: dict[str, list[str]] = {m: method_overrides(m) for m in METHODS}
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ import numpy as np
 
 from hydromj.agents.base import Agent, Observation
 from hydromj.agents.observation import PolicyUnits
-from hydromj.compare.cases import METHOD_OVERRIDES, ONLINE, WINDOW_S, Case
+from hydromj.compare.cases import BENCHMARK, METHOD_OVERRIDES, ONLINE, WINDOW_S, Case
 
 
 class LearningCurve:
@@ -230,11 +230,11 @@ class _PeakCorrection:
 def _sharing(method: str, exploit: dict[str, Any], trials: int) -> np.ndarray:
     """``(B,)`` whether each trial shares well (1/0), NaN where it cannot be judged.
 
-    No corrections (p_only) share nothing; a task whose baseline is a dwell
+    No corrections (the benchmark, :data:`BENCHMARK`) share nothing; a task whose baseline is a dwell
     (stop-start) has no target c_i* to judge against.
     """
     target = np.asarray(exploit.get("sharing_target", np.full((trials, 1), np.nan)), dtype=float)
-    if method == "p_only" or "sharing_ok" not in exploit:
+    if method == BENCHMARK or "sharing_ok" not in exploit:
         return np.full(trials, np.nan)
     ok = np.asarray(exploit["sharing_ok"], dtype=float)
     return np.where(np.isfinite(target).all(axis=-1), ok, np.nan)

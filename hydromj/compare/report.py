@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from hydromj.compare.cases import CASES, DEEP_RL, METHODS
+from hydromj.compare.cases import BENCHMARK, BOUND, CASES, DEEP_RL, METHODS, ONLINE
 
 CSV_COLUMNS = (
     "method",
@@ -79,7 +79,7 @@ def row(
         learning_time = experience
         updates = int(np.median([t["updates"] for t in training]))
     else:
-        online = method in ("srv", "srv_comm")
+        online = method in ONLINE
         experience = learn_s if online else 0.0
         learning_time = float(np.nanmedian(learn_t)) if learn_t.size and np.isfinite(learn_t).any() else float("nan")
         updates = int(round(learn_s / period_s)) if online else 0
@@ -145,7 +145,7 @@ def aggregate(rows: list[dict[str, Any]], reps: int = BOOTSTRAP) -> list[dict[st
     interquartile mean over every (run, case) of a method's own-task rows and its stratified bootstrap
     interval, as Agarwal et al. (2021) recommend for few runs on several tasks.
     """
-    p_only = {r["case"]: r["exploit_rms_force_N_median"] for r in rows if r["method"] == "p_only"}
+    p_only = {r["case"]: r["exploit_rms_force_N_median"] for r in rows if r["method"] == BENCHMARK}
     out = []
     for method in METHODS:
         own = [r for r in rows if r["method"] == method and r["trained_on"] in ("-", r["case"]) and r["case"] in p_only]
@@ -313,9 +313,9 @@ def plot_curves(curves: list[dict[str, Any]], path: Path, rows: list[dict[str, A
     axes = fig.subplots(1, len(cases), squeeze=False)[0]
     for ax, case in zip(axes, cases):
         for r in rows or []:
-            if r["case"] == case and r["method"] in ("p_only", "oracle"):
+            if r["case"] == case and r["method"] in (BENCHMARK, BOUND):
                 level = r["exploit_rms_force_N_median"]
-                ax.axhline(level, color=colours[r["method"]], ls="--" if r["method"] == "p_only" else ":", lw=1)
+                ax.axhline(level, color=colours[r["method"]], ls="--" if r["method"] == BENCHMARK else ":", lw=1)
         for method in METHODS:
             pts = sorted(
                 (c for c in curves if c["case"] == case and c["method"] == method), key=lambda c: c["experience_s"]

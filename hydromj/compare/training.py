@@ -25,14 +25,15 @@ import numpy as np
 import torch
 
 from hydromj.agents.observation import PolicyUnits
-from hydromj.compare.cases import ACTION_LIMIT_M, ACTION_UNIT_M, FORCE_UNIT_N, RL_ENVS, Case
+from hydromj.compare.cases import ACTION_LIMIT_M, ACTION_UNIT_M, FORCE_UNIT_N, RL_ENVS, Case, method_agent
 from hydromj.compare.ippo import train_ippo
 
 SB3_SETTINGS: dict[str, dict[str, Any]] = {
-    "ppo": {"n_steps": 2048 // RL_ENVS},
-    "sac": {"train_freq": 1, "gradient_steps": -1},
+    "PPO": {"n_steps": 2048 // RL_ENVS},
+    "SAC": {"train_freq": 1, "gradient_steps": -1},
 }
-"""What differs from SB3's defaults (``learning_rate``, ``batch_size``, ``gamma``, networks ... are SB3's own)."""
+"""What differs from SB3's defaults (``learning_rate``, ``batch_size``, ``gamma``, networks ... are SB3's own), by
+Stable-Baselines3 algorithm class."""
 
 
 def units(n_obs: int) -> PolicyUnits:
@@ -95,10 +96,10 @@ def train_policy(
       periods of every rig together (the experience, in simulated seconds, is steps x the period).
     """
     torch.set_num_threads(1)
-    if algorithm in ("ippo", "ippo_comm"):
-        comm = "true" if algorithm == "ippo_comm" else "false"
+    spec, comm = method_agent(algorithm)
+    if spec.compared == "independent":
         return train_ippo(
-            [*case.overrides, f"comm={comm}"],
+            [*case.overrides, f"comm={'true' if comm else 'false'}"],
             seed=seed,
             steps=steps,
             path=path,
@@ -116,7 +117,7 @@ def _train_sb3(
 
     env, interface = training_env(RL_ENVS, [*case.overrides, "comm=false", f"seed={seed}"])
     cls = getattr(stable_baselines3, algorithm.upper())
-    model = cls("MlpPolicy", env, seed=seed, device="cpu", **SB3_SETTINGS[algorithm])
+    model = cls("MlpPolicy", env, seed=seed, device="cpu", **SB3_SETTINGS.get(cls.__name__, {}))
     marks = sorted({max(RL_ENVS, int(round(f * steps))) for f in checkpoints})
     saved: list[tuple[int, str]] = []
 
@@ -131,7 +132,8 @@ def _train_sb3(
     model.learn(total_timesteps=steps, callback=Checkpoints())
     saved.append((int(model.num_timesteps), save_sb3(model, interface, path)))
     # Gradient steps: SAC counts them; PPO counts epochs, each of rollout / batch_size minibatches.
-    updates = int(model._n_updates) * (model.n_steps * RL_ENVS // model.batch_size if algorithm == "ppo" else 1)
+    on_policy = isinstance(model, stable_baselines3.PPO)
+    updates = int(model._n_updates) * (model.n_steps * RL_ENVS // model.batch_size if on_policy else 1)
     return {
         "wall_s": time.perf_counter() - start,
         "steps": int(model.num_timesteps),

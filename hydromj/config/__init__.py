@@ -14,6 +14,7 @@ This facade is what the rest of the package and the tests use.
 from hydromj.config.adapters import (
     RIG_KINDS,
     admittance_settings,
+    agent_settings,
     cylinder_names,
     learning_period,
     n_agents,
@@ -67,6 +68,7 @@ __all__ = [
     "StudyConfig",
     "TrainConfig",
     "admittance_settings",
+    "agent_settings",
     "available_rigs",
     "available_studies",
     "available_tasks",

@@ -7,15 +7,18 @@ run loop, the front ends and the apps read a config, and they read it here.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, cast
+from typing import Any, TypeVar, cast
 
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import paths
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
+from hydromj.agents.spec import AgentSpec
 from hydromj.errors import ConfigError
 from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
 from hydromj.protocol import Phase, phases
+
+SettingsT = TypeVar("SettingsT")
 
 
 def n_agents(cfg: DictConfig) -> int:
@@ -204,11 +207,27 @@ def _default_type(f: dataclasses.Field) -> type:
     return type(f.default)
 
 
+def _settings(cfg: DictConfig, kind: type[SettingsT], section: str) -> SettingsT:
+    """The settings dataclass ``kind`` from the config section ``section`` whose keys mirror its fields."""
+    node = cfg.get(section)
+    if node is None:
+        raise ConfigError(f"{section}: no such config section (the settings of {kind.__name__})")
+    fields = dataclasses.fields(kind)  # type: ignore[arg-type]  # a dataclass type, checked by AgentSpec
+    return kind(**{f.name: _default_type(f)(node[f.name]) for f in fields})
+
+
 def srv_settings(cfg: DictConfig) -> SRVSettings:
     """SRV constants of a run config (``learn.*`` mirrors :class:`SRVSettings`)."""
-    return SRVSettings(**{f.name: _default_type(f)(cfg.learn[f.name]) for f in dataclasses.fields(SRVSettings)})
+    return _settings(cfg, SRVSettings, "learn")
 
 
 def admittance_settings(cfg: DictConfig) -> AdmittanceSettings:
     """The admittance comparator's settings (``admittance.*``)."""
-    return AdmittanceSettings(**{f.name: float(cfg.admittance[f.name]) for f in dataclasses.fields(AdmittanceSettings)})
+    return _settings(cfg, AdmittanceSettings, "admittance")
+
+
+def agent_settings(cfg: DictConfig, spec: AgentSpec) -> Any:
+    """The settings object of the agent ``spec`` (its ``settings`` read from its ``config_section``), or None."""
+    if spec.settings is None or spec.config_section is None:
+        return None
+    return _settings(cfg, spec.settings, spec.config_section)

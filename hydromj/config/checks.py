@@ -18,6 +18,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj import faults
+from hydromj.agents.spec import get_spec, specs
 from hydromj.config.adapters import (
     RIG_KINDS,
     admittance_settings,
@@ -305,10 +306,10 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
         _positive(cfg, key)
     if cfg.record.trials < 0:
         raise ConfigError(f"record.trials={cfg.record.trials}: must be >= 0")
-    from hydromj.agents import registry  # start-up: each agent module only when that agent is built
-
-    if cfg.agent not in registry.names():
-        raise ConfigError(f"agent={cfg.agent}: allowed: {', '.join(registry.names())}")
+    try:
+        spec = get_spec(str(cfg.agent))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
     duration = float(cfg.task.baseline_s + (cfg.task.learn_s + cfg.task.exploit_s if cfg.learn.enabled else 0.0))
     faults.check(
@@ -316,20 +317,21 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
         n_agents=n_agents(cfg),
         n_cylinders=len(cylinder_names(cfg)),
         duration_s=duration,
-        learning_agent=cfg.agent == "srv" and bool(cfg.learn.enabled),
+        learning_agent=spec.learns_online and bool(cfg.learn.enabled),
+        learning_agents=[s.name for s in specs() if s.learns_online],
         null_margin_V=min(p.max_command - abs(p.null_bias) for p in ram_parameters(cfg)),
     )
     admittance_settings(cfg).validate()
-    if cfg.agent in TRAINED_POLICIES:
+    if spec.policy_suffix is not None:
         if cfg.init_from is None or not Path(str(cfg.init_from)).expanduser().is_file():
             raise ConfigError(
-                f"init_from={cfg.init_from}: agent={cfg.agent} needs a saved policy file "
-                f"({TRAINED_POLICIES[cfg.agent]})"
+                f"init_from={cfg.init_from}: agent={cfg.agent} needs a saved policy file ({spec.policy_suffix})"
             )
-    elif cfg.init_from is not None and cfg.agent != "srv":
+    elif cfg.init_from is not None and not spec.loads_checkpoint:
+        loaders = [s.name for s in specs() if s.loads_checkpoint or s.policy_suffix is not None]
         raise ConfigError(
             f"init_from={cfg.init_from}: agent={cfg.agent} has nothing to load "
-            f"(allowed with agent=srv, {', '.join(TRAINED_POLICIES)})"
+            f"(allowed with agent={', '.join(loaders)})"
         )
     elif cfg.init_from is not None:
         from hydromj.checkpoint import check_compatible  # start-up: torch only when weights are loaded
@@ -344,10 +346,6 @@ def _validate_learning(cfg: DictConfig, period: float) -> None:
             )
         except (FileNotFoundError, ValueError) as exc:
             raise ConfigError(str(exc)) from None
-
-
-TRAINED_POLICIES = {"ppo": ".zip", "sac": ".zip", "ippo": ".pt"}
-"""Agents that evaluate a saved policy (``init_from=``), and the file each saves."""
 
 
 def check_reference_in_stroke(cfg: DictConfig, rig) -> None:

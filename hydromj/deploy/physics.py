@@ -57,6 +57,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from hydromj import cli, faults
 from hydromj import config as config_mod
+from hydromj.agents import get_spec, specs
 from hydromj.deploy.wire import (
     KEY_ENV,
     MAX_DATAGRAM,
@@ -87,10 +88,11 @@ def check(cfg: DictConfig) -> None:
     d, net = cfg.deploy, cfg.net
     if d.mode not in MODES:
         raise err(f"deploy.mode={d.mode}: allowed: {', '.join(MODES)}")
-    if not cfg.learn.enabled or cfg.agent != "srv":
+    if not cfg.learn.enabled or not get_spec(str(cfg.agent)).deployable:
+        deployable = [s.name for s in specs() if s.deployable]
         raise err(
-            f"agent={cfg.agent}, learn.enabled={cfg.learn.enabled}: deploy runs the SRV learners "
-            f"(agent=srv, learn=true)"
+            f"agent={cfg.agent}, learn.enabled={cfg.learn.enabled}: deploy runs learners that act on their own "
+            f"sensors, one a process (agent={', '.join(deployable)}, learn=true)"
         )
     if cfg.comm.drop_prob != 0:
         raise err(f"comm.drop_prob={cfg.comm.drop_prob}: deploy loses real messages; use net.loss")
