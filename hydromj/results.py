@@ -99,14 +99,14 @@ def write_results(
     (stage / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     windows = [(p.name, p.t_start_s, p.t_end_s) for p in config_mod.protocol(cfg)]
     mode = "learning" + (" with communication" if cfg.comm.enabled else "") if cfg.learn.enabled else "P control only"
-    arms = cfg.rig.kind == "arms"
+    kind = config_mod.machine(cfg)
     plotter.plot_run(
         result.trace,
         windows,
         stage / "run.png",
         f"hydromj rig={cfg.rig.name} task={cfg.task.name}, {mode}, trial 0 of {cfg.trials}",
-        cylinder_names=config_mod.cylinder_names(cfg) if arms else (),
-        position_label="grasp along the bar" if arms else "position",
+        cylinder_names=config_mod.cylinder_names(cfg) if kind.figure_cylinders else (),
+        position_label=kind.position_label,
         events=faults.trace_events(cfg, 0),
     )
     if result.weights is not None:

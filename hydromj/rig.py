@@ -32,7 +32,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -77,6 +77,38 @@ def tile_rigs(values: np.ndarray, n_rigs: int) -> np.ndarray:
     costs several times the arithmetic. The same numbers either way.
     """
     return np.repeat(np.asarray(values, dtype=np.float64)[..., None, :], n_rigs, axis=-2)
+
+
+class Kinematics(Protocol):
+    """What the run loop asks of a machine's kinematics: the plan and the agents' corrections against its
+    cylinders' strokes (:class:`LinearKinematics` for rams along x, ``hydromj.arms.ArmKinematics`` for arms;
+    arrays in SI, ``n`` samples, ``B`` rigs, ``N`` agents, ``C`` cylinders)."""
+
+    @property
+    def nq(self) -> int:
+        """The model's ``nq`` (one rig's)."""
+        ...
+
+    def agent_references(self, plan: np.ndarray) -> np.ndarray:
+        """``(n, N)`` each agent's planned coordinate."""
+        ...
+
+    def cylinder_references(self, plan: np.ndarray, correction: np.ndarray) -> np.ndarray:
+        """``(n, B, C)`` stroke references of the plan with the agents' corrections ``(B, N)``."""
+        ...
+
+    def agent_positions(self, strokes: np.ndarray, plan: np.ndarray) -> np.ndarray:
+        """``(n, B, N)`` each agent's coordinate from the cylinders' strokes ``(n, B, C)`` (what it reads)."""
+        ...
+
+    def measure(self, plan: np.ndarray, strokes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(positions, distances)``: each agent's position ``(n, B, N)`` from the strokes and its distance from
+        the plan (the tracking error the metrics report)."""
+        ...
+
+    def initial_qpos(self, plan_sample: np.ndarray) -> np.ndarray:
+        """One rig's ``qpos`` at rest at the plan's first sample."""
+        ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,7 +216,7 @@ class RigDescription:
     load_cells: tuple[ForceProbe, ...]
     springs: tuple[ForceProbe, ...]
     spring_tendons: tuple[str, ...]
-    kinematics: LinearKinematics | Any
+    kinematics: Kinematics
     home: np.ndarray
     cell_springs: tuple[int, ...]
     agent_prefix: str = "ram"

@@ -81,6 +81,7 @@ LRUN = "tests/test_learning_run.py"
 REG = "tests/test_regression.py"
 AGT = "tests/test_agents.py"
 SPEC = "tests/test_agent_specs.py"
+MACH = "tests/test_machines.py"
 VEC = "tests/test_vector_env.py"
 CPL = "tests/test_coupling.py"
 PEER = "tests/test_peer_exudyn.py"
@@ -1972,6 +1973,42 @@ MUTANTS: list[Mutant] = [
         "        if not isinstance(spec, AgentSpec):\n",
         "        if False:\n",
         (SPEC + "::test_a_broken_entry_point_is_one_line_naming_it",),
+    ),
+    # ------------------------------------------------- machines: rig.kind selects a registered kind
+    Mutant(
+        "machines: only the chosen kind checks its keys",
+        "hydromj/config/checks.py",
+        "    for each in machine_kinds():  # every kind's keys are in the config: each checks its own\n",
+        "    for each in [kind]:\n",
+        (MACH,),
+    ),
+    Mutant(
+        "machines: the kind's own early check skipped",
+        "hydromj/config/checks.py",
+        "    kind.check(cfg)\n",
+        "",
+        (MACH,),
+    ),
+    Mutant(
+        "machines: the kind's cylinder check skipped",
+        "hydromj/config/checks.py",
+        "    kind.check_cylinders(cfg, cylinders, lambda actuator, field_name: ",
+        "    (lambda *_: None)(cfg, cylinders, lambda actuator, field_name: ",
+        (MACH,),
+    ),
+    Mutant(
+        "machines: the ram rig built whatever the kind",
+        "hydromj/config/adapters.py",
+        "        rig = kind.build(cfg, BuildInputs(",
+        '        rig = get_kind("rams").build(cfg, BuildInputs(',
+        (MACH,),
+    ),
+    Mutant(
+        "machines: identification accepts a machine it cannot replay",
+        "hydromj/identify/run.py",
+        "    if not config_mod.machine(cfg).replayable:\n",
+        "    if False:\n",
+        (IDT + "::test_bad_input_exits_2_with_one_line_naming_the_key",),
     ),
     Mutant(
         "survivor: a lock-step learner keeps waiting for a peer the physics found lost",

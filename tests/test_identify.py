@@ -354,7 +354,10 @@ def test_the_command_fits_writes_and_a_later_run_loads_the_result(twin_recording
         (["identify.holdout=0.9"], "identify.holdout=0.9: allowed: 0 to 0.75"),
         (["identify.step=0"], "identify.step=0.0: must be a finite number > 0"),
         (["identify.population=-1"], "identify.population=-1: allowed: 0 to 4096"),
-        (["rig=two_arms", "task=carry"], "rig.kind=arms: identification replays ram rigs only"),
+        (
+            ["rig=two_arms", "task=carry"],
+            "rig.kind=arms: identification replays a recording of its machine; allowed: rams",
+        ),
         (["@/nonexistent.yaml"], "@/nonexistent.yaml: no such file"),
     ],
 )

@@ -16,28 +16,34 @@ from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.agents.spec import AgentSpec
 from hydromj.errors import ConfigError
 from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
+from hydromj.machines import BuildInputs, MachineKind, get_kind
+from hydromj.machines import names as machine_names
 from hydromj.protocol import Phase, phases
 
 SettingsT = TypeVar("SettingsT")
 
 
+def machine(cfg: DictConfig) -> MachineKind:
+    """The kind of machine ``rig.kind`` names (:mod:`hydromj.machines`); an unknown one: one-line ConfigError."""
+    try:
+        return get_kind(str(cfg.rig.kind))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def n_agents(cfg: DictConfig) -> int:
-    """Agents of the configured rig: its rams, its arms, or (``rig.agents=cylinders``) an arm rig's six cylinders."""
-    if cfg.rig.kind == "arms" and cfg.rig.agents == "cylinders":
-        return len(cylinder_names(cfg))
-    return int(cfg.rig.n_rams)
+    """Agents of the configured machine, its decision: a ram rig's rams, the arms (or with ``rig.agents=cylinders``
+    their six cylinders)."""
+    return machine(cfg).n_agents(cfg)
 
 
-RIG_KINDS = ("rams", "arms")
+RIG_KINDS = machine_names()
+"""The built-in machine kinds (``hydromj.machines.names()`` holds those registered later too)."""
 
 
 def cylinder_names(cfg: DictConfig) -> list[str]:
-    """Actuator names of the rig's cylinders, ram 1 (or arm 1's boom) first."""
-    if cfg.rig.kind == "arms":
-        from hydromj.arms import cylinder_names as arm_cylinders  # start-up: MuJoCo only once the config is valid
-
-        return arm_cylinders()
-    return [f"ram{i + 1}_cylinder" for i in range(int(cfg.rig.n_rams))]
+    """Actuator names of the machine's cylinders, agent 1's first."""
+    return machine(cfg).cylinder_names(cfg)
 
 
 def shared_parameters(cfg: DictConfig) -> RamParameters:
@@ -112,41 +118,18 @@ def rig_xml(cfg: DictConfig):
 
 
 def rig_description(cfg: DictConfig):
-    """The typed rig of a run config (:class:`hydromj.rig.RigDescription`), built once at the edge."""
-    from hydromj.rig import SpringObject, build_ram_rig  # start-up: MuJoCo only once the config is valid
+    """The typed rig of a run config (:class:`hydromj.rig.RigDescription`), built once at the edge by its
+    machine kind."""
+    from hydromj.rig import SpringObject  # start-up: MuJoCo only once the config is valid
 
     spring = SpringObject(
         stiffness=float(cfg.object.stiffness),
         free_length=float(cfg.object.free_length),
         tension_stiffness=None if cfg.object.tension_stiffness is None else float(cfg.object.tension_stiffness),
     )
-    if cfg.rig.kind not in RIG_KINDS:
-        raise ConfigError(f"rig.kind={cfg.rig.kind}: allowed: {', '.join(RIG_KINDS)}")
+    kind = machine(cfg)
     try:
-        if cfg.rig.kind == "arms":
-            from hydromj.arms import (  # start-up: MuJoCo only once the config is valid
-                build_two_arms,
-                per_cylinder_agents,
-            )
-
-            rig = build_two_arms(
-                parameters=ram_parameters(cfg),
-                spring=spring,
-                base_distance=float(cfg.rig.base_distance),
-                grasp_height=float(cfg.rig.grasp_height),
-                name=str(cfg.rig.name),
-                xml_path=rig_xml(cfg),
-            )
-            rig = per_cylinder_agents(rig) if cfg.rig.agents == "cylinders" else rig
-        else:
-            rig = build_ram_rig(
-                parameters=ram_parameters(cfg),
-                spring=spring,
-                first_node_x=float(cfg.rig.first_node_x),
-                node_stroke=[float(v) for v in cfg.rig.node_stroke],
-                name=str(cfg.rig.name),
-                xml_path=rig_xml(cfg),
-            )
+        rig = kind.build(cfg, BuildInputs(parameters=ram_parameters(cfg), spring=spring, xml_path=rig_xml(cfg)))
         return dataclasses.replace(rig, supply=supply_parameters(cfg))
     except ValueError as exc:
         if isinstance(exc, ConfigError):
@@ -172,12 +155,7 @@ def profile_arguments(cfg: DictConfig, rig) -> dict:
     arm rig's on the object's rest pose (``task.centre``).
     """
     args = cast(dict[str, Any], OmegaConf.to_container(cfg.task))
-    if rig.kind == "arms":
-        if args.get("centre") is None:
-            args["centre"] = [float(rig.home[0]), float(rig.home[1])]
-    else:
-        args["offsets"] = reference_offsets(cfg, rig.home)
-    return args
+    return get_kind(rig.kind).centre_plan(args, rig, cfg)
 
 
 def learning_period(cfg: DictConfig) -> float:

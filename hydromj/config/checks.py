@@ -20,10 +20,10 @@ from omegaconf import DictConfig, OmegaConf
 from hydromj import faults
 from hydromj.agents.spec import get_spec, specs
 from hydromj.config.adapters import (
-    RIG_KINDS,
     admittance_settings,
     cylinder_names,
     learning_period,
+    machine,
     n_agents,
     parameter_key,
     profile_arguments,
@@ -37,6 +37,8 @@ from hydromj.config.adapters import (
 )
 from hydromj.config.schema import MAX_RAMS, MAX_SUBSTEPS
 from hydromj.errors import ConfigError
+from hydromj.machines import get_kind
+from hydromj.machines import kinds as machine_kinds
 from hydromj.protocol import PHASES
 
 
@@ -60,17 +62,15 @@ def validate(cfg: DictConfig):
         value = cfg.sensors[key]
         if not (math.isfinite(value) and value >= 0):
             raise ConfigError(f"sensors.{key}={value}: must be a finite number >= 0 (0: off)")
+    kind = machine(cfg)
+    for each in machine_kinds():  # every kind's keys are in the config: each checks its own
+        each.check_keys(cfg)
+    if not 2 <= int(cfg.rig.n_rams) <= MAX_RAMS:
+        raise ConfigError(f"rig.n_rams={cfg.rig.n_rams}: must be an integer in [2, {MAX_RAMS}]")
+    kind.check(cfg)
     n = n_agents(cfg)
-    if cfg.rig.kind not in RIG_KINDS:
-        raise ConfigError(f"rig.kind={cfg.rig.kind}: allowed: {', '.join(RIG_KINDS)}")
-    if cfg.rig.agents not in ("arms", "cylinders"):
-        raise ConfigError(f"rig.agents={cfg.rig.agents}: allowed: arms, cylinders")
-    if not 2 <= int(cfg.rig.n_rams) <= MAX_RAMS or (cfg.rig.kind == "arms" and int(cfg.rig.n_rams) != 2):
-        raise ConfigError(f"rig.n_rams={cfg.rig.n_rams}: must be an integer in [2, {MAX_RAMS}] (2 for rig.kind=arms)")
     for key in ("start_skew_s", "encoder_bias", "encoder_drift", "encoder_slip"):
         values = list(cfg.imperfections[key])
-        if values and cfg.rig.kind == "arms":
-            raise ConfigError(f"imperfections.{key}={values}: not modelled for rig.kind=arms; leave it empty")
         if values and (len(values) != n or not all(math.isfinite(v) for v in values)):
             raise ConfigError(f"imperfections.{key}={values}: give {n} finite numbers, one per ram (or none)")
     if any(v < 0 for v in cfg.imperfections.start_skew_s):
@@ -105,20 +105,7 @@ def validate(cfg: DictConfig):
         raise
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    if not math.isfinite(cfg.rig.first_node_x):
-        raise ConfigError(f"rig.first_node_x={cfg.rig.first_node_x}: must be a finite number")
-    strokes = [float(v) for v in cfg.rig.node_stroke]
-    if cfg.rig.kind == "rams":
-        if len(strokes) not in (1, n):
-            raise ConfigError(f"rig.node_stroke={strokes}: give 1 or {n} strokes at rest [m]")
-        for name, s, prm in zip(cylinder_names(cfg), strokes * n if len(strokes) == 1 else strokes, cylinders):
-            if not (math.isfinite(s) and 0 <= s <= prm.stroke):
-                raise ConfigError(
-                    f"rig.node_stroke={strokes}: {name} rests at {s:g} m, outside its stroke "
-                    f"[0, {parameter_key(cfg, name, 'stroke')}={prm.stroke:g}] m"
-                )
-    for key in ("rig.base_distance", "rig.grasp_height"):
-        _positive(cfg, key)
+    kind.check_cylinders(cfg, cylinders, lambda actuator, field_name: parameter_key(cfg, actuator, field_name))
     rig = rig_description(cfg)
     from hydromj.simulator import check_batch  # start-up: MuJoCo and the compiled loop only once the config is valid
 
@@ -371,8 +358,8 @@ def check_reference_in_stroke(cfg: DictConfig, rig) -> None:
     for r, cylinder in enumerate(rig.cylinders):
         lo, hi = stroke[:, r].min(), stroke[:, r].max()
         if lo < 0 or hi > cylinder.parameters.stroke:
-            who = f"ram {r + 1}" if rig.kind == "rams" else cylinder.actuator
-            where = "task.offsets / rig.node_stroke" if rig.kind == "rams" else "task.centre / task.lift / task.tilt"
+            kind = get_kind(rig.kind)
+            who, where = kind.actuator_label(r, cylinder.actuator), kind.plan_keys
             raise ConfigError(
                 f"task: {who} reference spans stroke [{lo:.3f}, {hi:.3f}] m, outside its stroke "
                 f"{parameter_key(cfg, cylinder.actuator, 'stroke')}={cylinder.parameters.stroke:g} m "

@@ -19,6 +19,7 @@ from hydromj.identify import report, step_share
 from hydromj.identify.parameters import Candidate, ConfigCandidates
 from hydromj.identify.recording import SIGNALS, Recording, check_replay
 from hydromj.identify.replay import Replay
+from hydromj.machines import kinds as machine_kinds
 from hydromj.rig import RigDescription
 from hydromj.runner import progress_bar
 
@@ -275,8 +276,12 @@ def half_step_check(
 def check(cfg: DictConfig) -> None:
     """The identification's own keys: one-line ``ConfigError`` naming the key and what is allowed."""
     s = cfg.identify
-    if cfg.rig.kind != "rams":
-        raise ConfigError(f"rig.kind={cfg.rig.kind}: identification replays ram rigs only; allowed: rams")
+    if not config_mod.machine(cfg).replayable:
+        replayable = [k.name for k in machine_kinds() if k.replayable]
+        raise ConfigError(
+            f"rig.kind={cfg.rig.kind}: identification replays a recording of its machine; "
+            f"allowed: {', '.join(replayable)}"
+        )
     if cfg.recording is None:
         raise ConfigError("recording: required: the path of a recording.mcap or a .csv (hydromj.identify.recording)")
     for key, path in (("recording", cfg.recording), ("identify.validation", s.validation)):
