@@ -2,6 +2,9 @@ site_name: hydromj
 site_description: Hydraulic actuators on MuJoCo, with online reinforcement learners for coordinated motion
 docs_dir: docs
 site_dir: site
+# The griffe extension of the API reference (mkdocstrings' extensions below), not a page.
+exclude_docs: |
+  /api_extension.py
 strict: true
 theme:
   name: material
@@ -23,6 +26,9 @@ plugins:
         python:
           paths: [.]
           options:
+            # The package's lazily imported public names, and the docstrings' Sphinx roles as links.
+            extensions:
+              - docs/api_extension.py:HydromjAPI
             docstring_style: google
             # The docstrings document parameters that share a meaning together ("a, b: ..."); the
             # signatures carry the types.

@@ -566,7 +566,8 @@ class CommFaults:
 
 
 class LearnerFaults:
-    """Non-finite learner weights, injected through the agent's own snapshot/restore (:class:`Recoverable`).
+    """Non-finite learner weights, injected through the agent's own snapshot/restore
+    (:class:`~hydromj.agents.base.Recoverable`).
 
     Args:
       faults: the run's schedule (others are ignored).

@@ -83,6 +83,7 @@ AGT = "tests/test_agents.py"
 VEC = "tests/test_vector_env.py"
 CPL = "tests/test_coupling.py"
 PEER = "tests/test_peer_exudyn.py"
+API = "tests/test_docs_api.py"
 
 MUTANTS: list[Mutant] = [
     # ------------------------------------------------- hydraulics beyond the paper
@@ -1935,6 +1936,42 @@ MUTANTS: list[Mutant] = [
         '        if packet.kind == "beat":\n            self.take_alive(packet)\n        self.inbox.append(packet)',
         "        self.inbox.append(packet)",
         (DEP + "::test_a_lockstep_learner_stops_waiting_for_a_peer_the_physics_found_lost",),
+    ),
+    # ------------------------------------------------- the API reference (docs/api_extension.py)
+    Mutant(
+        "an undocumented constant (not on the site) linked",
+        "docs/api_extension.py",
+        "return rendered(parent) and obj.has_docstrings",
+        "return rendered(parent)",
+        (API + "::test_roles_resolve_from_the_docstring_outwards_or_become_code",),
+    ),
+    Mutant(
+        "a role's ~ prefix ignored",
+        "docs/api_extension.py",
+        'title = target.rsplit(".", 1)[-1] if content.startswith("~") else target',
+        "title = target",
+        (API + "::test_roles_resolve_from_the_docstring_outwards_or_become_code",),
+    ),
+    Mutant(
+        "roles resolved as absolute paths only",
+        "docs/api_extension.py",
+        'candidates.append(f"{base}.{rest}" if rest else base)',
+        "pass",
+        (API + "::test_roles_resolve_from_the_docstring_outwards_or_become_code",),
+    ),
+    Mutant(
+        "a re-binding (CylinderParameters = RamParameters) not followed",
+        "docs/api_extension.py",
+        "if isinstance(value, griffe.ExprName):",
+        "if isinstance(value, griffe.ExprName) and False:",
+        (API + "::test_the_front_page_documents_each_public_name_from_its_defining_module",),
+    ),
+    Mutant(
+        "the lazily imported names not exported from the package",
+        "docs/api_extension.py",
+        "pkg.exports = list(public)",
+        "pkg.exports = None",
+        (API + "::test_the_front_page_documents_each_public_name_from_its_defining_module",),
     ),
 ]
 

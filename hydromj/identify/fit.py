@@ -28,10 +28,10 @@ parameters on it without a standard deviation; a parameter is *identified*
 when its standard deviation in z is below ``identify.max_sd`` and it is not
 at a bound.
 
-The physics step's share (:func:`step_check`): the fit's point refit by the
+The physics step's share (:func:`~hydromj.identify.step_share.step_check`): the fit's point refit by the
 same replay at half the step; twice each parameter's move (first order) is
 added to its standard deviation, and one that moves well beyond its noise is
-flagged *step-sensitive* (:func:`with_step_bias`).
+flagged *step-sensitive* (:func:`~hydromj.identify.step_share.with_step_bias`).
 """
 
 from __future__ import annotations
@@ -127,7 +127,8 @@ class FitResult:
       direction_ratio: per eigen-direction of J^T J (weakest first), the simulated rise of the loss over the
         rise J predicts (:func:`direction_check`; below 1 the variance along it was divided by it, 0: not seen).
       noise_sd_z: the noise's share of ``sd_z`` (the sandwich, checked by simulation); ``sd_z`` adds the step's
-        (:func:`with_step_bias`; empty: the step not checked, ``sd_z`` is the noise's alone).
+        (:func:`~hydromj.identify.step_share.with_step_bias`; empty: the step not checked, ``sd_z`` is the
+        noise's alone).
       step_shift_z: theta(h) - theta(h / 2) in z, the fit's point refit at half the physics step (empty: not checked).
       half_step_s: that half step h / 2 [s] (nan: not checked).
     """

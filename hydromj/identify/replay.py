@@ -112,7 +112,7 @@ class Replay:
 
     Args:
       cfg: the rig's run config (its sensors, encoders, ``sim.dt`` and control rate).
-      rig: the rig, built with the machine :meth:`ConfigCandidates.for_the_model` gives.
+      rig: the rig, built with the machine :meth:`~hydromj.identify.parameters.ConfigCandidates.for_the_model` gives.
       recording: what to replay and compare with.
     """
 
