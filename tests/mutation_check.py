@@ -84,6 +84,7 @@ VEC = "tests/test_vector_env.py"
 CPL = "tests/test_coupling.py"
 PEER = "tests/test_peer_exudyn.py"
 API = "tests/test_docs_api.py"
+TUT = "tests/test_docs_tutorials.py"
 
 MUTANTS: list[Mutant] = [
     # ------------------------------------------------- hydraulics beyond the paper
@@ -1972,6 +1973,29 @@ MUTANTS: list[Mutant] = [
         "pkg.exports = list(public)",
         "pkg.exports = None",
         (API + "::test_the_front_page_documents_each_public_name_from_its_defining_module",),
+    ),
+    # ------------------------------------------------- the tutorials' installs (tests/test_docs_tutorials.py)
+    Mutant(
+        "the RL tutorial names no extra (its PPO section imports stable_baselines3)",
+        "docs/tutorials/rl.md",
+        '**Install:** `pip install ".[examples]"`',
+        "**Install:** `pip install .`",
+        (TUT + "::test_each_tutorial_names_the_extras_that_provide_its_imports",),
+    ),
+    Mutant(
+        "the RL tutorial's install line removed",
+        "docs/tutorials/rl.md",
+        '**Install:** `pip install ".[examples]"` (the README\'s set-up plus the `examples` extra: Stable-Baselines3,\n'
+        "for the PPO section).\n",
+        "",
+        (TUT + "::test_each_tutorial_names_the_extras_that_provide_its_imports",),
+    ),
+    Mutant(
+        "distributions mapped to import names by their names alone (hydra-core -> hydra_core)",
+        "tests/test_docs_tutorials.py",
+        "if any(_normalized(owner) in distributions for owner in owners):",
+        "if False:",
+        (TUT + "::test_the_mapping_reads_pyproject_and_the_installed_distributions",),
     ),
 ]
 
