@@ -1,7 +1,11 @@
 """hydromj: hydraulic actuators on MuJoCo.
 
+``import hydromj`` registers the Gymnasium ids (``hydromj/DualRam-v0``, by
+string entry points: :mod:`hydromj.envs`), so ``gymnasium.make`` finds them
+after ``import hydromj`` (``gymnasium.register_envs(hydromj)``).
+
 Public names (imported on first use, so ``import hydromj`` alone loads
-nothing heavy and entry points can still choose MuJoCo's GL backend):
+neither MuJoCo nor torch, and entry points can still choose MuJoCo's GL backend):
 
 * :class:`CylinderParameters` (valve, chamber, oil and P-loop parameters),
   :class:`Cylinder` (a cylinder bound to a named MuJoCo actuator),
@@ -16,6 +20,8 @@ from __future__ import annotations
 
 import importlib
 from typing import Any
+
+from hydromj import envs as _envs  # noqa: F401  # registers the Gymnasium ids; imports gymnasium alone
 
 _PUBLIC = {
     "Cylinder": "hydromj.hydraulics.cylinder",

@@ -1997,6 +1997,28 @@ MUTANTS: list[Mutant] = [
         "if False:",
         (TUT + "::test_the_mapping_reads_pyproject_and_the_installed_distributions",),
     ),
+    # ------------------------------------------------- Gymnasium ids registered by `import hydromj`
+    Mutant(
+        "import hydromj registers nothing (only import hydromj.envs does)",
+        "hydromj/__init__.py",
+        "from hydromj import envs as _envs  # noqa: F401  # registers the Gymnasium ids; imports gymnasium alone\n",
+        "",
+        (ENVS + "::test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch",),
+    ),
+    Mutant(
+        "the ids registered again on every (re)import",
+        "hydromj/envs/__init__.py",
+        "if ENV_ID not in gymnasium.registry:",
+        "if True:",
+        (ENVS + "::test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch",),
+    ),
+    Mutant(
+        "the registration imports the env's module (MuJoCo) eagerly",
+        "hydromj/envs/__init__.py",
+        "import gymnasium\n",
+        "import gymnasium\n\nfrom hydromj.envs import gym_env  # noqa: F401\n",
+        (ENVS + "::test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch",),
+    ),
 ]
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import unittest
 
 import numpy as np
@@ -15,6 +17,33 @@ from hydromj.envs.srv_pettingzoo import run_srv
 from hydromj.runner import run
 
 SHORT = ["task.baseline_s=1", "task.learn_s=1", "task.exploit_s=0.5"]
+
+
+def test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch(tmp_path):
+    """Gymnasium 1.x's convention: ``import hydromj`` registers (``gymnasium.register_envs(hydromj)``), once:
+    ``import hydromj.envs`` or reloading it (IPython's autoreload) registers nothing again (no warning)."""
+    script = f"""
+import importlib, sys, warnings
+warnings.simplefilter("error")  # gymnasium warns on a second registration ("Overriding environment")
+import hydromj
+import gymnasium as gym
+heavy = [m for m in ("mujoco", "torch") if m in sys.modules]
+assert not heavy, heavy
+spec = gym.spec("hydromj/DualRam-v0")
+assert spec.entry_point == "hydromj.envs.gym_env:DualRamEnv", spec
+assert spec.vector_entry_point == "hydromj.envs.vector_env:DualRamVectorEnv", spec
+import hydromj.envs
+importlib.reload(hydromj.envs)
+assert [i for i in gym.registry if i.startswith("hydromj/")] == ["hydromj/DualRam-v0"]
+warnings.resetwarnings()
+gym.register_envs(hydromj)
+env = gym.make("hydromj/DualRam-v0", overrides={SHORT!r})
+obs, info = env.reset(seed=0)
+print(obs.shape)
+"""
+    res = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split() == ["(4,)"]
 
 
 @pytest.mark.parametrize("comm", ["comm=false", "comm=true"])

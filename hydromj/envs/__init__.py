@@ -1,9 +1,11 @@
 """Standard RL interfaces to the rig: Gymnasium, PettingZoo, dm_env (dm_control conventions).
 
 All three drive :class:`hydromj.envs.core.RigCore` (one physics path, one reward).
-Importing this package registers the Gymnasium id ``hydromj/DualRam-v0``, with a
+Importing this package, as ``import hydromj`` does, registers the Gymnasium id ``hydromj/DualRam-v0``
+by string entry points (nothing beyond gymnasium is imported until ``gymnasium.make``), with a
 vector entry point (``gymnasium.make_vec(ENV_ID, num_envs=B, vectorization_mode="vector_entry_point")``:
-B rigs in one batched episode, :mod:`hydromj.envs.vector_env`).
+B rigs in one batched episode, :mod:`hydromj.envs.vector_env`). Registered once: importing or reloading
+this package again changes nothing.
 """
 
 from __future__ import annotations
