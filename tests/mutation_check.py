@@ -85,6 +85,8 @@ MACH = "tests/test_machines.py"
 VEC = "tests/test_vector_env.py"
 CPL = "tests/test_coupling.py"
 PEER = "tests/test_peer_exudyn.py"
+API = "tests/test_docs_api.py"
+TUT = "tests/test_docs_tutorials.py"
 
 MUTANTS: list[Mutant] = [
     # ------------------------------------------------- hydraulics beyond the paper
@@ -2016,6 +2018,87 @@ MUTANTS: list[Mutant] = [
         '        if packet.kind == "beat":\n            self.take_alive(packet)\n        self.inbox.append(packet)',
         "        self.inbox.append(packet)",
         (DEP + "::test_a_lockstep_learner_stops_waiting_for_a_peer_the_physics_found_lost",),
+    ),
+    # ------------------------------------------------- the API reference (docs/api_extension.py)
+    Mutant(
+        "an undocumented constant (not on the site) linked",
+        "docs/api_extension.py",
+        "return rendered(parent) and obj.has_docstrings",
+        "return rendered(parent)",
+        (API + "::test_roles_resolve_from_the_docstring_outwards_or_become_code",),
+    ),
+    Mutant(
+        "a role's ~ prefix ignored",
+        "docs/api_extension.py",
+        'title = target.rsplit(".", 1)[-1] if content.startswith("~") else target',
+        "title = target",
+        (API + "::test_roles_resolve_from_the_docstring_outwards_or_become_code",),
+    ),
+    Mutant(
+        "roles resolved as absolute paths only",
+        "docs/api_extension.py",
+        'candidates.append(f"{base}.{rest}" if rest else base)',
+        "pass",
+        (API + "::test_roles_resolve_from_the_docstring_outwards_or_become_code",),
+    ),
+    Mutant(
+        "a re-binding (CylinderParameters = RamParameters) not followed",
+        "docs/api_extension.py",
+        "if isinstance(value, griffe.ExprName):",
+        "if isinstance(value, griffe.ExprName) and False:",
+        (API + "::test_the_front_page_documents_each_public_name_from_its_defining_module",),
+    ),
+    Mutant(
+        "the lazily imported names not exported from the package",
+        "docs/api_extension.py",
+        "pkg.exports = list(public)",
+        "pkg.exports = None",
+        (API + "::test_the_front_page_documents_each_public_name_from_its_defining_module",),
+    ),
+    # ------------------------------------------------- the tutorials' installs (tests/test_docs_tutorials.py)
+    Mutant(
+        "the RL tutorial names no extra (its PPO section imports stable_baselines3)",
+        "docs/tutorials/rl.md",
+        '**Install:** `pip install ".[examples]"`',
+        "**Install:** `pip install .`",
+        (TUT + "::test_each_tutorial_names_the_extras_that_provide_its_imports",),
+    ),
+    Mutant(
+        "the RL tutorial's install line removed",
+        "docs/tutorials/rl.md",
+        '**Install:** `pip install ".[examples]"` (the README\'s set-up plus the `examples` extra: Stable-Baselines3,\n'
+        "for the PPO section).\n",
+        "",
+        (TUT + "::test_each_tutorial_names_the_extras_that_provide_its_imports",),
+    ),
+    Mutant(
+        "distributions mapped to import names by their names alone (hydra-core -> hydra_core)",
+        "tests/test_docs_tutorials.py",
+        "if any(_normalized(owner) in distributions for owner in owners):",
+        "if False:",
+        (TUT + "::test_the_mapping_reads_pyproject_and_the_installed_distributions",),
+    ),
+    # ------------------------------------------------- Gymnasium ids registered by `import hydromj`
+    Mutant(
+        "import hydromj registers nothing (only import hydromj.envs does)",
+        "hydromj/__init__.py",
+        "from hydromj import envs as _envs  # noqa: F401  # registers the Gymnasium ids; imports gymnasium alone\n",
+        "",
+        (ENVS + "::test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch",),
+    ),
+    Mutant(
+        "the ids registered again on every (re)import",
+        "hydromj/envs/__init__.py",
+        "if ENV_ID not in gymnasium.registry:",
+        "if True:",
+        (ENVS + "::test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch",),
+    ),
+    Mutant(
+        "the registration imports the env's module (MuJoCo) eagerly",
+        "hydromj/envs/__init__.py",
+        "import gymnasium\n",
+        "import gymnasium\n\nfrom hydromj.envs import gym_env  # noqa: F401\n",
+        (ENVS + "::test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch",),
     ),
 ]
 
