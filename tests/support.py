@@ -1,8 +1,10 @@
-"""Shared helpers of the tests: the paper's rig built directly, without the config layer."""
+"""Shared helpers of the tests: the paper's rig built without the config layer; a scan of the package's code."""
 
 from __future__ import annotations
 
+import ast
 from collections.abc import Sequence
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -61,3 +63,32 @@ def tendon_slide_spec() -> mujoco.MjSpec:
     </worldbody>
     <tendon><spatial name="line"><site site="a"/><site site="b"/></spatial></tendon>
     <actuator><motor name="cyl" tendon="line"/></actuator></mujoco>""")
+
+
+def names_in_code(tree: ast.AST, names: set[str], *, listed: bool) -> list[tuple[int, str]]:
+    """``(line, name)`` of each string of ``names`` compared with (``==``, ``!=``, ``in``: alone or in a
+    tuple, list or set) in ``tree``; with ``listed``, also those written as a tuple, list, set or dict keys of
+    two or more such names (a list of names standing in for a capability)."""
+    hits = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare):
+            for side in [node.left, *node.comparators]:
+                values = side.elts if isinstance(side, (ast.Tuple, ast.List, ast.Set)) else [side]
+                hits += [(node.lineno, v.value) for v in values if isinstance(v, ast.Constant) and v.value in names]
+        elif listed and isinstance(node, (ast.Tuple, ast.List, ast.Set, ast.Dict)):
+            values = node.keys if isinstance(node, ast.Dict) else node.elts
+            found = [v.value for v in values if isinstance(v, ast.Constant) and v.value in names]
+            hits += [(node.lineno, v) for v in found] if len(found) >= 2 else []
+    return hits
+
+
+def scan_package(names: set[str], skip: str, *, listed: bool) -> list[str]:
+    """``path:line: name`` of :func:`names_in_code` hits in every module of ``hydromj`` outside ``hydromj/skip``."""
+    root = Path(__file__).resolve().parents[1] / "hydromj"
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        if path.relative_to(root).parts[0] == skip:
+            continue
+        tree = ast.parse(path.read_text())
+        found += [f"{path.relative_to(root.parent)}:{n}: {k}" for n, k in names_in_code(tree, names, listed=listed)]
+    return found

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from support import names_in_code, scan_package
 
 from hydromj import config
 from hydromj.agents import AgentSpec, get_spec, names, register, specs
@@ -150,35 +151,11 @@ def test_the_checks_read_capabilities_not_names(monkeypatch):
     assert [s.name for s in specs() if s.deployable] == ["srv"]
 
 
-def _agent_names_in(tree: ast.AST, agent_names: set[str]) -> list[tuple[int, str]]:
-    """Agent names compared with (``==``, ``in``) or listed (a tuple, list, set or dict of two or more)."""
-    hits = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Compare):
-            for side in [node.left, *node.comparators]:
-                values = side.elts if isinstance(side, (ast.Tuple, ast.List, ast.Set)) else [side]
-                hits += [
-                    (node.lineno, v.value) for v in values if isinstance(v, ast.Constant) and v.value in agent_names
-                ]
-        elif isinstance(node, (ast.Tuple, ast.List, ast.Set, ast.Dict)):
-            values = node.keys if isinstance(node, ast.Dict) else node.elts
-            listed = [v.value for v in values if isinstance(v, ast.Constant) and v.value in agent_names]
-            hits += [(node.lineno, v) for v in listed] if len(listed) >= 2 else []
-    return hits
-
-
 def test_no_module_outside_the_agents_branches_on_or_lists_agent_names():
     agent_names = {m for s in specs() for m in (s.name, *s.methods)}
     assert {"srv", "srv_comm", "ppo", "ippo_comm", "p_only"} <= agent_names
-    found = []
-    for path in sorted((REPO / "hydromj").rglob("*.py")):
-        if path.relative_to(REPO / "hydromj").parts[0] == "agents":
-            continue
-        found += [
-            f"{path.relative_to(REPO)}:{line}: {name}"
-            for line, name in _agent_names_in(ast.parse(path.read_text()), agent_names)
-        ]
+    found = scan_package(agent_names, "agents", listed=True)
     assert not found, "branch on the agent's spec (hydromj.agents.get_spec), not its name:\n" + "\n".join(found)
     # The scan sees what it looks for.
     planted = ast.parse('if cfg.agent != "srv":\n    pass\nLISTED = ("ppo", "sac")\n')
-    assert [name for _, name in _agent_names_in(planted, agent_names)] == ["srv", "ppo", "sac"]
+    assert [name for _, name in names_in_code(planted, agent_names, listed=True)] == ["srv", "ppo", "sac"]

@@ -824,28 +824,24 @@ def test_explicit_keys_accept_what_they_name_with_a_note(tmp_path):
     assert kept.notes[0].startswith("recording: 320 of 400 pressure samples dropped")
 
 
+def _quick_fit(path: Path, out: Path, *extra: str) -> dict:
+    """The twin's load-cell pole fitted to ``path`` in two batched simulations with ``extra`` keys; its
+    ``identify.json``."""
+    from hydromj.identify.app import main
+
+    common = ["rig=experimental", "task=chirp", f"recording={path}", "identify.params=[sensors.load_cell_filter_rad_s]"]
+    status = main([*common, "identify.population=2", "identify.max_evaluations=2", *extra, f"outdir={out}"])
+    assert status == 0
+    return json.loads((out / "identify.json").read_text())
+
+
 def test_the_report_counts_the_samples_of_each_signal_it_compared(tmp_path):
     """A 2 s recording at 800 Hz (1601 ram samples) whose pressures (every 4th row, 400) fall 4 in 5 off the
     80 Hz periods' last samples, accepted with identify.drop_off_period_pressures: identify.md and identify.json say
     how many of each were recorded, fitted, held out and not compared."""
-    from hydromj.identify.app import main
-
     path = _write(tmp_path / "log.csv", *_case("pressures between periods"))
     out = tmp_path / "fit"
-    status = main(
-        [
-            "rig=experimental",
-            "task=chirp",
-            f"recording={path}",
-            "identify.params=[sensors.load_cell_filter_rad_s]",
-            "identify.population=2",
-            "identify.max_evaluations=2",
-            "identify.drop_off_period_pressures=true",
-            f"outdir={out}",
-        ]
-    )
-    assert status == 0
-    summary = json.loads((out / "identify.json").read_text())
+    summary = _quick_fit(path, out, "identify.drop_off_period_pressures=true")
     samples = summary["samples"]
     assert samples["position"]["recorded"] == 1601 and samples["pressure"]["recorded"] == 400
     for name in ("position", "load_cell"):
@@ -864,25 +860,8 @@ def test_a_long_recording_is_fitted_on_its_first_window_and_validated_on_the_res
     """identify.fit_window_s bounds the seconds the fit replays: on a 2 s recording at 800 Hz a 1 s window
     compares the first 800 ram samples (and those of the period at the split) in the fit and validates the rest,
     with a note; 0 (no limit) and a window longer than the fit part leave the held-out quarter as it was."""
-    from hydromj.identify.app import main
-
     path = _write(tmp_path / "log.csv", *_synthetic_rows())
-    out = tmp_path / "fit"
-    status = main(
-        [
-            "rig=experimental",
-            "task=chirp",
-            f"recording={path}",
-            "identify.params=[sensors.load_cell_filter_rad_s]",
-            "identify.population=2",
-            "identify.max_evaluations=2",
-            "identify.half_step_evaluations=0",
-            f"identify.fit_window_s={window}",
-            f"outdir={out}",
-        ]
-    )
-    assert status == 0
-    summary = json.loads((out / "identify.json").read_text())
+    summary = _quick_fit(path, tmp_path / "fit", "identify.half_step_evaluations=0", f"identify.fit_window_s={window}")
     n = summary["samples"]["position"]
     assert fitted <= n["fitted"] <= fitted + 10 and n["validated"] == 1601 - fitted and n["not_compared"] == 0, n
     windowed = [note for note in summary["notes"] if "identify.fit_window_s" in note]

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support import names_in_code, scan_package
 
 from hydromj import config, machines
 from hydromj.machines import rams
@@ -69,26 +70,10 @@ def test_the_agents_are_the_machines_decision():
     assert config.n_agents(config.compose([*SHORT, "rig=chain", "rig.n_rams=3"])) == 3
 
 
-def _kind_names_compared(tree: ast.AST, names: set[str]) -> list[tuple[int, str]]:
-    hits = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Compare):
-            for side in [node.left, *node.comparators]:
-                values = side.elts if isinstance(side, (ast.Tuple, ast.List, ast.Set)) else [side]
-                hits += [(node.lineno, v.value) for v in values if isinstance(v, ast.Constant) and v.value in names]
-    return hits
-
-
 def test_no_module_outside_the_machines_branches_on_a_kinds_name():
     names = set(machines.names())
     assert {"rams", "arms"} <= names
-    found = []
-    for path in sorted((REPO / "hydromj").rglob("*.py")):
-        if path.relative_to(REPO / "hydromj").parts[0] == "machines":
-            continue
-        found += [
-            f"{path.relative_to(REPO)}:{n}: {k}" for n, k in _kind_names_compared(ast.parse(path.read_text()), names)
-        ]
+    found = scan_package(names, "machines", listed=False)
     assert not found, "ask the kind (hydromj.machines.get_kind), not its name:\n" + "\n".join(found)
     planted = ast.parse('if cfg.rig.kind == "arms":\n    pass\nif kind in ("rams",):\n    pass\n')
-    assert [k for _, k in _kind_names_compared(planted, names)] == ["arms", "rams"]
+    assert [k for _, k in names_in_code(planted, names, listed=False)] == ["arms", "rams"]

@@ -19,6 +19,7 @@ and ``agent=mine`` then works in every command. From Python,
 from __future__ import annotations
 
 import dataclasses
+import importlib
 from collections.abc import Callable
 from importlib import metadata
 from typing import Any, Literal
@@ -90,41 +91,23 @@ class AgentSpec:
         return (self.name, f"{self.name}_comm") if self.compared_with_messages else (self.name,)
 
 
-def _srv(context: AgentContext) -> Agent:
-    from hydromj.agents.srv import SRVAgent  # start-up: torch only for the agents built on it
+def _built(module: str, name: str) -> Callable[[AgentContext], Agent]:
+    """A factory building ``module.name(context)``, importing ``module`` only then (start-up: torch and
+    Stable-Baselines3 only for the agents built on them)."""
 
-    return SRVAgent(context)
+    def build(context: AgentContext) -> Agent:
+        return getattr(importlib.import_module(module), name)(context)
 
-
-def _p_only(context: AgentContext) -> Agent:
-    from hydromj.agents.classical import POnlyAgent  # start-up: each agent module only when that agent is built
-
-    return POnlyAgent(context)
-
-
-def _admittance(context: AgentContext) -> Agent:
-    from hydromj.agents.classical import AdmittanceAgent  # start-up: as above
-
-    return AdmittanceAgent(context)
+    build.__qualname__ = f"{module}.{name}"
+    return build
 
 
-def _oracle(context: AgentContext) -> Agent:
-    from hydromj.agents.classical import OracleAgent  # start-up: as above
-
-    return OracleAgent(context)
-
-
-def _ippo(context: AgentContext) -> Agent:
-    from hydromj.agents.ippo import IPPOAgent  # start-up: torch only for the agents built on it
-
-    return IPPOAgent(context)
-
-
-def _policy(context: AgentContext) -> Agent:
-    from hydromj.agents.policy import PolicyAgent  # start-up: stable-baselines3 only for a trained policy
-
-    return PolicyAgent(context)
-
+_srv = _built("hydromj.agents.srv", "SRVAgent")
+_p_only = _built("hydromj.agents.classical", "POnlyAgent")
+_admittance = _built("hydromj.agents.classical", "AdmittanceAgent")
+_oracle = _built("hydromj.agents.classical", "OracleAgent")
+_ippo = _built("hydromj.agents.ippo", "IPPOAgent")
+_policy = _built("hydromj.agents.policy", "PolicyAgent")
 
 BUILT_IN: tuple[AgentSpec, ...] = (
     AgentSpec("p_only", _p_only, "no correction: the position loops alone (the paper's benchmark)"),
