@@ -1800,6 +1800,13 @@ MUTANTS: list[Mutant] = [
         (IDT + "::test_the_report_counts_the_samples_of_each_signal_it_compared",),
     ),
     Mutant(
+        "identify: a value tied to a parameter at its bound still identified",
+        "hydromj/identify/fit.py",
+        "and at_bounds[j] and abs(correlation[i, j]) > CORRELATED]",
+        "and False]",
+        (IDT + "::test_a_value_tied_to_a_parameter_at_its_bound_is_not_identified",),
+    ),
+    Mutant(
         "identify: identify.fit_window_s read but the whole fit part replayed",
         "hydromj/identify/run.py",
         "        split = window\n",

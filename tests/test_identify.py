@@ -926,6 +926,39 @@ def test_at_a_bound_is_judged_relative_to_the_bounds_range():
     assert inside.identified[0], inside.reasons
 
 
+def _product_fit(b_true: float):
+    """A fit of a in [0.5, 2.5] and b in [0.5, 1] to a b (the flow gain's C_v k_v) plus a faint 0.02 b of
+    its own, truth a = 1.5: a made-up linear response, no simulation."""
+    from hydromj.identify import fit as fit_mod
+    from hydromj.identify.parameters import FreeParameter
+    from hydromj.identify.replay import Prediction
+
+    free = [FreeParameter("a", 1.0, 0.5, 2.5, None), FreeParameter("b", 0.8, 0.5, 1.0, None)]
+    t = np.linspace(0, 20, 400)
+    shape, own = np.sin(t)[:, None], np.cos(3 * t)[:, None]
+    response = lambda a, b: a * b * shape + 0.02 * b * own  # noqa: E731
+    noise = 1e-3 * np.random.default_rng(0).standard_normal(shape.shape)
+
+    def predict(machines):
+        out = np.stack([response(float(m[0]), float(m[1])) for m in machines])
+        zeros = np.zeros_like(out)
+        return Prediction(out, zeros, zeros[:, :, :0], np.zeros(len(machines), dtype=bool))
+
+    signals = fit_mod.Signals({"position": response(1.5, b_true) + noise}, {"position": 1e-3})
+    return fit_mod.fit(free, lambda v: v, predict, signals, population=0, max_evaluations=30, step=0.1, max_sd=0.1)
+
+
+def test_a_value_tied_to_a_parameter_at_its_bound_is_not_identified():
+    """b's truth (1.2) lies past its bound (1): the fit stops b there and puts a at 1.8 to keep a b; a's sd is
+    the noise's (tiny), its correlation with b -1: a holds only for b = 1 and is not identified. With b's
+    truth inside its bounds both are."""
+    beyond = _product_fit(1.2)
+    assert beyond.reasons[1] == "at a bound" and beyond.value[0] == pytest.approx(1.8, rel=0.01)
+    assert not beyond.identified[0] and beyond.reasons[0].startswith("correlated with b (-1.00) at a bound")
+    inside = _product_fit(0.9)
+    assert inside.identified.all() and inside.value == pytest.approx([1.5, 0.9], rel=0.01), inside.reasons
+
+
 def test_a_long_recordings_replay_keeps_only_the_samples_it_compares(tmp_path):
     """The replay's memory is what it compares, not every physics step: 8 rigs over 10 s sampled at 40 Hz
     (8,000 steps of 1.25 ms) allocate well under the whole run's steps."""

@@ -483,9 +483,13 @@ def fit(
     correlation[:, ~seen] = np.nan
     identified = np.zeros(n_params, dtype=bool)
     reasons = []
+    at_bounds = np.minimum(z_fit - low, high - z_fit) <= AT_BOUND * (high - low)
     for i, p in enumerate(free):
         partners = [free[j].key for j in range(n_params) if j != i and abs(correlation[i, j]) > CORRELATED]
-        at_bound = min(z_fit[i] - low[i], high[i] - z_fit[i]) <= AT_BOUND * (high[i] - low[i])
+        at_bound = bool(at_bounds[i])
+        # Tied to a parameter stopped at its bound, a value holds only for that bound (which the parameter may
+        # lie beyond): its sd, computed as if the bound were the value, says nothing of that.
+        pinned = [j for j in range(n_params) if j != i and at_bounds[j] and abs(correlation[i, j]) > CORRELATED]
         if solution.status <= 0:
             reasons.append(f"the fit stopped at {max_evaluations} evaluations before converging")
         elif not seen[i]:
@@ -493,6 +497,9 @@ def fit(
             reasons.append("not seen by the recording" + (f" (only together with {', '.join(blind)})" if blind else ""))
         elif at_bound:
             reasons.append("at a bound")
+        elif pinned:
+            ties = ", ".join(f"{free[j].key} ({correlation[i, j]:+.2f})" for j in pinned)
+            reasons.append(f"correlated with {ties} at a bound: the value holds only for that bound")
         elif sd_z[i] >= max_sd:
             reasons.append(
                 f"sd {sd_z[i]:.2g} >= {max_sd:g} in {'ln value' if p.logarithmic else 'range'}"
