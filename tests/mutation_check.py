@@ -1985,6 +1985,20 @@ MUTANTS: list[Mutant] = [
     ),
     # ------------------------------------------------- machines: rig.kind selects a registered kind
     Mutant(
+        "machines: a machine's Gymnasium id without its default machine and task",
+        "hydromj/envs/gym_env.py",
+        "DualRamEnv([*get_kind(machine).default_overrides, *overrides], **kwargs)",
+        "DualRamEnv([*overrides], **kwargs)",
+        (ENVS + "::test_each_machine_kinds_id_is_its_default_machine_and_task_with_the_overrides_added",),
+    ),
+    Mutant(
+        "machines: a machine's vector id without its default machine and task",
+        "hydromj/envs/vector_env.py",
+        "DualRamVectorEnv(num_envs, [*get_kind(machine).default_overrides, *overrides], **kwargs)",
+        "DualRamVectorEnv(num_envs, [*overrides], **kwargs)",
+        (ENVS + "::test_each_machine_kinds_id_is_its_default_machine_and_task_with_the_overrides_added",),
+    ),
+    Mutant(
         "machines: only the chosen kind checks its keys",
         "hydromj/config/checks.py",
         "    for each in machine_kinds():  # every kind's keys are in the config: each checks its own\n",

@@ -34,7 +34,8 @@ assert spec.entry_point == "hydromj.envs.gym_env:DualRamEnv", spec
 assert spec.vector_entry_point == "hydromj.envs.vector_env:DualRamVectorEnv", spec
 import hydromj.envs
 importlib.reload(hydromj.envs)
-assert [i for i in gym.registry if i.startswith("hydromj/")] == ["hydromj/DualRam-v0"]
+ids = [i for i in gym.registry if i.startswith("hydromj/")]
+assert ids == ["hydromj/DualRam-v0", "hydromj/Rams-v0", "hydromj/TwoArms-v0"], ids
 warnings.resetwarnings()
 gym.register_envs(hydromj)
 env = gym.make("hydromj/DualRam-v0", overrides={SHORT!r})
@@ -44,6 +45,24 @@ print(obs.shape)
     res = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split() == ["(4,)"]
+
+
+@pytest.mark.parametrize(
+    "machine, defaults",
+    [("hydromj/Rams-v0", ["rig=simulation", "task=sine"]), ("hydromj/TwoArms-v0", ["rig=two_arms", "task=carry"])],
+)
+def test_each_machine_kinds_id_is_its_default_machine_and_task_with_the_overrides_added(machine, defaults):
+    import gymnasium as gym
+
+    short = ["task.baseline_s=1", "task.learn_s=0.5", "task.exploit_s=0.5"]
+    own, generic = gym.make(machine, overrides=short), gym.make("hydromj/DualRam-v0", overrides=[*defaults, *short])
+    assert own.unwrapped.cfg.rig.name == generic.unwrapped.cfg.rig.name == defaults[0].split("=")[1]
+    (a, _), (b, _) = own.reset(seed=3), generic.reset(seed=3)
+    assert_array_equal(a, b)
+    action = np.full(own.action_space.shape, 1e-3)
+    assert_array_equal(own.step(action)[0], generic.step(action)[0])
+    vec = gym.make_vec(machine, num_envs=2, vectorization_mode="vector_entry_point", overrides=short)
+    assert vec.unwrapped.cfg.rig.name == own.unwrapped.cfg.rig.name and vec.reset(seed=3)[0].shape == (2, *a.shape)
 
 
 @pytest.mark.parametrize("comm", ["comm=false", "comm=true"])

@@ -21,4 +21,26 @@ if ENV_ID not in gymnasium.registry:
         vector_entry_point="hydromj.envs.vector_env:DualRamVectorEnv",
     )
 
-__all__ = ["ENV_ID"]
+
+def _register_machines() -> tuple[str, ...]:
+    """Each machine kind's own id (``hydromj/Rams-v0``, ``hydromj/TwoArms-v0``): its default machine and task,
+    the ``overrides`` given to ``gymnasium.make`` added to them."""
+    from hydromj.machines import kinds  # the kinds' records only: no MuJoCo, no torch
+
+    ids = []
+    for kind in kinds():
+        ids.append(kind.gym_id)
+        if kind.gym_id not in gymnasium.registry:
+            gymnasium.register(
+                id=kind.gym_id,
+                entry_point="hydromj.envs.gym_env:machine_env",
+                vector_entry_point="hydromj.envs.vector_env:machine_vector_env",
+                kwargs={"machine": kind.name},
+            )
+    return tuple(ids)
+
+
+MACHINE_ENV_IDS = _register_machines()
+"""The machine kinds' Gymnasium ids (``hydromj/DualRam-v0``, :data:`ENV_ID`, is any machine by overrides)."""
+
+__all__ = ["ENV_ID", "MACHINE_ENV_IDS"]

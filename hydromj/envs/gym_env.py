@@ -99,3 +99,11 @@ class DualRamEnv(RenderMixin, gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, truncated, info = self.core.step(np.asarray(action, dtype=np.float64))
         return self._flatten(obs), float(np.mean(reward)), False, truncated, info
+
+
+def machine_env(machine: str, overrides: Sequence[str] = (), **kwargs: Any) -> DualRamEnv:
+    """The environment of machine kind ``machine`` (``hydromj/Rams-v0``, ``hydromj/TwoArms-v0``): its default
+    machine and task (:attr:`hydromj.machines.MachineKind.default_overrides`), then ``overrides``."""
+    from hydromj.machines import get_kind
+
+    return DualRamEnv([*get_kind(machine).default_overrides, *overrides], **kwargs)

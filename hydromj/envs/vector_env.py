@@ -109,3 +109,12 @@ class DualRamVectorEnv(VectorEnv):
     def metrics(self) -> dict[str, Any]:
         """Per-phase metrics of the current episodes (arrays of length B, keys as ``metrics.json``)."""
         return self.core.metrics()
+
+
+def machine_vector_env(
+    machine: str, num_envs: int = 1, overrides: Sequence[str] = (), **kwargs: Any
+) -> DualRamVectorEnv:
+    """:class:`DualRamVectorEnv` of machine kind ``machine``: its default machine and task, then ``overrides``."""
+    from hydromj.machines import get_kind
+
+    return DualRamVectorEnv(num_envs, [*get_kind(machine).default_overrides, *overrides], **kwargs)

@@ -70,7 +70,8 @@ class MachineKind:
       position_label: what ``run.png`` calls an agent's position.
       replayable: whether ``hydromj.identify`` can replay a recording of it.
       default_task: the task a run of it starts from.
-      gym_id: its Gymnasium environment id.
+      default_overrides: the ``key=value`` overrides of its default machine and task (its Gymnasium id's).
+      gym_id: its Gymnasium environment id (``gymnasium.make(gym_id, overrides=[...])`` adds to the defaults).
     """
 
     name: str
@@ -88,6 +89,7 @@ class MachineKind:
     position_label: str
     replayable: bool
     default_task: str
+    default_overrides: tuple[str, ...]
     gym_id: str
 
 

@@ -96,5 +96,6 @@ KIND = MachineKind(
     position_label="grasp along the bar",
     replayable=False,
     default_task="carry",
-    gym_id="hydromj/DualRam-v0",
+    default_overrides=("rig=two_arms", "task=carry"),
+    gym_id="hydromj/TwoArms-v0",
 )

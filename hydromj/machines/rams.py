@@ -87,5 +87,6 @@ KIND = MachineKind(
     position_label="position",
     replayable=True,
     default_task="sine",
-    gym_id="hydromj/DualRam-v0",
+    default_overrides=("rig=simulation", "task=sine"),
+    gym_id="hydromj/Rams-v0",
 )
