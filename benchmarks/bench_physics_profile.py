@@ -70,9 +70,9 @@ def _replay(model_ptr: int, data_ptr: int, ctrl: np.ndarray, held_ctrl: np.ndarr
 
 
 @numba.njit(nogil=True)
-def _hydraulics_alone(constants, x, y, v, u, dt: float, work, n: int) -> None:
+def _hydraulics_alone(constants, rows, x, y, v, u, dt: float, work, n: int) -> None:
     for _ in range(n):
-        servo.rk4_ram_steps(constants, x, y, v, u, dt, work)
+        servo.rk4_ram_steps(constants, rows, x, y, v, u, dt, work)
 
 
 def profile(n_rigs: int, seconds: float, repeat: int) -> dict[str, float]:
@@ -88,13 +88,14 @@ def profile(n_rigs: int, seconds: float, repeat: int) -> dict[str, float]:
     params = sim.hydraulics.params
     rigs, cyls = np.divmod(np.arange(params.shape[0] * params.shape[1]), params.shape[1])
     constants = servo.ram_constants(params, rigs, cyls)
+    rows = servo.packed_rows(params, rigs, cyls)
     x0 = np.ascontiguousarray(sim.hydraulics.states.reshape(-1, 4).T)
     y = np.full(rigs.size, 0.24)
     v = np.zeros(rigs.size)
     u = np.full(rigs.size, 0.5)
     work = np.empty((21, rigs.size))
     _split_steps(model._address, data._address, 1)  # compile
-    _hydraulics_alone(constants, x0.copy(), y, v, u, 1e-3, work, 1)
+    _hydraulics_alone(constants, rows, x0.copy(), y, v, u, 1e-3, work, 1)
     # The run's own cylinder forces, one row per control period: replayed into MuJoCo they move the rigs
     # as the run does (MuJoCo's cost while moving), with no hydraulics.
     episode.reset()
@@ -121,7 +122,7 @@ def profile(n_rigs: int, seconds: float, repeat: int) -> dict[str, float]:
         _replay(model._address, data._address, data.ctrl, held_ctrl, episode.n_sub)
         keep("moving", time.perf_counter() - t)
         t = time.perf_counter()
-        _hydraulics_alone(constants, x0.copy(), y, v, u, 1e-3, work, n_steps)
+        _hydraulics_alone(constants, rows, x0.copy(), y, v, u, 1e-3, work, n_steps)
         keep("hydraulics", time.perf_counter() - t)
         episode.reset()
         inside = [0.0]

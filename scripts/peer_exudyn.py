@@ -388,8 +388,7 @@ def run_exudyn(rig: Rig, driver: Trace, case: Case, step: float = EXUDYN_STEP) -
 def oil_stiffness(parameters: CylinderParameters, stroke: float) -> float:
     """The two chambers' oil as a spring on the piston [N/m]: beta (A1^2 / V1 + A2^2 / V2) at ``stroke`` [m]."""
     p = parameters
-    v1 = p.piston_area * stroke + p.line_volume
-    v2 = p.annulus_area * (p.stroke - stroke) + p.line_volume
+    v1, v2 = servo.chamber_volumes(p.packed(), stroke)  # hydromj's volume law
     return p.bulk_modulus * (p.piston_area**2 / v1 + p.annulus_area**2 / v2)
 
 

@@ -245,15 +245,15 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "cap volume without line volume doubled",
         "hydromj/hydraulics/servo.py",
-        "beta / (a1 * y + vline),",
-        "beta / (a1 * y + 2.0 * vline),",
+        "return prm[A1] * y + prm[VLINE], ",
+        "return prm[A1] * y + 2.0 * prm[VLINE], ",
         (H,),
     ),
     Mutant(
         "rod volume uses L + y",
         "hydromj/hydraulics/servo.py",
-        "beta / (a2 * (stroke - y) + vline),",
-        "beta / (a2 * (stroke + y) + vline),",
+        "prm[A2] * (prm[STROKE] - y) + prm[VLINE]",
+        "prm[A2] * (prm[STROKE] + y) + prm[VLINE]",
         (H,),
     ),
     Mutant(
@@ -874,9 +874,9 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "rod chamber volume not checked",
         "hydromj/hydraulics/kernel.py",
-        " or prm[servo.A2] * (prm[servo.STROKE] - y) + prm[servo.VLINE] <= 0.0:",
-        ":",
-        ("tests/test_cylinder.py",),
+        "if v1 <= 0.0 or v2 <= 0.0:",
+        "if v1 <= 0.0:",
+        ("tests/test_cylinder.py", H + "::test_chamber_volumes_are_the_cap_and_rod_sides_of_the_stroke"),
     ),
     Mutant(
         "probe coefficients ignored",
@@ -1935,6 +1935,49 @@ MUTANTS: list[Mutant] = [
         '        if packet.kind == "beat":\n            self.take_alive(packet)\n        self.inbox.append(packet)',
         "        self.inbox.append(packet)",
         (DEP + "::test_a_lockstep_learner_stops_waiting_for_a_peer_the_physics_found_lost",),
+    ),
+    # ------------------------------------------------ the volume law and the packed layout
+    Mutant(
+        "fault check ignores the cap chamber",
+        "hydromj/hydraulics/kernel.py",
+        "if v1 <= 0.0 or v2 <= 0.0:",
+        "if v2 <= 0.0:",
+        (H + "::test_chamber_volumes_are_the_cap_and_rod_sides_of_the_stroke",),
+    ),
+    Mutant(
+        "stiff modes: the oil column at the rod end",
+        "hydromj/hydraulics/parameters.py",
+        "chamber_volumes.py_func(self.packed(), 0.0)",
+        "chamber_volumes.py_func(self.packed(), self.stroke)",
+        (H + "::test_balanced_pressures_and_fastest_mode_closed_forms",),
+    ),
+    Mutant(
+        "batched step: every column with the first cylinder's geometry",
+        "hydromj/hydraulics/servo.py",
+        "out[j] = params[rig[j], cylinder[j]]",
+        "out[j] = params[rig[0], cylinder[0]]",
+        (H + "::test_each_column_of_a_batched_step_is_that_cylinder_stepped_alone",),
+    ),
+    Mutant(
+        "index A2 reads the piston area",
+        "hydromj/hydraulics/servo.py",
+        'A2 = column("annulus_area")',
+        'A2 = column("piston_area")',
+        (H + "::test_packed_row_is_the_valve_block_then_the_cylinders_own_and_each_index_reads_its_field",),
+    ),
+    Mutant(
+        "a column missing from the layout raises no message naming it",
+        "hydromj/hydraulics/layout.py",
+        "    if field not in layout:\n",
+        "    if False:\n",
+        (H + "::test_the_compiled_code_does_not_import_against_a_layout_without_one_of_its_columns",),
+    ),
+    Mutant(
+        "layout check lets a dropped field through",
+        "hydromj/hydraulics/parameters.py",
+        "if (count := list(packed).count(name)) != 1:",
+        "if (count := list(packed).count(name)) > 1:",
+        (H + "::test_a_packed_layout_that_drops_repeats_or_invents_a_field_is_refused",),
     ),
 ]
 

@@ -11,15 +11,21 @@ pressure drop dp passes Q = c |xv| sqrt(dp).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from support import paper_simulator, reset_at
 
-from hydromj.hydraulics import servo
-from hydromj.hydraulics.parameters import RamParameters
+import hydromj
+from hydromj.hydraulics import kernel, layout, servo
+from hydromj.hydraulics.parameters import RamParameters, check_packed_layout
 
 # Paper Table 1, typed in from the paper (not read from the package).
 TABLE1 = dict(
@@ -541,7 +547,8 @@ def test_each_column_of_a_batched_step_is_that_cylinder_stepped_alone():
     for j in range(len(rows)):
         servo.rk4_ram_step(expected[j], y[j], v[j], u[j], params[j, 0], dt)
     rig, cylinder = np.arange(len(rows)), np.zeros(len(rows), dtype=np.int64)
-    servo.rk4_ram_steps(servo.ram_constants(params, rig, cylinder), x, y, v, u, dt, np.empty((21, len(rows))))
+    constants, packed = servo.ram_constants(params, rig, cylinder), servo.packed_rows(params, rig, cylinder)
+    servo.rk4_ram_steps(constants, packed, x, y, v, u, dt, np.empty((21, len(rows))))
     assert np.array_equal(x.T, expected), np.abs(x.T - expected).max()
 
 
@@ -634,3 +641,103 @@ def test_rk4_converges_at_fourth_order():
     a, b, c = run(2e-5), run(1e-5), run(5e-6)
     ratio = np.abs(a - b)[:3] / np.abs(b - c)[:3]
     assert ((ratio > 12) & (ratio < 20)).all(), ratio
+
+
+# ------------------------------------------------------------------ volume law and packed layout
+def test_chamber_volumes_are_the_cap_and_rod_sides_of_the_stroke():
+    """V1 = A1 y + V, V2 = A2 (L - y) + V (Eqs. 1c-1d), compiled and as the Python function the stiff modes run;
+    the kernel's fault check refuses a stroke just past where either volume reaches zero."""
+    for prm in (P, ODD):
+        packed = prm.packed()
+        for y in (0.0, 0.17, prm.stroke, -0.01):
+            expected = (prm.piston_area * y + prm.line_volume, prm.annulus_area * (prm.stroke - y) + prm.line_volume)
+            assert servo.chamber_volumes(packed, y) == expected
+            assert servo.chamber_volumes.py_func(packed, y) == expected
+        cap_empty = -prm.line_volume / prm.piston_area
+        rod_empty = prm.stroke + prm.line_volume / prm.annulus_area
+        for y, code in ((cap_empty + 1e-6, 0), (cap_empty - 1e-6, 2), (rod_empty - 1e-6, 0), (rod_empty + 1e-6, 2)):
+            assert kernel._fault(y, 0.0, packed, 1.0) == code, (y, code)  # an end stop's give of 1 m: not code 3
+
+
+# The compiled code's name for each column, as the physics writes it.
+INDEX_FIELDS = {
+    "PS": "supply_pressure",
+    "PR": "return_pressure",
+    "A1": "piston_area",
+    "A2": "annulus_area",
+    "STROKE": "stroke",
+    "VLINE": "line_volume",
+    "CV": "discharge_coefficient",
+    "W": "orifice_area_gradient",
+    "KV": "spool_gain",
+    "WV": "spool_natural_frequency",
+    "ZV": "spool_damping_ratio",
+    "RHO": "fluid_density",
+    "BETA": "bulk_modulus",
+    "KP": "proportional_gain",
+    "UMAX": "max_command",
+    "PT": "laminar_pressure",
+    "XO": "spool_overlap",
+    "U0": "null_bias",
+    "XMAX": "spool_limit",
+    "CI": "internal_leakage",
+    "CE": "external_leakage",
+    "XA": "entrained_air",
+    "NPOLY": "air_polytropic",
+    "PATM": "atmospheric_pressure",
+    "BHOSE": "hose_bulk_modulus",
+    "PCAV": "cavitation_pressure",
+    "FC": "coulomb_friction",
+    "FS": "static_friction",
+    "VS": "stribeck_velocity",
+    "BV": "viscous_friction",
+    "TC": "control_period",
+    "DAC": "dac_resolution",
+}
+
+
+def test_packed_row_is_the_valve_block_then_the_cylinders_own_and_each_index_reads_its_field():
+    fields = [f.name for f in dataclasses.fields(RamParameters)]
+    assert layout.PACKED_FIELDS == layout.VALVE_FIELDS + layout.CYLINDER_FIELDS
+    assert sorted(layout.PACKED_FIELDS) == sorted(fields) == sorted(INDEX_FIELDS.values())
+    assert set(layout.CYLINDER_FIELDS) == {
+        "piston_area",
+        "annulus_area",
+        "stroke",
+        "line_volume",
+        "internal_leakage",
+        "external_leakage",
+        "coulomb_friction",
+        "static_friction",
+        "stribeck_velocity",
+        "viscous_friction",
+    }
+    row = RamParameters(**{name: float(i + 1) for i, name in enumerate(fields)}).packed()  # each value its own
+    for index, field in INDEX_FIELDS.items():
+        assert row[getattr(servo, index)] == fields.index(field) + 1, index
+
+
+def test_a_packed_layout_that_drops_repeats_or_invents_a_field_is_refused():
+    fields = [f.name for f in dataclasses.fields(RamParameters)]
+    check_packed_layout(layout.PACKED_FIELDS, fields)
+    with pytest.raises(ImportError, match=r"RamParameters\.stroke is 0 columns"):
+        check_packed_layout([f for f in layout.PACKED_FIELDS if f != "stroke"], fields)
+    with pytest.raises(ImportError, match=r"RamParameters\.stroke is 2 columns"):
+        check_packed_layout([*layout.PACKED_FIELDS, "stroke"], fields)
+    with pytest.raises(ImportError, match="column 'stroke_length' is no field"):
+        check_packed_layout([*layout.PACKED_FIELDS, "stroke_length"], fields)
+
+
+def test_the_compiled_code_does_not_import_against_a_layout_without_one_of_its_columns():
+    """servo names every column by its field as it is imported: a layout that renamed one stops the import there."""
+    code = (
+        "import hydromj.hydraulics.layout as layout\n"
+        "layout.PACKED_FIELDS = tuple('stroke_m' if f == 'stroke' else f for f in layout.PACKED_FIELDS)\n"
+        "import hydromj.hydraulics.servo\n"
+    )
+    tree = str(Path(hydromj.__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=tree)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode != 0
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("ImportError: the compiled code names the packed column 'stroke',"), last

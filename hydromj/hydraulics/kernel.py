@@ -63,7 +63,8 @@ def _fault(y: float, force: float, prm: np.ndarray, overtravel: float) -> int:
     """
     if not abs(force) < DIVERGED_FORCE_N:  # also true for NaN
         return 1
-    if prm[servo.A1] * y + prm[servo.VLINE] <= 0.0 or prm[servo.A2] * (prm[servo.STROKE] - y) + prm[servo.VLINE] <= 0.0:
+    v1, v2 = servo.chamber_volumes(prm, y)
+    if v1 <= 0.0 or v2 <= 0.0:
         return 2
     if not -overtravel <= y <= prm[servo.STROKE] + overtravel:
         return 3
@@ -177,6 +178,7 @@ def run_steps(
                 paper_rig[j], paper_cylinder[j], slot[b, c] = b, c, j
                 j += 1
     constants = servo.ram_constants(params, paper_rig, paper_cylinder)
+    rows = servo.packed_rows(params, paper_rig, paper_cylinder)
     x = np.empty((servo.N_STATE, n_paper))
     for j in range(n_paper):
         for i in range(servo.N_STATE):
@@ -255,7 +257,7 @@ def run_steps(
             if not ideal_supply and wiring[b, 0, 4]:
                 supply_pressure[b] = supply.advance(ps, demand, supply_setting[b], supply_params, dt)
         if n_paper and wiring[paper_rig[0], paper_cylinder[0], 4]:  # pending for all together (reset clears all)
-            servo.rk4_ram_steps(constants, x, y_held, v_held, u_held, dt, work)
+            servo.rk4_ram_steps(constants, rows, x, y_held, v_held, u_held, dt, work)
             for j in range(n_paper):
                 for i in range(servo.N_STATE):
                     states[paper_rig[j], paper_cylinder[j], i] = x[i, j]
@@ -310,7 +312,13 @@ def _drop_stale_kernel_cache() -> None:
         return
     sources = [__file__] + [
         cast(str, sys.modules[m].__file__)  # plain .py modules, imported above
-        for m in ("hydromj.hydraulics.servo", "hydromj.hydraulics.supply", "hydromj.sensors", "hydromj.mujoco_c")
+        for m in (
+            "hydromj.hydraulics.servo",
+            "hydromj.hydraulics.layout",
+            "hydromj.hydraulics.supply",
+            "hydromj.sensors",
+            "hydromj.mujoco_c",
+        )
     ]
     digest = hashlib.sha256(b"".join(Path(f).read_bytes() for f in sources)).hexdigest()
     stamp = folder / "kernel.run_steps.sources"

@@ -15,43 +15,12 @@ import numpy as np
 
 from hydromj.errors import ConfigError
 
-# Column order of the packed parameter array handed to the compiled kernel.
-PACKED_FIELDS: tuple[str, ...] = (
-    "supply_pressure",
-    "return_pressure",
-    "piston_area",
-    "annulus_area",
-    "stroke",
-    "line_volume",
-    "discharge_coefficient",
-    "orifice_area_gradient",
-    "spool_gain",
-    "spool_natural_frequency",
-    "spool_damping_ratio",
-    "fluid_density",
-    "bulk_modulus",
-    "proportional_gain",
-    "max_command",
-    # Beyond the paper (each at its default reproduces the paper's model exactly; docs/hydraulics.md).
-    "laminar_pressure",
-    "spool_overlap",
-    "null_bias",
-    "spool_limit",
-    "internal_leakage",
-    "external_leakage",
-    "entrained_air",
-    "air_polytropic",
-    "atmospheric_pressure",
-    "hose_bulk_modulus",
-    "cavitation_pressure",
-    "coulomb_friction",
-    "static_friction",
-    "stribeck_velocity",
-    "viscous_friction",
-    "control_period",
-    "dac_resolution",
-)
-N_PACKED = len(PACKED_FIELDS)
+# The packed row's layout (the valve block, then the cylinder's own; hydraulics/layout.py) is re-exported
+# here, beside the dataclass whose fields it packs.
+from hydromj.hydraulics.layout import CYLINDER_FIELDS as CYLINDER_FIELDS
+from hydromj.hydraulics.layout import N_PACKED as N_PACKED
+from hydromj.hydraulics.layout import PACKED_FIELDS as PACKED_FIELDS
+from hydromj.hydraulics.layout import VALVE_FIELDS as VALVE_FIELDS
 
 # Each option of the extended model at the value that leaves the paper's model unchanged.
 PAPER_VALUES: dict[str, float] = {
@@ -161,7 +130,7 @@ class RamParameters:
 
     def validate(self, prefix: str = "hydraulics") -> None:
         """Raise :class:`~hydromj.errors.ConfigError` naming the first non-physical value."""
-        positive = [f for f in PACKED_FIELDS[: PACKED_FIELDS.index("laminar_pressure")] if f != "return_pressure"]
+        positive = [f for f in _TABLE_1 if f != "return_pressure"]
         positive += ["air_polytropic", "atmospheric_pressure", "stribeck_velocity"]
         for name in positive:
             value = getattr(self, name)
@@ -300,9 +269,13 @@ class RamParameters:
 
         Args:
           ram_mass: moving mass of piston and rod [kg].
+
+        The chamber volumes are the kernel's own law, ``servo.chamber_volumes``, run here as the Python
+        function numba compiles (the same operations: nothing is compiled for a config check).
         """
-        v1 = self.line_volume
-        v2 = self.annulus_area * self.stroke + self.line_volume
+        from hydromj.hydraulics.servo import chamber_volumes  # not at the top: numba only once asked
+
+        v1, v2 = chamber_volumes.py_func(self.packed(), 0.0)  # the piston at the cap end
         zeta, omega_v = self.spool_damping_ratio, self.spool_natural_frequency
         flow_gain = (
             self.discharge_coefficient
@@ -318,6 +291,28 @@ class RamParameters:
             "leakage": self.bulk_modulus * (self.internal_leakage + self.external_leakage) / self.line_volume,
         }
 
+
+_FIELDS = tuple(f.name for f in dataclasses.fields(RamParameters))
+_TABLE_1 = _FIELDS[: _FIELDS.index("laminar_pressure")]
+"""Table 1's parameters (with K_p and the command limit), in the dataclass's order: each > 0 but P_r."""
+
+
+def check_packed_layout(packed: Sequence[str], fields: Sequence[str]) -> None:
+    """Raise ``ImportError`` naming the first field that the packed row's columns ``packed`` drop, repeat or
+    invent against the dataclass's ``fields`` (run on ``PACKED_FIELDS`` as this module is imported).
+    """
+    for name in fields:
+        if (count := list(packed).count(name)) != 1:
+            raise ImportError(
+                f"RamParameters.{name} is {count} columns of PACKED_FIELDS: each field is one "
+                f"(hydromj/hydraulics/layout.py)"
+            )
+    for name in packed:
+        if name not in fields:
+            raise ImportError(f"PACKED_FIELDS column {name!r} is no field of RamParameters")
+
+
+check_packed_layout(PACKED_FIELDS, _FIELDS)
 
 MODE_FIELDS: dict[str, tuple[str, ...]] = {
     "oil column": ("bulk_modulus", "piston_area", "annulus_area", "line_volume", "stroke"),

@@ -18,46 +18,60 @@ import math
 import numba
 import numpy as np
 
-# Indices into a packed parameter row (see parameters.PACKED_FIELDS).
-(
-    PS,
-    PR,
-    A1,
-    A2,
-    STROKE,
-    VLINE,
-    CV,
-    W,
-    KV,
-    WV,
-    ZV,
-    RHO,
-    BETA,
-    KP,
-    UMAX,
-    PT,
-    XO,
-    U0,
-    XMAX,
-    CI,
-    CE,
-    XA,
-    NPOLY,
-    PATM,
-    BHOSE,
-    PCAV,
-    FC,
-    FS,
-    VS,
-    BV,
-    TC,
-    DAC,
-) = range(32)
+from hydromj.hydraulics.layout import column
+
+# Columns of a packed parameter row, each named by its field (hydromj/hydraulics/layout.py): a column
+# renamed or dropped there stops this import, naming it. The valve, oil and controller block:
+PS = column("supply_pressure")
+PR = column("return_pressure")
+CV = column("discharge_coefficient")
+W = column("orifice_area_gradient")
+KV = column("spool_gain")
+WV = column("spool_natural_frequency")
+ZV = column("spool_damping_ratio")
+RHO = column("fluid_density")
+BETA = column("bulk_modulus")
+KP = column("proportional_gain")
+UMAX = column("max_command")
+PT = column("laminar_pressure")
+XO = column("spool_overlap")
+U0 = column("null_bias")
+XMAX = column("spool_limit")
+XA = column("entrained_air")
+NPOLY = column("air_polytropic")
+PATM = column("atmospheric_pressure")
+BHOSE = column("hose_bulk_modulus")
+PCAV = column("cavitation_pressure")
+TC = column("control_period")
+DAC = column("dac_resolution")
+# The single-rod cylinder's own block:
+A1 = column("piston_area")
+A2 = column("annulus_area")
+STROKE = column("stroke")
+VLINE = column("line_volume")
+CI = column("internal_leakage")
+CE = column("external_leakage")
+FC = column("coulomb_friction")
+FS = column("static_friction")
+VS = column("stribeck_velocity")
+BV = column("viscous_friction")
+
 # Indices into a ram state row.
 P1, P2, XV, VV = range(4)
 N_STATE = 4
 
 _jit = numba.njit(cache=True, nogil=True, fastmath=False)
+
+
+@_jit
+def chamber_volumes(prm: np.ndarray, y: float) -> tuple:
+    """Oil volumes (V_1, V_2) [m^3] of the cap and rod chambers at stroke ``y`` [m] (0 = cap end).
+
+    The single-rod cylinder's volume law, V_1 = A_1 y + V-bar and V_2 = A_2 (L - y) + V-bar (paper
+    Eqs. 1c-1d), written once: the RK4 steps, the kernel's fault check and the stiff modes
+    (``RamParameters.stiff_modes``, from Python) all call it. ``prm``: a packed parameter row.
+    """
+    return prm[A1] * y + prm[VLINE], prm[A2] * (prm[STROKE] - y) + prm[VLINE]
 
 
 @_jit
@@ -131,47 +145,54 @@ def _cylinder_constants(prm: np.ndarray) -> tuple:
         prm[A1],
         prm[A2],
         prm[BETA],
-        prm[VLINE],
-        prm[STROKE],
         prm[U0],
     )
 
 
 @_jit
-def _held(y: float, v: float, u: float, a1, a2, beta, vline, stroke, drive_gain, u0) -> tuple:
-    """What is constant over a step at stroke y, velocity v and command u: piston flows, chamber stiffnesses, drive."""
+def _held(v: float, u: float, v1: float, v2: float, a1, a2, beta, drive_gain, u0) -> tuple:
+    """What is constant over a step at velocity v, command u and chamber volumes v1, v2 (at its stroke):
+    piston flows, chamber stiffnesses, drive."""
     return (
         a1 * v,  # flow swept by the piston, cap side
         a2 * v,  # rod side
-        beta / (a1 * y + vline),  # oil stiffness of the cap chamber
-        beta / (a2 * (stroke - y) + vline),  # rod chamber
+        beta / v1,  # oil stiffness of the cap chamber
+        beta / v2,  # rod chamber
         drive_gain * (u + u0),  # u0: null shift (0 in the paper's model)
     )
 
 
 @_jit
 def _step_constants(y: float, v: float, u: float, prm: np.ndarray) -> tuple:
-    flow_gain, ps, pr, wv2, damping, drive_gain, a1, a2, beta, vline, stroke, u0 = _cylinder_constants(prm)
-    cap_flow, rod_flow, cap_stiffness, rod_stiffness, drive = _held(
-        y, v, u, a1, a2, beta, vline, stroke, drive_gain, u0
-    )
+    flow_gain, ps, pr, wv2, damping, drive_gain, a1, a2, beta, u0 = _cylinder_constants(prm)
+    v1, v2 = chamber_volumes(prm, y)
+    cap_flow, rod_flow, cap_stiffness, rod_stiffness, drive = _held(v, u, v1, v2, a1, a2, beta, drive_gain, u0)
     return flow_gain, ps, pr, cap_flow, rod_flow, cap_stiffness, rod_stiffness, wv2, damping, drive
 
 
 # Many cylinders stepped together: their states and constants as rows of contiguous arrays (one
 # column per cylinder), so the RK4 stages are loops over cylinders that the compiler turns into SIMD
 # instructions. One cylinder is the case of one column.
-N_CONSTANTS = 12
+N_CONSTANTS = 10
 """Rows of :func:`ram_constants` (those of ``_cylinder_constants``)."""
 
 
 @_jit
 def ram_constants(params: np.ndarray, rig: np.ndarray, cylinder: np.ndarray) -> np.ndarray:
-    """``(12, P)`` the step constants of cylinders ``params[rig[j], cylinder[j]]`` (:func:`rk4_ram_steps`)."""
+    """``(10, P)`` the step constants of cylinders ``params[rig[j], cylinder[j]]`` (:func:`rk4_ram_steps`)."""
     out = np.empty((N_CONSTANTS, rig.shape[0]))
     for j in range(rig.shape[0]):
         for i, value in enumerate(_cylinder_constants(params[rig[j], cylinder[j]])):
             out[i, j] = value
+    return out
+
+
+@_jit
+def packed_rows(params: np.ndarray, rig: np.ndarray, cylinder: np.ndarray) -> np.ndarray:
+    """``(P, N_PACKED)`` the packed rows ``params[rig[j], cylinder[j]]`` of P cylinders, one row each (a copy)."""
+    out = np.empty((rig.shape[0], params.shape[2]))
+    for j in range(rig.shape[0]):
+        out[j] = params[rig[j], cylinder[j]]
     return out
 
 
@@ -201,16 +222,25 @@ def _stage(k: np.ndarray, held: np.ndarray, base: np.ndarray, scale: float, slop
 
 @_jit
 def rk4_ram_steps(
-    k: np.ndarray, x: np.ndarray, y: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float, work: np.ndarray
+    k: np.ndarray,
+    rows: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    v: np.ndarray,
+    u: np.ndarray,
+    dt: float,
+    work: np.ndarray,
 ) -> None:
     """Advance the ``(4, P)`` states ``x`` of P cylinders by ``dt`` [s] (RK4), column by column.
 
     Strokes ``y``, velocities ``v`` and commands ``u`` ``(P,)`` are held over the step; ``k``: the
-    cylinders' :func:`ram_constants`; ``work``: ``(21, P)`` scratch.
+    cylinders' :func:`ram_constants`; ``rows``: their :func:`packed_rows` (the chamber volumes'
+    geometry); ``work``: ``(21, P)`` scratch.
     """
     held, a, b, e, f = work[0:5], work[5:9], work[9:13], work[13:17], work[17:21]
     for j in range(x.shape[1]):
-        c = _held(y[j], v[j], u[j], k[6, j], k[7, j], k[8, j], k[9, j], k[10, j], k[5, j], k[11, j])
+        v1, v2 = chamber_volumes(rows[j], y[j])
+        c = _held(v[j], u[j], v1, v2, k[6, j], k[7, j], k[8, j], k[5, j], k[9, j])
         for i in range(5):
             held[i, j] = c[i]
     h = 0.5 * dt
@@ -232,7 +262,14 @@ def rk4_ram_step(state: np.ndarray, y: float, v: float, u: float, prm: np.ndarra
     x = np.empty((N_STATE, 1))
     x[:, 0] = state
     rk4_ram_steps(
-        ram_constants(params, index, index), x, np.full(1, y), np.full(1, v), np.full(1, u), dt, np.empty((21, 1))
+        ram_constants(params, index, index),
+        params[0],
+        x,
+        np.full(1, y),
+        np.full(1, v),
+        np.full(1, u),
+        dt,
+        np.empty((21, 1)),
     )
     state[:] = x[:, 0]
 
@@ -285,8 +322,9 @@ def full_rhs(p1, p2, xv, vv, y, v, u, prm, ps) -> tuple:
     """Time derivative of (P_1, P_2, x_v, v_v) in the extended model (docs/hydraulics.md)."""
     q1, q2, _ = full_flows(p1, p2, xv, prm, ps)
     leak_in = prm[CI] * (p1 - p2)
-    k1 = chamber_stiffness(p1, prm[A1] * y + prm[VLINE], prm)
-    k2 = chamber_stiffness(p2, prm[A2] * (prm[STROKE] - y) + prm[VLINE], prm)
+    v1, v2 = chamber_volumes(prm, y)
+    k1 = chamber_stiffness(p1, v1, prm)
+    k2 = chamber_stiffness(p2, v2, prm)
     wv = prm[WV]
     return (
         k1 * (q1 - prm[A1] * v - leak_in - prm[CE] * (p1 - prm[PR])),

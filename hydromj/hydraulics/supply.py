@@ -35,13 +35,25 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from hydromj.hydraulics.layout import column
+
 # The parameters live with the other dataclasses (no numba behind them: the config reads them);
 # re-exported here, where the model is.
 from hydromj.hydraulics.parameters import MAX_PUMP_FLOW as MAX_PUMP_FLOW
 from hydromj.hydraulics.parameters import SUPPLY_FIELDS as SUPPLY_FIELDS
 from hydromj.hydraulics.parameters import SupplyParameters as SupplyParameters
 
-(QMAX, BAND, PRELIEF, OVERRIDE, VLINE, BETA, V0, P0, NGAS, PATM) = range(len(SUPPLY_FIELDS))
+# Columns of the packed supply row, each named by its field (a field renamed or dropped stops this import).
+QMAX = column("pump_flow", SUPPLY_FIELDS)
+BAND = column("compensator_band", SUPPLY_FIELDS)
+PRELIEF = column("relief_pressure", SUPPLY_FIELDS)
+OVERRIDE = column("relief_override", SUPPLY_FIELDS)
+VLINE = column("line_volume", SUPPLY_FIELDS)
+BETA = column("bulk_modulus", SUPPLY_FIELDS)
+V0 = column("accumulator_volume", SUPPLY_FIELDS)
+P0 = column("accumulator_precharge", SUPPLY_FIELDS)
+NGAS = column("gas_polytropic", SUPPLY_FIELDS)
+PATM = column("atmospheric_pressure", SUPPLY_FIELDS)
 N_SUPPLY = len(SUPPLY_FIELDS)
 
 
