@@ -78,6 +78,7 @@ FID = "tests/test_fidelity.py"
 CFG = "tests/test_config.py"
 EXP = "tests/test_experimental.py"
 LRUN = "tests/test_learning_run.py"
+JIT = "tests/test_jit_cache.py"
 REG = "tests/test_regression.py"
 AGT = "tests/test_agents.py"
 VEC = "tests/test_vector_env.py"
@@ -1936,7 +1937,7 @@ MUTANTS: list[Mutant] = [
         "        self.inbox.append(packet)",
         (DEP + "::test_a_lockstep_learner_stops_waiting_for_a_peer_the_physics_found_lost",),
     ),
-    # ------------------------------------------------ the volume law and the packed layout
+    # ------------------------------------------------ the volume law, the packed layout, the kernel's cache
     Mutant(
         "fault check ignores the cap chamber",
         "hydromj/hydraulics/kernel.py",
@@ -1978,6 +1979,34 @@ MUTANTS: list[Mutant] = [
         "if (count := list(packed).count(name)) != 1:",
         "if (count := list(packed).count(name)) > 1:",
         (H + "::test_a_packed_layout_that_drops_repeats_or_invents_a_field_is_refused",),
+    ),
+    Mutant(
+        "stale caches: only the entry point's forgotten",
+        "hydromj/hydraulics/jit_cache.py",
+        "                _forget(function)\n",
+        "                _forget(entry)\n",
+        (JIT + "::test_an_edit_of_the_volume_law_reaches_the_cached_kernel",),
+    ),
+    Mutant(
+        "compiled functions reached through a module attribute not walked",
+        "hydromj/hydraulics/jit_cache.py",
+        "                if isinstance(member, Dispatcher):\n",
+        "                if False:\n",
+        (JIT + "::test_the_kernel_is_made_of_the_modules_its_compiled_code_reaches",),
+    ),
+    Mutant(
+        "a function's sources: its own module alone",
+        "hydromj/hydraulics/jit_cache.py",
+        "for m in sorted(graph[f])).encode()",
+        "for m in [f.py_func.__module__]).encode()",
+        (JIT + "::test_an_edit_of_the_volume_law_reaches_the_cached_kernel",),
+    ),
+    Mutant(
+        "module-level assignments not followed to their modules",
+        "hydromj/hydraulics/jit_cache.py",
+        "elif isinstance(statement, ast.Assign | ast.AnnAssign | ast.AugAssign) and statement.value:",
+        "elif False:",
+        (JIT + "::test_the_kernel_is_made_of_the_modules_its_compiled_code_reaches",),
     ),
 ]
 

@@ -14,17 +14,14 @@ its Python face.
 
 from __future__ import annotations
 
-import hashlib
 import math
-import sys
-from pathlib import Path
-from typing import Any, cast
 
 import numba
 import numpy as np
 
 from hydromj import mujoco_c
 from hydromj.hydraulics import servo, supply
+from hydromj.hydraulics.jit_cache import drop_stale_caches
 from hydromj.sensors import encoder_reading
 
 _mj_step1 = mujoco_c.mj_step1_symbol  # by symbol name: run_steps can be cached on disk
@@ -296,41 +293,7 @@ def run_steps(
     return -1, -1, -1, 0
 
 
-def _drop_stale_kernel_cache() -> None:
-    """Forget ``run_steps``' on-disk cache when a module it compiles in has changed.
-
-    numba invalidates a cached function only when its own file changes; the
-    kernel inlines the valve, supply and sensor functions and MuJoCo's
-    bindings from other files, so their sources are hashed into a stamp
-    beside the cache, and a mismatch deletes the cached kernel (it is then
-    compiled afresh, once).
-    """
-
-    try:
-        folder = Path(cast(Any, run_steps)._cache._cache_path)  # numba's private cache object
-    except AttributeError:  # another numba: nothing cached where we look
-        return
-    sources = [__file__] + [
-        cast(str, sys.modules[m].__file__)  # plain .py modules, imported above
-        for m in (
-            "hydromj.hydraulics.servo",
-            "hydromj.hydraulics.layout",
-            "hydromj.hydraulics.supply",
-            "hydromj.sensors",
-            "hydromj.mujoco_c",
-        )
-    ]
-    digest = hashlib.sha256(b"".join(Path(f).read_bytes() for f in sources)).hexdigest()
-    stamp = folder / "kernel.run_steps.sources"
-    try:
-        if stamp.is_file() and stamp.read_text() == digest:
-            return
-        for cached in folder.glob("kernel.run_steps-*.nb[ic]"):
-            cached.unlink()
-        folder.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(digest)
-    except OSError:  # a read-only install: numba then caches elsewhere or not at all
-        return
-
-
-_drop_stale_kernel_cache()
+# numba keys run_steps' cache to this file alone; it compiles in the valve, supply and sensor models and
+# MuJoCo's bindings from other modules, so an edit there must drop it (and any other function it reaches
+# that is made of more than its own module): jit_cache finds those modules by walking the compiled code.
+drop_stale_caches(run_steps)
