@@ -78,6 +78,7 @@ FID = "tests/test_fidelity.py"
 CFG = "tests/test_config.py"
 EXP = "tests/test_experimental.py"
 LRUN = "tests/test_learning_run.py"
+JIT = "tests/test_jit_cache.py"
 REG = "tests/test_regression.py"
 AGT = "tests/test_agents.py"
 SPEC = "tests/test_agent_specs.py"
@@ -249,15 +250,15 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "cap volume without line volume doubled",
         "hydromj/hydraulics/servo.py",
-        "beta / (a1 * y + vline),",
-        "beta / (a1 * y + 2.0 * vline),",
+        "return prm[A1] * y + prm[VLINE], ",
+        "return prm[A1] * y + 2.0 * prm[VLINE], ",
         (H,),
     ),
     Mutant(
         "rod volume uses L + y",
         "hydromj/hydraulics/servo.py",
-        "beta / (a2 * (stroke - y) + vline),",
-        "beta / (a2 * (stroke + y) + vline),",
+        "prm[A2] * (prm[STROKE] - y) + prm[VLINE]",
+        "prm[A2] * (prm[STROKE] + y) + prm[VLINE]",
         (H,),
     ),
     Mutant(
@@ -878,9 +879,9 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "rod chamber volume not checked",
         "hydromj/hydraulics/kernel.py",
-        " or prm[servo.A2] * (prm[servo.STROKE] - y) + prm[servo.VLINE] <= 0.0:",
-        ":",
-        ("tests/test_cylinder.py",),
+        "if v1 <= 0.0 or v2 <= 0.0:",
+        "if v1 <= 0.0:",
+        ("tests/test_cylinder.py", H + "::test_chamber_volumes_are_the_cap_and_rod_sides_of_the_stroke"),
     ),
     Mutant(
         "probe coefficients ignored",
@@ -2120,6 +2121,77 @@ MUTANTS: list[Mutant] = [
         "import gymnasium\n",
         "import gymnasium\n\nfrom hydromj.envs import gym_env  # noqa: F401\n",
         (ENVS + "::test_import_hydromj_registers_the_ids_by_string_without_mujoco_or_torch",),
+    ),
+    # ------------------------------------------------ the volume law, the packed layout, the kernel's cache
+    Mutant(
+        "fault check ignores the cap chamber",
+        "hydromj/hydraulics/kernel.py",
+        "if v1 <= 0.0 or v2 <= 0.0:",
+        "if v2 <= 0.0:",
+        (H + "::test_chamber_volumes_are_the_cap_and_rod_sides_of_the_stroke",),
+    ),
+    Mutant(
+        "stiff modes: the oil column at the rod end",
+        "hydromj/hydraulics/parameters.py",
+        "chamber_volumes.py_func(self.packed(), 0.0)",
+        "chamber_volumes.py_func(self.packed(), self.stroke)",
+        (H + "::test_balanced_pressures_and_fastest_mode_closed_forms",),
+    ),
+    Mutant(
+        "batched step: every column with the first cylinder's geometry",
+        "hydromj/hydraulics/servo.py",
+        "out[j] = params[rig[j], cylinder[j]]",
+        "out[j] = params[rig[0], cylinder[0]]",
+        (H + "::test_each_column_of_a_batched_step_is_that_cylinder_stepped_alone",),
+    ),
+    Mutant(
+        "index A2 reads the piston area",
+        "hydromj/hydraulics/servo.py",
+        'A2 = column("annulus_area")',
+        'A2 = column("piston_area")',
+        (H + "::test_packed_row_is_the_valve_block_then_the_cylinders_own_and_each_index_reads_its_field",),
+    ),
+    Mutant(
+        "a column missing from the layout raises no message naming it",
+        "hydromj/hydraulics/layout.py",
+        "    if field not in layout:\n",
+        "    if False:\n",
+        (H + "::test_the_compiled_code_does_not_import_against_a_layout_without_one_of_its_columns",),
+    ),
+    Mutant(
+        "layout check lets a dropped field through",
+        "hydromj/hydraulics/parameters.py",
+        "if (count := list(packed).count(name)) != 1:",
+        "if (count := list(packed).count(name)) > 1:",
+        (H + "::test_a_packed_layout_that_drops_repeats_or_invents_a_field_is_refused",),
+    ),
+    Mutant(
+        "stale caches: only the entry point's forgotten",
+        "hydromj/hydraulics/jit_cache.py",
+        "                _forget(function)\n",
+        "                _forget(entry)\n",
+        (JIT + "::test_an_edit_of_the_volume_law_reaches_the_cached_kernel",),
+    ),
+    Mutant(
+        "compiled functions reached through a module attribute not walked",
+        "hydromj/hydraulics/jit_cache.py",
+        "                if isinstance(member, Dispatcher):\n",
+        "                if False:\n",
+        (JIT + "::test_the_kernel_is_made_of_the_modules_its_compiled_code_reaches",),
+    ),
+    Mutant(
+        "a function's sources: its own module alone",
+        "hydromj/hydraulics/jit_cache.py",
+        "for m in sorted(graph[f])).encode()",
+        "for m in [f.py_func.__module__]).encode()",
+        (JIT + "::test_an_edit_of_the_volume_law_reaches_the_cached_kernel",),
+    ),
+    Mutant(
+        "module-level assignments not followed to their modules",
+        "hydromj/hydraulics/jit_cache.py",
+        "elif isinstance(statement, ast.Assign | ast.AnnAssign | ast.AugAssign) and statement.value:",
+        "elif False:",
+        (JIT + "::test_the_kernel_is_made_of_the_modules_its_compiled_code_reaches",),
     ),
 ]
 
