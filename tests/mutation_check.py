@@ -194,7 +194,7 @@ MUTANTS: list[Mutant] = [
         "hydromj/hydraulics/kernel.py",
         "if wiring[b, c, 3] >= wiring[b, c, 2]:",
         "if wiring[b, c, 3] > wiring[b, c, 2]:",
-        (FID,),
+        (FID, CPL),
     ),
     Mutant(
         "DAC quantisation skipped",
@@ -344,6 +344,13 @@ MUTANTS: list[Mutant] = [
         "hydromj/hydraulics/kernel.py",
         "servo.servo_command(stroke_references[k, b, c], measured, prm),",
         "servo.servo_command(stroke_references[k, b, c], y, prm),",
+        (SENS,),
+    ),
+    Mutant(
+        "continuous P loop ignores the encoder",
+        "hydromj/hydraulics/kernel.py",
+        "servo.servo_command(reference, measured, prm)",
+        "servo.servo_command(reference, y_mid, prm)",
         (SENS,),
     ),
     # --------------------------------------------------------------- sensors

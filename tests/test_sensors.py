@@ -50,17 +50,20 @@ def _constant_reference_run(*overrides: str, seconds: float = 2.0):
     return episode, episode.trace()
 
 
+@pytest.mark.parametrize("loop", ["continuous", "hydraulics.control_period=0.001"])
 @pytest.mark.parametrize("ram, bias", [(0, 1e-3), (1, 1e-3), (0, -2e-3)])
-def test_encoder_bias_offsets_the_true_position_and_the_force(ram, bias):
+def test_encoder_bias_offsets_the_true_position_and_the_force(ram, bias, loop):
     """Reading = y + bias in the ram's own stroke frame; the loop drives the reading to the reference.
 
     So the true stroke settles at y_ref - bias. Ram 1 extends towards +x
     (x1 = y1), ram 2 towards -x (x2 = 0.60 - y2): either way a positive bias
-    retracts the rod end, away from the object, and F = k (x2 - x1 - l) = +k bias.
+    retracts the rod end, away from the object, and F = k (x2 - x1 - l) = +k bias. The same for a continuous
+    P loop (acting at each step's midpoint) and a digital one sampling at 1 kHz (its own code path).
     """
     biases = [0.0, 0.0]
     biases[ram] = bias
-    episode, tr = _constant_reference_run(f"imperfections.encoder_bias=[{biases[0]},{biases[1]}]")
+    digital = [] if loop == "continuous" else [loop]
+    episode, tr = _constant_reference_run(f"imperfections.encoder_bias=[{biases[0]},{biases[1]}]", *digital)
     force = tr["force"][-1, 0]  # both rams' cells
     assert_allclose(force, K_SIM * bias, rtol=2e-3)
     # What the ram's computer believes: no tracking error (it reads the reference) ...
