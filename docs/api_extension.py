@@ -3,7 +3,7 @@
 * **The package's public names.** ``hydromj/__init__.py`` imports its public names on first use (its
   ``_PUBLIC``: name -> module), so a static reading sees none of them. This extension makes each an alias
   member of ``hydromj`` pointing at the object that defines it (an alias such as
-  ``CylinderParameters = RamParameters`` points at the class), and the package's exports exactly those
+  ``RamParameters = CylinderParameters`` points at the class), and the package's exports exactly those
   names: ``::: hydromj`` then documents each name of ``hydromj.__all__`` with its defining object's
   docstring, and nothing of the lazy-import machinery.
 * **Cross-references.** The docstrings write Sphinx roles (``:class:`Cylinder```, ``:meth:`step```,
@@ -61,7 +61,7 @@ def lookup(collection: griffe.ModulesCollection, path: str) -> griffe.Object | g
 
 def defining_object(obj: griffe.Object | griffe.Alias) -> griffe.Object | None:
     """The object that ``obj`` names: aliases (imports) followed to their target, and a module-level
-    re-binding of a class or function (``CylinderParameters = RamParameters``) to that class or function."""
+    re-binding of a class or function (``RamParameters = CylinderParameters``) to that class or function."""
     seen: set[str] = set()
     current: griffe.Object | griffe.Alias | None = obj
     while current is not None and current.path not in seen:

@@ -38,7 +38,7 @@ import numpy as np
 
 from hydromj import paths
 from hydromj.hydraulics.cylinder import Cylinder, ForceProbe
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.rig import tile_rigs
 
 if TYPE_CHECKING:
@@ -391,7 +391,7 @@ class ArmKinematics:
 
 def build_two_arms(
     *,
-    parameters: Sequence[RamParameters],
+    parameters: Sequence[CylinderParameters],
     spring: SpringObject,
     base_distance: float = 2.7,
     grasp_height: float = 0.3,

@@ -39,7 +39,7 @@ import numpy as np
 
 from hydromj import paths
 from hydromj.hydraulics.cylinder import Cylinder, ForceProbe
-from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
+from hydromj.hydraulics.parameters import CylinderParameters, SupplyParameters
 
 RIG_SPACING_M = 0.3
 """Lateral distance between the rigs of a batch [m] (for rendering; they share nothing)."""
@@ -271,7 +271,7 @@ def alternating_directions(n_rams: int) -> tuple[int, ...]:
 
 def build_ram_rig(
     *,
-    parameters: Sequence[RamParameters],
+    parameters: Sequence[CylinderParameters],
     spring: SpringObject,
     first_node_x: float,
     node_stroke: Sequence[float],

@@ -2071,7 +2071,7 @@ MUTANTS: list[Mutant] = [
         (API + "::test_roles_resolve_from_the_docstring_outwards_or_become_code",),
     ),
     Mutant(
-        "a re-binding (CylinderParameters = RamParameters) not followed",
+        "a re-binding (RamParameters = CylinderParameters) not followed",
         "docs/api_extension.py",
         "if isinstance(value, griffe.ExprName):",
         "if isinstance(value, griffe.ExprName) and False:",

@@ -9,7 +9,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.rig import RigDescription, SpringObject, build_ram_rig
 from hydromj.simulator import RigSimulator
 
@@ -20,13 +20,13 @@ X0_RAM2 = 0.60
 def paper_rig(
     k: float = 3000.0,
     l: float = 0.12,
-    parameters: Sequence[RamParameters] | None = None,
+    parameters: Sequence[CylinderParameters] | None = None,
     directions: Sequence[int] | None = None,
     n_rams: int = 2,
     tension_k: float | None = None,
 ) -> RigDescription:
     """The paper's rig (Sec. 4.1) with the given object, parameters and mountings."""
-    parameters = list(parameters) if parameters is not None else [RamParameters()] * n_rams
+    parameters = list(parameters) if parameters is not None else [CylinderParameters()] * n_rams
     return build_ram_rig(
         parameters=parameters,
         spring=SpringObject(k, l, tension_k),

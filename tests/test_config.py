@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from hydromj import config
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.runner import run
 
 
@@ -31,8 +31,8 @@ def test_proportional_gain_scales_the_baseline_force_inversely():
 
 
 def test_every_hydraulics_key_reaches_each_ram():
-    fields = [f.name for f in dataclasses.fields(RamParameters) if f.name != "proportional_gain"]
-    default = RamParameters()
+    fields = [f.name for f in dataclasses.fields(CylinderParameters) if f.name != "proportional_gain"]
+    default = CylinderParameters()
     for name in fields:
         value = getattr(default, name) * 1.1 + (1e5 if name == "return_pressure" else 0.0)
         cfg = config.compose(["task=sine", f"hydraulics.{name}={value!r}", "task.amplitude=0.1"])

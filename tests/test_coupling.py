@@ -23,7 +23,7 @@ import pytest
 from coupled_reference import PaperRig, simulate
 from support import paper_simulator, reset_at
 
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 
 STEPS = (1e-3, 5e-4, 2.5e-4)
 SECOND_ORDER_RATIO = 3.0
@@ -50,7 +50,7 @@ def errors(references, duration: float, control_period: float) -> list[tuple[flo
     exact = simulate(PaperRig(), references, (0.24, 0.24), grid, control_period=control_period)
     out = []
     for dt in STEPS:
-        sim = paper_simulator(1, dt=dt, parameters=[RamParameters(control_period=control_period)] * 2)
+        sim = paper_simulator(1, dt=dt, parameters=[CylinderParameters(control_period=control_period)] * 2)
         reset_at(sim, [0.24, 0.36])
         n, per_chunk = round(duration / dt), round(chunk / dt)
         refs = np.array([references(k * dt) for k in range(n)])[:, None, :]

@@ -67,7 +67,7 @@ def test_the_front_page_documents_each_public_name_from_its_defining_module(pack
         assert target.path == f"{value.__module__}.{value.__qualname__}", name  # the defining module's object
         assert target.docstring.value == _extension().rewrite_roles(inspect.cleandoc(value.__doc__), target), name
     # another name of an object shows that object: the alias, not the re-binding's one-line docstring
-    assert package["CylinderParameters"].final_target.path == "hydromj.hydraulics.parameters.RamParameters"
+    assert package["RamParameters"].final_target.path == "hydromj.hydraulics.parameters.CylinderParameters"
     assert package["ForceProbe"].final_target.path == "hydromj.hydraulics.binding.ForceProbe"
 
 

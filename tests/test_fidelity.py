@@ -22,10 +22,10 @@ from support import tendon_slide_spec
 from hydromj import paths
 from hydromj.hydraulics import servo, supply
 from hydromj.hydraulics.cylinder import Cylinder, HydraulicCylinders
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.hydraulics.supply import SupplyParameters
 
-P = RamParameters()
+P = CylinderParameters()
 C_ORIFICE = P.discharge_coefficient * P.orifice_area_gradient * math.sqrt(2.0 / P.fluid_density)
 RAM_MASS = 10.0  # kg, in assets/ram.xml (Table 1)
 RAM_DAMPING = 350.0  # N s/m
@@ -38,7 +38,9 @@ def single_ram(dt: float = 1e-3, y0: float = 0.3, supply_parameters: SupplyParam
     model = spec.compile()
     data = mujoco.MjData(model)
     data.qpos[0] = y0
-    cylinders = HydraulicCylinders(model, [Cylinder("cylinder", RamParameters(**options))], supply=supply_parameters)
+    cylinders = HydraulicCylinders(
+        model, [Cylinder("cylinder", CylinderParameters(**options))], supply=supply_parameters
+    )
     cylinders.reset(data)
     return model, data, cylinders
 
@@ -118,7 +120,7 @@ def test_cavitation_floor_bounds_the_chambers_and_is_counted():
 def test_cavitation_floor_on_either_chamber(velocity, chamber):
     """Valve closed, piston moving: the growing chamber (cap extending, rod retracting) stops at the floor."""
     floor = -0.09e6
-    prm = RamParameters(cavitation_pressure=floor).packed()
+    prm = CylinderParameters(cavitation_pressure=floor).packed()
     state = np.array([1e5, 1e5, 0.0, 0.0])
     clips = 0
     for _ in range(50):
@@ -155,13 +157,13 @@ def test_end_stops_are_stiff(reference, end):
 
 # ------------------------------------------------------------------ friction
 def test_stribeck_curve():
-    prm = RamParameters(coulomb_friction=300.0, static_friction=700.0, stribeck_velocity=0.02).packed()
+    prm = CylinderParameters(coulomb_friction=300.0, static_friction=700.0, stribeck_velocity=0.02).packed()
     assert servo.friction_level(0.0, prm) == pytest.approx(700.0)
     assert servo.friction_level(0.02, prm) == pytest.approx(300.0 + 400.0 / math.e)
     assert servo.friction_level(-0.02, prm) == pytest.approx(300.0 + 400.0 / math.e)
     assert servo.friction_level(0.04, prm) == pytest.approx(300.0 + 400.0 * math.exp(-4.0))
     assert servo.friction_level(1.0, prm) == pytest.approx(300.0)
-    coulomb_only = RamParameters(coulomb_friction=300.0).packed()
+    coulomb_only = CylinderParameters(coulomb_friction=300.0).packed()
     assert servo.friction_level(0.0, coulomb_only) == pytest.approx(300.0)
 
 
@@ -195,7 +197,7 @@ def test_sliding_friction_is_coulomb_plus_viscous():
 def test_friction_on_a_tendon_and_refused_on_a_slider_crank():
     model = tendon_slide_spec().compile()
     data = mujoco.MjData(model)
-    cylinders = HydraulicCylinders(model, [Cylinder("cyl", RamParameters(coulomb_friction=400.0))])
+    cylinders = HydraulicCylinders(model, [Cylinder("cyl", CylinderParameters(coulomb_friction=400.0))])
     cylinders.reset(data)
     t = np.arange(2000) * 1e-3
     cylinders.step(data, (0.3 + 0.05 * t)[:, None, None])
@@ -205,11 +207,11 @@ def test_friction_on_a_tendon_and_refused_on_a_slider_crank():
     crank = mujoco.MjModel.from_xml_path(str(paths.assets_dir() / "ram.xml"))
     crank.actuator_trntype[0] = mujoco.mjtTrn.mjTRN_SLIDERCRANK
     with pytest.raises(ValueError, match="joint or tendon transmission"):
-        HydraulicCylinders(crank, [Cylinder("cylinder", RamParameters(coulomb_friction=1.0))])
+        HydraulicCylinders(crank, [Cylinder("cylinder", CylinderParameters(coulomb_friction=1.0))])
 
 
 # ------------------------------------------------------------------ leakage
-def _blocked(prm: RamParameters, p1: float, p2: float, seconds: float, dt: float = 1e-4, y: float = 0.3):
+def _blocked(prm: CylinderParameters, p1: float, p2: float, seconds: float, dt: float = 1e-4, y: float = 0.3):
     """Integrate a blocked piston (v = 0) with the spool held closed (u = 0); returns (t, P1, P2)."""
     state = np.array([p1, p2, 0.0, 0.0])
     packed = prm.packed()
@@ -224,7 +226,7 @@ def _blocked(prm: RamParameters, p1: float, p2: float, seconds: float, dt: float
 def test_internal_leakage_decay_time_constant():
     """d(P1 - P2)/dt = -beta C_i (1/V1 + 1/V2) (P1 - P2): an exponential with tau = 1 / (beta C_i (1/V1 + 1/V2))."""
     c_i, y = 2e-12, 0.3
-    prm = RamParameters(internal_leakage=c_i)
+    prm = CylinderParameters(internal_leakage=c_i)
     v1 = prm.piston_area * y + prm.line_volume
     v2 = prm.annulus_area * (prm.stroke - y) + prm.line_volume
     tau = 1.0 / (prm.bulk_modulus * c_i * (1 / v1 + 1 / v2))
@@ -236,7 +238,7 @@ def test_internal_leakage_decay_time_constant():
 
 def test_external_leakage_drains_each_chamber_to_return():
     c_e, y = 1e-12, 0.3
-    prm = RamParameters(external_leakage=c_e)
+    prm = CylinderParameters(external_leakage=c_e)
     v1 = prm.piston_area * y + prm.line_volume
     tau1 = v1 / (prm.bulk_modulus * c_e)
     v2 = prm.annulus_area * (prm.stroke - y) + prm.line_volume
@@ -249,7 +251,7 @@ def test_external_leakage_drains_each_chamber_to_return():
 # ------------------------------------------------------------------ valve
 def test_overlap_is_a_dead_band_and_underlap_leaks_at_null():
     x_o = 5e-5
-    lapped = RamParameters(spool_overlap=x_o).packed()
+    lapped = CylinderParameters(spool_overlap=x_o).packed()
     p1, p2 = 3e6, 2e6
     assert servo.full_flows(p1, p2, 0.9 * x_o, lapped, P.supply_pressure)[:2] == (0.0, 0.0)
     xv = 3 * x_o
@@ -257,7 +259,7 @@ def test_overlap_is_a_dead_band_and_underlap_leaks_at_null():
     assert q1 == pytest.approx(C_ORIFICE * (xv - x_o) * math.sqrt(P.supply_pressure - p1))
     assert q2 == pytest.approx(C_ORIFICE * (xv - x_o) * math.sqrt(p2 - P.return_pressure))
     assert qs == pytest.approx(q1)
-    under = RamParameters(spool_overlap=-x_o).packed()
+    under = CylinderParameters(spool_overlap=-x_o).packed()
     q1, q2, qs = servo.full_flows(p1, p2, 0.0, under, P.supply_pressure)
     # Centred: P->A and A->T both open by x_o, so Q1 = c x_o (sqrt(Ps - P1) - sqrt(P1 - Pr)).
     assert q1 == pytest.approx(C_ORIFICE * x_o * (math.sqrt(P.supply_pressure - p1) - math.sqrt(p1)))
@@ -267,7 +269,7 @@ def test_overlap_is_a_dead_band_and_underlap_leaks_at_null():
 
 
 def test_paper_flows_are_the_critically_centred_square_root_valve():
-    paper = RamParameters().packed()
+    paper = CylinderParameters().packed()
     for xv in (-3e-4, -1e-5, 0.0, 2e-5, 4e-4):
         for p1, p2 in ((3e6, 2e6), (7.5e6, -1e5)):
             assert servo.full_flows(p1, p2, xv, paper, P.supply_pressure)[:2] == pytest.approx(
@@ -277,7 +279,7 @@ def test_paper_flows_are_the_critically_centred_square_root_valve():
 
 def test_null_bias_and_spool_limit():
     # Null bias: the spool's steady state under u = 0 is x_v = k_v u_0 (spool ODE at rest).
-    prm = RamParameters(null_bias=0.2)
+    prm = CylinderParameters(null_bias=0.2)
     state = np.array([3e6, 3e6, 0.0, 0.0])
     for _ in range(10000):
         servo.rk4_full_step(state, 0.3, 0.0, 0.0, prm.packed(), 1e-5, prm.supply_pressure, 1)
@@ -286,7 +288,7 @@ def test_null_bias_and_spool_limit():
     # A saturated step: a second-order spool overshoots by exp(-zeta pi / sqrt(1 - zeta^2)) (16.3 % at zeta = 0.5)
     # unless it stops at its travel limit.
     def peak(**options):
-        prm = RamParameters(**options)
+        prm = CylinderParameters(**options)
         state = np.array([3e6, 3e6, 0.0, 0.0])
         top = 0.0
         for _ in range(3000):
@@ -301,7 +303,7 @@ def test_null_bias_and_spool_limit():
 
     # The stop is inelastic: after it the spool leaves x_max from rest, on the free response of
     # x'' + 2 zeta w x' + w^2 (x - x_f) = 0 from (x_max, 0).
-    prm = RamParameters(spool_limit=1.05 * full)
+    prm = CylinderParameters(spool_limit=1.05 * full)
     state = np.array([3e6, 3e6, 0.0, 0.0])
     dt, w = 2e-6, P.spool_natural_frequency
     trace = []
@@ -326,7 +328,7 @@ def test_effective_bulk_modulus_of_oil_with_air_and_hoses():
     (finite difference).
     """
     x_a, n, beta, p_atm = 0.01, 1.4, P.bulk_modulus, 1.013e5
-    prm = RamParameters(entrained_air=x_a, air_polytropic=n).packed()
+    prm = CylinderParameters(entrained_air=x_a, air_polytropic=n).packed()
 
     def mixture_volume(p):
         return (1 - p / beta) + x_a * (p_atm / (p + p_atm)) ** (1 / n)
@@ -336,13 +338,13 @@ def test_effective_bulk_modulus_of_oil_with_air_and_hoses():
         beta_e = 1.0 / (-(mixture_volume(p + h) - mixture_volume(p - h)) / (2 * h))
         assert servo.chamber_stiffness(p, 1.0, prm) == pytest.approx(beta_e, rel=1e-6)
     assert servo.chamber_stiffness(0.0, 1.0, prm) < 0.05 * beta  # 1 % air at atmospheric: oil is ~70x softer
-    hose = RamParameters(hose_bulk_modulus=400e6).packed()
+    hose = CylinderParameters(hose_bulk_modulus=400e6).packed()
     assert servo.chamber_stiffness(5e6, 2.0, hose) == pytest.approx(1.0 / (2.0 * (1 / beta + 1 / 400e6)))
-    assert servo.chamber_stiffness(5e6, 2.0, RamParameters().packed()) == beta / 2.0
+    assert servo.chamber_stiffness(5e6, 2.0, CylinderParameters().packed()) == beta / 2.0
 
 
 def test_extended_model_equals_the_paper_step_at_paper_values():
-    paper = RamParameters().packed()
+    paper = CylinderParameters().packed()
     rng = np.random.default_rng(0)
     for _ in range(20):
         state = np.array(
@@ -477,7 +479,7 @@ def test_chamber_pressure_sensors():
     cylinders.step(data, np.full((5, 1, 1), 0.32))
     assert data.sensor("cylinder_cap_pressure").data[0] == cylinders.states[0, 0, servo.P1]
     assert data.sensor("cylinder_rod_pressure").data[0] == cylinders.states[0, 0, servo.P2]
-    assert cylinders.states[0, 0, servo.P1] != RamParameters().balanced_pressures()[0]  # they did change
+    assert cylinders.states[0, 0, servo.P1] != CylinderParameters().balanced_pressures()[0]  # they did change
 
 
 def _baseline_episode(*overrides: str, n_rigs: int = 2, trial_offset: int = 0):

@@ -25,7 +25,7 @@ from support import paper_simulator, reset_at
 
 import hydromj
 from hydromj.hydraulics import kernel, layout, servo
-from hydromj.hydraulics.parameters import RamParameters, check_packed_layout
+from hydromj.hydraulics.parameters import CylinderParameters, check_packed_layout
 
 # Paper Table 1, typed in from the paper (not read from the package).
 TABLE1 = dict(
@@ -47,7 +47,7 @@ TABLE1 = dict(
 MASS = 10.0  # kg, Table 1
 DAMPING = 350.0  # N s/m, Table 1
 
-P = RamParameters(**TABLE1)
+P = CylinderParameters(**TABLE1)
 A1, A2 = P.piston_area, P.annulus_area
 PS, PR = P.supply_pressure, P.return_pressure
 C_ORIFICE = P.discharge_coefficient * P.orifice_area_gradient * math.sqrt(2.0 / P.fluid_density)
@@ -111,8 +111,8 @@ def steady_velocity(xv, load=0.0, b: float = DAMPING):
 
 
 def test_table1_defaults():
-    """RamParameters() defaults are the paper's Table 1."""
-    default = RamParameters()
+    """CylinderParameters() defaults are the paper's Table 1."""
+    default = CylinderParameters()
     for name, value in TABLE1.items():
         assert_allclose(getattr(default, name), value, rtol=1e-12, err_msg=name)
 
@@ -448,7 +448,7 @@ def _ssqrt(z):
     return math.copysign(math.sqrt(abs(z)), z)
 
 
-def _paper_rhs(state, y, v, u, prm: RamParameters):
+def _paper_rhs(state, y, v, u, prm: CylinderParameters):
     p1, p2, xv, vv = state
     c = prm.discharge_coefficient * prm.orifice_area_gradient * math.sqrt(2.0 / prm.fluid_density)
     ps, pr = prm.supply_pressure, prm.return_pressure
@@ -471,7 +471,7 @@ def _paper_rhs(state, y, v, u, prm: RamParameters):
 
 # Parameters that differ from each other and from Table 1 in every field, with
 # a non-zero return pressure, so that no term can be swapped for another unseen.
-ODD = RamParameters(
+ODD = CylinderParameters(
     supply_pressure=7.3e6,
     return_pressure=0.4e6,
     piston_area=1.31e-3,
@@ -623,7 +623,7 @@ def test_balanced_pressures_and_fastest_mode_closed_forms():
     assert 230 < w_oil / (2 * math.pi) < 250
     assert_allclose(P.max_stable_timestep(MASS), 2.0 / w_oil, rtol=1e-12)
     # A stiffer spool than the oil sets the limit instead.
-    fast_spool = RamParameters(spool_natural_frequency=2 * math.pi * 2000.0)
+    fast_spool = CylinderParameters(spool_natural_frequency=2 * math.pi * 2000.0)
     assert_allclose(fast_spool.fastest_mode(MASS), 2 * math.pi * 2000.0, rtol=1e-12)
 
 
@@ -697,7 +697,7 @@ INDEX_FIELDS = {
 
 
 def test_packed_row_is_the_valve_block_then_the_cylinders_own_and_each_index_reads_its_field():
-    fields = [f.name for f in dataclasses.fields(RamParameters)]
+    fields = [f.name for f in dataclasses.fields(CylinderParameters)]
     assert layout.PACKED_FIELDS == layout.VALVE_FIELDS + layout.CYLINDER_FIELDS
     assert sorted(layout.PACKED_FIELDS) == sorted(fields) == sorted(INDEX_FIELDS.values())
     assert set(layout.CYLINDER_FIELDS) == {
@@ -712,17 +712,17 @@ def test_packed_row_is_the_valve_block_then_the_cylinders_own_and_each_index_rea
         "stribeck_velocity",
         "viscous_friction",
     }
-    row = RamParameters(**{name: float(i + 1) for i, name in enumerate(fields)}).packed()  # each value its own
+    row = CylinderParameters(**{name: float(i + 1) for i, name in enumerate(fields)}).packed()  # each value its own
     for index, field in INDEX_FIELDS.items():
         assert row[getattr(servo, index)] == fields.index(field) + 1, index
 
 
 def test_a_packed_layout_that_drops_repeats_or_invents_a_field_is_refused():
-    fields = [f.name for f in dataclasses.fields(RamParameters)]
+    fields = [f.name for f in dataclasses.fields(CylinderParameters)]
     check_packed_layout(layout.PACKED_FIELDS, fields)
-    with pytest.raises(ImportError, match=r"RamParameters\.stroke is 0 columns"):
+    with pytest.raises(ImportError, match=r"CylinderParameters\.stroke is 0 columns"):
         check_packed_layout([f for f in layout.PACKED_FIELDS if f != "stroke"], fields)
-    with pytest.raises(ImportError, match=r"RamParameters\.stroke is 2 columns"):
+    with pytest.raises(ImportError, match=r"CylinderParameters\.stroke is 2 columns"):
         check_packed_layout([*layout.PACKED_FIELDS, "stroke"], fields)
     with pytest.raises(ImportError, match="column 'stroke_length' is no field"):
         check_packed_layout([*layout.PACKED_FIELDS, "stroke_length"], fields)

@@ -37,7 +37,7 @@ from support import paper_rig, reset_at
 
 from hydromj import config
 from hydromj.errors import ConfigError
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.identify.app import IdentifyConfig
 from hydromj.identify.recording import load, write_csv
 from hydromj.identify.replay import Replay
@@ -126,10 +126,10 @@ def test_each_rig_of_a_batch_runs_its_own_cylinders_as_a_separate_run_would():
     from hydromj.simulator import RigSimulator
 
     machines = [
-        [RamParameters(), RamParameters(spool_gain=3e-5)],
-        [RamParameters(bulk_modulus=4e8, coulomb_friction=30.0), RamParameters(laminar_pressure=2e5)],
+        [CylinderParameters(), CylinderParameters(spool_gain=3e-5)],
+        [CylinderParameters(bulk_modulus=4e8, coulomb_friction=30.0), CylinderParameters(laminar_pressure=2e5)],
     ]
-    built = [RamParameters(coulomb_friction=30.0), RamParameters(laminar_pressure=2e5)]  # friction wired
+    built = [CylinderParameters(coulomb_friction=30.0), CylinderParameters(laminar_pressure=2e5)]  # friction wired
     batch = RigSimulator(paper_rig(parameters=built), 2, timestep=1e-3)
     batch.hydraulics.use_parameters(machines)
     reset_at(batch, [0.24, 0.36])
@@ -141,11 +141,11 @@ def test_each_rig_of_a_batch_runs_its_own_cylinders_as_a_separate_run_would():
         c, s, _ = alone.step(refs[:, b : b + 1])
         assert np.array_equal(c[:, 0], cells[:, b]) and np.array_equal(s[:, 0], strokes[:, b])
     with pytest.raises(ValueError, match="friction"):
-        RigSimulator(paper_rig(), 1, timestep=1e-3).hydraulics.use_parameters([[built[0], RamParameters()]])
+        RigSimulator(paper_rig(), 1, timestep=1e-3).hydraulics.use_parameters([[built[0], CylinderParameters()]])
     with pytest.raises(ValueError, match="need 2 rigs"):
         batch.hydraulics.use_parameters(machines[:1])
     with pytest.raises(ValueError, match="discharge_coefficient"):
-        batch.hydraulics.use_parameters([machines[0], [RamParameters(discharge_coefficient=2.0)] * 2])
+        batch.hydraulics.use_parameters([machines[0], [CylinderParameters(discharge_coefficient=2.0)] * 2])
 
 
 def test_a_recording_round_trips_through_the_csv_layout(twin_recording, tmp_path):

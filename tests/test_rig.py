@@ -20,10 +20,10 @@ from support import X0_RAM2, paper_rig, paper_simulator, reset_at, shipped_strok
 from hydromj import config, mujoco_c, paths
 from hydromj.hydraulics import servo
 from hydromj.hydraulics.cylinder import HydraulicCylinders
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.rig import build_batched_model
 
-PRM = RamParameters()
+PRM = CylinderParameters()
 K_OBJ, L_OBJ = 3000.0, 0.12  # Sec. 4.1
 DT = 1e-3
 OMEGA = 2 * np.pi * 0.25

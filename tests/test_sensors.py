@@ -83,12 +83,12 @@ def test_encoder_drift_grows_with_time():
     ``test_hydraulics``), so it trails by 1 / K_v (about 0.1 s); the offset is
     also held over each 10 ms control period (half a period more on average).
     """
-    from hydromj.hydraulics.parameters import RamParameters
+    from hydromj.hydraulics.parameters import CylinderParameters
 
     drift = 1e-3
     _, tr = _constant_reference_run(f"imperfections.encoder_drift=[0.0,{drift}]", seconds=3.0)
     t, force = tr["t"], tr["force"][:, 0, 0]
-    p = RamParameters()
+    p = CylinderParameters()
     c = p.discharge_coefficient * p.orifice_area_gradient * np.sqrt(2.0 / p.fluid_density)
     k_v = (
         p.spool_gain

@@ -15,7 +15,7 @@ from hydromj import paths
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.agents.spec import AgentSpec
 from hydromj.errors import ConfigError
-from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
+from hydromj.hydraulics.parameters import CylinderParameters, SupplyParameters
 from hydromj.machines import BuildInputs, MachineKind, get_kind
 from hydromj.machines import names as machine_names
 from hydromj.protocol import Phase, phases
@@ -46,13 +46,13 @@ def cylinder_names(cfg: DictConfig) -> list[str]:
     return machine(cfg).cylinder_names(cfg)
 
 
-def shared_parameters(cfg: DictConfig) -> RamParameters:
+def shared_parameters(cfg: DictConfig) -> CylinderParameters:
     """The parameters every cylinder starts from: ``hydraulics.*`` and ``control.kp``."""
     values = cast(dict[str, Any], OmegaConf.to_container(cfg.hydraulics))  # a mapping node: a dict
-    return RamParameters(**values, proportional_gain=float(cfg.control.kp))
+    return CylinderParameters(**values, proportional_gain=float(cfg.control.kp))
 
 
-def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
+def ram_parameters(cfg: DictConfig) -> list[CylinderParameters]:
     """Per-cylinder hydraulic parameters: :func:`shared_parameters`, then ``rig.cylinders.<actuator>``."""
     shared = shared_parameters(cfg)
     names = cylinder_names(cfg)
@@ -60,7 +60,7 @@ def ram_parameters(cfg: DictConfig) -> list[RamParameters]:
     unknown = [key for key in overrides if not any(n == key or n.endswith("_" + key) for n in names)]
     if unknown:
         raise ConfigError(f"rig.cylinders.{sorted(unknown)[0]}: no such cylinder; allowed: {', '.join(names)}")
-    known = {f.name for f in dataclasses.fields(RamParameters)}
+    known = {f.name for f in dataclasses.fields(CylinderParameters)}
     for key, extra in overrides.items():
         bad = set(extra or {}) - known
         if bad:
@@ -96,9 +96,9 @@ def parameter_key(cfg: DictConfig, cylinder: str, field_name: str) -> str:
     return "control.kp" if field_name == "proportional_gain" else f"hydraulics.{field_name}"
 
 
-def set_by(cfg: DictConfig, cylinder: str, fields: tuple[str, ...], prm: RamParameters) -> str:
+def set_by(cfg: DictConfig, cylinder: str, fields: tuple[str, ...], prm: CylinderParameters) -> str:
     """The keys (with values) among ``fields`` that differ from Table 1 for ``cylinder``, else all of them."""
-    table1 = RamParameters()
+    table1 = CylinderParameters()
     changed = [f for f in fields if getattr(prm, f) != getattr(table1, f)]
     return ", ".join(f"{parameter_key(cfg, cylinder, f)}={getattr(prm, f):g}" for f in (changed or fields))
 

@@ -2,7 +2,7 @@
 
 One idiom everywhere: a check raises :class:`hydromj.errors.ConfigError`. The
 objects of the lower layers check themselves the same way
-(``RamParameters.validate``, ``SupplyParameters.validate``, ``faults.check``,
+(``CylinderParameters.validate``, ``SupplyParameters.validate``, ``faults.check``,
 ``simulator.check_batch``); :func:`validate` runs them all on a composed
 config, builds the rig once, and returns it.
 """

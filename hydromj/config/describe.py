@@ -16,10 +16,10 @@ from typing import Any
 
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.config import schema
-from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
+from hydromj.hydraulics.parameters import CylinderParameters, SupplyParameters
 
 _MIRRORS: dict[type, tuple[type, ...]] = {
-    schema.HydraulicsConfig: (RamParameters,),
+    schema.HydraulicsConfig: (CylinderParameters,),
     schema.SupplyConfig: (SupplyParameters,),
     schema.LearnConfig: (SRVSettings,),
     schema.AdmittanceConfig: (AdmittanceSettings,),

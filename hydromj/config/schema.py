@@ -1,7 +1,7 @@
 """The schema: every key a user can set, typed and documented (Hydra structured configs).
 
 Each section is a dataclass; where a section configures a typed object of a
-lower layer (a cylinder's :class:`~hydromj.hydraulics.parameters.RamParameters`,
+lower layer (a cylinder's :class:`~hydromj.hydraulics.parameters.CylinderParameters`,
 the power unit, the SRV and admittance settings, the faults) it mirrors that
 object's fields, so the object stays the one source of truth and owns its
 checks. Each field's docstring is its meaning (``--help`` prints it).
@@ -17,7 +17,7 @@ from typing import Any, Dict, Optional
 from hydromj.agents.settings import MAX_HIDDEN as MAX_HIDDEN  # re-exported
 from hydromj.agents.settings import AdmittanceSettings, SRVSettings
 from hydromj.faults import FaultsConfig
-from hydromj.hydraulics.parameters import RamParameters, SupplyParameters
+from hydromj.hydraulics.parameters import CylinderParameters, SupplyParameters
 
 MAX_RAMS = 16
 """Most rams a rig may have (a chain of 15 springs)."""
@@ -156,11 +156,11 @@ SupplyConfig.__doc__ = (
     "default pump_flow=inf: the paper's ideal supply at hydraulics.supply_pressure."
 )
 
-# The loop gain of RamParameters is control.kp.
+# The loop gain of CylinderParameters is control.kp.
 HydraulicsConfig = dataclasses.make_dataclass(
-    "HydraulicsConfig", _mirror(RamParameters, exclude=("proportional_gain",))
+    "HydraulicsConfig", _mirror(CylinderParameters, exclude=("proportional_gain",))
 )
-HydraulicsConfig.__doc__ = "Valve and cylinder parameters [SI]; defaults: paper Table 1 (see RamParameters)."
+HydraulicsConfig.__doc__ = "Valve and cylinder parameters [SI]; defaults: paper Table 1 (see CylinderParameters)."
 
 
 @dataclass

@@ -53,7 +53,7 @@ from hydromj.hydraulics.binding import (
     resolve_probes,
 )
 from hydromj.hydraulics.kernel import DIVERGED_FORCE_N, FAULTS, OVERTRAVEL_M, run_steps
-from hydromj.hydraulics.parameters import MAX_HYDRAULIC_SUBSTEPS, CylinderParameters, RamParameters, pack
+from hydromj.hydraulics.parameters import MAX_HYDRAULIC_SUBSTEPS, CylinderParameters, pack
 from hydromj.hydraulics.supply import SupplyParameters
 
 __all__ = [
@@ -110,7 +110,7 @@ class Cylinder:
     """
 
     actuator: str
-    parameters: RamParameters
+    parameters: CylinderParameters
     stroke_offset: float = 0.0
 
 
@@ -581,7 +581,7 @@ class HydraulicCylinders:
 
 
 def cylinders_from_mapping(
-    parameters: Mapping[str, RamParameters], stroke_offsets: Mapping[str, float] | None = None
+    parameters: Mapping[str, CylinderParameters], stroke_offsets: Mapping[str, float] | None = None
 ) -> list[Cylinder]:
     """``{actuator: parameters}`` (and optional ``{actuator: offset}``) -> cylinders, in the mapping's order."""
     offsets = dict(stroke_offsets or {})

@@ -1,4 +1,4 @@
-"""The columns of a cylinder's packed parameter row: the compiled code's view of ``RamParameters``.
+"""The columns of a cylinder's packed parameter row: the compiled code's view of ``CylinderParameters``.
 
 A row is two blocks. The first, :data:`VALVE_FIELDS`, is what any actuator driven by a servovalve
 shares: the supply and return ports, the metering edges and the spool, the oil, and the P loop. The

@@ -38,7 +38,7 @@ PAPER_VALUES: dict[str, float] = {
 
 
 @dataclasses.dataclass(frozen=True)
-class RamParameters:
+class CylinderParameters:
     """One servovalve-controlled single-rod ram (paper Eqs. 1-3).
 
     Defaults are Table 1 of Karpenko, Sepehri and Anderson (ASME JDSMC 2007),
@@ -292,7 +292,7 @@ class RamParameters:
         }
 
 
-_FIELDS = tuple(f.name for f in dataclasses.fields(RamParameters))
+_FIELDS = tuple(f.name for f in dataclasses.fields(CylinderParameters))
 _TABLE_1 = _FIELDS[: _FIELDS.index("laminar_pressure")]
 """Table 1's parameters (with K_p and the command limit), in the dataclass's order: each > 0 but P_r."""
 
@@ -304,12 +304,12 @@ def check_packed_layout(packed: Sequence[str], fields: Sequence[str]) -> None:
     for name in fields:
         if (count := list(packed).count(name)) != 1:
             raise ImportError(
-                f"RamParameters.{name} is {count} columns of PACKED_FIELDS: each field is one "
+                f"CylinderParameters.{name} is {count} columns of PACKED_FIELDS: each field is one "
                 f"(hydromj/hydraulics/layout.py)"
             )
     for name in packed:
         if name not in fields:
-            raise ImportError(f"PACKED_FIELDS column {name!r} is no field of RamParameters")
+            raise ImportError(f"PACKED_FIELDS column {name!r} is no field of CylinderParameters")
 
 
 check_packed_layout(PACKED_FIELDS, _FIELDS)
@@ -328,20 +328,20 @@ MODE_FIELDS: dict[str, tuple[str, ...]] = {
     ),
     "leakage": ("bulk_modulus", "internal_leakage", "external_leakage", "line_volume"),
 }
-"""The parameters that set each of :meth:`RamParameters.stiff_modes` (the oil column also the moving mass)."""
+"""The parameters that set each of :meth:`CylinderParameters.stiff_modes` (the oil column also the moving mass)."""
 
 
 MAX_HYDRAULIC_SUBSTEPS = 1000
-"""Most chamber sub-steps per physics step (``RamParameters.hydraulic_substeps``): a laminar region so
+"""Most chamber sub-steps per physics step (``CylinderParameters.hydraulic_substeps``): a laminar region so
 narrow that it needs more is refused (at 1 ms and Table 1: laminar_pressure >= 11 Pa)."""
 
 MAX_PRESSURE = 1e9
 """Highest supply pressure accepted [Pa] (1000 MPa: ultra-high-pressure pumps reach about 700 MPa)."""
 
-CylinderParameters = RamParameters
-"""The public name: parameters of one servovalve-controlled cylinder (Table 1 by default)."""
+RamParameters = CylinderParameters
+"""The paper's name for the same class (its actuators are rams): kept for code that imports it."""
 
-# rate * dt allowed; see RamParameters.max_stable_timestep. Measured on the
+# rate * dt allowed; see CylinderParameters.max_stable_timestep. Measured on the
 # sine task at Table 1 values: 1 ms (oil column omega dt = 1.5) and 1.25 ms are
 # clean, 2 ms leaves a visible ripple, 2.5 ms diverges. On a 10 kg ram at 1 ms,
 # the position loop (25.5 1/s at Table 1) diverged past 64 x the spool gain
@@ -349,11 +349,11 @@ CylinderParameters = RamParameters
 STABILITY_LIMIT = 2.0
 
 
-def pack(parameters: Sequence[RamParameters], n_rigs: int) -> np.ndarray:
+def pack(parameters: Sequence[CylinderParameters], n_rigs: int) -> np.ndarray:
     """Stack per-ram parameters for every rig.
 
     Args:
-      parameters: one ``RamParameters`` per ram, length N.
+      parameters: one ``CylinderParameters`` per ram, length N.
       n_rigs: number of rigs B sharing them.
 
     Returns:

@@ -69,7 +69,7 @@ def chamber_volumes(prm: np.ndarray, y: float) -> tuple:
 
     The single-rod cylinder's volume law, V_1 = A_1 y + V-bar and V_2 = A_2 (L - y) + V-bar (paper
     Eqs. 1c-1d), written once: the RK4 steps, the kernel's fault check and the stiff modes
-    (``RamParameters.stiff_modes``, from Python) all call it. ``prm``: a packed parameter row.
+    (``CylinderParameters.stiff_modes``, from Python) all call it. ``prm``: a packed parameter row.
     """
     return prm[A1] * y + prm[VLINE], prm[A2] * (prm[STROKE] - y) + prm[VLINE]
 

@@ -25,7 +25,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 
 KeyOf = Callable[[str, str], str]
 """``key_of(actuator, field)``: the config key that set ``field`` of cylinder ``actuator`` (for messages)."""
@@ -41,7 +41,7 @@ class BuildInputs:
       xml_path: the base MJCF (``rig.xml`` in ``assets/``).
     """
 
-    parameters: Sequence[RamParameters]
+    parameters: Sequence[CylinderParameters]
     spring: Any
     xml_path: Path
 
@@ -81,7 +81,7 @@ class MachineKind:
     n_agents: Callable[[DictConfig], int]
     check_keys: Callable[[DictConfig], None]
     check: Callable[[DictConfig], None]
-    check_cylinders: Callable[[DictConfig, Sequence[RamParameters], KeyOf], None]
+    check_cylinders: Callable[[DictConfig, Sequence[CylinderParameters], KeyOf], None]
     centre_plan: Callable[[dict[str, Any], Any, DictConfig], dict[str, Any]]
     actuator_label: Callable[[int, str], str]
     plan_keys: str

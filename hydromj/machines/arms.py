@@ -13,7 +13,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from hydromj.errors import ConfigError
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.machines import BuildInputs, KeyOf, MachineKind
 
 AGENTS = ("arms", "cylinders")
@@ -54,7 +54,7 @@ def check(cfg: DictConfig) -> None:
             raise ConfigError(f"imperfections.{key}={values}: not modelled for rig.kind=arms; leave it empty")
 
 
-def check_cylinders(cfg: DictConfig, cylinders: Sequence[RamParameters], key_of: KeyOf) -> None:  # noqa: ARG001
+def check_cylinders(cfg: DictConfig, cylinders: Sequence[CylinderParameters], key_of: KeyOf) -> None:  # noqa: ARG001
     """Nothing more: the builder places the cylinders by inverse kinematics and refuses a pose they cannot reach."""
 
 

@@ -13,7 +13,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from hydromj.errors import ConfigError
-from hydromj.hydraulics.parameters import RamParameters
+from hydromj.hydraulics.parameters import CylinderParameters
 from hydromj.machines import BuildInputs, KeyOf, MachineKind
 
 
@@ -37,7 +37,7 @@ def check(cfg: DictConfig) -> None:
     """Nothing beyond the generic checks: every ram has its own encoder imperfections."""
 
 
-def check_cylinders(cfg: DictConfig, cylinders: Sequence[RamParameters], key_of: KeyOf) -> None:
+def check_cylinders(cfg: DictConfig, cylinders: Sequence[CylinderParameters], key_of: KeyOf) -> None:
     """``rig.node_stroke``: one value or one per ram, each inside its ram's stroke."""
     n = n_agents(cfg)
     strokes = [float(v) for v in cfg.rig.node_stroke]
