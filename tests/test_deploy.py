@@ -188,10 +188,12 @@ def test_a_packet_from_elsewhere_is_dropped_not_parsed():
 
 
 def _start_deploy(tmp_path: Path, *extra: str) -> subprocess.Popen:
+    """A lock-step deployment whose learning phase (t = 10-70 s) outlasts what :func:`_wait_for_learning` waits
+    however fast the machine: lock-step runs unpaced, 12 simulated seconds a second on an idle 2-core machine."""
     args = [
         "task=sine",
         "comm=true",
-        "task.learn_s=20",
+        "task.learn_s=60",
         "task.exploit_s=5",
         "deploy.mode=lockstep",
         f"outdir={tmp_path / 'd'}",
@@ -216,7 +218,8 @@ def _wait_for_learning(proc: subprocess.Popen, lines: list[str]) -> list[int]:
         time.sleep(0.05)
     learners = _children(proc.pid)
     assert len(learners) == 2, lines
-    time.sleep(3.0)  # some learning
+    time.sleep(0.3)  # some learning: a few simulated seconds at most, well inside the 60 s of it
+    assert proc.poll() is None, "the run ended before the test could interrupt it"
     return learners
 
 
@@ -231,7 +234,7 @@ def test_killing_a_learner_holds_its_ram_and_the_run_finishes(tmp_path):
     metrics = json.loads((tmp_path / "d" / "metrics.json").read_text())
     events = metrics["deploy"]["events"]
     assert [e["kind"] for e in events] == ["learner_lost"] and events[0]["ram"] == 2
-    assert 10.0 <= events[0]["t_s"] < 40.0
+    assert 10.0 <= events[0]["t_s"] < 70.0
     assert metrics["comm_timeouts"] > 0  # ram 1 noticed its neighbour's silence
     assert "learner_lost ram 2" in out
     assert [s["ram"] for s in metrics["deploy"]["learners"]] == [1]
