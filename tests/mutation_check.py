@@ -1223,7 +1223,7 @@ MUTANTS: list[Mutant] = [
         "hydromj/runner.py",
         "hit = (np.abs(cell) >= self.max_force).any(axis=2)",
         "hit = (np.abs(force) >= self.max_force).any(axis=2)",
-        (FLT,),
+        (FLT + "::test_a_runaway_is_judged_on_the_true_force_even_while_both_readings_read_zero",),
     ),
     Mutant(
         "non-finite ram not re-drawn",

@@ -121,6 +121,30 @@ def test_learners_and_safety_see_the_faulty_reading_the_runaway_test_does_not():
     assert not result.extra["runaway"][0]
 
 
+def test_a_runaway_is_judged_on_the_true_force_even_while_both_readings_read_zero():
+    """F_max 20 N (the sine's true force passes it at once): both rams' readings read 0 N from the learning's
+    start (ram 1 stuck at 0, ram 2 dropped out), yet the runaway is counted at t = 10 s, on the true force."""
+    cfg = config.compose(
+        [
+            "task=sine",
+            "task.learn_s=4",
+            "task.exploit_s=1",
+            "reward.max_force=20",
+            "faults.cell_stuck.enabled=true",
+            "faults.cell_stuck.ram=1",
+            "faults.cell_stuck.value_N=0",
+            "faults.cell_stuck.start_s=10",
+            "faults.cell_stuck.duration_s=5",
+            "faults.cell_dropout.enabled=true",
+            "faults.cell_dropout.ram=2",
+            "faults.cell_dropout.start_s=10",
+            "faults.cell_dropout.duration_s=5",
+        ]
+    )
+    result = run(cfg, progress=False)
+    assert result.extra["runaway"][0] and result.extra["runaway_time_s"][0] == pytest.approx(10.0)
+
+
 # ------------------------------------------------------------------ encoders and valves
 def _settled_force(trace, t_from: float, t_to: float) -> float:
     t = trace["t"]
