@@ -69,8 +69,8 @@ class MachineKind:
       figure_cylinders: whether ``run.png`` names each cylinder (a machine whose agents are not its cylinders).
       position_label: what ``run.png`` calls an agent's position.
       replayable: whether ``hydromj.identify`` can replay a recording of it.
-      default_task: the task a run of it starts from.
-      default_overrides: the ``key=value`` overrides of its default machine and task (its Gymnasium id's).
+      default_overrides: the ``key=value`` overrides of its default machine and its default task (``rig=...``,
+        ``task=...``: what its Gymnasium id runs).
       gym_id: its Gymnasium environment id (``gymnasium.make(gym_id, overrides=[...])`` adds to the defaults).
     """
 
@@ -88,7 +88,6 @@ class MachineKind:
     figure_cylinders: bool
     position_label: str
     replayable: bool
-    default_task: str
     default_overrides: tuple[str, ...]
     gym_id: str
 

@@ -95,7 +95,6 @@ KIND = MachineKind(
     figure_cylinders=True,
     position_label="grasp along the bar",
     replayable=False,
-    default_task="carry",
     default_overrides=("rig=two_arms", "task=carry"),
     gym_id="hydromj/TwoArms-v0",
 )

@@ -86,7 +86,6 @@ KIND = MachineKind(
     figure_cylinders=False,
     position_label="position",
     replayable=True,
-    default_task="sine",
     default_overrides=("rig=simulation", "task=sine"),
     gym_id="hydromj/Rams-v0",
 )
