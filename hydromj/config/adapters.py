@@ -18,6 +18,7 @@ from hydromj.errors import ConfigError
 from hydromj.hydraulics.parameters import CylinderParameters, SupplyParameters
 from hydromj.machines import BuildInputs, MachineKind, get_kind
 from hydromj.machines import names as machine_names
+from hydromj.machines.rams import reference_offsets as reference_offsets  # its name in hydromj.config
 from hydromj.protocol import Phase, phases
 
 SettingsT = TypeVar("SettingsT")
@@ -141,11 +142,6 @@ def per_cylinder(cfg: DictConfig, key: str, rig) -> list[float]:
     """``imperfections.<key>`` as one value per cylinder (an empty list: zeros)."""
     values = [float(v) for v in cfg.imperfections[key]]
     return values or [0.0] * rig.n_cylinders
-
-
-def reference_offsets(cfg: DictConfig, home) -> list[float]:
-    """Each ram's reference centre [m]: ``task.offsets``, or the rig's rest positions."""
-    return [float(v) for v in (cfg.task.offsets if cfg.task.offsets is not None else home)]
 
 
 def profile_arguments(cfg: DictConfig, rig) -> dict:

@@ -65,10 +65,14 @@ def build(cfg: DictConfig, inputs: BuildInputs) -> Any:
     )
 
 
+def reference_offsets(cfg: DictConfig, home: Any) -> list[float]:
+    """Each ram's reference centre [m]: ``task.offsets``, or the rig's rest positions ``home``."""
+    return [float(v) for v in (cfg.task.offsets if cfg.task.offsets is not None else home)]
+
+
 def centre_plan(args: dict[str, Any], rig: Any, cfg: DictConfig) -> dict[str, Any]:
     """The plan about each ram's rest position, or ``task.offsets``."""
-    offsets = cfg.task.offsets if cfg.task.offsets is not None else rig.home
-    return {**args, "offsets": [float(v) for v in offsets]}
+    return {**args, "offsets": reference_offsets(cfg, rig.home)}
 
 
 KIND = MachineKind(
